@@ -1,0 +1,64 @@
+"""Command-line interface: ``rftbench <command> ...`` (also ``python -m rftbench``).
+
+Each command lives in a module of :mod:`rftbench.commands` exposing ``register(subparsers)``;
+the module list is discovered, so adding a command means adding a module.  Every command
+prints human-readable tables by default and one JSON object with ``--json``.
+
+Errors: bad input (unknown case, N too small, non-finite values, contradictory flags) prints
+one line ``rftbench: error: ...`` on stderr and exits with code 2, without a traceback.
+Solver failures are not errors: they are reported as a ``status`` in the output.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from . import __version__
+
+__all__ = ["main", "build_parser", "UsageError"]
+
+
+class UsageError(Exception):
+    """A command-line usage error (turned into exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import commands
+
+    parser = _Parser(prog="rftbench", description="Verification benchmarks for the "
+                     "elastohydrodynamics of a swimming filament (Mori & Ohm).")
+    parser.add_argument("--version", action="version", version=f"rftbench {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        mod = importlib.import_module(f"{commands.__name__}.{info.name}")
+        mod.register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        rc = args.func(args)
+        return int(rc or 0)
+    except (UsageError, ValueError) as exc:
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
+        print(f"rftbench: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("rftbench: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

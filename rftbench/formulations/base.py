@@ -1,0 +1,289 @@
+r"""The shared contract of every time-stepping formulation, and the registry.
+
+Modelled on scipy's ``OdeSolver``: the base class owns the public :meth:`Formulation.solve`,
+argument validation, timing, the status/message convention and the work counters; subclasses
+implement :meth:`Formulation._solve_impl`.
+
+Subclass contract
+-----------------
+1. Set the class attributes ``name`` (registry key), ``description``, ``paper_ref`` (equation
+   labels), ``space_order`` and ``time_order`` (declared convergence orders; ``time_order`` of an
+   adaptive method is the order of its error control, or ``None``), ``step_modes`` (a subset of
+   ``{"dt", "rtol"}``: fixed step and/or tolerance-driven), ``min_n`` and ``has_tension``.
+2. Implement ``_solve_impl(shape, t0, t_end, t_eval, dt, rtol, atol, progress)``.  It must
+   return a :class:`RawSolution` sampled at exactly ``t_eval`` (or at the prefix reached before a
+   failure), increment ``self.counters`` as it works, and signal failure by raising
+   :class:`SolverFailure` (the base class turns it into ``status=-1`` with the message and keeps
+   whatever was computed), never by returning wrong numbers.
+3. Evaluate the forcing only through ``self.forcing`` (exact derivatives) and the physics only
+   through ``self.params``.
+4. Be O(N) in memory and time per step on the default path (banded/sparse linear algebra); no
+   dense finite-difference Jacobians.
+
+Registration: decorate the subclass with :func:`register`; tests are parametrised over
+:data:`FORMULATIONS`, so no method escapes the verification suite.
+"""
+from __future__ import annotations
+
+import math
+import time
+from abc import ABC, abstractmethod
+from dataclasses import asdict, dataclass, field
+from typing import ClassVar
+
+import numpy as np
+
+from ..model import Forcing, Params, Shape, finite_float
+
+__all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
+           "FORMULATIONS", "register", "get_formulation"]
+
+
+class SolverFailure(RuntimeError):
+    """Raised inside ``_solve_impl`` when the solve cannot continue (Newton divergence, step
+    size underflow, non-finite state); carries a human-readable message."""
+
+
+@dataclass
+class WorkCounters:
+    """Work done by a solve (compare methods by these, not only by wall time)."""
+
+    steps: int = 0
+    rejected_steps: int = 0
+    rhs_evals: int = 0
+    jac_evals: int = 0
+    lu_factorizations: int = 0
+    newton_iterations: int = 0
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class RawSolution:
+    r"""What a formulation returns: samples at the output times.
+
+    Attributes
+    ----------
+    t : ndarray (nt,)
+    X : ndarray (nt, N+1, 2)
+        Node positions :math:`\mathbf X(s_i,t)`, :math:`s_i=i/N`.
+    kappa : ndarray (nt, M)
+        Curvature samples at arclengths ``s_kappa`` (M points, interior or including the ends).
+    s_kappa : ndarray (M,)
+    theta : ndarray (nt, N) or None
+        Segment tangent angles at the segment midpoints (tangent-angle formulations).
+    tension : ndarray (nt, L) or None
+        Tension samples at ``s_tension`` (formulations that carry a tension).
+    s_tension : ndarray (L,) or None
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    kappa: np.ndarray
+    s_kappa: np.ndarray
+    theta: np.ndarray | None = None
+    tension: np.ndarray | None = None
+    s_tension: np.ndarray | None = None
+
+
+@dataclass
+class Trajectory:
+    """Result of :meth:`Formulation.solve`, in the manner of scipy's ``OdeResult``.
+
+    ``status`` is 0 on success and -1 on failure (then ``message`` says why, and the arrays hold
+    the samples reached before the failure).  Diagnostics live in :mod:`rftbench.diagnostics`.
+    """
+
+    method: str
+    n: int
+    params: Params
+    forcing: Forcing
+    raw: RawSolution
+    status: int
+    message: str
+    counters: WorkCounters
+    wall_time_s: float
+    options: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.raw.t
+
+    @property
+    def X(self) -> np.ndarray:
+        return self.raw.X
+
+    @property
+    def x0(self) -> np.ndarray:
+        """Basepoint :math:`\\mathbf X(0,t)`, shape (nt, 2)."""
+        return self.raw.X[:, 0, :]
+
+    @property
+    def s_nodes(self) -> np.ndarray:
+        return np.linspace(0.0, 1.0, self.n + 1)
+
+
+FORMULATIONS: dict[str, type["Formulation"]] = {}
+
+
+def register(cls):
+    """Class decorator adding a formulation to :data:`FORMULATIONS` under ``cls.name``."""
+    if cls.name in FORMULATIONS:
+        raise ValueError(f"duplicate formulation name {cls.name!r}")
+    for attr in ("description", "paper_ref", "space_order", "step_modes", "min_n"):
+        if not hasattr(cls, attr):
+            raise TypeError(f"formulation {cls.__name__} lacks class attribute {attr!r}")
+    FORMULATIONS[cls.name] = cls
+    return cls
+
+
+def get_formulation(name: str) -> type["Formulation"]:
+    if name not in FORMULATIONS:
+        raise ValueError(f"unknown method {name!r}; known methods: {', '.join(FORMULATIONS)}")
+    return FORMULATIONS[name]
+
+
+class Formulation(ABC):
+    """Base class of the time-stepping formulations (see the module docstring for the contract).
+
+    Parameters
+    ----------
+    n : int
+        Number of segments ``N`` (``N + 1`` nodes, ``ds = 1/N``).
+    params : Params
+    forcing : Forcing
+    """
+
+    name: ClassVar[str]
+    description: ClassVar[str]
+    paper_ref: ClassVar[str]
+    space_order: ClassVar[float]
+    time_order: ClassVar[float | None] = None
+    step_modes: ClassVar[frozenset] = frozenset({"dt"})
+    default_mode: ClassVar[str] = "dt"
+    min_n: ClassVar[int] = 4
+    has_tension: ClassVar[bool] = False
+
+    def __init__(self, n: int, params: Params | None = None, forcing: Forcing | None = None):
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise ValueError(f"N must be an integer, got {n!r}")
+        if n < self.min_n:
+            raise ValueError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
+        self.n = int(n)
+        self.params = params or Params()
+        if forcing is None:
+            from ..model import zero_forcing
+
+            forcing = zero_forcing(self.params.omega)
+        self.forcing = forcing
+        self.counters = WorkCounters()
+
+    # public -------------------------------------------------------------------------------
+    def solve(self, shape: Shape, t_span, *, t_eval=None, dt=None, rtol=None, atol=None,
+              progress: bool = False) -> Trajectory:
+        """Integrate from ``shape`` over ``t_span = (t0, t_end)``.
+
+        Parameters
+        ----------
+        shape : Shape
+            Initial tangent angle and basepoint.
+        t_span : (float, float)
+        t_eval : array_like, optional
+            Increasing output times in ``[t0, t_end]`` (default: 201 uniform samples).
+        dt : float, optional
+            Fixed step (``"dt"`` in ``step_modes``); for tolerance-driven methods, an optional
+            initial step.
+        rtol, atol : float, optional
+            Tolerances (``"rtol"`` in ``step_modes``).  Giving ``dt`` and ``rtol`` together to a
+            method that supports only one of them is an error.
+        progress : bool
+            Show a tqdm bar (only when stderr is a TTY).
+
+        Returns
+        -------
+        Trajectory
+            ``status`` 0 on success, -1 on solver failure (never an exception for that).
+
+        Raises
+        ------
+        ValueError
+            Bad arguments (non-finite or reversed times, non-positive step or tolerance,
+            unsupported step mode, ``t_eval`` outside the span).
+        """
+        t0 = finite_float(t_span[0], "t0")
+        t1 = finite_float(t_span[1], "t_end")
+        if not t1 > t0:
+            raise ValueError(f"t_end must be > t0, got t0={t0}, t_end={t1}")
+        if dt is not None:
+            dt = finite_float(dt, "dt")
+            if dt <= 0:
+                raise ValueError(f"dt must be > 0, got {dt}")
+            if dt > t1 - t0:
+                raise ValueError(f"dt={dt} exceeds the time span {t1 - t0}")
+        for nm, v in (("rtol", rtol), ("atol", atol)):
+            if v is not None:
+                v = finite_float(v, nm)
+                if v <= 0:
+                    raise ValueError(f"{nm} must be > 0, got {v}")
+        rtol = None if rtol is None else float(rtol)
+        atol = None if atol is None else float(atol)
+        modes = self.step_modes
+        if rtol is not None and "rtol" not in modes:
+            raise ValueError(f"method {self.name!r} is fixed-step: give dt, not rtol")
+        if dt is not None and rtol is None and "dt" not in modes:
+            raise ValueError(f"method {self.name!r} is tolerance-driven: give rtol, not dt")
+        if dt is None and rtol is None:
+            if self.default_mode == "rtol":
+                rtol = 1e-6
+            else:
+                raise ValueError(f"method {self.name!r} needs a step size dt")
+        if t_eval is None:
+            t_eval = np.linspace(t0, t1, 201)
+        else:
+            t_eval = np.asarray(t_eval, dtype=float).ravel()
+            if t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
+                raise ValueError("t_eval must be a non-empty array of finite times")
+            if np.any(np.diff(t_eval) <= 0):
+                raise ValueError("t_eval must be strictly increasing")
+            eps = 1e-12 * max(1.0, abs(t1))
+            if t_eval[0] < t0 - eps or t_eval[-1] > t1 + eps:
+                raise ValueError(f"t_eval must lie within [{t0}, {t1}]")
+        self.counters = WorkCounters()
+        start = time.perf_counter()
+        status, message = 0, "success"
+        try:
+            raw = self._solve_impl(shape, t0, t1, t_eval, dt, rtol, atol, progress)
+        except SolverFailure as exc:
+            status, message = -1, str(exc)
+            raw = getattr(exc, "partial", None) or _empty_raw(self.n)
+        wall = time.perf_counter() - start
+        if status == 0 and not (np.all(np.isfinite(raw.X)) and np.all(np.isfinite(raw.kappa))):
+            status, message = -1, "non-finite values in the solution"
+        return Trajectory(self.name, self.n, self.params, self.forcing, raw, status, message,
+                          self.counters, wall,
+                          {"dt": dt, "rtol": rtol, "atol": atol, "t_span": (t0, t1)})
+
+    # subclass hook ------------------------------------------------------------------------
+    @abstractmethod
+    def _solve_impl(self, shape: Shape, t0: float, t_end: float, t_eval: np.ndarray,
+                    dt: float | None, rtol: float | None, atol: float | None,
+                    progress: bool) -> RawSolution:
+        """Integrate and return samples at ``t_eval``; raise :class:`SolverFailure` on failure.
+        To keep partial results, attach them: ``exc.partial = RawSolution(...)``."""
+
+    @classmethod
+    def info(cls) -> dict:
+        """Declared properties, for ``rftbench methods`` and the report."""
+        return {"name": cls.name, "description": cls.description, "paper_ref": cls.paper_ref,
+                "space_order": cls.space_order, "time_order": cls.time_order,
+                "step_modes": sorted(cls.step_modes), "default_mode": cls.default_mode,
+                "min_n": cls.min_n, "has_tension": cls.has_tension}
+
+
+def _empty_raw(n: int) -> RawSolution:
+    return RawSolution(np.zeros(0), np.zeros((0, n + 1, 2)), np.zeros((0, 0)), np.zeros(0))

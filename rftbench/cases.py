@@ -3,9 +3,11 @@ r"""The paper's test cases as data: one registry.
 Swimmers 1-9 (Sec. ``subsec:swim_num``): :math:`\kappa_0=F_1\cos\omega t+F_2\sin\omega t`,
 :math:`\|F_1\|=\|F_2\|=1`, :math:`\gamma=1`, :math:`\omega=2\pi`, a straight fibre on the x-axis
 from 0 to 1, 50 time units, Table ``tab:comparison`` window :math:`t\in[5,10]`.
-Cases 8 and 9 are the two distinct optima of the linear optimisation (``optimization2``, in its
-well-posed norm-constrained variant: the printed problem is infeasible; see
-:mod:`rftbench.linear.optimize`).
+Cases 8 and 9 are the two optima of the linear optimisation (``optimization2``) in its
+well-posed norm-constrained variant (the printed problem, with W = 1, is infeasible; see
+:mod:`rftbench.linear.optimize`).  In the convention A cos - B sin of the optimiser they are
+F1 = A_1, F2 = -B_1; the two are one forcing shifted by a quarter period, so their periodic
+states (and Table windows after the transient) coincide.
 
 Appendix ``app:num`` tests: a relaxing semicircle with :math:`\kappa_0\equiv0` to
 :math:`t=0.004`, and the travelling wave :math:`\kappa_0=\sin(2\pi(s-t))` from a straight fibre
@@ -107,9 +109,9 @@ _add(Case("6", "F1 = cos(2 pi s), F2 = sin(2 pi s)", "good swimmer",
 _add(Case("7", "F1 = s^2, F2 = (s - 1)^2", "good swimmer",
           "subsec:swim_num (7); fig:goodswimmers; tab:comparison",
           _tm(Poly((0.0, 0.0, 1.0)), Poly((1.0, -2.0, 1.0)), "case 7")))
-_add(Case("8", "F1 = A_1, F2 = B_1: linear optimum (B) of optimization2, norm-constrained variant",
+_add(Case("8", "F1 = A_1, F2 = -B_1 (A_1 ~odd, B_1 ~even): optimum of optimization2, norm-constrained variant",
           "good swimmer", "subsec:swim_num (8); subfig:optimize2; tab:comparison", _optimum(0)))
-_add(Case("9", "F1 = A_1, F2 = B_1: linear optimum (C) of optimization2, norm-constrained variant",
+_add(Case("9", "case 8 shifted by T/4 (A_1 ~even, B_1 ~odd): the other optimum of the same variant",
           "good swimmer", "subsec:swim_num (9); subfig:optimize3; tab:comparison", _optimum(1)))
 _add(Case("semicircle", "passive relaxation of a semicircle, kappa0 = 0", "appendix",
           "app:num; fig:comparison1-2", lambda: zero_forcing(TWO_PI), shape=semicircle(),

@@ -146,7 +146,9 @@ def psi_matrix(k_max: int, s, deriv: int = 0) -> np.ndarray:
 @lru_cache(maxsize=None)
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[0, 1]`` (exact for polynomials of degree 2n-1)."""
-    x, w = np.polynomial.legendre.leggauss(n)
+    from scipy.special import roots_legendre  # O(n) asymptotic nodes; numpy's leggauss is O(n^2)
+
+    x, w = roots_legendre(n)
     return 0.5 * (x + 1.0), 0.5 * w
 
 

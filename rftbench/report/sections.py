@@ -114,3 +114,6 @@ def linear_optimisation(ctx) -> str:
     from . import sections_optimize
 
     return sections_optimize.render(ctx)
+
+
+from . import sections_sim  # noqa: E402,F401  (registers the simulation sections)

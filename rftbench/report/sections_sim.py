@@ -174,3 +174,118 @@ def _centroid_dx(arr, t1=5.0):
 
 def _f(x):
     return "—" if x is None else f"{x:.5g}"
+
+
+@section(45, "intterm")
+def integrand_figure(ctx) -> str:
+    """fig:intterm: (kappa0)_s (kappa - kappa0) over the last period for cases 1, 3, 6."""
+    from ..cases import get_case
+
+    if "method_a" not in _methods():
+        return "## Integrand of the swimming expression (`fig:intterm`)\n\n**Not available yet:** needs `method_a`."
+    n = 50 if ctx.quick else 100
+    opts = _step_opts(_methods()["method_a"], ctx.quick)
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.0), constrained_layout=True)
+    notes = []
+    for ax, c in zip(axes, ("1", "3", "6")):
+        res, arr = _sim(ctx, c, "method_a", n, 50.0, samples_per_period=20, **opts)
+        if arr is None or res.get("status") != 0:
+            ax.set_title(f"case {c}: run failed ({res.get('message')})")
+            continue
+        f = get_case(c).forcing
+        t, s, kap = arr["t"], arr["s_kappa"], arr["kappa"]
+        sel = np.nonzero(t >= t[-1] - 1.0 + 1e-9)[0]
+        cmap = plt.get_cmap("viridis")
+        space_int, odd_defect = [], 0.0
+        for i in sel:
+            g = f.kappa0(s, t[i], 1) * (kap[i] - f.kappa0(s, t[i]))
+            ax.plot(s, g, color=cmap((t[i] - t[sel[0]]) / (t[sel[-1]] - t[sel[0]])), lw=0.8)
+            space_int.append(np.trapezoid(g, s))
+            odd_defect = max(odd_defect, float(np.max(np.abs(g + g[::-1]))) / (np.max(np.abs(g)) + 1e-300))
+        tot = float(np.mean(space_int[:-1]))          # uniform samples over one period
+        ax.set_title(f"case {c}: <int ds> = {tot:.3g}", fontsize=8)
+        ax.set_xlabel("s")
+        notes.append((c, tot, odd_defect, np.max(np.abs(space_int))))
+    save_figure(fig, ctx.figure_path("intterm.png"))
+    d = {c: (tot, odd, amp) for c, tot, odd, amp in notes}
+    meth = f"method_a, N={n}, last period of 50"
+    if "1" in d:
+        ctx.claim("intterm_case1", f"max |g(s) + g(1-s)| / max|g| = {d['1'][1]:.1e}", meth,
+                  "reproduced" if d["1"][1] < 0.05 else "differs", "odd about s = 1/2 up to the grid")
+    if "3" in d:
+        ctx.claim("intterm_case3", f"period mean {d['3'][0]:.2e} vs max |int ds| {d['3'][2]:.2e}", meth,
+                  "reproduced" if abs(d["3"][0]) < 0.1 * d["3"][2] else "differs")
+    if "6" in d:
+        ctx.claim("intterm_case6", f"period mean {d['6'][0]:.3g}", meth, "reproduced" if d["6"][0] > 0 else "differs")
+    return "\n".join([
+        "## Integrand of the swimming expression over one period (`fig:intterm`)",
+        "",
+        f"g(s, t) = (kappa0)_s (kappa - kappa0) from `method_a` (N = {n}) over the last period "
+        "of the 50-unit runs, coloured by time; the title gives its space-time mean (-gamma times "
+        "it is the mean speed, eq. `swim_speed1`).",
+        "",
+        "![integrand](figures/intterm.png)",
+    ])
+
+
+@section(60, "appendix")
+def appendix_comparison(ctx) -> str:
+    """fig:comparison1-4: Method (a) vs Method (b) on the Appendix tests."""
+    meths = _methods()
+    a, b = "method_a", ("method_b_bdf2" if "method_b_bdf2" in meths else "method_b")
+    if a not in meths or b not in meths:
+        return "## Appendix: Method (a) vs Method (b)\n\n**Not available yet:** needs both methods."
+    Ns = [25, 50, 100] if ctx.quick else [25, 50, 100, 200]
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    text = []
+    for row, (case, t_end, dt, label, cid) in enumerate((
+            ("semicircle", 0.004, 1e-5, "fig:comparison1-2", "appendix_semicircle_order"),
+            ("wave", 0.17, 2e-4 if ctx.quick else 1e-4, "fig:comparison3-4", "appendix_wave_order"))):
+        linf, l2 = [], []
+        for n in Ns:
+            ra, xa = _sim(ctx, case, a, n, t_end, rtol=1e-9)
+            rb, xb = _sim(ctx, case, b, n, t_end, dt=dt)
+            if xa is None or xb is None or ra.get("status") != 0 or rb.get("status") != 0:
+                linf.append(np.nan); l2.append(np.nan)
+                continue
+            d = np.linalg.norm(xa["X"][-1] - xb["X"][-1], axis=1)
+            linf.append(float(d.max())); l2.append(float(np.sqrt(np.mean(d**2))))
+        ok = np.isfinite(linf)
+        slope = float(-np.polyfit(np.log(np.array(Ns)[ok]), np.log(np.array(linf)[ok]), 1)[0]) if ok.sum() >= 3 else float("nan")
+        slope2 = float(-np.polyfit(np.log(np.array(Ns)[ok]), np.log(np.array(l2)[ok]), 1)[0]) if ok.sum() >= 3 else float("nan")
+        ax = axes[row, 0]
+        ax.loglog(Ns, linf, "o-r", label=f"L-inf (slope {slope:.2f})")
+        ax.loglog(Ns, l2, "s-b", label=f"L2 (slope {slope2:.2f})")
+        ax.set_xlabel("N"); ax.set_title(f"{case}: ||X_a - X_b|| at t = {t_end} ({label})", fontsize=8)
+        ax.legend(fontsize=7)
+        ctx.claim(cid, slope, f"{a} (rtol 1e-9) vs {b} (dt {dt:g}), N = {Ns}", "reproduced"
+                  if abs(slope - 1.0) < 0.2 else "differs", f"L-inf slope {slope:.2f}, L2 slope {slope2:.2f}")
+        ctx.check(f"{a} vs {b}", f"{case}: order of ||X_a - X_b|| in N", slope, abs(slope - 1.0) < 0.2,
+                  "paper: O(1/N); both are first order in space at best (method_b) ")
+        # overlays at N = 100
+        ax = axes[row, 1]
+        n_ov = 100
+        t_ov = [0.0005, 0.001, 0.002, 0.003, 0.004] if case == "semicircle" else [0.17, 0.30, 0.49, 0.64, 0.86, 1.00]
+        t_end_ov = t_ov[-1]
+        ra, xa = _sim(ctx, case, a, n_ov, t_end_ov, rtol=1e-9, samples_per_period=2000 if case == "semicircle" else 100)
+        rb, xb = _sim(ctx, case, b, n_ov, t_end_ov, dt=dt, samples_per_period=2000 if case == "semicircle" else 100)
+        if xa is not None and xb is not None and ra.get("status") == 0 and rb.get("status") == 0:
+            for tt in t_ov:
+                ia, ib = int(np.argmin(np.abs(xa["t"] - tt))), int(np.argmin(np.abs(xb["t"] - tt)))
+                ax.plot(xa["X"][ia, :, 0], xa["X"][ia, :, 1], "b-", lw=1.2)
+                ax.plot(xb["X"][ib, :, 0], xb["X"][ib, :, 1], "r--", lw=1.0)
+            ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{case}: X_a (blue) and X_b (red dashed), N = 100, t = {t_ov}", fontsize=7)
+        text.append(f"| {case} | {t_end} | {', '.join(f'{v:.2e}' for v in linf)} | {slope:.2f} | {slope2:.2f} |")
+    save_figure(fig, ctx.figure_path("appendix.png"))
+    return "\n".join([
+        "## Appendix: Method (a) vs Method (b) (`app:num`)",
+        "",
+        f"`{a}` (IDAS, rtol 1e-9) against `{b}` (fixed dt, time error far below the space error), same "
+        f"initial shape; norms over the N+1 nodes at the final time; N = {Ns}.",
+        "",
+        "| test | t | L-inf difference per N | L-inf order | L2 order |", "|---|---|---|---|---|",
+        *text, "", "![appendix](figures/appendix.png)",
+    ])

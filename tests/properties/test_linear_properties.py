@@ -79,13 +79,23 @@ def test_reflection_reverses_speed_and_keeps_work(ab):
     assert abs(ref.work - sol.work) < _tol(sol.work)
 
 
+def _abs_integrals(sol):
+    """gamma/2 sum_m int |F_m'| |K_m| ds and 1/2 sum_m omega m int |F_m| |K_m| ds."""
+    su = sw = 0.0
+    for wm, s, w, Fh, Fh_s, K in sol._integrals():
+        su += 0.5 * sol.gamma * (w @ (np.abs(Fh_s) * np.abs(K)))
+        sw += 0.5 * wm * (w @ (np.abs(Fh) * np.abs(K)))
+    return su, sw
+
+
 @given(profiles, profiles, st.floats(0.01, 10.0))
 def test_quadratic_scaling_in_amplitude(F1, F2, eps):
     f = two_mode(F1, F2)
     sol, big = LinearPeriodicSolution(f), LinearPeriodicSolution(f.scaled(eps))
-    scale = eps**2 * (abs(sol.mean_speed) + sol.work)   # natural size of both quadratic forms
-    assert abs(big.mean_speed - eps**2 * sol.mean_speed) <= 1e-12 * scale + 1e-300
-    assert abs(big.work - eps**2 * sol.work) <= 1e-12 * scale + 1e-300
+    # round-off scale of the quadratures: the integrals of |integrand| (cancellation-free)
+    su, sw = _abs_integrals(sol)
+    assert abs(big.mean_speed - eps**2 * sol.mean_speed) <= 1e-12 * eps**2 * su + 1e-300
+    assert abs(big.work - eps**2 * sol.work) <= 1e-12 * eps**2 * sw + 1e-300
 
 
 @given(coeff_arrays())

@@ -1,0 +1,282 @@
+r"""Diagnostics of a :class:`~rftbench.formulations.base.Trajectory`, shared by all formulations.
+
+Everything here is a function of the sampled output only (``t``, node positions ``X``,
+curvature samples ``kappa`` at ``s_kappa``) and of the exact forcing, so every formulation is
+measured the same way.
+
+Conventions
+-----------
+* Arclength integrals over the polygon use the trapezoidal rule on the given sample points
+  (exact for piecewise-linear data; second order otherwise).  Curvature integrals use the
+  trapezoidal rule on ``s_kappa``; if ``s_kappa`` does not contain the ends, the ends are
+  appended with :math:`\kappa=\kappa_0` (the torque-free condition of eq. ``BCs0``).
+* Time derivatives of sampled quantities (:func:`swimming_velocity`, :func:`rate_of_work`,
+  :func:`energy_identity_residual`) use fourth-order finite differences on uniform samples
+  (central in the interior, one-sided fourth order at the two ends), second order
+  (``numpy.gradient``) on non-uniform samples.  Their accuracy is set by the output spacing,
+  not by the integrator: sample finely (e.g. 50 or more per period) when you need them.
+* Window integrals in time use the trapezoidal rule on the samples in the window; for a
+  periodic integrand (the periodic orbit, Thm. ``thm:periodic``) on uniform samples spanning
+  whole periods it converges spectrally (Euler-Maclaurin: all end corrections cancel).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .model import Combination, Poly, Shape, finite_float
+
+__all__ = [
+    "basepoint_displacement", "centroid", "centroid_displacement", "time_derivative",
+    "swimming_velocity", "curvature_with_ends", "predicted_speed", "predicted_displacement",
+    "observed_displacement", "window_indices", "elastic_energy", "dissipation",
+    "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
+    "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order",
+]
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+def _trapz(y, x, axis=-1):
+    return np.trapezoid(y, x, axis=axis) if hasattr(np, "trapezoid") else np.trapz(y, x, axis=axis)
+
+
+def _is_uniform(t: np.ndarray) -> bool:
+    if t.size < 3:
+        return False
+    d = np.diff(t)
+    return bool(np.max(np.abs(d - d.mean())) <= 1e-9 * abs(d.mean()))
+
+
+def time_derivative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    r"""Derivative along axis 0 of samples ``y`` at times ``t``.
+
+    Uniform samples (at least 5): fourth-order central differences
+    :math:`(y_{k-2}-8y_{k-1}+8y_{k+1}-y_{k+2})/(12\Delta t)` in the interior and the fourth-order
+    one-sided 5-point formulas at the two first and two last samples.  Otherwise second order
+    (``numpy.gradient``, ``edge_order=2``).
+    """
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        raise ValueError("need at least 2 samples for a time derivative")
+    if t.size < 5 or not _is_uniform(t):
+        return np.gradient(y, t, axis=0, edge_order=2 if t.size >= 3 else 1)
+    dt = t[1] - t[0]
+    d = np.empty_like(y)
+    d[2:-2] = (y[:-4] - 8 * y[1:-3] + 8 * y[3:-1] - y[4:]) / (12 * dt)
+    # one-sided 4th order: f'(0) = (-25 f0 + 48 f1 - 36 f2 + 16 f3 - 3 f4) / 12h
+    d[0] = (-25 * y[0] + 48 * y[1] - 36 * y[2] + 16 * y[3] - 3 * y[4]) / (12 * dt)
+    d[1] = (-3 * y[0] - 10 * y[1] + 18 * y[2] - 6 * y[3] + y[4]) / (12 * dt)
+    d[-1] = (25 * y[-1] - 48 * y[-2] + 36 * y[-3] - 16 * y[-4] + 3 * y[-5]) / (12 * dt)
+    d[-2] = (3 * y[-1] + 10 * y[-2] - 18 * y[-3] + 6 * y[-4] - y[-5]) / (12 * dt)
+    return d
+
+
+def fit_order(h, err) -> float:
+    r"""Least-squares slope of :math:`\log err` against :math:`\log h` (the observed order)."""
+    h = np.asarray(h, dtype=float)
+    err = np.asarray(err, dtype=float)
+    if h.size < 2 or np.any(err <= 0) or np.any(h <= 0):
+        raise ValueError("fit_order needs >= 2 positive step sizes and errors")
+    return float(np.polyfit(np.log(h), np.log(err), 1)[0])
+
+
+# --------------------------------------------------------------------------------------------
+# displacement and velocity
+# --------------------------------------------------------------------------------------------
+def basepoint_displacement(traj) -> np.ndarray:
+    r""":math:`\mathbf X(0,t)-\mathbf X(0,t_0)`, shape ``(nt, 2)``."""
+    x0 = traj.X[:, 0, :]
+    return x0 - x0[:1]
+
+
+def centroid(traj) -> np.ndarray:
+    r"""Centroid :math:`\int_0^1\mathbf X\,ds` of the polygon (trapezoid on the nodes, exact for
+    the piecewise-linear curve), shape ``(nt, 2)``."""
+    s = np.linspace(0.0, 1.0, traj.X.shape[1])
+    return _trapz(traj.X, s, axis=1)
+
+
+def centroid_displacement(traj) -> np.ndarray:
+    """Centroid displacement from the first sample, shape ``(nt, 2)``."""
+    c = centroid(traj)
+    return c - c[:1]
+
+
+def swimming_velocity(traj) -> np.ndarray:
+    r"""Swimming velocity :math:`\mathbf V(t)=\frac{d}{dt}\int_0^1\mathbf X\,ds` (eq.
+    ``basepoint``), from the sampled centroid by :func:`time_derivative` (fourth-order finite
+    differences on uniform samples).  Shape ``(nt, 2)``."""
+    return time_derivative(centroid(traj), traj.t)
+
+
+def window_indices(t: np.ndarray, window) -> tuple[int, int]:
+    """Indices of the samples equal (to 1e-9 relative) to the window ends ``(T1, T2)``."""
+    t = np.asarray(t, dtype=float)
+    T1, T2 = (finite_float(window[0], "window start"), finite_float(window[1], "window end"))
+    if not T2 > T1:
+        raise ValueError(f"window must have T2 > T1, got {window}")
+    tol = 1e-9 * max(1.0, abs(T2))
+    i1 = int(np.argmin(np.abs(t - T1)))
+    i2 = int(np.argmin(np.abs(t - T2)))
+    if abs(t[i1] - T1) > tol or abs(t[i2] - T2) > tol:
+        raise ValueError(f"window {window} ends are not output samples; include them in t_eval")
+    return i1, i2
+
+
+def observed_displacement(traj, window) -> float:
+    r"""Observed displacement :math:`x_0(T_2)-x_0(T_1)` of the basepoint (Table
+    ``tab:comparison``)."""
+    i1, i2 = window_indices(traj.t, window)
+    return float(traj.X[i2, 0, 0] - traj.X[i1, 0, 0])
+
+
+def end_to_end(traj) -> np.ndarray:
+    r""":math:`|\mathbf X(1,t)-\mathbf X(0,t)|`, shape ``(nt,)``."""
+    return np.linalg.norm(traj.X[:, -1, :] - traj.X[:, 0, :], axis=1)
+
+
+# --------------------------------------------------------------------------------------------
+# curvature-based quantities
+# --------------------------------------------------------------------------------------------
+def curvature_with_ends(traj) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(s, kappa)`` with the ends included: missing ends get :math:`\kappa=\kappa_0` (eq.
+    ``BCs0``)."""
+    s = np.asarray(traj.raw.s_kappa, dtype=float)
+    k = np.asarray(traj.raw.kappa, dtype=float)
+    t = traj.t
+    if s[0] > 0.0:
+        s = np.concatenate([[0.0], s])
+        k = np.concatenate([traj.forcing.kappa0(0.0, t)[:, None], k], axis=1)
+    if s[-1] < 1.0:
+        s = np.concatenate([s, [1.0]])
+        k = np.concatenate([k, traj.forcing.kappa0(1.0, t)[:, None]], axis=1)
+    return s, k
+
+
+def predicted_speed(traj) -> np.ndarray:
+    r"""Predicted speed :math:`U(t)=-\gamma\int_0^1(\kappa_0)_s(\kappa-\kappa_0)\,ds` (eq.
+    ``swim_speed1``) from the simulated curvature, exact :math:`\kappa_0`, :math:`(\kappa_0)_s`;
+    trapezoid on the curvature samples.  Shape ``(nt,)``."""
+    s, k = curvature_with_ends(traj)
+    t = traj.t[:, None]
+    f = traj.forcing
+    integrand = f.kappa0(s[None, :], t, 1) * (k - f.kappa0(s[None, :], t))
+    return -traj.params.gamma * _trapz(integrand, s, axis=1)
+
+
+def predicted_displacement(traj, window) -> float:
+    r""":math:`\int_{T_1}^{T_2}U\,dt` by the trapezoidal rule on the samples in the window
+    (spectrally accurate for a periodic :math:`U` on uniform samples over whole periods)."""
+    i1, i2 = window_indices(traj.t, window)
+    U = predicted_speed(traj)
+    return float(_trapz(U[i1:i2 + 1], traj.t[i1:i2 + 1]))
+
+
+def elastic_energy(traj) -> np.ndarray:
+    r"""Elastic energy :math:`G(t)=\frac12\int_0^1(\kappa-\kappa_0)^2ds` (trapezoid on the
+    curvature samples), shape ``(nt,)``.  For :math:`\kappa_0\equiv0` this is the energy of eq.
+    ``Theta_energy``; near the straight state :math:`\kappa\approx c\,e^{-\lambda_1t}\psi_1`, so
+    :math:`G` decays like :math:`e^{-2\lambda_1 t}`."""
+    s, k = curvature_with_ends(traj)
+    t = traj.t[:, None]
+    return 0.5 * _trapz((k - traj.forcing.kappa0(s[None, :], t)) ** 2, s, axis=1)
+
+
+def dissipation(traj) -> np.ndarray:
+    r"""Power dissipated in the fluid,
+    :math:`D(t)=\int_0^1\partial_t\mathbf X\cdot\mathsf M\,\partial_t\mathbf X\,ds
+    =\int_0^1|\mathbf F_s|^2+\gamma(\mathbf X_s\cdot\mathbf F_s)^2ds\ \ge0`
+    (the right-hand side of eq. ``energy``; :math:`\mathsf M=\mathbf I-\frac{\gamma}{1+\gamma}
+    \mathbf e_t\mathbf e_t^T` of eq. ``h_solve``), from the node velocities (time differences of
+    the samples, :func:`time_derivative`), segment tangents and the trapezoidal rule on each
+    segment.  Tension-free: applies to every formulation."""
+    X = traj.X
+    Xd = time_derivative(X, traj.t)                          # (nt, N+1, 2)
+    d = np.diff(X, axis=1)
+    n = X.shape[1] - 1
+    et = d / np.maximum(np.linalg.norm(d, axis=2, keepdims=True), 1e-300)
+    g = traj.params.gamma / (1.0 + traj.params.gamma)
+    # integral over a segment of the quadratic form of a linear velocity: (a^2 + ab + b^2)/3
+    a, b = Xd[:, :-1, :], Xd[:, 1:, :]
+
+    def q(u, v):
+        return np.sum(u * v, axis=2) - g * np.sum(u * et, axis=2) * np.sum(v * et, axis=2)
+
+    return np.sum((q(a, a) + q(a, b) + q(b, b)) / 3.0, axis=1) / n
+
+
+def rate_of_work(traj) -> np.ndarray:
+    r"""Rate of work :math:`\dot W(t)=\int_0^1\mathbf h\cdot\partial_t\mathbf X\,ds
+    =-\int_0^1(\mathbf X_{sss}-(\kappa_0)_s\mathbf e_n)\cdot\dot{\mathbf e}_t\,ds`
+    (Sec. ``sec:numerics``, the display after eq. ``FandT``), evaluated as
+    :math:`\int_0^1(\kappa-\kappa_0)\,\partial_t\kappa\,ds` (integration by parts with the
+    torque-free condition; :math:`\partial_t\kappa` by :func:`time_derivative`).  With
+    :math:`\mathbf h=-\mathsf M\partial_t\mathbf X` this equals :math:`-D(t)\le0`
+    (:func:`dissipation`): the power the fluid receives is :math:`-\dot W`."""
+    s, k = curvature_with_ends(traj)
+    kt = time_derivative(k, traj.t)
+    t = traj.t[:, None]
+    return _trapz((k - traj.forcing.kappa0(s[None, :], t)) * kt, s, axis=1)
+
+
+def energy_identity_residual(traj, relative: bool = True) -> np.ndarray:
+    r"""Residual of the energy identity (eqs. ``Theta_energy`` / ``energy``, with forcing):
+
+    .. math::  r(t)=\frac{dG}{dt}+\int_0^1(\kappa-\kappa_0)\,\partial_t\kappa_0\,ds + D(t) = 0,
+
+    :math:`G` from :func:`elastic_energy`, :math:`D` from :func:`dissipation`.  For
+    :math:`\kappa_0\equiv0` this is eq. ``energy``:
+    :math:`\frac12\frac d{dt}\int\kappa^2=-D`.  With ``relative`` the residual is divided by
+    :math:`\max_t D`.  Both :math:`dG/dt` and :math:`D` come from time differences of the
+    samples, so the residual measures discretisation (space and sampling) error.
+    """
+    s, k = curvature_with_ends(traj)
+    t = traj.t[:, None]
+    f = traj.forcing
+    G = elastic_energy(traj)
+    dG = time_derivative(G, traj.t)
+    forced = _trapz((k - f.kappa0(s[None, :], t)) * f.kappa0_t(s[None, :], t), s, axis=1)
+    D = dissipation(traj)
+    r = dG + forced + D
+    if relative:
+        scale = float(np.max(np.abs(D)))
+        r = r / scale if scale > 0 else r
+    return r
+
+
+def inextensibility_error(traj) -> float:
+    r""":math:`\max_{t,i}\,\big|\,|\mathbf X_{i+1}-\mathbf X_i|\,N-1\big|`."""
+    X = traj.X
+    if X.shape[0] == 0:
+        return float("nan")
+    n = X.shape[1] - 1
+    return float(np.max(np.abs(np.linalg.norm(np.diff(X, axis=1), axis=2) * n - 1.0)))
+
+
+# --------------------------------------------------------------------------------------------
+# rigid motions
+# --------------------------------------------------------------------------------------------
+def rotation_matrix(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def rigid_motion_shape(shape: Shape, angle: float = 0.0, shift=(0.0, 0.0)) -> Shape:
+    r"""The initial shape rotated by ``angle`` about the origin and then translated by ``shift``:
+    :math:`\theta\mapsto\theta+\alpha`, :math:`\mathbf X_0\mapsto R_\alpha\mathbf X_0+\mathbf b`.
+    The dynamics (eq. ``classical``, intrinsic :math:`\kappa_0`) are equivariant, so the solution
+    from the moved shape is :func:`apply_rigid_motion` of the original one."""
+    angle = finite_float(angle, "angle")
+    X0 = rotation_matrix(angle) @ np.asarray(shape.X0, float) + np.asarray(shift, float)
+    theta = Combination(((1.0, shape.theta), (1.0, Poly((angle,)))),
+                        name=f"{shape.theta.label()} + {angle:g}")
+    return Shape(theta, tuple(float(v) for v in X0), f"{shape.label} moved")
+
+
+def apply_rigid_motion(X: np.ndarray, angle: float = 0.0, shift=(0.0, 0.0)) -> np.ndarray:
+    r""":math:`R_\alpha\mathbf X+\mathbf b` for positions of shape ``(..., 2)``."""
+    return np.asarray(X) @ rotation_matrix(angle).T + np.asarray(shift, float)

@@ -1,0 +1,574 @@
+r"""Method (a): the tangent-angle, tension-free formulation of Sec. ``sec:numerics``.
+
+The filament is parameterised by its basepoint and tangent angle (eq. ``Xparam``),
+:math:`\mathbf X(s,t)=\mathbf X_0(t)+\int_0^s\mathbf e_t\,ds'`, and the hydrodynamic force
+density :math:`\mathbf h=-\mathsf M\,\partial_t\mathbf X` (eq. ``h_solve``, with
+:math:`\mathsf M(\theta)=\mathbf I-\frac{\gamma}{1+\gamma}\mathbf e_t\mathbf e_t^T`) is eliminated,
+so that the unknowns are :math:`\mathbf X_0` and :math:`\theta` only and no tension is computed:
+
+.. math::
+
+    \mathbf e_n(s)\cdot\mathbf G(s) = -\theta_{ss}+(\kappa_0)_s,\qquad
+    \mathbf G(s) := \int_0^s\mathsf M(\theta)\,\mathbf V\,ds',\qquad
+    \mathbf V(s) = \dot{\mathbf X}_0+\int_0^s\dot\theta\,\mathbf e_n\,ds'
+    \quad\text{(eq. ``ourform``)},
+
+    \mathbf G(1) = 0 \quad\text{(force-free, eq. ``ourform2``)},\qquad
+    (\theta_s-\kappa_0)|_{s=0,1}=0 \quad\text{(torque-free, eq. ``BCs0``)} .
+
+Discretisation: :math:`N` segments of length :math:`h=1/N` between nodes :math:`s_i=ih`;
+:math:`\theta_i` is the angle of segment :math:`i` (midpoint :math:`s_{i-1/2}`).  The
+semi-discrete system has the form :math:`A(\theta)\dot y=f(\theta,t)` with a *dense* lower
+Hessenberg-like :math:`A` (cumulative sums), stiff like :math:`N^4`.  The cumulative sums invert to
+differences: we carry the node velocities :math:`\mathbf V_i` and the running integrals
+:math:`\mathbf P_i\approx\mathbf G(s_i)` as algebraic unknowns of a semi-explicit index-1 DAE
+
+.. math::
+
+    \dot{\mathbf X}_0=\mathbf V_0,\quad \dot\theta_i=\omega_i,\qquad
+    0 = \mathbf V_i-\mathbf V_{i-1}-h\,\omega_i\mathbf e_{n,i},\quad
+    0 = \mathbf P_i-\mathbf P_{i-1}-h\,\mathsf M_i\,\tfrac12(\mathbf V_{i-1}+\mathbf V_i),\ \dots
+
+whose Jacobian is banded (unknowns ordered segment by segment: bandwidth independent of
+:math:`N`).  It is integrated by SUNDIALS IDAS (variable-order, variable-step BDF 1-5) through
+``casadi.integrator`` with the sparse QR linear solver and a CasADi-exact sparse Jacobian: O(N)
+work per step, no finite-difference Jacobian.
+
+Solver choice (measured, case 6 over one period, rtol = 1e-7): IDAS on the banded DAE took
+0.026 s at N = 50 and 0.25 s at N = 200; CVODES on the ODE form :math:`\dot y=A^{-1}f` (CasADi
+MX linear solve inside the right-hand side, so a dense Jacobian) took 0.25 s and 3.3 s.
+Linear solvers inside IDAS (per step, N = 50/200/800): ``qr`` 86/256/557 us, ``csparse``
+81/313/813 us, ``lapacklu`` (dense) 1.4 ms/11 ms/0.66 s.  scipy's ``solve_ivp`` has no mass
+matrix or DAE support, so its BDF/Radau would need the dense ODE form (the naive baseline of
+``tests/benchmarks``: ~50x slower at N = 50).  The consistent algebraic state and
+:math:`\dot x(t_0)` are computed by one sparse linear solve (the algebraic equations are linear
+in the algebraic unknowns), so IDAS' ``calc_ic`` is not used.
+
+Two registered variants
+-----------------------
+``method_a_printed`` (:class:`MethodAPrinted`)
+    Eqs. ``our_disc0``-``our_disc2`` as printed, with the readings listed in its docstring.
+    First order in space.
+``method_a`` (:class:`MethodA`)
+    A consistent, second-order discretisation of eqs. ``ourform``/``ourform2`` with the
+    force- and torque-free conditions of eq. ``BCs0`` (differences listed in its docstring).
+
+Output (:class:`~rftbench.formulations.base.RawSolution`)
+----------------------------------------------------------
+``X`` the :math:`N+1` nodes :math:`\mathbf X_i=\mathbf X_0+h\sum_{k\le i}\mathbf e_t(\theta_k)`
+(exactly inextensible); ``theta`` the :math:`N` segment angles; ``kappa`` at
+``s_kappa`` :math:`=(0,s_1,\dots,s_{N-1},1)`: the interior values
+:math:`\kappa_i=N(\theta_{i+1}-\theta_i)` at the nodes :math:`s_i` (second-order accurate
+there) and, at the two ends, :math:`\kappa_0(0,t)`, :math:`\kappa_0(1,t)` — the values imposed by
+the torque-free condition of eq. ``BCs0``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..model import Forcing, Shape
+from .base import Formulation, RawSolution, SolverFailure, register
+
+__all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
+
+
+# --------------------------------------------------------------------------------------------
+# forcing as a CasADi expression in t (exact: separable harmonics, profiles sampled once)
+# --------------------------------------------------------------------------------------------
+def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
+    r""":math:`\partial_t^{q}\partial_s^n\kappa_0(s,t)` as a CasADi SX column in the symbol ``t``.
+
+    Uses the harmonic form :math:`\kappa_0=\sum_m A_m(s)\cos\omega mt-B_m(s)\sin\omega mt` of
+    :class:`~rftbench.model.Forcing`: the profiles are sampled (exactly) at ``s`` once and the
+    time dependence is symbolic.  ``t_deriv`` is 0 or 1 (matches ``forcing.kappa0_t``).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    out = ca.SX.zeros(s.size, 1)
+    for h in forcing.harmonics:
+        wm = forcing.omega * h.m
+        A = ca.DM(h.A(s, deriv))
+        B = ca.DM(h.B(s, deriv))
+        c, sn = ca.cos(wm * t), ca.sin(wm * t)
+        if t_deriv == 0:
+            out = out + A * c - B * sn
+        elif t_deriv == 1:
+            out = out - wm * (A * sn + B * c)
+        else:
+            raise ValueError("t_deriv must be 0 or 1")
+    return out
+
+
+_BUILD_CACHE: dict = {}
+_BUILD_CACHE_SIZE = 16
+
+
+def _progress_bar(total: float, enabled: bool):
+    if not enabled or not sys.stderr.isatty():
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=total, unit="t", leave=False, file=sys.stderr,
+                bar_format="{l_bar}{bar}| t={n:.3g}/{total:.3g} [{elapsed}<{remaining}]")
+
+
+class _MethodABase(Formulation):
+    """Shared machinery: DAE construction, consistent initialisation, IDAS driver, output.
+
+    Subclasses implement :meth:`_dae` (symbolic system) and :meth:`_initial_x`.
+    """
+
+    step_modes = frozenset({"rtol"})
+    default_mode = "rtol"
+    time_order = None
+    min_n = 4
+    has_tension = False
+    #: SUNDIALS solver behind casadi.integrator (measured fastest; see the report).
+    integrator_plugin = "idas"
+    linear_solver = "qr"
+    #: chunks of the output grid per IDAS call when a progress bar is shown
+    _progress_chunks = 20
+
+    def __init__(self, n, params=None, forcing=None):
+        super().__init__(n, params, forcing)
+        self._built = None
+
+    # ---- subclass hooks ---------------------------------------------------------------------
+    def _dae(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _initial_x(self, shape: Shape) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _theta_from_state(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Segment angles ``(nt, N)`` from differential/algebraic states ``(nx, nt)``, ``(nz, nt)``."""
+        return x[2:2 + self.n, :].T
+
+    # ---- construction -----------------------------------------------------------------------
+    def _build(self):
+        """Symbolic DAE and its CasADi functions, cached per (variant, N, gamma, forcing).
+
+        Reusing one DAE ``casadi.Function`` across integrators also lets CasADi reuse its
+        derivative functions (measured at N = 50: integrator creation 22 ms -> 14 ms, plus
+        the 20 ms symbolic build saved on repeated solves)."""
+        if self._built is None:
+            try:
+                key = (type(self).__name__, self.n, self.params.gamma, self.forcing)
+                hash(key)
+            except TypeError:  # pragma: no cover - unhashable custom forcing
+                key = None
+            if key is not None and key in _BUILD_CACHE:
+                self._built = _BUILD_CACHE[key]
+                return self._built
+            x, z, t, ode, alg = self._dae()
+            gfun = ca.Function("g", [x, z, t], [alg, ca.jacobian(alg, z)])
+            ffun = ca.Function("f", [x, z, t], [ode])
+            ins = {"t": t, "x": x, "z": z, "p": ca.SX.sym("p", 0), "u": ca.SX.sym("u", 0)}
+            outs = {"ode": ode, "alg": alg, "quad": ca.SX(0, 1), "zero": ca.SX(0, 1)}
+            dae = ca.Function("method_a_dae", [ins[k] for k in ca.dyn_in()],
+                              [outs[k] for k in ca.dyn_out()], ca.dyn_in(), ca.dyn_out())
+            self._built = {"dae": dae, "g": gfun, "f": ffun, "nx": x.numel(), "nz": z.numel()}
+            if key is not None:
+                if len(_BUILD_CACHE) >= _BUILD_CACHE_SIZE:
+                    _BUILD_CACHE.pop(next(iter(_BUILD_CACHE)))
+                _BUILD_CACHE[key] = self._built
+        return self._built
+
+    def consistent_z(self, x0: np.ndarray, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        r"""Algebraic state and :math:`\dot x` consistent with ``x0`` at ``t0``.
+
+        Newton on :math:`g(x_0,z,t_0)=0` with the exact sparse Jacobian :math:`J_z` (sparse LU).
+        For ``method_a`` the algebraic equations are affine in ``z``, so one step is exact; for
+        ``method_a_printed`` :math:`\theta_N` is algebraic and enters nonlinearly.  Stops on the
+        size of the Newton step.  Then :math:`\dot x_0=f(x_0,z_0,t_0)`.
+        """
+        b = self._build()
+        nz = b["nz"]
+        z0 = np.zeros(nz)
+        for _ in range(30):
+            g0, J = b["g"](x0, z0, t0)
+            rows, cols = J.sparsity().get_triplet()
+            Js = sp.csc_matrix((np.asarray(J.nonzeros()).ravel(), (rows, cols)), shape=(nz, nz))
+            dz = spla.spsolve(Js, -np.asarray(g0).ravel())
+            if not np.all(np.isfinite(dz)):
+                raise SolverFailure("consistent initialisation failed (singular algebraic "
+                                    "Jacobian)")
+            z0 = z0 + dz
+            # stop on the Newton step, not on the residual (residual rows carry factors N^2
+            # and stall at round-off).  The step's round-off floor grows like N^2 eps |z|;
+            # Newton converges quadratically, so the error left after a step of that size
+            # is ~ its square.
+            if np.max(np.abs(dz)) <= 1e-12 * self.n**2 * max(1.0, np.max(np.abs(z0))):
+                break
+        else:
+            raise SolverFailure("consistent initialisation: Newton did not converge")
+        xdot0 = np.asarray(b["f"](x0, z0, t0)).ravel()
+        return z0, xdot0
+
+    def _integrator(self, t0, grid, rtol, atol, xdot0, dt):
+        b = self._build()
+        # Algebraic unknowns (rates, node velocities, running integrals) are determined by a
+        # system whose condition grows like N^4: their round-off (~1e-16 N^4 |z|) must not
+        # enter the Newton convergence test, or IDAS stalls at tight tolerances (measured:
+        # rtol = 1e-10, N = 256 -> 617 convergence failures).  Their absolute tolerance is
+        # scaled by N^2; they are excluded from the local error test (index-1 DAE).
+        atol_z = atol * float(self.n) ** 2
+        opts = {"linear_solver": self.linear_solver, "reltol": rtol,
+                "abstolv": [atol] * b["nx"] + [atol_z] * b["nz"],
+                "calc_ic": False, "init_xdot": list(xdot0), "max_num_steps": 200000,
+                "print_stats": False, "suppress_algebraic": True}
+        if dt is not None:
+            opts["step0"] = float(dt)
+        return ca.integrator("method_a", self.integrator_plugin, b["dae"], float(t0),
+                             [float(g) for g in grid], opts)
+
+    # ---- solve -------------------------------------------------------------------------------
+    def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
+        b = self._build()
+        if atol is None:
+            atol = rtol  # the state (X0, theta) is O(1)
+        x = self._initial_x(shape)
+        z, xdot = self.consistent_z(x, t0)
+        out_x = []
+        out_z = []
+        times = list(t_eval)
+        k = 0
+        if times and abs(times[0] - t0) <= 1e-14 * max(1.0, abs(t0)):
+            out_x.append(x.copy())
+            out_z.append(z.copy())
+            k = 1
+        rest = np.asarray(times[k:], dtype=float)
+        bar = _progress_bar(t_end - t0, progress)
+        # a progress bar splits long runs into chunks (each restarts IDAS at order 1, ~+50%
+        # steps: measured 817 -> 1236 on case 6, N = 32, t = 2); short runs stay one call.
+        chunks = np.array_split(rest, min(self._progress_chunks, rest.size)) if (
+            bar is not None and rest.size >= 200) else [rest]
+        tcur = t0
+        try:
+            for chunk in chunks:
+                if chunk.size == 0:
+                    continue
+                F = self._integrator(tcur, chunk, rtol, atol, xdot, dt)
+                try:
+                    res = F(x0=x, z0=z)
+                except RuntimeError as exc:
+                    self._add_stats(F)
+                    err = SolverFailure(f"IDAS failed after t={tcur:.6g}: "
+                                        f"{str(exc).strip().splitlines()[-1][:200]}")
+                    err.partial = self._raw(np.asarray(times[:len(out_x)]), out_x, out_z)
+                    raise err from None
+                self._add_stats(F)
+                xs = np.asarray(res["xf"]).reshape(b["nx"], -1)
+                zs = np.asarray(res["zf"]).reshape(b["nz"], -1)
+                for j in range(xs.shape[1]):
+                    out_x.append(xs[:, j])
+                    out_z.append(zs[:, j])
+                x, z = xs[:, -1].copy(), zs[:, -1].copy()
+                tcur = float(chunk[-1])
+                xdot = np.asarray(b["f"](x, z, tcur)).ravel()
+                if not np.all(np.isfinite(x)):
+                    err = SolverFailure(f"non-finite state at t={tcur:.6g}")
+                    err.partial = self._raw(np.asarray(times[:len(out_x)]), out_x, out_z)
+                    raise err
+                if bar is not None:
+                    bar.update(float(chunk[-1]) - t0 - bar.n)
+        finally:
+            if bar is not None:
+                bar.close()
+        return self._raw(np.asarray(t_eval, dtype=float), out_x, out_z)
+
+    def _add_stats(self, F):
+        st = F.stats()
+        c = self.counters
+        c.steps += int(st.get("nsteps", 0))
+        c.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
+        c.rhs_evals += int(st.get("nfevals", 0))
+        c.jac_evals += int(st.get("n_call_jacF", 0))
+        c.lu_factorizations += int(st.get("nlinsetups", 0))
+        c.newton_iterations += int(st.get("nniters", 0))
+
+    def _raw(self, t, xs, zs) -> RawSolution:
+        n = self.n
+        if len(xs) == 0:
+            return RawSolution(np.zeros(0), np.zeros((0, n + 1, 2)), np.zeros((0, n + 1)),
+                               np.linspace(0.0, 1.0, n + 1), np.zeros((0, n)))
+        X = np.stack(xs, axis=1)
+        Z = np.stack(zs, axis=1)
+        t = np.asarray(t, dtype=float)[: X.shape[1]]
+        theta = self._theta_from_state(X, Z)                       # (nt, N)
+        h = 1.0 / n
+        pos = np.zeros((theta.shape[0], n + 1, 2))
+        pos[:, 0, 0] = X[0]
+        pos[:, 0, 1] = X[1]
+        pos[:, 1:, 0] = X[0][:, None] + h * np.cumsum(np.cos(theta), axis=1)
+        pos[:, 1:, 1] = X[1][:, None] + h * np.cumsum(np.sin(theta), axis=1)
+        kap = np.empty((theta.shape[0], n + 1))
+        kap[:, 1:-1] = n * np.diff(theta, axis=1)
+        kap[:, 0] = self.forcing.kappa0(0.0, t)
+        kap[:, -1] = self.forcing.kappa0(1.0, t)
+        return RawSolution(t, pos, kap, np.linspace(0.0, 1.0, n + 1), theta)
+
+    # ---- helpers shared by both variants -------------------------------------------------------
+    def _mobility(self, th):
+        g = self.params.gamma / (1.0 + self.params.gamma)
+        c, s = ca.cos(th), ca.sin(th)
+        return 1 - g * c * c, -g * c * s, 1 - g * s * s, -s, c
+
+
+@register
+class MethodA(_MethodABase):
+    r"""Method (a), consistent second-order discretisation of eqs. ``ourform``/``ourform2``.
+
+    Unknowns: :math:`x_0,y_0,\theta_1,\dots,\theta_N` (all :math:`N` segment angles evolve).
+    With :math:`h=1/N`, :math:`\mathbf e_{n,i}=(-\sin\theta_i,\cos\theta_i)`,
+    :math:`\mathsf M_i=\mathsf M(\theta_i)`, node curvatures
+    :math:`\kappa_i=N(\theta_{i+1}-\theta_i)` for :math:`i=1..N-1` and the torque-free closure
+    :math:`\kappa_0:=\kappa_0(0,t)`, :math:`\kappa_N:=\kappa_0(1,t)` (eq. ``BCs0``):
+
+    .. math::
+
+        \mathbf V_0=\dot{\mathbf X}_0,\qquad
+        \mathbf V_i=\mathbf V_{i-1}+h\,\dot\theta_i\,\mathbf e_{n,i}
+        \quad\text{(exact node velocities of the polygon, eq. ``Xparam``)},
+
+        \mathbf G_{j-1/2}=h\sum_{i<j}\mathsf M_i\tfrac{\mathbf V_{i-1}+\mathbf V_i}{2}
+            +\tfrac h2\,\mathsf M_j\tfrac{3\mathbf V_{j-1}+\mathbf V_j}{4}
+        \quad\text{(}\textstyle\int_0^{s_{j-1/2}}\mathsf M\mathbf V\,ds\text{ on the polygon)},
+
+        \mathbf e_{n,j}\cdot\mathbf G_{j-1/2} = -N(\kappa_j-\kappa_{j-1})
+            +(\kappa_0)_s(s_{j-1/2},t),\quad j=1,\dots,N \quad\text{(eq. ``ourform``)},
+
+        h\sum_{i=1}^{N}\mathsf M_i\tfrac{\mathbf V_{i-1}+\mathbf V_i}{2}=0
+        \quad\text{(eq. ``ourform2``)}.
+
+    That is :math:`N+2` equations for :math:`\dot x_0,\dot y_0,\dot\theta_1..\dot\theta_N`.
+    Initial data: :math:`\theta_j(0)=\theta_{\rm in}(s_{j-1/2})`.
+
+    Differences from the printed scheme (``method_a_printed``), by equation label:
+
+    * ``our_disc1``: the integral is taken to the point where the equation is enforced,
+      :math:`s_{j-1/2}` (half of segment :math:`j`), not to :math:`s_j`
+      (:math:`\sum_{i=1}^{j}`); the printed choice is an O(h) inconsistency.
+    * midpoint velocity (below ``our_disc2``): the printed
+      :math:`\dot{\mathbf X}_{i-1/2}=\dot{\mathbf X}_0+\frac{1}{2N}\mathbf e_{n,i}\dot\theta_i
+      +\frac1N\sum_{k\le i}\mathbf e_{n,k}\dot\theta_k` counts segment :math:`i` one and a half
+      times; the derivative of eq. ``Xparam`` has :math:`\sum_{k<i}`; here the polygon's exact
+      velocity (linear on each segment) is integrated exactly against the constant
+      :math:`\mathsf M_i`.
+    * ``thetass_approx``/``our_disc1_1``/``our_disc0``: no special end rows.  Every segment,
+      including 1 and :math:`N`, uses :math:`\theta_{ss}(s_{j-1/2})\approx N(\kappa_j-\kappa_{j-1})`
+      with the exact torque-free end curvatures; the printed end formulas approximate
+      :math:`2\theta_{ss}` (a vertex-centred Neumann formula applied to cell-centred angles),
+      the first row drops :math:`(\kappa_0)_s`, and :math:`\kappa_{0}` is evaluated off the end.
+      :math:`\theta_N` is a dynamic unknown like the others (``our_disc0`` is not used: the
+      force condition at :math:`s=1` follows from ``ourform`` and ``ourform2``).
+    * ``our_disc2``: the force balance integrates over all :math:`N` segments.
+
+    Orders: second order in space for the positions (local truncation :math:`O(h^2)` in the
+    interior and :math:`O(h)` in the two end cells, which costs no order for this fourth-order
+    parabolic problem); measured by ``tests/verification/test_formulations.py``.  In time:
+    IDAS variable-order BDF, error controlled by ``rtol``/``atol``.
+    """
+
+    name = "method_a"
+    description = ("Method (a), consistent 2nd-order tangent-angle tension-free scheme; "
+                   "banded DAE, IDAS variable-order BDF")
+    paper_ref = "sec:numerics; Xparam, ourform, ourform2, BCs0 (consistent variant of our_disc0-our_disc2)"
+    space_order = 2.0
+
+    def _initial_x(self, shape):
+        n = self.n
+        mid = (np.arange(n) + 0.5) / n
+        return np.concatenate([np.asarray(shape.X0, float), shape.theta(mid)])
+
+    def _dae(self):
+        n, h = self.n, 1.0 / self.n
+        t = ca.SX.sym("t")
+        X0 = ca.SX.sym("X0", 2)
+        th = ca.SX.sym("th", n)
+        V0 = ca.SX.sym("V0", 2)
+        Zs = ca.SX.sym("Z", 5, n)           # rows: omega, Vx, Vy, Px, Py (segment-major)
+        om, Vx, Vy, Px, Py = (Zs[r, :].T for r in range(5))
+        mxx, mxy, myy, enx, eny = self._mobility(th)
+        Vxa = ca.vertcat(V0[0], Vx)          # V_0..V_N
+        Vya = ca.vertcat(V0[1], Vy)
+        Pxp = ca.vertcat(0, Px[:-1])         # P_{i-1}, P_0 = 0
+        Pyp = ca.vertcat(0, Py[:-1])
+        Vmx = 0.5 * (Vxa[:-1] + Vxa[1:])
+        Vmy = 0.5 * (Vya[:-1] + Vya[1:])
+        Wx = 0.25 * (3 * Vxa[:-1] + Vxa[1:])
+        Wy = 0.25 * (3 * Vya[:-1] + Vya[1:])
+        Ghx = Pxp + 0.5 * h * (mxx * Wx + mxy * Wy)
+        Ghy = Pyp + 0.5 * h * (mxy * Wx + myy * Wy)
+        kap = ca.vertcat(forcing_sx(self.forcing, 0.0, t), n * (th[1:] - th[:-1]),
+                         forcing_sx(self.forcing, 1.0, t))
+        k0s = forcing_sx(self.forcing, (np.arange(n) + 0.5) * h, t, deriv=1)
+        rV_x = Vx - Vxa[:-1] - h * om * enx
+        rV_y = Vy - Vya[:-1] - h * om * eny
+        rP_x = Px - Pxp - h * (mxx * Vmx + mxy * Vmy)
+        rP_y = Py - Pyp - h * (mxy * Vmx + myy * Vmy)
+        rE = enx * Ghx + eny * Ghy + n * (kap[1:] - kap[:-1]) - k0s
+        R = ca.horzcat(rE, rV_x, rV_y, rP_x, rP_y).T   # 5 x n, segment-major like Zs
+        alg = ca.vertcat(ca.vec(R), Px[-1], Py[-1])
+        z = ca.vertcat(V0, ca.vec(Zs))
+        x = ca.vertcat(X0, th)
+        ode = ca.vertcat(V0, om)
+        return x, z, t, ode, alg
+
+
+@register
+class MethodAPrinted(_MethodABase):
+    r"""Method (a) as printed: eqs. ``thetass_approx``, ``our_disc0``, ``our_disc1``,
+    ``our_disc1_1``, ``our_disc2`` and the printed midpoint velocity.
+
+    Readings (the most literal well-defined one wherever the print is ambiguous):
+
+    1. Index :math:`j` of :math:`\kappa_{0,j}` and :math:`(\kappa_0)_{s,j}` (eqs.
+       ``thetass_approx``, ``our_disc0``, ``our_disc1``, ``our_disc1_1``): the point where
+       equation :math:`j` is enforced, the midpoint :math:`s_{j-1/2}` of segment :math:`j`
+       (where :math:`\theta_j` lives; the text: "enforced at the midpoint of each segment").
+       Hence :math:`\kappa_{0,1}=\kappa_0(s_{1/2})`, :math:`\kappa_{0,N}=\kappa_0(s_{N-1/2})`
+       (not the end values).
+    2. ``our_disc1`` (:math:`j=2..N-1`) and ``our_disc1_1`` (:math:`j=1`) exactly as printed:
+       :math:`\frac1N\mathbf e_{n,j}\cdot\sum_{i=1}^{j}\mathsf M_i\dot{\mathbf X}_{i-1/2}
+       =-N^2(\theta_{j-1}-2\theta_j+\theta_{j+1})+(\kappa_0)_{s,j}`, and the first row
+       :math:`\frac1N\mathbf e_{n,1}\cdot\mathsf M_1\dot{\mathbf X}_{1/2}=-N^2(2\theta_2-2\theta_1)
+       +2N\kappa_{0,1}` (no :math:`(\kappa_0)_s` term, as printed).
+    3. The midpoint velocity: the printed formula
+       :math:`\dot{\mathbf X}_{i-1/2}=\dot{\mathbf X}_0+\frac{1}{2N}\mathbf e_{n,i}\dot\theta_i
+       +\frac1N\sum_{k=1}^{i}\mathbf e_{n,k}\dot\theta_k` is **not** well-defined as a
+       scheme: it has a near-kernel — on a straight fibre, node velocities decaying like
+       :math:`3^{-i}` with :math:`\dot\theta_i=-\tfrac{2N}{3}\,\mathbf e_{n,i}\cdot\mathbf V_{i-1}`
+       make every printed midpoint velocity vanish, so ``our_disc1``-``our_disc2`` all have a
+       zero left-hand side; the velocity matrix then has a singular value decaying
+       geometrically in N (measured 1e-7 at N = 8, 1e-13 at N = 16, against 2e-3 and 4e-4 for
+       the next one) and IDAS cannot take a first step (corrector failures at t = 0).  We
+       use the derivative of eq. ``Xparam``, :math:`\sum_{k<i}` (i.e. :math:`\tfrac12(\mathbf V_{i-1}+\mathbf V_i)`,
+       the text's "evolution of each segment midpoint").
+    4. ``our_disc2``: summed over :math:`i=1..N` (the full filament, as in eq. ``ourform2``
+       and "enforced at :math:`X_{N-1/2}`"), **not** the printed :math:`i=1..N-1`.  With the
+       printed upper limit the two force rows and row :math:`j=N-1` of ``our_disc1`` share
+       the vector :math:`\sum_{i\le N-1}\mathsf M_i\dot{\mathbf X}_{i-1/2}`, so the velocity
+       system is singular (the normal component is constrained twice and
+       :math:`\dot\theta_N` appears nowhere): not well-defined (smallest singular value
+       4e-17 at N = 8; ``test_printed_force_balance_upper_limit_is_singular``).
+    5. ``our_disc0`` is an algebraic equation for :math:`\theta_N` at all times, including
+       :math:`t=0` (:math:`\theta_N(0)` is overwritten, e.g. the last segment of the
+       semicircle is straightened); its time derivative gives :math:`\dot\theta_N` in the
+       velocity of segment :math:`N` (exact :math:`\partial_t\kappa_0`).
+
+    The system is :math:`N+2` equations (``our_disc1``: :math:`N-2`, ``our_disc1_1``: 1,
+    ``our_disc2``: 2, ``our_disc0``: 1) for :math:`x_0,y_0,\theta_1..\theta_N`, as in the text.
+    Declared first order in space (the paper's Figs. ``fig:comparison1``, ``fig:comparison3``
+    report O(N^-1)); the O(h) defects are readings 1-2 (integral to :math:`s_j` instead of
+    :math:`s_{j-1/2}`, forcing off the ends) and the end formulas of ``thetass_approx``.
+    Measured: order 1.07 (semicircle), 1.02 (wave); for a forcing that vanishes with its
+    derivative at the ends, from a compatible start, it converges at second order (1.93).
+    """
+
+    name = "method_a_printed"
+    description = ("Method (a) as printed (our_disc0-our_disc2, literal readings); "
+                   "banded DAE, IDAS variable-order BDF")
+    paper_ref = "sec:numerics; thetass_approx, our_disc0, our_disc1, our_disc1_1, our_disc2"
+    space_order = 1.0
+
+    def _initial_x(self, shape):
+        n = self.n
+        mid = (np.arange(n - 1) + 0.5) / n
+        return np.concatenate([np.asarray(shape.X0, float), shape.theta(mid)])
+
+    def _theta_from_state(self, x, z):
+        return np.concatenate([x[2:2 + self.n - 1, :], z[0:1, :]], axis=0).T
+
+    def _dae(self):
+        n, h = self.n, 1.0 / self.n
+        t = ca.SX.sym("t")
+        X0 = ca.SX.sym("X0", 2)
+        thi = ca.SX.sym("th", n - 1)         # theta_1..theta_{N-1}: differential
+        thN = ca.SX.sym("thN")               # theta_N: algebraic (our_disc0)
+        V0 = ca.SX.sym("V0", 2)
+        Zs = ca.SX.sym("Z", 5, n)            # omega_i, V_i (node i), Q_i (running sum) per segment
+        om, Vx, Vy, Qx, Qy = (Zs[r, :].T for r in range(5))
+        th = ca.vertcat(thi, thN)
+        mxx, mxy, myy, enx, eny = self._mobility(th)
+        Vxa = ca.vertcat(V0[0], Vx)
+        Vya = ca.vertcat(V0[1], Vy)
+        Qxp = ca.vertcat(0, Qx[:-1])
+        Qyp = ca.vertcat(0, Qy[:-1])
+        # midpoint velocity = derivative of eq. Xparam, (V_{i-1} + V_i)/2 (reading 3)
+        Xdx = 0.5 * (Vxa[:-1] + Vxa[1:])
+        Xdy = 0.5 * (Vya[:-1] + Vya[1:])
+        mid = (np.arange(n) + 0.5) * h
+        k0m = forcing_sx(self.forcing, mid, t)
+        k0sm = forcing_sx(self.forcing, mid, t, deriv=1)
+        k0N_t = forcing_sx(self.forcing, mid[-1], t, t_deriv=1)
+        k0sN_t = forcing_sx(self.forcing, mid[-1], t, deriv=1, t_deriv=1)
+        rV_x = Vx - Vxa[:-1] - h * om * enx
+        rV_y = Vy - Vya[:-1] - h * om * eny
+        rQ_x = Qx - Qxp - h * (mxx * Xdx + mxy * Xdy)
+        rQ_y = Qy - Qyp - h * (mxy * Xdx + myy * Xdy)
+        lhs = enx * Qx + eny * Qy            # e_n,j . (1/N) sum_{i<=j} M_i Xdot_{i-1/2}
+        rows = [lhs[0] + n * n * (2 * th[1] - 2 * th[0]) - 2 * n * k0m[0]]           # our_disc1_1
+        if n > 2:
+            j = slice(1, n - 1)
+            rows.append(lhs[j] + n * n * (th[0:n - 2] - 2 * th[j] + th[2:n]) - k0sm[j])  # our_disc1
+        rE = ca.vertcat(*rows)                                                        # N-1 rows
+        # our_disc0 and its time derivative (gives omega_N)
+        r0 = thN - th[n - 2] - k0m[n - 1] / n + k0sm[n - 1] / (2 * n * n)
+        r0dot = om[n - 1] - om[n - 2] - k0N_t / n + k0sN_t / (2 * n * n)
+        rEfull = ca.vertcat(rE, r0dot)
+        R = ca.horzcat(rEfull, rV_x, rV_y, rQ_x, rQ_y).T
+        alg = ca.vertcat(r0, ca.vec(R), Qx[-1], Qy[-1])                               # our_disc2
+        z = ca.vertcat(thN, V0, ca.vec(Zs))
+        x = ca.vertcat(X0, thi)
+        ode = ca.vertcat(V0, om[: n - 1])
+        return x, z, t, ode, alg
+
+
+# --------------------------------------------------------------------------------------------
+# dense reference assembly (naive baseline and cross-check; O(N^3) per solve)
+# --------------------------------------------------------------------------------------------
+def dense_velocity_method_a(theta: np.ndarray, t: float, forcing: Forcing, gamma: float):
+    r"""Solve the ``method_a`` velocity system :math:`A(\theta)\dot y=f(\theta,t)` densely.
+
+    Returns :math:`\dot y=(\dot x_0,\dot y_0,\dot\theta_1..\dot\theta_N)`.  Assembles the
+    :math:`(N+2)\times(N+2)` matrix with the cumulative sums written out (no auxiliary
+    unknowns) and calls ``numpy.linalg.solve``; used by the naive baseline benchmark and to
+    cross-check the banded DAE.
+    """
+    theta = np.asarray(theta, dtype=float)
+    n = theta.size
+    h = 1.0 / n
+    g = gamma / (1.0 + gamma)
+    c, s = np.cos(theta), np.sin(theta)
+    M = np.empty((n, 2, 2))
+    M[:, 0, 0] = 1 - g * c * c
+    M[:, 0, 1] = M[:, 1, 0] = -g * c * s
+    M[:, 1, 1] = 1 - g * s * s
+    en = np.stack([-s, c], axis=1)
+    # node velocities V_i = L_i @ u, u = (u0x, u0y, omega_1..omega_N);  L: (N+1, 2, N+2)
+    L = np.zeros((n + 1, 2, n + 2))
+    L[:, 0, 0] = 1.0
+    L[:, 1, 1] = 1.0
+    for i in range(1, n + 1):
+        L[i] = L[i - 1]
+        L[i, :, 1 + i] += h * en[i - 1]
+    Vm = 0.5 * (L[:-1] + L[1:])
+    W = 0.25 * (3 * L[:-1] + L[1:])
+    seg = h * np.einsum("iab,ibk->iak", M, Vm)                   # full-segment integrals
+    P = np.concatenate([np.zeros((1, 2, n + 2)), np.cumsum(seg, axis=0)], axis=0)
+    Gh = P[:-1] + 0.5 * h * np.einsum("iab,ibk->iak", M, W)
+    A = np.zeros((n + 2, n + 2))
+    A[:n] = np.einsum("ia,iak->ik", en, Gh)
+    A[n:] = P[-1]
+    kap = np.concatenate([[forcing.kappa0(0.0, t)], n * np.diff(theta), [forcing.kappa0(1.0, t)]])
+    rhs = np.zeros(n + 2)
+    rhs[:n] = -n * np.diff(kap) + forcing.kappa0((np.arange(n) + 0.5) * h, t, 1)
+    return np.linalg.solve(A, rhs)

@@ -19,7 +19,7 @@ import numpy as np
 from .. import diagnostics as dg
 from ..cases import get_case
 from ..formulations import FORMULATIONS, get_formulation
-from ..model import finite_float
+from ..model import Params, finite_float
 from ._common import emit, finite_float_arg, jsonable, positive_float, positive_int, table
 
 __all__ = ["register", "simulate_result", "output_times", "save_npz", "run_simulate",
@@ -42,6 +42,10 @@ def register(sub) -> None:
                    help="relative tolerance (tolerance-driven methods)")
     p.add_argument("--dt", type=positive_float("dt"), default=None,
                    help="time step (fixed-step methods; initial step for adaptive ones)")
+    p.add_argument("--amplitude", type=finite_float_arg("amplitude"), default=1.0,
+                   help="scale the case's forcing by this factor eps (default 1)")
+    p.add_argument("--gamma", type=finite_float_arg("gamma"), default=None,
+                   help="drag anisotropy gamma (default: the case's, 1)")
     p.add_argument("--samples-per-period", type=positive_int(4, "samples per period"),
                    default=50, help="output samples per forcing period (default 50)")
     p.add_argument("--save", metavar="FILE.npz", default=None,
@@ -81,7 +85,8 @@ def _check_window(window, t_end: float):
 
 def simulate_result(case: str, method: str, n: int, t_end: float | None = None, window=None,
                     rtol=None, dt=None, samples_per_period: int = 50,
-                    progress: bool = False) -> tuple[dict, dict[str, np.ndarray]]:
+                    progress: bool = False, amplitude: float = 1.0,
+                    gamma: float | None = None) -> tuple[dict, dict[str, np.ndarray]]:
     """Run one simulation and compute its diagnostics.
 
     Parameters
@@ -100,6 +105,12 @@ def simulate_result(case: str, method: str, n: int, t_end: float | None = None, 
         Output sampling (see :func:`output_times`).
     progress : bool
         tqdm bar on a TTY.
+    amplitude : float
+        Forcing amplitude :math:`\varepsilon`: the case's :math:`\kappa_0` is replaced by
+        :math:`\varepsilon\kappa_0` (the linear theory predicts a mean speed
+        :math:`\propto\varepsilon^2`).
+    gamma : float, optional
+        Drag anisotropy :math:`\gamma` (default: the case's parameters, :math:`\gamma=1`).
 
     Returns
     -------
@@ -138,11 +149,15 @@ def simulate_result(case: str, method: str, n: int, t_end: float | None = None, 
             v = finite_float(v, nm)
             if v <= 0:
                 raise ValueError(f"{nm} must be > 0, got {v:g}")
-    formulation = cls(int(n), cs.params, cs.forcing)      # raises ValueError for N < min_n
+    amplitude = finite_float(amplitude, "amplitude")
+    forcing = cs.forcing if amplitude == 1.0 else cs.forcing.scaled(amplitude)
+    params = cs.params if gamma is None else Params(gamma=gamma, omega=cs.params.omega)
+    formulation = cls(int(n), params, forcing)      # raises ValueError for N < min_n
     t_eval = output_times(T, cs.params.period, int(samples_per_period), window)
     traj = formulation.solve(cs.shape, (0.0, T), t_eval=t_eval, rtol=rtol, dt=dt,
                              progress=progress)
     res = {"case": cs.name, "method": cls.name, "n": int(n), "t_end": T,
+           "amplitude": amplitude, "gamma": params.gamma,
            "window": list(window) if window else None, "rtol": traj.options.get("rtol"),
            "dt": traj.options.get("dt"), "status": traj.status, "message": traj.message,
            "space_order": cls.space_order, "time_order": cls.time_order,
@@ -194,7 +209,8 @@ def run_simulate(args) -> int:
         if not os.path.isdir(d):
             raise ValueError(f"cannot save to {args.save!r}: directory {d!r} does not exist")
     res, arrays = simulate_result(args.case, args.method, args.n, args.t_end, args.window,
-                                  args.rtol, args.dt, args.samples_per_period, progress=True)
+                                  args.rtol, args.dt, args.samples_per_period, progress=True,
+                                  amplitude=args.amplitude, gamma=args.gamma)
     if args.save:
         save_npz(args.save, arrays, res)
         res["saved"] = os.path.abspath(args.save)

@@ -1,0 +1,701 @@
+r"""Direct collocation in time of the periodic orbit, assembled as one sparse square system.
+
+Transcription (kept apart from :class:`~.problem.PeriodicFilamentProblem`, rockit style):
+:math:`[0,T]` is split into :math:`K` equal intervals of length :math:`h=T/K`; on interval
+:math:`k` the state is a polynomial of degree :math:`d` through the interval start
+:math:`x_{k,0}` and the collocation points :math:`t_{k,j}=(k+\tau_j)h`, :math:`j=1..d`
+(``casadi.collocation_points(d, scheme)``: Gauss–Legendre or right Radau IIA).  Unknowns are
+:math:`x_{k,j}` (:math:`j=0..d`) and the algebraic :math:`z_{k,j}` (:math:`j=1..d`).  With the
+Lagrange basis :math:`L_r` on :math:`\{0,\tau_1..\tau_d\}`:
+
+.. math::
+
+    \sum_{r=0}^d \dot L_r(\tau_j)\,x_{k,r} - h\,f(x_{k,j},z_{k,j},p(t_{k,j})) &= 0, \\
+    g(x_{k,j},z_{k,j},p(t_{k,j})) &= 0, \\
+    x_{k+1,0} - \textstyle\sum_r L_r(1)\,x_{k,r} &= 0\quad(k<K-1),
+
+closed by the **shape periodicity** :math:`\bar\kappa_{0,0}=\bar\kappa(T)` (the end value of
+interval :math:`K-1`) and the **gauge** :math:`\theta_0(0)=0,\ \mathbf X_0(0)=0`.  The rigid
+motion is not periodic: :math:`\theta_0(T)` is the rotation and :math:`\mathbf X_0(T)` the
+displacement per period, both in the body frame of :math:`t=0` (basepoint tangent
+:math:`\mathbf e_t(0,0)=(1,0)` by the gauge).  The system is square.
+
+Variable and equation ordering is interval-major (block-sparse): block :math:`k` holds
+:math:`x_{k,0}, (x_{k,1},z_{k,1}),\dots,(x_{k,d},z_{k,d})` and the equations are ordered the
+same way, so the Jacobian is block-bidiagonal plus the periodic corner block.
+
+Scaling.  The collocation residuals carry :math:`h\,\partial_s^4` with
+:math:`\|\partial_s^4\|=O(N^8)` on Chebyshev nodes (:math:`O(N^4)` for finite differences).
+Each equation is divided by the :math:`\infty`-norm of its Jacobian row at the initial guess
+(row equilibration), so a scaled residual is relative to the largest term of its equation
+and its round-off floor is :math:`O(10^{-16})` independent of :math:`N, K`.
+``constraint_violation`` is the max-norm of this scaled residual.
+
+Jacobian.  CasADi's AD of the mapped MX residual was the bottleneck (0.6 s per evaluation at
+N = K = 32); instead the dense pointwise Jacobian blocks are evaluated by one mapped SX
+function and scattered into the global sparsity by a constant sparse matrix
+(:meth:`PeriodicCollocation._structure`), 20x faster and exact (checked against AD).  It is
+handed to ``rootfinder`` as ``jacobian_function`` and to IPOPT as the ``custom_jacobian`` of
+the scaled residual.
+
+Solvers (measured, case 6, eps = 1, Radau d = 3, from the linear-theory guess, 2 shared cores):
+
+=============  =====================================  ====================================
+N = K          Newton (``rootfinder``, MUMPS)          IPOPT (limited-memory, METIS)
+=============  =====================================  ====================================
+32             3 it, 1.4 s                             3 it, 3.4 s
+40             3 it, ~2.5 s                            3 it, 9.7 s
+64             3 it, 10.6 s (28 992 unknowns)          > 8 min, 2.4 GB: stopped
+=============  =====================================  ====================================
+
+Newton's linear solver: MUMPS 1.7 s per factorisation at N = K = 64 vs 'csparse' 7.6 s and
+'qr' slower still (scipy's SuperLU: 1.1 s); the line search of CasADi's Newton is switched
+off (with it, step lengths 1/8-1/4 took 12 iterations instead of 3).  IPOPT factorises the
+symmetric indefinite KKT matrix of twice the size, whose fill-in with the dense spectral
+blocks is far worse; MUMPS' METIS ordering is 4.5x faster than its automatic choice.  Newton is
+therefore the default; IPOPT is provided (and tested) for the optimisation path.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .problem import PeriodicFilamentProblem
+
+@contextlib.contextmanager
+def _quiet_stdout(enabled: bool = True):
+    """Silence C-level writes to file descriptor 1 (MUMPS prints a banner on every solve)."""
+    if not enabled:
+        yield
+        return
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = 1
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), fd)
+            yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+__all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS"]
+
+SCHEMES = ("legendre", "radau")
+SOLVERS = ("newton", "ipopt")
+
+
+@dataclass(frozen=True)
+class Collocation:
+    r"""Collocation method: ``intervals`` :math:`K`, ``degree`` :math:`d`, ``scheme``.
+
+    Attributes (computed, validated in ``__post_init__``)
+    ----------
+    tau : ndarray (d+1,)
+        :math:`0,\tau_1..\tau_d`.
+    C : ndarray (d+1, d+1)
+        :math:`C_{r,j}=\dot L_r(\tau_j)`.
+    D : ndarray (d+1,)
+        :math:`L_r(1)` (end-point extrapolation).
+    A, b : ndarray (d, d), (d,)
+        Butcher matrix :math:`A_{jl}=\int_0^{\tau_j}\ell_l` and weights
+        :math:`b_l=\int_0^1\ell_l` of the collocation points' Lagrange basis :math:`\ell_l`.
+    """
+
+    intervals: int
+    degree: int = 3
+    scheme: str = "radau"
+    tau: np.ndarray = field(init=False, repr=False, compare=False)
+    C: np.ndarray = field(init=False, repr=False, compare=False)
+    D: np.ndarray = field(init=False, repr=False, compare=False)
+    A: np.ndarray = field(init=False, repr=False, compare=False)
+    b: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if int(self.intervals) != self.intervals or not 2 <= self.intervals <= 4096:
+            raise ValueError(f"intervals must be an integer in [2, 4096], got {self.intervals!r}")
+        if int(self.degree) != self.degree or not 1 <= self.degree <= 9:
+            raise ValueError(f"degree must be an integer in [1, 9], got {self.degree!r}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}")
+        object.__setattr__(self, "intervals", int(self.intervals))
+        object.__setattr__(self, "degree", int(self.degree))
+        d = self.degree
+        tau = np.concatenate([[0.0], np.asarray(ca.collocation_points(d, self.scheme))])
+        C = np.zeros((d + 1, d + 1))
+        D = np.zeros(d + 1)
+        for r in range(d + 1):
+            L = np.poly1d([1.0])
+            for q in range(d + 1):
+                if q != r:
+                    L *= np.poly1d([1.0, -tau[q]]) / (tau[r] - tau[q])
+            D[r] = L(1.0)
+            C[r] = np.polyder(L)(tau)
+        A = np.zeros((d, d))
+        b = np.zeros(d)
+        pts = tau[1:]
+        for l in range(d):
+            ell = np.poly1d([1.0])
+            for q in range(d):
+                if q != l:
+                    ell *= np.poly1d([1.0, -pts[q]]) / (pts[l] - pts[q])
+            I = np.polyint(ell)
+            b[l] = I(1.0) - I(0.0)
+            A[:, l] = I(pts) - I(0.0)
+        # consistency: C reproduces derivatives of polynomials, weights integrate to 1
+        if not (np.allclose(C.sum(axis=0), 0.0, atol=1e-10) and abs(b.sum() - 1.0) < 1e-12):
+            raise ValueError("inconsistent collocation coefficients")
+        for name, v in (("tau", tau), ("C", C), ("D", D), ("A", A), ("b", b)):
+            v.setflags(write=False)
+            object.__setattr__(self, name, v)
+
+    @property
+    def declared_order(self) -> int:
+        r"""Classical superconvergent order at the mesh points: :math:`2d` (Gauss–Legendre),
+        :math:`2d-1` (Radau IIA).  See the tests for what is measured on this stiff problem."""
+        return 2 * self.degree if self.scheme == "legendre" else 2 * self.degree - 1
+
+    @property
+    def stage_order(self) -> int:
+        return self.degree
+
+
+@dataclass
+class PeriodicSolution:
+    r"""Result of a periodic solve.
+
+    ``status`` is ``"converged"`` only if the solver reported success *and* the scaled
+    constraint violation is below the tolerance; otherwise ``"failed"`` (numbers are still
+    present but must not be used as results).  Quantities are defined in
+    :meth:`PeriodicCollocation.outputs`.
+    """
+
+    status: str
+    solver: str
+    return_status: str
+    iterations: int
+    constraint_violation: float
+    tolerance: float
+    wall_time_s: float
+    outputs: dict
+    orbit: dict
+    w: np.ndarray = field(repr=False)
+    amplitude: float = 1.0
+    continuation: list = field(default_factory=list)
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+
+class PeriodicCollocation:
+    """The assembled collocation system of one problem and one method (build once, solve often).
+
+    Parameters
+    ----------
+    problem : PeriodicFilamentProblem
+    method : Collocation
+    """
+
+    def __init__(self, problem: PeriodicFilamentProblem, method: Collocation):
+        self.problem, self.method = problem, method
+        K, d = method.intervals, method.degree
+        nx, nz = problem.nx, problem.nz
+        self.K, self.d, self.nx, self.nz = K, d, nx, nz
+        self.h = problem.period / K
+        self.nb = nx + d * (nx + nz)
+        self.nw = self.nb * K
+        # times of the collocation points, j-major order (column (j-1)*K + k)
+        self.t_coll = np.concatenate([(np.arange(K) + method.tau[j]) * self.h for j in range(1, d + 1)])
+        self.t_start = np.arange(K) * self.h
+        self._P1 = problem.forcing_data(self.t_coll)        # unit-amplitude forcing data
+        self._build()
+        self.row_scale = None
+        self._solvers = {}
+
+    # ---------------------------------------------------------------------------------------
+    def _build(self):
+        K, d, nx, nz, nb = self.K, self.d, self.nx, self.nz, self.nb
+        C, D = self.method.C, self.method.D
+        prob = self.problem
+        w = ca.MX.sym("w", self.nw)
+        npar = prob.np_ * K * d
+        pv = ca.MX.sym("p", npar)
+        P = ca.reshape(pv, prob.np_, K * d)
+        Wm = ca.reshape(w, nb, K)
+        Xr = [Wm[0:nx, :]]
+        Zr = []
+        for j in range(d):
+            off = nx + j * (nx + nz)
+            Xr.append(Wm[off:off + nx, :])
+            Zr.append(Wm[off + nx:off + nx + nz, :])
+        F = prob.dae().map(K * d)
+        ode, alg = F(ca.horzcat(*Xr[1:]), ca.horzcat(*Zr), P)
+        Xend = sum(D[r] * Xr[r] for r in range(d + 1))
+        m = prob.n_kappa
+        first = ca.vertcat(Xr[0][0:m, 0] - Xend[0:m, K - 1], Xr[0][m:nx, 0])
+        cont = ca.horzcat(first, Xr[0][:, 1:K] - Xend[:, 0:K - 1]) if K > 1 else first
+        rows = [cont]
+        for j in range(1, d + 1):
+            coll = sum(C[r, j] * Xr[r] for r in range(d + 1)) - self.h * ode[:, (j - 1) * K:j * K]
+            rows += [coll, alg[:, (j - 1) * K:j * K]]
+        G = ca.reshape(ca.vertcat(*rows), self.nw, 1)
+        self._w, self._p, self._G = w, pv, G
+        self.residual = ca.Function("periodic_residual", [w, pv], [G])
+        self._end_rigid = ca.Function("end_rigid", [w], [Xend[m:nx, K - 1]])
+        self._dae_map = F
+
+    def jacobian(self) -> ca.Function:
+        """``Function(w, p) -> dG/dw`` (sparse, unscaled), assembled from dense pointwise blocks."""
+        if not hasattr(self, "_jac_unscaled"):
+            self._jac_unscaled = self._jacobians(np.ones(self.nw))[0]
+        return self._jac_unscaled
+
+    def _structure(self):
+        r"""Constant maps from pointwise Jacobian blocks to the global sparse Jacobians.
+
+        Returns ``(jb, parts)``: the mapped block function (outputs the nonzeros
+        of :math:`\partial(f,g)/\partial(x,z)` and :math:`\partial(f,g)/\partial p` at every
+        collocation point), and for each global Jacobian ``(sparsity, M, row of each
+        nonzero)`` with a constant sparse ``M``: ``nonzeros(J) = M @ [block nonzeros; 1]``
+        (duplicates summed).
+        """
+        if hasattr(self, "_struct"):
+            return self._struct
+        import scipy.sparse as sps
+
+        prob, K, d, nx, nz, nb = self.problem, self.K, self.d, self.nx, self.nz, self.nb
+        C, D, h = self.method.C, self.method.D, self.h
+        npar = prob.np_
+        xs, zs, qs = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("q", npar)
+        ode, alg = prob.dae()(xs, zs, qs)
+        F = ca.vertcat(ode, alg)
+        Jxz = ca.jacobian(F, ca.vertcat(xs, zs))
+        Jq = ca.jacobian(F, qs)
+        blk = ca.Function("dae_blocks", [xs, zs, qs], [Jxz, Jq])
+        jb = blk.map(K * d)
+
+        m = prob.n_kappa
+        pts = np.arange(K * d)
+        kk, jj = pts % K, pts // K + 1                  # point (k, j) <-> map column (j-1) K + k
+        base = kk * nb + nx + (jj - 1) * (nx + nz)      # index of x_{k,j}[0]; z_{k,j} follows
+        out = []
+        for Jsym, ncol_g, is_w in ((Jxz, self.nw, True), (Jq, npar * K * d, False)):
+            sp = Jsym.sparsity()
+            rows_b, cols_b = (np.asarray(a) for a in sp.get_triplet())
+            nnzb = sp.nnz()
+            one = K * d * nnzb
+            R = [(base[:, None] + rows_b[None, :]).ravel()]
+            Cc = [((base[:, None] + cols_b[None, :]) if is_w
+                   else (pts[:, None] * npar + cols_b[None, :])).ravel()]
+            Src = [np.arange(one)]
+            Val = [np.tile(np.where(rows_b < nx, -h, 1.0), K * d)]
+            if is_w:                     # constant parts: collocation C, continuity, periodicity
+                cr, cc, cv = [], [], []
+                ix = np.arange(nx)
+                for k in range(K):
+                    x0k = k * nb + ix
+                    cr.append(x0k); cc.append(x0k); cv.append(np.ones(nx))
+                    rows_c = ix if k > 0 else ix[:m]
+                    kp = K - 1 if k == 0 else k - 1
+                    for r in range(d + 1):
+                        if D[r] != 0.0:
+                            src = kp * nb + (rows_c if r == 0 else nx + (r - 1) * (nx + nz) + rows_c)
+                            cr.append(k * nb + rows_c); cc.append(src); cv.append(np.full(len(rows_c), -D[r]))
+                    for j in range(1, d + 1):
+                        rowj = k * nb + nx + (j - 1) * (nx + nz) + ix
+                        for r in range(d + 1):
+                            if C[r, j] != 0.0:
+                                src = k * nb + (ix if r == 0 else nx + (r - 1) * (nx + nz) + ix)
+                                cr.append(rowj); cc.append(src); cv.append(np.full(nx, C[r, j]))
+                cr, cc, cv = (np.concatenate(a) for a in (cr, cc, cv))
+                R.append(cr); Cc.append(cc); Src.append(np.full(len(cr), one)); Val.append(cv)
+            R, Cc, Src, Val = (np.concatenate(a) for a in (R, Cc, Src, Val))
+            # global sparsity (CCS) and the gather-sum matrix
+            pat = sps.csc_matrix((np.ones(len(R)), (R, Cc)), shape=(self.nw, ncol_g))
+            pat.sum_duplicates()
+            pat.sort_indices()
+            spg = ca.Sparsity(self.nw, ncol_g, pat.indptr.tolist(), pat.indices.tolist())
+            lookup = sps.csc_matrix((np.arange(1, pat.nnz + 1), pat.indices, pat.indptr), shape=pat.shape)
+            pos = np.asarray(lookup[R, Cc]).ravel() - 1
+            M = sps.csc_matrix((Val, (pos, Src)), shape=(pat.nnz, one + 1))
+            Mdm = ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
+                        M.data)
+            out.append((spg, Mdm, pat.indices.copy()))
+        self._struct = (jb, out)
+        return self._struct
+
+    def _jacobians(self, row_scale):
+        """(dG/dw, dG/dp) with rows scaled by ``row_scale``, as MX expressions of (w, p)."""
+        jb, parts = self._structure()
+        K, d, nx, nz = self.K, self.d, self.nx, self.nz
+        if not hasattr(self, "_blocks"):
+            Wm = ca.reshape(self._w, self.nb, K)
+            Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
+            Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
+            P = ca.reshape(self._p, self.problem.np_, K * d)
+            Bxz, Bq = jb(ca.horzcat(*Xs), ca.horzcat(*Zs), P)
+            self._blocks = [ca.mtimes(M, ca.vertcat(B.nz[:], ca.MX(1.0)))
+                            for B, (sp, M, rows) in zip((Bxz, Bq), parts)]
+        outs = []
+        for nzv, (sp, M, rows) in zip(self._blocks, parts):
+            scale = np.asarray(row_scale, dtype=float)[rows]
+            outs.append(ca.MX(sp, nzv if np.all(scale == 1.0) else ca.DM(scale) * nzv))
+        fw = ca.Function("periodic_jac", [self._w, self._p], [outs[0]])
+        return fw, (self._w, self._p, outs[0], outs[1])
+
+    def parameters(self, amplitude: float = 1.0) -> np.ndarray:
+        r"""Flattened forcing data for :math:`\varepsilon\kappa_0` (the forcing is linear in
+        :math:`\varepsilon`, so continuation changes only this vector)."""
+        return (amplitude * self._P1).ravel(order="F")
+
+    # ---------------------------------------------------------------------------------------
+    def unpack(self, w) -> dict:
+        """Split ``w`` into ``x0`` (nx, K), ``x`` (d, nx, K), ``z`` (d, nz, K)."""
+        Wm = np.asarray(w, dtype=float).reshape(self.nb, self.K, order="F")
+        nx, nz = self.nx, self.nz
+        xs, zs = [], []
+        for j in range(self.d):
+            off = nx + j * (nx + nz)
+            xs.append(Wm[off:off + nx])
+            zs.append(Wm[off + nx:off + nx + nz])
+        return {"x0": Wm[:nx], "x": np.array(xs), "z": np.array(zs)}
+
+    def pack(self, x0, x, z) -> np.ndarray:
+        """Inverse of :meth:`unpack`."""
+        Wm = np.zeros((self.nb, self.K))
+        nx, nz = self.nx, self.nz
+        Wm[:nx] = x0
+        for j in range(self.d):
+            off = nx + j * (nx + nz)
+            Wm[off:off + nx] = x[j]
+            Wm[off + nx:off + nx + nz] = z[j]
+        return Wm.ravel(order="F")
+
+    def initial_guess(self, amplitude: float = 1.0, n_cheb: int = 96) -> np.ndarray:
+        r"""Guess from the linear periodic solution :math:`\varepsilon\bar\kappa^{\rm lin}`
+        (:class:`~rftbench.linear.theory.LinearPeriodicSolution`), made consistent: the
+        tension solves the (linear in :math:`\bar\tau`) algebraic equation at each collocation
+        point, and :math:`\theta_0,\mathbf X_0` are integrated by the collocation (Butcher)
+        quadrature from the gauge."""
+        from ..linear.theory import LinearPeriodicSolution
+
+        prob = self.problem
+        if getattr(self, "_lin", None) is None:
+            self._lin = LinearPeriodicSolution(prob.forcing, prob.gamma, n_cheb)
+        lin = self._lin
+        s = prob.space.s_interior[:, None]
+        m = prob.n_kappa
+        x0 = np.zeros((self.nx, self.K))
+        x0[:m] = amplitude * lin.kappa_bar(s, self.t_start[None, :])
+        x = np.zeros((self.d, self.nx, self.K))
+        kb_coll = amplitude * lin.kappa_bar(s, self.t_coll[None, :])
+        for j in range(self.d):
+            x[j, :m] = kb_coll[:, j * self.K:(j + 1) * self.K]
+        z = np.zeros((self.d, self.nz, self.K))
+        self._consistent(x0, x, z, amplitude * self._P1)
+        return self.pack(x0, x, z)
+
+    def _consistent(self, x0, x, z, P):
+        """Fill tension, angle and basepoint of a guess given its curvature lag (in place)."""
+        K, d, m = self.K, self.d, self.problem.n_kappa
+        X = np.concatenate([x[j] for j in range(d)], axis=1)
+        if not hasattr(self, "_alg_lin"):
+            xs = ca.SX.sym("x", self.nx)
+            zs = ca.SX.sym("z", self.nz)
+            ps = ca.SX.sym("p", self.problem.np_)
+            _, alg = self.problem.dae()(xs, zs, ps)
+            f = ca.Function("alg_lin", [xs, zs, ps], [alg, ca.densify(ca.jacobian(alg, zs))])
+            self._alg_lin = f.map(K * d)
+        Z = np.zeros((self.nz, K * d))
+        r, J = self._alg_lin(X, Z, P)
+        r = np.asarray(r)                                     # (nz, K d)
+        J = np.asarray(J).reshape(self.nz, K * d, self.nz).transpose(1, 0, 2)
+        Z = -np.linalg.solve(J, r.T[:, :, None])[:, :, 0].T   # exact: g is linear in tbar
+        for j in range(d):
+            z[j] = Z[:, j * K:(j + 1) * K]
+        A, b, h = self.method.A, self.method.b, self.h
+        # rigid states: the rate of theta0 does not depend on theta0 (nor X0); X0's rate
+        # depends on theta0 only.  Integrate theta0, then X0, by the Butcher quadrature.
+        for comp in (slice(m, m + 1), slice(m + 1, m + 3)):
+            X = np.concatenate([x[j] for j in range(d)], axis=1)
+            R = np.asarray(self._dae_map(X, Z, P)[0])[comp]          # (c, K d), j-major
+            for c in range(R.shape[0]):
+                Rm = R[c].reshape(d, K)
+                starts = np.concatenate([[0.0], np.cumsum(h * (b @ Rm))])[:K]
+                x0[comp.start + c] = starts
+                vals = starts[None, :] + h * (A @ Rm)
+                for j in range(d):
+                    x[j, comp.start + c] = vals[j]
+        return x0, x, z
+
+    # ---------------------------------------------------------------------------------------
+    def _scale(self, w, p):
+        """Row equilibration: 1 / (inf-norm of each Jacobian row) at ``(w, p)``."""
+        import scipy.sparse as sps
+
+        Jsp = sps.csr_matrix(self.jacobian()(w, p).sparse())
+        rn = np.asarray(abs(Jsp).max(axis=1).todense()).ravel()
+        rn[rn == 0.0] = 1.0
+        return 1.0 / rn
+
+    def _scaled_functions(self):
+        """Scaled residual ``g_scaled(w, p)`` carrying its exact sparse Jacobian
+        (``custom_jacobian``, used by IPOPT) and the Newton Jacobian ``[dg/dw, g]``."""
+        if getattr(self, "_scaled", None) is None:
+            S = ca.DM(self.row_scale)
+            Gs = S * self._G
+            _, (w, p, Jw, Jp) = self._jacobians(self.row_scale)
+            gnom = ca.MX.sym("g", self.nw)
+            jac = ca.Function("jac_g_scaled", [w, p, gnom], [Jw, Jp])
+            g = ca.Function("g_scaled", [w, p], [Gs], {"custom_jacobian": jac,
+                                                        "jac_penalty": 0})
+            newton_jac = ca.Function("g_scaled_jac", [w, p], [Jw, Gs])
+            self._scaled = (g, newton_jac)
+        return self._scaled
+
+    def scaled_residual(self, w, amplitude: float = 1.0) -> np.ndarray:
+        r = np.asarray(self.residual(w, self.parameters(amplitude))).ravel()
+        return r * self.row_scale
+
+    def _get_solver(self, solver: str, opts: dict):
+        key = (solver, tuple(sorted((k, str(v)) for k, v in opts.items())))
+        if key not in self._solvers:
+            g, newton_jac = self._scaled_functions()
+            if solver == "newton":
+                o = {"abstol": opts.get("tol", 1e-11), "abstolStep": opts.get("step_tol", 1e-13),
+                     "max_iter": opts.get("max_iter", 50),
+                     "linear_solver": opts.get("linear_solver", "mumps"),
+                     "jacobian_function": newton_jac,
+                     "line_search": bool(opts.get("line_search", False)),
+                     "error_on_fail": False, "print_iteration": bool(opts.get("verbose", False))}
+                self._solvers[key] = ca.rootfinder("periodic_newton", "newton", g, o)
+            elif solver == "ipopt":
+                wv, pv = ca.MX.sym("w", self.nw), ca.MX.sym("p", self._p.numel())
+                nlp = {"x": wv, "p": pv, "f": 0, "g": g(wv, pv)}
+                o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
+                     "ipopt.sb": "yes", "ipopt.nlp_scaling_method": "none",
+                     "ipopt.tol": opts.get("tol", 1e-11),
+                     "ipopt.constr_viol_tol": opts.get("tol", 1e-11),
+                     "ipopt.max_iter": opts.get("max_iter", 50),
+                     "ipopt.hessian_approximation": opts.get("hessian", "limited-memory"),
+                     # METIS ordering: measured 4.5x faster than MUMPS' automatic choice on
+                     # this KKT system (N = K = 40) and no loss of accuracy
+                     "ipopt.mumps_pivot_order": 5,
+                     "error_on_fail": False}
+                for key in ("mumps_pivot_order", "mumps_permuting_scaling", "mumps_scaling",
+                            "mumps_mem_percent"):
+                    if key in opts:
+                        o["ipopt." + key] = int(opts[key])
+                if "max_wall_time" in opts:
+                    o["ipopt.max_wall_time"] = float(opts["max_wall_time"])
+                self._solvers[key] = ca.nlpsol("periodic_ipopt", "ipopt", nlp, o)
+            else:
+                raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        return self._solvers[key]
+
+    def solve(self, solver: str = "newton", amplitude: float = 1.0, guess=None,
+              continuation: bool = True, tol: float = 1e-10, progress=None, **opts) -> PeriodicSolution:
+        r"""Solve the periodic system for the forcing :math:`\varepsilon\kappa_0`.
+
+        Parameters
+        ----------
+        solver : {'newton', 'ipopt'}
+            ``casadi.rootfinder('newton')`` on the scaled square system, or IPOPT on the
+            feasibility NLP (objective 0, equality constraints = scaled residual,
+            ``nlp_scaling_method = none`` because the rows are already equilibrated).
+        amplitude : float
+            :math:`\varepsilon`.
+        guess : array, optional
+            Warm start (a previous ``PeriodicSolution.w``); default :meth:`initial_guess`.
+        continuation : bool
+            If the direct solve fails, continue in the amplitude from the linear guess
+            (:math:`\varepsilon/4, \varepsilon/2, 3\varepsilon/4, \varepsilon`, halving failed
+            steps up to 4 times), warm-starting each step.
+        tol : float
+            Acceptance threshold on the scaled max residual (``constraint_violation``).
+        **opts
+            ``max_iter``, ``linear_solver`` (newton), ``hessian`` (ipopt), ``verbose``,
+            ``max_wall_time`` (ipopt).
+        """
+        if solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+        amplitude = float(amplitude)
+        if not math.isfinite(amplitude):
+            raise ValueError(f"amplitude must be finite, got {amplitude!r}")
+        t0 = time.perf_counter()
+        w0 = self.initial_guess(amplitude) if guess is None else np.asarray(guess, dtype=float)
+        if self.row_scale is None:
+            self.row_scale = self._scale(w0, self.parameters(amplitude))
+            self._scaled = None
+        opts.setdefault("tol", tol * 1e-1)
+        res = self._solve_once(solver, amplitude, w0, tol, opts)
+        steps = [(amplitude, res.status, res.iterations)]
+        if not res.converged and continuation and guess is None:
+            if progress:
+                progress(f"direct solve {res.return_status}; continuation in amplitude")
+            eps_prev, w_prev = 0.0, None
+            targets = [amplitude * f for f in (0.25, 0.5, 0.75, 1.0)]
+            i, halvings, total_it = 0, 0, 0
+            while i < len(targets):
+                e = targets[i]
+                wg = self.initial_guess(e) if w_prev is None else w_prev
+                r = self._solve_once(solver, e, wg, tol, opts)
+                total_it += r.iterations
+                steps.append((e, r.status, r.iterations))
+                if progress:
+                    progress(f"  eps = {e:.4g}: {r.status} ({r.iterations} it)")
+                if r.converged:
+                    eps_prev, w_prev, res = e, r.w, r
+                    i += 1
+                elif halvings < 4:
+                    halvings += 1
+                    targets.insert(i, 0.5 * (eps_prev + e))
+                else:
+                    res = r
+                    break
+            res.iterations = total_it + steps[0][2]
+        res.wall_time_s = time.perf_counter() - t0
+        res.continuation = [{"amplitude": a, "status": s, "iterations": it} for a, s, it in steps]
+        return res
+
+    def _solve_once(self, solver, amplitude, w0, tol, opts) -> PeriodicSolution:
+        p = self.parameters(amplitude)
+        S = self._get_solver(solver, opts)
+        t0 = time.perf_counter()
+        if solver == "newton":
+            with _quiet_stdout(not opts.get("verbose", False)):
+                w = np.asarray(S(w0, p)).ravel()
+            st = S.stats()
+            ret = str(st.get("return_status", ""))
+            ok = bool(st.get("success", False))
+            it = int(st.get("iter_count", st.get("n_iter", -1)))
+        else:
+            sol = S(x0=w0, p=p, lbg=0, ubg=0)
+            w = np.asarray(sol["x"]).ravel()
+            st = S.stats()
+            ret = str(st.get("return_status", ""))
+            ok = bool(st.get("success", False)) or ret in ("Solve_Succeeded", "Feasible_Point_Found",
+                                                           "Solved_To_Acceptable_Level")
+            it = int(st.get("iter_count", -1))
+        wall = time.perf_counter() - t0
+        viol = float(np.max(np.abs(self.scaled_residual(w, amplitude)))) if np.all(np.isfinite(w)) else math.inf
+        status = "converged" if (ok and viol <= tol) else "failed"
+        return PeriodicSolution(status, solver, ret, it, viol, tol, wall, self.outputs(w, amplitude),
+                                self.orbit(w), w, amplitude)
+
+    # ---------------------------------------------------------------------------------------
+    def outputs(self, w, amplitude: float = 1.0) -> dict:
+        r"""Swimming numbers of a periodic orbit.
+
+        * ``rotation_per_period`` :math:`\delta=\theta_0(T)-\theta_0(0)`;
+        * ``displacement_per_period`` :math:`\mathbf D=\int_0^T\mathbf V\,dt` — the
+          displacement of the centroid, :math:`\mathbf V` of eq. ``basepoint`` — in the body
+          frame of :math:`t=0` (components along :math:`\mathbf e_t(0,0)`, :math:`\mathbf e_n(0,0)`);
+        * ``basepoint_displacement_per_period`` :math:`\mathbf X_0(T)-\mathbf X_0(0)` from the
+          differential states.  For :math:`\delta=0` (every single-harmonic forcing, by the
+          half-period mirror symmetry) the two coincide in the continuum; the centroid route
+          converges much faster in N (the basepoint rate uses end values of
+          :math:`\bar\kappa_{ss},\bar\tau_s`), so their difference is an error indicator;
+        * ``mean_speed`` :math:`D_t/T` — the component along :math:`\mathbf e_t(0,0)`, the
+          direction of Thm. ``thm:swimming`` (the paper's simulations start straight on the
+          x-axis, so their x-direction is the *initial* tangent, which differs from the
+          periodic orbit's :math:`\mathbf e_t(0,0)` by an :math:`O(\varepsilon)` angle);
+          ``speed_magnitude`` :math:`|\mathbf D|/T` is frame-independent (compare it with a
+          time-stepper's displacement per period after the transient).  With
+          :math:`\delta\ne0` the swimmer moves on a circle and :math:`\mathbf D` is the chord
+          per period;
+        * ``mean_swim_speed1`` :math:`\frac1T\int_0^T U\,dt`, :math:`U` of eq. ``swim_speed1``
+          with the nonlinear :math:`\bar\kappa` (the paper's "predicted" column);
+        * ``work_per_period`` :math:`-\int_0^T\!\int_0^1\dot\kappa_0\bar\kappa\,ds\,dt` (eq.
+          ``work`` with the sign of :mod:`rftbench.linear.theory`, :math:`\ge0` to leading order)
+          and ``mean_power`` = work per period / T.
+
+        Time integrals use the collocation quadrature (weights :math:`h b_j`).
+        """
+        prob = self.problem
+        T = prob.period
+        u = self.unpack(w)
+        K, d, m = self.K, self.d, prob.n_kappa
+        kb = np.concatenate([u["x"][j, :m] for j in range(d)], axis=1)
+        ig = prob.integrands(kb, amplitude * self._P1)
+        wq = np.repeat(self.method.b, K) * self.h
+        rigid = np.asarray(self._end_rigid(w)).ravel()
+        Db = rigid[1:3]
+        X = np.concatenate([u["x"][j] for j in range(d)], axis=1)
+        Z = np.concatenate([u["z"][j] for j in range(d)], axis=1)
+        Dc = self.problem.centroid_velocity(X, Z, amplitude * self._P1) @ wq
+        return {
+            "mean_speed": float(Dc[0] / T),
+            "speed_magnitude": float(np.hypot(*Dc) / T),
+            "displacement_per_period": [float(Dc[0]), float(Dc[1])],
+            "rotation_per_period": float(rigid[0]),
+            "basepoint_displacement_per_period": [float(Db[0]), float(Db[1])],
+            "mean_swim_speed1": float(wq @ ig["U"] / T),
+            "work_per_period": float(wq @ ig["power"]),
+            "mean_power": float(wq @ ig["power"] / T),
+            "period": T,
+        }
+
+    def decay_rates(self, w, amplitude: float = 1.0) -> dict:
+        r"""Contraction of the orbit, measured as a rate (Thm. ``thm:periodic``, eq. ``per_conv``).
+
+        At every collocation instant the linearised semi-discrete operator on the shape,
+        :math:`A(t)=f_{\bar\kappa}-f_{\bar\tau}\,g_{\bar\tau}^{-1}g_{\bar\kappa}` (the
+        tension eliminated), is formed densely and its spectral abscissa
+        :math:`\alpha(t)=\max\operatorname{Re}\sigma(A(t))` computed.  As
+        :math:`\varepsilon\to0`, :math:`\alpha\to-\lambda_1\approx-500.56` (eq. ``eigenvals``);
+        ``mean`` :math:`\langle\alpha\rangle` estimates the Floquet exponent, so the period
+        map contracts like :math:`e^{T\langle\alpha\rangle}` (far below round-off, hence a rate).
+        """
+        prob, K, d, m = self.problem, self.K, self.d, self.problem.n_kappa
+        if not hasattr(self, "_lin_blocks"):
+            xs, zs, ps = ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", prob.np_)
+            ode, alg = prob.dae()(xs, zs, ps)
+            kb = xs[:m]
+            f = ca.Function("lin_blocks", [xs, zs, ps],
+                            [ca.densify(ca.jacobian(ode[:m], kb)), ca.densify(ca.jacobian(ode[:m], zs)),
+                             ca.densify(ca.jacobian(alg, kb)), ca.densify(ca.jacobian(alg, zs))])
+            self._lin_blocks = f.map(K * d)
+        u = self.unpack(w)
+        X = np.concatenate([u["x"][j] for j in range(d)], axis=1)
+        Z = np.concatenate([u["z"][j] for j in range(d)], axis=1)
+        n = K * d
+        blocks = [np.asarray(B).reshape(B.shape[0], n, -1).transpose(1, 0, 2)
+                  for B in self._lin_blocks(X, Z, amplitude * self._P1)]
+        fk, fz, gk, gz = blocks
+        A = fk - fz @ np.linalg.solve(gz, gk)
+        alpha = np.array([np.max(np.linalg.eigvals(a).real) for a in A])
+        order = np.argsort(self.t_coll, kind="stable")
+        return {"t": self.t_coll[order], "alpha": alpha[order], "mean": float(np.mean(alpha)),
+                "min": float(alpha.min()), "max": float(alpha.max())}
+
+    def orbit(self, w) -> dict:
+        """The orbit at all time nodes (interval starts and collocation points, sorted in t).
+
+        ``t`` (n_t,), ``s`` (N-1,) interior nodes, ``kappa_bar`` (N-1, n_t), ``tau_bar``
+        (N-1, n_c) at the collocation times ``t_coll``, ``theta0``/``X0`` (n_t,)/(n_t, 2).
+        """
+        u = self.unpack(w)
+        d, m = self.d, self.problem.n_kappa
+        t = np.concatenate([self.t_start, self.t_coll])
+        X = np.concatenate([u["x0"]] + [u["x"][j] for j in range(d)], axis=1)
+        order = np.argsort(t, kind="stable")
+        tz = self.t_coll
+        Z = np.concatenate([u["z"][j] for j in range(d)], axis=1)
+        oz = np.argsort(tz, kind="stable")
+        return {"t": t[order], "s": self.problem.space.s_interior.copy(),
+                "kappa_bar": X[:m, order], "theta0": X[m, order], "X0": X[m + 1:m + 3, order].T,
+                "t_coll": tz[oz], "tau_bar": Z[:, oz]}

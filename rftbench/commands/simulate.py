@@ -87,7 +87,7 @@ def simulate_result(case: str, method: str, n: int, t_end: float | None = None, 
                     rtol=None, dt=None, samples_per_period: int = 50,
                     progress: bool = False, amplitude: float = 1.0,
                     gamma: float | None = None) -> tuple[dict, dict[str, np.ndarray]]:
-    """Run one simulation and compute its diagnostics.
+    r"""Run one simulation and compute its diagnostics.
 
     Parameters
     ----------

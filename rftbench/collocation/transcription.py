@@ -525,7 +525,10 @@ class PeriodicCollocation:
             (:math:`\varepsilon/4, \varepsilon/2, 3\varepsilon/4, \varepsilon`, halving failed
             steps up to 4 times), warm-starting each step.
         tol : float
-            Acceptance threshold on the scaled max residual (``constraint_violation``).
+            Acceptance threshold on the scaled max residual (``constraint_violation``),
+            relative to the size of the mean speed for :math:`|\varepsilon|<1` (the
+            threshold used is ``tol * min(1, eps^2)``; the solver's own tolerance is a tenth
+            of it).
         **opts
             ``max_iter``, ``linear_solver`` (newton), ``hessian`` (ipopt), ``verbose``,
             ``max_wall_time`` (ipopt).
@@ -540,6 +543,11 @@ class PeriodicCollocation:
         if self.row_scale is None:
             self.row_scale = self._scale(w0, self.parameters(amplitude))
             self._scaled = None
+        # The orbit scales like the amplitude eps and the mean speed like eps^2 (through
+        # products of eps-sized fields): an absolute threshold accepts the linear guess, whose
+        # residual is O(eps^3), unconverged at small eps.  To resolve U/eps^2 to a relative
+        # accuracy ~tol the residual must fall below tol * eps^2.
+        tol = tol * min(1.0, amplitude * amplitude) if amplitude != 0.0 else tol
         opts.setdefault("tol", tol * 1e-1)
         res = self._solve_once(solver, amplitude, w0, tol, opts)
         steps = [(amplitude, res.status, res.iterations)]

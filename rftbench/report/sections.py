@@ -117,3 +117,6 @@ def linear_optimisation(ctx) -> str:
 
 
 from . import sections_sim  # noqa: E402,F401  (registers the simulation sections)
+from . import sections_bench  # noqa: E402,F401
+from . import sections_verify  # noqa: E402,F401
+from . import sections_periodic  # noqa: E402,F401

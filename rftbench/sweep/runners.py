@@ -333,11 +333,15 @@ def _run_simulate(p):
     Param("scheme", "str", "radau"),
     Param("solver", "str", None, nullable=True, help="None: the command's default"),
     Param("max_iter", "int", None, nullable=True, minimum=1, help="None: the command's default"),
+    Param("decay_rate", "bool", False, help="also compute the decay rates of the linearised orbit"),
 ) + _EXTENSIONS, description="CasADi collocation of the periodic orbit (rftbench periodic)")
 def _run_periodic(p):
     func = _lazy("commands.periodic", "periodic_result")
-    return _split(_call(func, {k: p[k] for k in ("case", "n", "intervals", "degree", "scheme")},
-                        {"solver": p["solver"], "max_iter": p["max_iter"]}, _extensions(p)))
+    kwargs = {k: p[k] for k in ("case", "n", "intervals", "degree", "scheme")}
+    if p["decay_rate"]:
+        kwargs["decay_rate"] = True
+    return _split(_call(func, kwargs, {"solver": p["solver"], "max_iter": p["max_iter"]},
+                        _extensions(p)))
 
 
 @register_runner("_selftest", params=(

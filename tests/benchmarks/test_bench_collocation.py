@@ -1,0 +1,107 @@
+"""Benchmarks of the periodic-orbit collocation (``rftbench periodic``, Theorem ``thm:periodic``).
+
+Case 6, Radau IIA d = 3, default solver (Newton on the square system), sizes N (Chebyshev
+intervals in arclength) x K (collocation intervals per period).  Skipped cleanly when
+``rftbench.commands.periodic`` / ``rftbench.collocation`` are not importable.
+
+Gated on work counters and accuracy, never on wall time:
+
+* status ``converged`` and Newton iterations <= ``ITER_BUDGET`` (measured 3 at every size);
+* the mean speed agrees with an in-run reference at a larger size (full mode N = K = 64,
+  smoke N = K = 24) to ``REL_TOL`` = 1e-6 relative (measured: 5e-8 at 16 x 16, 1e-11 at
+  32 x 32).
+
+``extra_info``: N, K, d, unknowns, iterations, mean speed, its difference from the reference,
+the solve wall time (from the linear-theory guess, continuation included) and the total time
+(symbolic build included), and ``wall_ratio_vs_16x16`` (this size's solve / the 16 x 16 solve,
+both measured in this run).  ``test_bench_periodic_ipopt_vs_newton`` records the ratio of
+IPOPT to Newton at 16 x 16 (same problem, same run).
+
+``--benchmark-disable``: only 16 x 16 (plus the 24 x 24 reference and the IPOPT comparison at
+16 x 16), ~2 s.
+"""
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("rftbench.collocation")
+periodic = pytest.importorskip("rftbench.commands.periodic")
+
+CASE = "6"
+DEGREE = 3
+ITER_BUDGET = 8
+REL_TOL = 1e-6
+FULL_SIZES = [(16, 16), (32, 32), (64, 32), (32, 64), (64, 64)]
+SMOKE_SIZES = [(16, 16)]
+
+_CACHE: dict = {}
+
+
+def _solve(n, k, solver=None):
+    key = (n, k, solver)
+    if key not in _CACHE:
+        kw = {} if solver is None else {"solver": solver}
+        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau", **kw)
+        assert r["status"] == "converged", r
+        _CACHE[key] = r
+    return _CACHE[key]
+
+
+def _reference(disabled: bool) -> dict:
+    return _solve(24, 24) if disabled else _solve(64, 64)
+
+
+@pytest.mark.parametrize("n,k", FULL_SIZES, ids=[f"N{n}-K{k}" for n, k in FULL_SIZES])
+def test_bench_periodic_size(benchmark, n, k):
+    if benchmark.disabled and (n, k) not in SMOKE_SIZES:
+        pytest.skip("smoke mode (--benchmark-disable) runs 16 x 16 only")
+    base = _solve(16, 16)
+    out = {}
+
+    def run():
+        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau")
+        out.setdefault("walls", []).append(r["wall_time_s"])
+        out["r"] = r
+        return r
+
+    big = n * k >= 64 * 64
+    benchmark.pedantic(run, rounds=1 if big else 2, iterations=1, warmup_rounds=0)
+    r = out["r"]
+    ref = _reference(benchmark.disabled)
+    rel = abs(r["mean_speed"] / ref["mean_speed"] - 1.0)
+    wall = min(out["walls"])
+    benchmark.extra_info.update({
+        "case": CASE, "n": n, "intervals": k, "degree": DEGREE, "scheme": "radau",
+        "solver": r["solver"], "n_unknowns": r["n_unknowns"], "iterations": r["iterations"],
+        "status": r["status"], "mean_speed": r["mean_speed"],
+        "reference": f"N={ref['n']} K={ref['intervals']}", "rel_diff_reference": rel,
+        "wall_time_s": wall, "total_time_s": r["total_time_s"],
+        "wall_ratio_vs_16x16": wall / base["wall_time_s"]})
+    assert r["status"] == "converged", r["return_status"]
+    assert r["iterations"] <= ITER_BUDGET, r["iterations"]
+    assert rel <= REL_TOL, rel
+
+
+def test_bench_periodic_ipopt_vs_newton(benchmark):
+    """Same 16 x 16 problem with IPOPT (``nlp_scaling_method`` as configured by the
+    collocation module) against the default Newton solve, both in this run."""
+    newton = _solve(16, 16)
+    out = {}
+
+    def run():
+        r, _ = periodic.periodic_result(CASE, 16, 16, DEGREE, "radau", solver="ipopt")
+        out["r"] = r
+        return r
+
+    benchmark.pedantic(run, rounds=1 if benchmark.disabled else 2, iterations=1,
+                       warmup_rounds=0)
+    r = out["r"]
+    rel = abs(r["mean_speed"] / newton["mean_speed"] - 1.0)
+    benchmark.extra_info.update({
+        "n": 16, "intervals": 16, "degree": DEGREE, "ipopt_iterations": r["iterations"],
+        "ipopt_return_status": r["return_status"], "newton_iterations": newton["iterations"],
+        "ipopt_wall_s": r["wall_time_s"], "newton_wall_s": newton["wall_time_s"],
+        "ratio_ipopt_over_newton": r["wall_time_s"] / newton["wall_time_s"],
+        "rel_diff": rel})
+    assert r["status"] == "converged", r["return_status"]
+    assert rel <= REL_TOL, rel

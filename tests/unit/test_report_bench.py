@@ -1,0 +1,52 @@
+"""The Performance report section's reading of pytest-benchmark JSON files."""
+from __future__ import annotations
+
+import json
+import os
+
+from rftbench.report import sections_bench as sb
+from rftbench.report.build import ReportContext
+
+
+def _doc(names):
+    return {"machine_info": {"cpu": {"brand_raw": "TestCPU", "count": 2}, "system": "Linux",
+                             "release": "x", "python_version": "3.11.0"},
+            "commit_info": {"id": "abcdef1234567890", "dirty": True},
+            "datetime": "2026-01-01T00:00:00", "version": "5.2.3",
+            "benchmarks": [{"name": n, "fullname": f"tests/benchmarks/test_x.py::{n}",
+                            "stats": {"mean": 0.5, "stddev": 0.1, "rounds": 3},
+                            "extra_info": {"steps": 10, "rel_error": 1.5e-4, "case": "6",
+                                           "step_control": {"rtol": 1e-6}}}
+                           for n in names]}
+
+
+def test_newest_file_by_run_number_then_mtime(tmp_path):
+    d = tmp_path / "Linux-CPython-3.11-64bit"
+    d.mkdir()
+    for i, name in enumerate(["0002_new.json", "0001_baseline.json", "0010_later.json"]):
+        p = d / name
+        p.write_text(json.dumps(_doc([name])))
+        os.utime(p, (1000 - i, 1000 - i))       # mtimes disagree with the run numbers
+    files = sb.benchmark_files(tmp_path)
+    assert [f.name for f in files] == ["0001_baseline.json", "0002_new.json", "0010_later.json"]
+
+
+def test_table_lists_every_benchmark_with_machine_and_info(tmp_path, monkeypatch):
+    d = tmp_path / "m"
+    d.mkdir()
+    (d / "0001_baseline.json").write_text(json.dumps(_doc(["test_a", "test_b"])))
+    monkeypatch.setattr(sb, "benchmark_files", lambda root=None, _f=sb.benchmark_files: _f(tmp_path))
+    ctx = ReportContext(out=tmp_path / "out", quick=True)
+    text = "\n".join(sb._bench_table(ctx))
+    assert "TestCPU" in text and "abcdef123456" in text and "dirty" in text
+    assert "`test_x::test_a`" in text and "`test_x::test_b`" in text
+    assert "steps=10" in text and "rel_error=0.00015" in text and "rtol 1e-06" in text
+    assert "case=" not in text                    # redundant keys are dropped
+    assert ctx.matrix and ctx.matrix[0]["passed"]
+
+
+def test_missing_baseline_is_reported_not_invented(tmp_path, monkeypatch):
+    monkeypatch.setattr(sb, "benchmark_files", lambda root=None: [])
+    ctx = ReportContext(out=tmp_path, quick=True)
+    text = "\n".join(sb._bench_table(ctx))
+    assert "Not available yet" in text and not ctx.matrix

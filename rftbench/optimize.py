@@ -1,0 +1,850 @@
+r"""Nonlinear optimal forcing: the periodic-orbit analogue of eqs. ``optimization``/``optimization2``.
+
+Problem
+-------
+The preferred curvature is one temporal harmonic of the eigenmodes (Thm. ``thm:swimming``),
+
+.. math::
+
+    \kappa_0(s,t)=\sum_{k=1}^{k_{max}}\big(a_k\cos\omega t-b_k\sin\omega t\big)\psi_k(s),
+    \qquad c=(a,b)\in\mathbb R^{2k_{max}},
+
+and the filament is on its T-periodic orbit (Thm. ``thm:periodic``), computed by the
+collocation of :mod:`rftbench.collocation`.  We *maximise the leftward mean speed*, i.e.
+
+.. math::
+
+    \min_{c,\;w}\ \bar U(w,c)\quad\text{s.t.}\quad G(w,\,Mc)=0,\qquad
+    \begin{cases}\sum a_k^2=\sum b_k^2=A^2 & \text{(norm, analogue of eq. ``optimization2``)}\\
+    W(w,c)=W^* & \text{(work, analogue of eq. ``optimization``)}\end{cases}
+
+(either or both constraints), where
+
+* :math:`G(w,p)=0` is the (row-equilibrated) collocation system of
+  :class:`~rftbench.collocation.PeriodicCollocation` and :math:`p=Mc` its forcing data,
+  linear in :math:`c` through :meth:`PeriodicFilamentProblem.forcing_basis` (the design hook:
+  the transcription is reused unchanged, the coefficients simply become decision variables);
+* :math:`W=-\int_0^T\!\!\int_0^1\dot\kappa_0\bar\kappa\,ds\,dt` is the nonlinear work per
+  period (eq. ``work``, sign of :mod:`rftbench.linear.theory`, :math:`W\ge0` to leading order);
+* :math:`\bar U=\mathbf D\cdot\mathbf e(\bar\theta)/T` is the mean speed: the centroid
+  displacement per period :math:`\mathbf D=\int_0^T\mathbf V\,dt` (eq. ``basepoint``,
+  :meth:`PeriodicFilamentProblem.centroid_velocity`) projected on the **mean orientation**
+  :math:`\bar\theta=\frac1T\int_0^T\!\int_0^1\theta\,ds\,dt`.  Unlike the component along
+  :math:`\mathbf e_t(0,0)` (``mean_speed_et0``, the definition of
+  :meth:`PeriodicCollocation.outputs`) this is invariant under time shifts of the forcing
+  (both :math:`\mathbf D` and :math:`\bar\theta` rotate with the gauge), so it is a property
+  of the forcing alone, and it is what a time-stepper measures after the transient
+  (:func:`verify_by_time_stepping`).  To leading order :math:`\bar U=U_{1,k_{max}}=c^TQc`
+  (eq. ``swim_speed2``) and :math:`W=c^TDc`; the two projections differ by :math:`O(A^4)`.
+  Leftward = negative: the linear optima minimise :math:`c^TQc<0`.
+
+Gauge.  The work-only problem is invariant under time shifts
+:math:`c\mapsto J_\phi c` (a rotation of each :math:`(a_k,b_k)` pair), so its optima form
+circles; we fix the phase by the extra equality :math:`\sum a^2=\sum b^2` (always attainable
+by a shift: :math:`|a(\phi)|^2-|b(\phi)|^2=\cos2\phi(|a|^2-|b|^2)-2\sin2\phi\,a\cdot b`
+changes sign), which isolates the optima.  With the norm constraint the phase is fixed already.
+
+Method
+------
+IPOPT (MUMPS, METIS ordering) on the full NLP, decision variables :math:`(w,c)` plus three
+auxiliary scalars (:meth:`OptimalForcingNLP.nlp_solver`), with **exact derivatives**: the
+constraint Jacobian is assembled from the transcription's pointwise blocks
+(:math:`\partial G/\partial c=(\partial G/\partial p)M`, dense functional rows by one reverse
+sweep each) and the Lagrangian Hessian from dense pointwise Hessian blocks in
+:math:`(x_{k,j},z_{k,j},c)` scattered by a constant gather matrix (checked against finite
+differences of the Lagrangian gradient).  Measured: IPOPT's limited-memory Hessian (still
+selectable, ``hessian='limited-memory'``) left the feasible region and diverged at
+N = K = 16; CasADi's automatic Jacobian of the dense functional rows cost 0.5 s per
+evaluation there (forward colouring), the explicit one is ~100x cheaper.  All constraints are
+normalised (:math:`\sum a^2/A^2-1`, :math:`W/W^*-1`) and the objective divided by
+:math:`|U^{lin}_{opt}|` at the current amplitude, so IPOPT's tolerances are relative.  A box
+:math:`|c_k|\le1.001A` (implied by the norm constraint, inactive at the optima) keeps the
+first iterations in the region of the orbit.
+
+Start and continuation.  The start is the linear optimum of the same constraint set
+(:func:`rftbench.linear.optimize.norm_constrained_optima` — the paper's case 8 — for norm
+only; :func:`~rftbench.linear.optimize.solve_linear_optimum` with the work constraint),
+scaled to the first continuation amplitude; the orbit is initialised by a Newton periodic
+solve at that forcing.  The amplitude is then continued (:math:`A_j=0.25,0.5,1,2,\dots,A`,
+the work target scaled with :math:`A_j^2`): at each step the coefficients are scaled by
+:math:`A_j/A_{j-1}`, the orbit re-solved by Newton at those coefficients and IPOPT
+warm-started with the previous multipliers.
+
+Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
+is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
+(``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
+below ``constraint_tol``; otherwise ``"failed"`` — the continuation stops and the numbers are
+kept but flagged (``status != optimal/acceptable``); they are never an optimum.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
+from .collocation.transcription import _quiet_stdout
+from .model import Eigenmode, Params, eigenmode_forcing
+
+__all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
+           "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
+           "CONVERGED_STATUSES"]
+
+#: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
+MIN_N = 8
+#: Statuses reported as optima.
+CONVERGED_STATUSES = ("optimal", "acceptable")
+
+
+def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
+    r"""``[first, 2 first, 4 first, ..., amplitude]`` (just ``[amplitude]`` if it is
+    ``<= first``); the last step is always exactly ``amplitude``."""
+    amplitude = float(amplitude)
+    if amplitude <= first:
+        return [amplitude]
+    out = [first]
+    while 2 * out[-1] < amplitude * (1 - 1e-12):
+        out.append(2 * out[-1])
+    out.append(amplitude)
+    return out
+
+
+def time_shift(c, phi: float) -> np.ndarray:
+    r"""The forcing ``c = (a, b)`` shifted in time by :math:`\phi/\omega`:
+    :math:`(a,b)\mapsto(\cos\phi\,a-\sin\phi\,b,\ \sin\phi\,a+\cos\phi\,b)`."""
+    c = np.asarray(c, dtype=float)
+    k = c.size // 2
+    a, b = c[:k], c[k:]
+    return np.concatenate([math.cos(phi) * a - math.sin(phi) * b,
+                           math.sin(phi) * a + math.cos(phi) * b])
+
+
+def delta_modulo_time_shift(c, c_ref) -> tuple[float, float]:
+    r""":math:`\min_\phi|J_\phi c-c_{ref}|` and the minimising :math:`\phi` (closed form:
+    :math:`c_{ref}\cdot J_\phi c=C\cos\phi+S\sin\phi`).  Speeds and works (nonlinear and
+    linear) are invariant under :math:`J_\phi`; the norm constraint pins the phase only
+    weakly (for case 8, :math:`|a(\phi)|^2-|b(\phi)|^2` has amplitude :math:`2|a\cdot b|\approx0.021`),
+    so this is the meaningful distance between forcings."""
+    c, r = np.asarray(c, dtype=float), np.asarray(c_ref, dtype=float)
+    k = c.size // 2
+    a, b, ar, br = c[:k], c[k:], r[:k], r[k:]
+    C, S = a @ ar + b @ br, br @ a - ar @ b
+    phi = math.atan2(S, C)
+    return float(np.linalg.norm(time_shift(c, phi) - r)), phi
+
+
+def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree):
+    for name, v, lo in (("n", n, MIN_N), ("intervals", intervals, 2), ("k_max", k_max, 1),
+                        ("degree", degree, 1)):
+        if isinstance(v, bool) or int(v) != v or v < lo:
+            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    if not norm_constraint and work is None:
+        raise ValueError("no constraint: give --work and/or keep the norm constraint "
+                         "(the speed is unbounded otherwise)")
+    if work is not None:
+        work = float(work)
+        if not (math.isfinite(work) and work > 0):
+            raise ValueError(f"work must be finite and > 0, got {work!r}")
+    if norm_constraint:
+        if amplitude is None:
+            amplitude = 1.0
+        amplitude = float(amplitude)
+        if not (math.isfinite(amplitude) and amplitude > 0):
+            raise ValueError(f"amplitude must be finite and > 0, got {amplitude!r}")
+        if k_max < 2:
+            raise ValueError("k_max must be >= 2 with the norm constraint (U = 0 for k_max = 1)")
+    elif amplitude is not None:
+        raise ValueError("without the norm constraint the amplitude is fixed by --work; "
+                         "do not pass --amplitude")
+    return int(n), int(intervals), int(k_max), amplitude, work, int(degree)
+
+
+def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_constraint: bool,
+                 gamma: float = 1.0, omega: float = 2 * math.pi) -> dict:
+    r"""Linear optimum of the same constraint set, at the *target* amplitude/work.
+
+    Returns ``a, b`` (k_max,), ``amplitude`` :math:`\sqrt{(|a|^2+|b|^2)/2}`, ``U`` :math:`=c^TQc`,
+    ``W`` :math:`=c^TDc`, ``U_unit`` (the optimum per unit :math:`A^2`), ``source``.
+
+    * norm only: :math:`A\,\cdot` case 8 of :func:`norm_constrained_optima` (closed form);
+    * norm + work: unit-norm optimum with work :math:`W^*/A^2` (IPOPT multistart; infeasible
+      targets raise ``ValueError``);
+    * work only: the work-constrained optimum (IPOPT multistart), then time-shifted to the
+      gauge :math:`|a|=|b|` (module notes) — linear :math:`U`, :math:`W` are shift-invariant.
+    """
+    from .linear.optimize import norm_constrained_optima, solve_linear_optimum
+    from .linear.theory import quadratic_forms
+
+    Q, D = quadratic_forms(1, k_max, omega, gamma)
+    if norm_constraint and work is None:
+        opt = norm_constrained_optima(k_max, gamma, omega)[0]
+        a, b, src = np.array(opt.a), np.array(opt.b), "norm_constrained_optima()[0] (case 8)"
+    elif norm_constraint:
+        lo = solve_linear_optimum(1, k_max, work_constraint=True, norm_constraint=True,
+                                  work=work / amplitude ** 2, gamma=gamma, omega=omega)
+        if not lo.feasible:
+            wmin, wmax = lo.work_range_under_norms
+            raise ValueError(f"work {work:g} is infeasible at amplitude {amplitude:g} for linear "
+                             f"theory: W must be in [{wmin * amplitude**2:.6g}, "
+                             f"{wmax * amplitude**2:.6g}]")
+        a, b, src = lo.a[0].copy(), lo.b[0].copy(), "solve_linear_optimum(work+norm)"
+    else:
+        lo = solve_linear_optimum(1, k_max, work_constraint=True, norm_constraint=False,
+                                  work=work, gamma=gamma, omega=omega)
+        if not lo.feasible:
+            raise ValueError(f"linear work-constrained optimum failed: {lo.status}")
+        a, b = lo.a[0].copy(), lo.b[0].copy()
+        # time shift (a, b) -> (cos phi a - sin phi b, sin phi a + cos phi b) to |a| = |b|
+        A2, B2, AB = a @ a, b @ b, a @ b
+        phi = 0.5 * math.atan2(A2 - B2, 2 * AB)     # cos2phi(A2-B2) - 2 sin2phi AB = 0
+        c, s = math.cos(phi), math.sin(phi)
+        a, b = c * a - s * b, s * a + c * b
+        src = "solve_linear_optimum(work), time-shifted to |a| = |b|"
+    if norm_constraint:
+        a, b = amplitude * a / np.linalg.norm(a), amplitude * b / np.linalg.norm(b)
+    x = np.concatenate([a, b])
+    A = math.sqrt(0.5 * (x @ x))
+    U, W = float(x @ Q @ x), float(x @ D @ x)
+    return {"a": a, "b": b, "amplitude": A, "U": U, "W": W, "U_unit": U / A ** 2,
+            "source": src, "Q": Q, "D": D}
+
+
+class OptimalForcingNLP:
+    r"""The collocation NLP with the forcing coefficients as decision variables.
+
+    Built by composition from outside the transcription: :math:`p=Mc` with the constant
+    :math:`M` from :meth:`PeriodicFilamentProblem.forcing_basis` at the collocation times
+    (column order of :meth:`PeriodicCollocation.parameters`), the scaled residual
+    ``g_scaled(w, M c)`` of the transcription (its exact sparse Jacobian is the custom
+    Jacobian, so :math:`\partial G/\partial c=(\partial G/\partial p)M`), and the speed and work
+    functionals below as mapped SX functions of :math:`(x,z,p)` at the collocation points,
+    integrated with the collocation weights :math:`hb_j`.
+
+    Parameters
+    ----------
+    n, intervals, degree, scheme : discretisation (Chebyshev N; K, d, scheme of
+        :class:`~rftbench.collocation.Collocation`).
+    k_max : int
+    c_ref : array (2 k_max,)
+        Reference coefficients: the forcing object of the problem (its linear guess and row
+        scaling are taken at ``c_ref``).
+    gamma, omega : float
+    """
+
+    def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi):
+        self.k_max = k = int(k_max)
+        c_ref = np.asarray(c_ref, dtype=float)
+        forcing = eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], omega)
+        params = Params(gamma=gamma, omega=omega)
+        self.problem = prob = PeriodicFilamentProblem(forcing, params, n)
+        with _quiet_stdout():
+            self.pc = pc = PeriodicCollocation(prob, Collocation(intervals, degree, scheme))
+        Pc, Ps = prob.forcing_basis([Eigenmode(j + 1) for j in range(k)])
+        self.M = np.vstack([np.hstack([Pc(t), -Ps(t)]) for t in pc.t_coll])
+        self.c_ref = c_ref
+        self._nlp_solvers = {}
+        self._build_functionals()
+
+    # -------------------------------------------------------------------------------------
+    def params_of(self, c) -> np.ndarray:
+        """Forcing data vector :math:`p=Mc` (the layout of :meth:`PeriodicCollocation.parameters`)."""
+        return self.M @ np.asarray(c, dtype=float)
+
+    def _pointwise(self, xs, zs, ps):
+        """(Vx, Vy, mean angle, power) at one instant (SX); see :meth:`PeriodicFilamentProblem.centroid_velocity`."""
+        prob = self.problem
+        sp = prob.space
+        m, n1, g = prob.n_kappa, sp.n + 1, prob.gamma
+        if not hasattr(self, "_mats"):
+            self._mats = tuple(ca.DM(A) for A in (sp.kappa_matrix(0, sp.s), sp.kappa_matrix(1, sp.s),
+                               sp.tension_matrix(1, sp.s), sp.integrate_from_zero()))
+        K0, K1, T1, Qi = self._mats
+        wts = sp.weights
+        kbi = xs[:m]
+        kb, kbs, tbs = ca.mtimes(K0, kbi), ca.mtimes(K1, kbi), ca.mtimes(T1, zs)
+        k0 = ps[:n1]
+        kap = kb + k0
+        th = xs[m] + ca.mtimes(Qi, kap)
+        a = kb * kbs - tbs - k0 * kbs
+        b = 2.0 * kb * kap ** 2
+        W = ca.DM(wts).T
+        Vx = -g * ca.mtimes(W, a * ca.cos(th) - b * ca.sin(th))
+        Vy = -g * ca.mtimes(W, a * ca.sin(th) + b * ca.cos(th))
+        thm = ca.mtimes(W, th)
+        k0t = ps[3 * n1:4 * n1][1:-1]
+        power = -ca.mtimes(ca.DM(wts[1:-1]).T, k0t * kbi)
+        return Vx, Vy, thm, power
+
+    def _build_functionals(self):
+        prob, pc = self.problem, self.pc
+        xs, zs, ps = ca.SX.sym("x", prob.nx), ca.SX.sym("z", prob.nz), ca.SX.sym("p", prob.np_)
+        f = ca.Function("pointwise_functionals", [xs, zs, ps], [ca.vertcat(*self._pointwise(xs, zs, ps))])
+        K, d, nb, nx, nz = pc.K, pc.d, pc.nb, pc.nx, pc.nz
+        Fm = f.map(K * d)
+        w = ca.MX.sym("w", pc.nw)
+        c = ca.MX.sym("c", 2 * self.k_max)
+        Wm = ca.reshape(w, nb, K)
+        Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
+        Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
+        P = ca.reshape(ca.mtimes(ca.DM(self.M), c), prob.np_, K * d)
+        vals = Fm(ca.horzcat(*Xs), ca.horzcat(*Zs), P)
+        self.wq = np.repeat(pc.method.b, K) * pc.h
+        integ = ca.mtimes(vals, ca.DM(self.wq))            # (Dx, Dy, T thbar, W)
+        T = prob.period
+        thbar = integ[2] / T
+        U = (integ[0] * ca.cos(thbar) + integ[1] * ca.sin(thbar)) / T
+        self._w, self._c, self._integ = w, c, integ
+        self._U, self._Wk = U, integ[3]
+        self.functionals = ca.Function("functionals", [w, c],
+                                       [U, integ[3], integ[0] / T, integ[1] / T, thbar],
+                                       ["w", "c"], ["U", "W", "Vx", "Vy", "thbar"])
+
+    def _hessian_blocks(self):
+        r"""Mapped SX function of the pointwise Lagrangian Hessian (upper triangle nonzeros).
+
+        At collocation point :math:`(k,j)` the only nonlinear terms of the Lagrangian are
+        :math:`\nu^T(f,g)(x,z,p(c))+\mu^T(V_x,V_y,P)(x,z,p(c))` with
+        :math:`p=L(\cos\omega t\,a-\sin\omega t\,b,\ \sin\omega t\,a+\cos\omega t\,b)`;
+        its Hessian in :math:`(x,z,c)` is a dense block of size :math:`n_x+n_z+2k_{max}`.
+        """
+        if hasattr(self, "_hblk"):
+            return self._hblk
+        prob, k = self.problem, self.k_max
+        s = prob.space.s
+        from .model import Eigenmode as _E
+        V = [np.stack([_E(j + 1)(s, dd) for j in range(k)], axis=1) for dd in range(3)]
+        om = prob.forcing.omega
+        xs, zs, cc = ca.SX.sym("x", prob.nx), ca.SX.sym("z", prob.nz), ca.SX.sym("c", 2 * k)
+        cs, sn = ca.SX.sym("cs"), ca.SX.sym("sn")
+        nu, mu = ca.SX.sym("nu", prob.nx + prob.nz), ca.SX.sym("mu", 3)
+        al = cs * cc[:k] - sn * cc[k:]
+        be = sn * cc[:k] + cs * cc[k:]
+        ps = ca.vertcat(ca.mtimes(ca.DM(V[0]), al), ca.mtimes(ca.DM(V[1]), al),
+                        ca.mtimes(ca.DM(V[2]), al), -om * ca.mtimes(ca.DM(V[0]), be))
+        ode, alg = prob.dae()(xs, zs, ps)
+        Vx, Vy, _, power = self._pointwise(xs, zs, ps)
+        phi = ca.dot(nu, ca.vertcat(ode, alg)) + mu[0] * Vx + mu[1] * Vy + mu[2] * power
+        v = ca.vertcat(xs, zs, cc)
+        H = ca.triu(ca.hessian(phi, v)[0])
+        fh = ca.Function("hess_block", [xs, zs, cc, cs, sn, nu, mu], [H])
+        sp = H.sparsity()
+        self._hblk = (fh.map(self.pc.K * self.pc.d), sp)
+        return self._hblk
+    def evaluate(self, w, c) -> dict:
+        """Speed ``mean_speed`` (:math:`\\bar U`), ``work_per_period``, mean velocity components
+        and orientation :math:`\\bar\\theta` of the orbit ``w`` under forcing ``c``."""
+        r = self.functionals(w, c)
+        U, W, vx, vy, th = (float(v) for v in r)
+        return {"mean_speed": U, "work_per_period": W, "mean_velocity": [vx, vy],
+                "mean_orientation": th, "speed_magnitude": math.hypot(vx, vy)}
+
+    # -------------------------------------------------------------------------------------
+    def ensure_scaling(self, w0, c0):
+        """Row equilibration of the transcription at ``(w0, c0)`` (set once)."""
+        pc = self.pc
+        if pc.row_scale is None:
+            pc.row_scale = pc._scale(w0, self.params_of(c0))
+            pc._scaled = None
+
+    def newton_orbit(self, c, guess=None, tol: float = 1e-10, max_iter: int = 50):
+        r"""Periodic orbit at coefficients ``c`` by the transcription's Newton solver.
+
+        ``guess`` defaults to the linear-theory guess of the reference forcing scaled to the
+        amplitude of ``c`` relative to ``c_ref`` (exact direction match is not needed).
+        Returns ``(w, converged, violation, iterations)``.
+        """
+        pc = self.pc
+        c = np.asarray(c, dtype=float)
+        if guess is None:
+            scale = float(np.linalg.norm(c) / np.linalg.norm(self.c_ref))
+            guess = pc.initial_guess(scale)
+        self.ensure_scaling(guess, c)
+        S = pc._get_solver("newton", {"tol": tol * 0.1, "max_iter": max_iter})
+        p = self.params_of(c)
+        with _quiet_stdout():
+            w = np.asarray(S(guess, p)).ravel()
+        st = S.stats()
+        r = np.asarray(pc.residual(w, p)).ravel() * pc.row_scale
+        viol = float(np.max(np.abs(r))) if np.all(np.isfinite(w)) else math.inf
+        ok = bool(st.get("success", False)) and viol <= tol
+        return w, ok, viol, int(st.get("iter_count", st.get("n_iter", -1)))
+
+    def scaled_violation(self, w, c) -> float:
+        r = np.asarray(self.pc.residual(w, self.params_of(c))).ravel() * self.pc.row_scale
+        return float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
+
+    def nlp_solver(self, norm_constraint: bool, work_constraint: bool, opts: dict):
+        r"""``casadi.nlpsol`` for one constraint set; parameters ``q = (A^2, W^*, f_scale)``.
+
+        Decision vector ``(w, c, d_x, d_y, thbar)``: the orbit, the coefficients and three
+        auxiliary scalars :math:`d=\mathbf D/(Tf_s)` and :math:`\bar\theta` (so that the
+        objective :math:`d_x\cos\bar\theta+d_y\sin\bar\theta=\bar U/f_s` does not couple all
+        collocation points in the Hessian).  Constraints, in order: scaled collocation residual
+        (``nw``); :math:`d_x-D_x/(Tf_s)`, :math:`d_y-D_y/(Tf_s)`, :math:`\bar\theta-\Theta/T`;
+        :math:`\sum a^2/A^2-1`, :math:`\sum b^2/A^2-1` (norm) or the gauge
+        :math:`(\sum a^2-\sum b^2)/W^*` (work only); :math:`W/W^*-1` (work).
+
+        ``opts['hessian']``: ``'exact'`` (default: the Lagrangian Hessian assembled from dense
+        pointwise blocks, :meth:`_hessian_blocks`, through a constant gather matrix, as the
+        transcription does for the Jacobian) or ``'limited-memory'`` (measured unreliable:
+        IPOPT leaves the feasible region at N = K = 16).
+        """
+        key = (norm_constraint, work_constraint,
+               tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")),
+               id(opts.get("iteration_callback")))
+        if key in self._nlp_solvers:
+            return self._nlp_solvers[key]
+
+        pc, k, prob = self.pc, self.k_max, self.problem
+        nw, T = pc.nw, prob.period
+        g_scaled, _ = pc._scaled_functions()
+        w, c = self._w, self._c
+        aux = ca.MX.sym("aux", 3)
+        q = ca.MX.sym("q", 3)
+        A2, Wt, fs = q[0], q[1], q[2]
+        a, b = c[:k], c[k:]
+        integ = self._integ
+        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c)),
+                aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
+        if norm_constraint:
+            cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
+        else:
+            cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
+        if work_constraint:
+            cons += [self._Wk / Wt - 1]
+        g = ca.vertcat(*cons)
+        x = ca.vertcat(w, c, aux)
+        f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
+        nlp = {"x": x, "p": q, "f": f, "g": g}
+        # explicit constraint Jacobian: CasADi's automatic one colours the dense functional rows
+        # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
+        # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
+        # each dense row is one reverse sweep (casadi.gradient).
+        _, (pw, pp, Jw, Jp) = pc._jacobians(pc.row_scale)
+        jfun = ca.Function("coll_jac", [pw, pp], [Jw, Jp])
+        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c))
+        Jc = ca.mtimes(Jp_, ca.DM(self.M))
+        rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
+        for r in cons[1:]:
+            for i in range(r.numel()):
+                rows.append(ca.gradient(r[i], x).T)
+        J = ca.vertcat(*rows)
+        o_jac = ca.Function("nlp_jac_g", [x, q], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        self._last_nlp = nlp
+        hessian = opts.get("hessian", "exact")
+        o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
+             "ipopt.sb": "yes", "ipopt.nlp_scaling_method": "none",
+             "ipopt.tol": float(opts.get("tol", 1e-8)),
+             "ipopt.constr_viol_tol": float(opts.get("constraint_tol", 1e-9)),
+             "ipopt.acceptable_tol": float(opts.get("acceptable_tol", 1e-5)),
+             "ipopt.acceptable_constr_viol_tol": float(opts.get("constraint_tol", 1e-9)),
+             "ipopt.acceptable_iter": 3,
+             "ipopt.max_iter": int(opts.get("max_iter", 200)),
+             "ipopt.mumps_pivot_order": 5,
+             "error_on_fail": False}
+        o["jac_g"] = o_jac
+        if hessian == "limited-memory":
+            o["ipopt.hessian_approximation"] = "limited-memory"
+            o["ipopt.limited_memory_max_history"] = int(opts.get("lbfgs_history", 20))
+        else:
+            o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel())
+        if opts.get("warm"):
+            o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                      "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
+        if "max_wall_time" in opts:
+            o["ipopt.max_wall_time"] = float(opts["max_wall_time"])
+        if opts.get("iteration_callback") is not None:
+            o["iteration_callback"] = opts["iteration_callback"]
+        S = ca.nlpsol("optimal_forcing", "ipopt", nlp, o)
+        self._nlp_solvers[key] = S
+        return S
+
+    def _hess_lag_function(self, norm_constraint, work_constraint, ng):
+        """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
+        import scipy.sparse as sps
+
+        pc, k, prob = self.pc, self.k_max, self.problem
+        K, d, nx, nz, nb, nw = pc.K, pc.d, pc.nx, pc.nz, pc.nb, pc.nw
+        T = prob.period
+        nv = nw + 2 * k + 3
+        fhm, spb = self._hessian_blocks()
+        rb, cb = (np.asarray(v) for v in spb.get_triplet())
+        npt = K * d
+        pts = np.arange(npt)
+        kk, jj = pts % K, pts // K + 1
+        base = kk * nb + nx + (jj - 1) * (nx + nz)
+        loc = np.arange(nx + nz + 2 * k)
+        G = np.where(loc[None, :] < nx + nz, base[:, None] + loc[None, :],
+                     nw + (loc[None, :] - nx - nz))                     # (npt, nloc)
+        R = [G[:, rb].ravel()]
+        C = [G[:, cb].ravel()]
+        # extra entries (in this order): c diagonal (2k), aux (dx,th), (dy,th), (th,th)
+        ic = nw + np.arange(2 * k)
+        ia = nw + 2 * k
+        R += [ic, np.array([ia, ia + 1, ia + 2])]
+        C += [ic, np.array([ia + 2, ia + 2, ia + 2])]
+        R, C = np.concatenate(R), np.concatenate(C)
+        nsrc = len(R)
+        pat = sps.csc_matrix((np.ones(nsrc), (R, C)), shape=(nv, nv))
+        pat.sum_duplicates()
+        pat.sort_indices()
+        lookup = sps.csc_matrix((np.arange(1, pat.nnz + 1), pat.indices, pat.indptr), shape=pat.shape)
+        pos = np.asarray(lookup[R, C]).ravel() - 1
+        Mg = sps.csc_matrix((np.ones(nsrc), (pos, np.arange(nsrc))), shape=(pat.nnz, nsrc))
+        Mdm = ca.DM(ca.Sparsity(Mg.shape[0], Mg.shape[1], Mg.indptr.tolist(), Mg.indices.tolist()),
+                    Mg.data)
+        sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
+
+        x = ca.MX.sym("x", nv)
+        q = ca.MX.sym("p", 3)
+        lf = ca.MX.sym("lam_f")
+        lg = ca.MX.sym("lam_g", ng)
+        A2, Wt, fs = q[0], q[1], q[2]
+        w, c, aux = x[:nw], x[nw:nw + 2 * k], x[nw + 2 * k:]
+        Wm = ca.reshape(w, nb, K)
+        Xs = ca.horzcat(*[Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)])
+        Zs = ca.horzcat(*[Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)])
+        # multipliers of the pointwise rows: rows base + loc (equations ordered like variables)
+        rows = (base[:, None] + np.arange(nx + nz)[None, :]).T          # (nx+nz, npt)
+        sc = pc.row_scale[rows] * np.where(np.arange(nx + nz) < nx, -pc.h, 1.0)[:, None]
+        lg_pts = ca.reshape(lg[rows.ravel(order="F").tolist()], nx + nz, npt) * ca.DM(sc)
+        i0 = nw                                   # aux constraints
+        wq = ca.DM(self.wq).T
+        icons = nw + 3
+        if norm_constraint:
+            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / A2, k, 1), ca.repmat(2 * lg[icons + 1] / A2, k, 1))
+            icons += 2
+        else:
+            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / Wt, k, 1), ca.repmat(-2 * lg[icons] / Wt, k, 1))
+            icons += 1
+        lw = lg[icons] / Wt if work_constraint else ca.MX(0)
+        mu = ca.vertcat(-lg[i0] / (T * fs) * wq, -lg[i0 + 1] / (T * fs) * wq, lw * wq)
+        tt = ca.DM(pc.t_coll).T * prob.forcing.omega
+        Hb = fhm(Xs, Zs, ca.repmat(c, 1, npt), ca.cos(tt), ca.sin(tt), lg_pts, mu)
+        th = aux[2]
+        extra = ca.vertcat(ca_diag, -lf * ca.sin(th), lf * ca.cos(th),
+                           -lf * (aux[0] * ca.cos(th) + aux[1] * ca.sin(th)))
+        vals = ca.vertcat(Hb.nz[:], extra)
+        H = ca.MX(sph, ca.mtimes(Mdm, vals))
+        return ca.Function("nlp_hess_l", [x, q, lf, lg], [H],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+
+@dataclass
+class NonlinearOptimum:
+    r"""Result of :func:`solve_nonlinear_optimum`.
+
+    ``status`` — ``"optimal"``/``"acceptable"`` (an optimum) or ``"failed"`` (numbers kept, not an
+    optimum); ``steps`` — one record per continuation amplitude (IPOPT ``return_status``,
+    iterations, ``constraint_violation``, speeds, works, coefficient change ...);
+    ``a``, ``b``, ``mean_speed``, ``work_per_period`` refer to the last step attempted.
+    """
+
+    status: str
+    return_status: str
+    iterations: int
+    constraint_violation: float
+    mean_speed: float
+    work_per_period: float
+    a: np.ndarray
+    b: np.ndarray
+    amplitude: float
+    n: int
+    intervals: int
+    degree: int
+    scheme: str
+    k_max: int
+    norm_constraint: bool
+    work_target: float | None
+    linear: dict
+    steps: list
+    wall_time_s: float
+    details: dict = field(default_factory=dict)
+    w: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def converged(self) -> bool:
+        return self.status in CONVERGED_STATUSES
+
+    def as_dict(self) -> dict:
+        d = {"status": self.status, "return_status": self.return_status,
+             "iterations": self.iterations, "constraint_violation": self.constraint_violation,
+             "mean_speed": self.mean_speed, "work_per_period": self.work_per_period,
+             "a": np.asarray(self.a).tolist(), "b": np.asarray(self.b).tolist(),
+             "amplitude": self.amplitude, "n": self.n, "intervals": self.intervals,
+             "degree": self.degree, "scheme": self.scheme, "k_max": self.k_max,
+             "norm_constraint": self.norm_constraint, "work_target": self.work_target,
+             "wall_time_s": self.wall_time_s, "steps": self.steps,
+             "linear_optimum": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                                for k, v in self.linear.items() if k not in ("Q", "D")}}
+        d.update(self.details)
+        return d
+
+
+def _ipopt_iterations_callback(progress, every=10):
+    """A ``casadi.Callback`` reporting IPOPT iterations through ``progress`` (TTY only)."""
+
+    class _CB(ca.Callback):
+        def __init__(self, nx, ng):
+            ca.Callback.__init__(self)
+            self.nx_, self.ng_, self.it = nx, ng, 0
+            self.construct("ipopt_progress", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            n = ca.nlpsol_out(i)
+            if n in ("f",):
+                return ca.Sparsity.scalar()
+            if n in ("x", "lam_x"):
+                return ca.Sparsity.dense(self.nx_)
+            if n in ("g", "lam_g"):
+                return ca.Sparsity.dense(self.ng_)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg):
+            self.it += 1
+            if self.it % every == 0:
+                progress(f"    IPOPT iteration {self.it}: f = {float(arg[1]):.8g}")
+            return [0]
+    return _CB
+
+
+def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
+                            amplitude: float | None = 1.0, work: float | None = None,
+                            norm_constraint: bool = True, degree: int = 3, scheme: str = "radau",
+                            amplitudes=None, max_iter: int = 300, tol: float = 1e-7,
+                            constraint_tol: float = 1e-9, gamma: float = 1.0,
+                            omega: float = 2 * math.pi, progress=None, verbose: bool = False,
+                            max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
+                            lbfgs_history: int = 20) -> NonlinearOptimum:
+    r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
+
+    Parameters
+    ----------
+    n, intervals, degree, scheme
+        Chebyshev :math:`N\ge8`; collocation :math:`K\ge2`, :math:`d`, scheme.
+    k_max : int
+        Eigenmodes :math:`\psi_1..\psi_{k_{max}}` (``>= 2`` with the norm constraint).
+    amplitude : float or None
+        :math:`A` of :math:`\sum a^2=\sum b^2=A^2` (norm constraint on); must be ``None`` without
+        the norm constraint (the amplitude is then fixed by ``work``).
+    work : float or None
+        Work target :math:`W^*` (eq. ``work``); ``None`` = no work constraint.
+    norm_constraint : bool
+        Impose :math:`\sum a^2=\sum b^2=A^2`.  At least one constraint is required.
+    amplitudes : list of float, optional
+        Continuation amplitudes (default :func:`continuation_amplitudes`; without the norm
+        constraint these are relative to the linear optimum's amplitude and the work target
+        scales with their square).
+    max_iter, tol, constraint_tol
+        IPOPT ``max_iter`` (per step), ``tol`` (relative: objective scaled by
+        :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
+    progress : callable, optional
+        ``progress(str)`` for continuation steps and IPOPT iterations.
+
+    Returns
+    -------
+    NonlinearOptimum
+        Bad input raises ``ValueError``; solver failures are a ``status``, never an exception.
+    """
+    n, intervals, k_max, amplitude, work, degree = _check_inputs(
+        n, intervals, k_max, amplitude, work, norm_constraint, degree)
+    t_start = time.perf_counter()
+    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
+    A_target = lin["amplitude"]
+    if amplitudes is None:
+        amps = continuation_amplitudes(A_target)
+    else:
+        amps = [float(x) for x in amplitudes]
+        if not amps or any(not (math.isfinite(x) and x > 0) for x in amps):
+            raise ValueError("continuation amplitudes must be finite and > 0")
+        amps[-1] = A_target
+    c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
+    work_constraint = work is not None
+    nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_lin, gamma, omega)
+    Q = lin["Q"]
+    steps = []
+    c_prev = w_prev = lam_g = lam_x = None
+    A_prev = None
+    final = None
+    it_total = 0
+    cb = None
+    timing = {}
+    for j, Aj in enumerate(amps):
+        sigma = Aj / A_target
+        c0 = c_lin * sigma if c_prev is None else c_prev * (Aj / A_prev)
+        c_lin_j = c_lin * sigma
+        t0 = time.perf_counter()
+        w0, nok, nviol, nit = nlp.newton_orbit(c0, guess=None if w_prev is None
+                                               else w_prev * (Aj / A_prev))
+        if not nok:       # Newton from the linear guess instead
+            w0b, nokb, nviolb, nitb = nlp.newton_orbit(c0)
+            if nokb:
+                w0, nok, nviol, nit = w0b, nokb, nviolb, nitb
+        start_eval = nlp.evaluate(w0, c0) if nok else None
+        # nonlinear speed of the (scaled) linear optimum's coefficients
+        if c_prev is None:
+            lin_nl = start_eval
+        else:
+            wl, okl, _, _ = nlp.newton_orbit(c_lin_j)
+            lin_nl = nlp.evaluate(wl, c_lin_j) if okl else None
+        U_lin_opt = lin["U_unit"] * Aj ** 2
+        q = [Aj ** 2, (work * sigma ** 2) if work_constraint else lin["W"] * sigma ** 2,
+             abs(U_lin_opt)]
+        if progress is not None:
+            progress(f"step {j + 1}/{len(amps)}: amplitude {Aj:.4g} (Newton start: "
+                     f"{'ok' if nok else 'FAILED'}, {nit} it, violation {nviol:.2e})")
+            if cb is None:
+                ng = nlp.pc.nw + 3 + 2 + (1 if work_constraint else 0) - (0 if norm_constraint else 1)
+                cb = _ipopt_iterations_callback(progress)(nlp.pc.nw + 2 * k_max + 3, ng)
+            cb.it = 0
+        opts = {"max_iter": max_iter, "tol": tol, "constraint_tol": constraint_tol,
+                "verbose": verbose, "warm": lam_g is not None, "iteration_callback": cb,
+                "lbfgs_history": lbfgs_history, "hessian": hessian}
+        if max_wall_time is not None:
+            opts["max_wall_time"] = max_wall_time
+        S = nlp.nlp_solver(norm_constraint, work_constraint, opts)
+        # optional box on the orbit (off by default): |w_i| <= bound_factor max|w0|
+        wb = np.inf if bound_factor is None else bound_factor * max(float(np.max(np.abs(w0))), 1e-12)
+        # |c_k| <= A is implied by the norm constraint (|c_k| <~ A by the gauge for work only):
+        # an inactive box at 1.001 A (1.5 A) that keeps IPOPT's first steps in the region of
+        # the orbit (without it the continuation step A = 0.5 diverged at N = K = 16)
+        cb_ = (1.001 if norm_constraint else 1.5) * Aj
+        lbx = np.concatenate([np.full(nlp.pc.nw, -wb), np.full(2 * k_max, -cb_), np.full(3, -np.inf)])
+        ev0 = nlp.evaluate(w0, c0)
+        aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
+        args = {"x0": np.concatenate([w0, c0, aux0]), "p": q, "lbg": 0, "ubg": 0,
+                "lbx": lbx, "ubx": -lbx}
+        if lam_g is not None:
+            args["lam_g0"] = lam_g
+            args["lam_x0"] = lam_x
+        with _quiet_stdout(not verbose):
+            sol = S(**args)
+        st = S.stats()
+        for tk, tv in st.items():
+            if tk.startswith("t_wall_"):
+                timing[tk] = timing.get(tk, 0.0) + float(tv)
+        x = np.asarray(sol["x"]).ravel()
+        w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+        ret = str(st.get("return_status", ""))
+        its = int(st.get("iter_count", -1))
+        it_total += max(its, 0)
+        gv = np.asarray(sol["g"]).ravel()
+        viol = float(np.max(np.abs(gv))) if np.all(np.isfinite(gv)) else math.inf
+        ok_ret = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "acceptable"}
+        status = ok_ret.get(ret, "failed") if viol <= constraint_tol else "failed"
+        ev = nlp.evaluate(w, c) if np.all(np.isfinite(x)) else {"mean_speed": math.nan,
+                                                                 "work_per_period": math.nan}
+        a, b = c[:k_max], c[k_max:]
+        rec = {"amplitude": Aj, "status": status, "return_status": ret, "iterations": its,
+               "constraint_violation": viol,
+               "collocation_violation": nlp.scaled_violation(w, c) if np.all(np.isfinite(x)) else math.inf,
+               "mean_speed": ev["mean_speed"], "work_per_period": ev["work_per_period"],
+               "linear_speed_of_coefficients": float(c @ Q @ c),
+               "linear_work_of_coefficients": float(c @ lin["D"] @ c),
+               "linear_optimum_speed": U_lin_opt,
+               "linear_optimum_work": lin["W"] * sigma ** 2,
+               "nonlinear_speed_of_linear_optimum": lin_nl["mean_speed"] if lin_nl else math.nan,
+               "nonlinear_work_of_linear_optimum": lin_nl["work_per_period"] if lin_nl else math.nan,
+               "delta_coefficients": float(np.linalg.norm(c - c_lin_j)),
+               "relative_delta_coefficients": float(np.linalg.norm(c - c_lin_j) / np.linalg.norm(c_lin_j)),
+               "delta_modulo_time_shift": delta_modulo_time_shift(c, c_lin_j)[0],
+               "phase_shift": delta_modulo_time_shift(c, c_lin_j)[1],
+               "norm_a": float(np.linalg.norm(a)), "norm_b": float(np.linalg.norm(b)),
+               "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(),
+               "wall_time_s": time.perf_counter() - t0}
+        if ev.get("speed_magnitude") is not None:
+            rec["speed_magnitude"] = ev["speed_magnitude"]
+        steps.append(rec)
+        if progress is not None:
+            progress(f"  -> {status} ({ret}, {its} it, violation {viol:.2e}): U = "
+                     f"{ev['mean_speed']:.8g} (linear optimum {U_lin_opt:.8g})")
+        final = (rec, w, c)
+        if status not in CONVERGED_STATUSES:
+            break
+        c_prev, w_prev, A_prev = c, w, Aj
+        lam_g = np.asarray(sol["lam_g"]).ravel()
+        lam_x = np.asarray(sol["lam_x"]).ravel()
+    rec, w, c = final
+    complete = rec["status"] in CONVERGED_STATUSES and len(steps) == len(amps)
+    status = rec["status"] if complete else "failed"
+    details = {"speed_magnitude": rec.get("speed_magnitude"),
+               "mean_velocity": nlp.evaluate(w, c)["mean_velocity"] if np.all(np.isfinite(c)) else None,
+               "mean_orientation": nlp.evaluate(w, c)["mean_orientation"] if np.all(np.isfinite(c)) else None,
+               "linear_speed_of_coefficients": rec["linear_speed_of_coefficients"],
+               "linear_optimum_speed": rec["linear_optimum_speed"],
+               "nonlinear_speed_of_linear_optimum": rec["nonlinear_speed_of_linear_optimum"],
+               "delta_coefficients": rec["delta_coefficients"],
+               "delta_modulo_time_shift": rec["delta_modulo_time_shift"],
+               "n_unknowns": nlp.pc.nw + 2 * k_max + 3, "ipopt_timing_s": timing, "gamma": gamma, "omega": omega,
+               "objective": "minimise D.e(thbar)/T (negative = leftward)"}
+    return NonlinearOptimum(status, rec["return_status"], it_total, rec["constraint_violation"],
+                            rec["mean_speed"], rec["work_per_period"], c[:k_max].copy(),
+                            c[k_max:].copy(), rec["amplitude"], n, intervals, degree, scheme,
+                            k_max, norm_constraint, work, lin, steps,
+                            time.perf_counter() - t_start, details, w)
+
+
+def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float = 1e-9,
+                            samples_per_period: int = 100, gamma: float = 1.0,
+                            omega: float = 2 * math.pi, method: str = "method_a") -> dict:
+    r"""Mean speed of the forcing ``(a, b)`` by the time-stepper, from a straight fibre.
+
+    Simulates :math:`[0,T_2]` with ``method`` (default ``method_a``) at ``n`` segments and
+    measures, over the window :math:`[T_1,T_2]` (whole periods, after the transient which decays
+    like :math:`e^{-\lambda_1t}`), the centroid displacement :math:`\Delta\mathbf c` and the mean
+    orientation :math:`\bar\theta` (time average, trapezoid on uniform samples — spectral for
+    periodic data — of the length-weighted mean segment angle).  Returns ``mean_speed``
+    :math:`=\Delta\mathbf c\cdot\mathbf e(\bar\theta)/(T_2-T_1)` (the optimiser's definition),
+    ``speed_magnitude``, ``status``, ``wall_time_s``.
+    """
+    from . import diagnostics as dg
+    from .formulations import get_formulation
+    from .model import straight
+
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    forcing = eigenmode_forcing(a[None, :], b[None, :], omega)
+    params = Params(gamma=gamma, omega=omega)
+    T = params.period
+    T1, T2 = float(window[0]), float(window[1])
+    nper = (T2 - T1) / T
+    if abs(nper - round(nper)) > 1e-9 or round(nper) < 1:
+        raise ValueError(f"window {window} must span whole periods of T = {T:g}")
+    ns = int(round(T2 / T * samples_per_period))
+    t_eval = np.linspace(0.0, T2, ns + 1)
+    t0 = time.perf_counter()
+    F = get_formulation(method)(int(n), params, forcing)
+    tr = F.solve(straight(), (0.0, T2), t_eval=t_eval, rtol=rtol)
+    out = {"n": int(n), "method": method, "window": [T1, T2], "rtol": rtol,
+           "status": "ok" if tr.success else "failed", "wall_time_s": time.perf_counter() - t0}
+    if not tr.success:
+        out.update({"mean_speed": None, "speed_magnitude": None})
+        return out
+    i1, i2 = dg.window_indices(tr.t, (T1, T2))
+    cen = dg.centroid(tr)
+    dc = cen[i2] - cen[i1]
+    seg = np.diff(tr.X, axis=1)                                  # (nt, n, 2)
+    ang = np.unwrap(np.arctan2(seg[..., 1], seg[..., 0]), axis=1)
+    ln = np.linalg.norm(seg, axis=2)
+    th = np.sum(ang * ln, axis=1) / np.sum(ln, axis=1)
+    th_w = th[i1:i2 + 1]
+    thbar = float(np.mean(th_w[:-1]))            # trapezoid on a periodic uniform grid
+    out.update({"mean_speed": float(dc @ np.array([math.cos(thbar), math.sin(thbar)]) / (T2 - T1)),
+                "speed_magnitude": float(np.linalg.norm(dc) / (T2 - T1)),
+                "mean_orientation": thbar, "displacement_window": dc.tolist()})
+    return out

@@ -103,6 +103,9 @@ def swimmers(ctx) -> str:
         ctx.claim("goodswimmers", ", ".join(f"{c}: {disp[c]:.3g}" for c in ("6", "7", "8", "9")), meth,
                   "reproduced" if far else "differs")
     ctx.save_json("swimmers.json", {c: r[0] for c, r in runs.items()})
+    # the trajectories themselves, every 10th sample (the full arrays live in the sweep store)
+    ctx.save_npz("swimmers.npz", **{f"case{c}_{k}": r[1][k][::10] for c, r in runs.items()
+                                    if r[1] is not None for k in ("t", "X")})
     return "\n".join([
         "## Swimmer numerics over 50 time units (`subsec:swim_num`)",
         "",

@@ -85,11 +85,17 @@ def linear_cases(ctx) -> str:
         worst = max(abs(data[c]["mean_speed_converged"]) for c in ("1", "2"))
         ctx.check("linear theory", "parity non-swimmers 1, 2: |<U>|", worst, worst < 1e-14,
                   "obs:obs (2)")
+        ctx.claim("obs_parity", f"|<U>| <= {worst:.1e} for cases 1, 2", "direct linear solve; "
+                  "random even/even and odd/odd forcings in tests/properties", "reproduced"
+                  if worst < 1e-14 else "differs")
     if {"3", "4", "5", "6"} <= data.keys():
         bad = max(abs(data[c]["mean_speed_converged"]) for c in ("3", "4", "5"))
         good = abs(data["6"]["mean_speed_converged"])
         ctx.check("linear theory", "bad swimmers 3-5: max |<U>| / |<U>_6|", bad / good, bad / good < 0.05,
                   "obs:obs (3): reversible forcing swims little")
+        ctx.claim("obs_reversible", f"max |<U>| of cases 3-5 = {bad / good:.3f} x |<U>| of case 6",
+                  "direct linear solve; the vanishing of the term is a property test", "reproduced"
+                  if bad / good < 0.05 else "differs", "small but nonzero, as the paper says")
     return "\n".join([
         "## Linear theory of the paper's swimmers (`swim_speed1`, `swim_speed2`, `work`)",
         "",

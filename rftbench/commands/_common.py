@@ -4,11 +4,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 
 import numpy as np
 
-__all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "jsonable", "table"]
+__all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "jsonable", "table",
+           "add_collocation_grid"]
 
 
 def positive_int(minimum: int = 1, name: str = "value"):
@@ -44,6 +44,17 @@ def positive_float(name: str = "value"):
             raise argparse.ArgumentTypeError(f"{name} must be > 0, got {v:g}")
         return v
     return conv
+
+
+def add_collocation_grid(p, n_default: int, intervals_default: int) -> None:
+    """``--n`` (Chebyshev intervals, >= 8), ``--intervals`` (K) and ``--degree`` (d) of the
+    periodic collocation, shared by ``periodic`` and ``optimize``."""
+    p.add_argument("--n", type=positive_int(8, "n"), default=n_default,
+                   help=f"Chebyshev intervals in arclength N (>= 8, default {n_default})")
+    p.add_argument("--intervals", type=positive_int(2, "intervals"), default=intervals_default,
+                   help=f"collocation intervals per period K (default {intervals_default})")
+    p.add_argument("--degree", type=positive_int(1, "degree"), default=3,
+                   help="collocation degree d (Radau or Legendre, default 3)")
 
 
 def jsonable(obj):

@@ -13,7 +13,7 @@ import gc
 import sys
 import time
 
-from ._common import emit, positive_float, positive_int, table
+from ._common import add_collocation_grid, emit, positive_float, positive_int, table
 
 __all__ = ["register", "optimize_result", "run_optimize"]
 
@@ -21,12 +21,7 @@ __all__ = ["register", "optimize_result", "run_optimize"]
 def register(sub) -> None:
     p = sub.add_parser("optimize", help="nonlinear optimal forcing: maximise the periodic orbit's "
                        "leftward mean speed by IPOPT on the collocation NLP")
-    p.add_argument("--n", type=positive_int(8, "n"), default=16,
-                   help="Chebyshev intervals in arclength N (>= 8, default 16)")
-    p.add_argument("--intervals", type=positive_int(2, "intervals"), default=16,
-                   help="collocation intervals per period K (default 16)")
-    p.add_argument("--degree", type=positive_int(1, "degree"), default=3,
-                   help="collocation degree d (Radau, default 3)")
+    add_collocation_grid(p, 16, 16)
     p.add_argument("--k-max", type=positive_int(1, "k_max"), default=6,
                    help="eigenmodes psi_1..psi_kmax (default 6)")
     p.add_argument("--amplitude", type=positive_float("amplitude"), default=None,

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from ..cases import get_case
-from ._common import emit, finite_float_arg, positive_int, table
+from ._common import add_collocation_grid, emit, finite_float_arg, positive_int, table
 
 __all__ = ["register", "periodic_result", "run_periodic", "DEFAULT_SOLVER"]
 
@@ -19,12 +19,7 @@ def register(sub) -> None:
     p = sub.add_parser("periodic", help="periodic orbit by collocation in time (CasADi): mean "
                        "speed, displacement/rotation and work per period")
     p.add_argument("case", help="case name (see `rftbench cases`)")
-    p.add_argument("--n", type=positive_int(8, "n"), default=32,
-                   help="Chebyshev intervals in arclength N (default 32)")
-    p.add_argument("--intervals", type=positive_int(2, "intervals"), default=32,
-                   help="collocation intervals per period K (default 32)")
-    p.add_argument("--degree", type=positive_int(1, "degree"), default=3,
-                   help="collocation degree d (default 3)")
+    add_collocation_grid(p, 32, 32)
     p.add_argument("--scheme", choices=("legendre", "radau"), default="radau")
     p.add_argument("--solver", choices=("newton", "ipopt"), default=DEFAULT_SOLVER)
     p.add_argument("--amplitude", type=finite_float_arg("amplitude"), default=1.0,

@@ -19,7 +19,8 @@ from typing import Callable
 
 from .io import atomic_write_text, write_json, write_npz
 
-__all__ = ["ReportContext", "section", "build_report", "SECTIONS", "paper_claims"]
+__all__ = ["ReportContext", "section", "build_report", "SECTIONS", "paper_claims", "formulations",
+           "fmt"]
 
 SECTIONS: list[tuple[int, str, Callable]] = []
 
@@ -31,6 +32,18 @@ def section(order: int, key: str):
         SECTIONS.sort(key=lambda t: t[0])
         return fn
     return deco
+
+
+def formulations() -> dict:
+    """The formulation registry (imported lazily: sections need it only when they run)."""
+    from ..formulations import FORMULATIONS
+
+    return FORMULATIONS
+
+
+def fmt(x, p: int = 6) -> str:
+    """``x`` to ``p`` significant digits, or an em dash for a missing value."""
+    return "—" if x is None else f"{x:.{p}g}"
 
 
 def paper_claims() -> list[dict]:

@@ -15,10 +15,6 @@ def _not_available(title: str, what: str) -> str:
     return f"## {title}\n\n**Not available yet:** {what}. No numbers are shown for it."
 
 
-def _fmt(x, p=6):
-    return "—" if x is None else f"{x:.{p}g}"
-
-
 @section(10, "eigenpairs")
 def eigenpairs(ctx) -> str:
     from ..linear.eigen import eigenvalues, mass_matrix, psi, xi

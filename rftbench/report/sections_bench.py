@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import section
+from .build import formulations, section
 from .io import pyplot, save_figure
 
 CASE = "6"
@@ -28,12 +28,6 @@ _SKIP_INFO = {"case", "window", "reference_how", "reference", "config", "space_o
 
 
 # ---------------------------------------------------------------------------------- helpers
-def _methods():
-    from ..formulations import FORMULATIONS
-
-    return FORMULATIONS
-
-
 def _sim(ctx, method, n, t_end, window=None, **step):
     params = {"case": CASE, "method": method, "n": n, "t_end": t_end, "samples_per_period": 10}
     if window is not None:
@@ -142,7 +136,7 @@ def _bench_table(ctx) -> list[str]:
 
 # --------------------------------------------------------------------- (b) cost per step vs N
 def _scaling(ctx):
-    meths = _methods()
+    meths = formulations()
     ns = [50, 100, 200] if ctx.quick else [50, 100, 200, 400, 800]
     plans = []
     if "method_a" in meths:
@@ -204,7 +198,7 @@ def _wp_config(quick: bool) -> dict:
 
 def _time_reference(ctx, method, cfg):
     """Converged D of ``method``'s semi-discretisation at the fixed N (time error only)."""
-    meths = _methods()
+    meths = formulations()
     cls = meths[method]
     n, T, w = cfg["n"], cfg["t_end"], cfg["window"]
     if "rtol" in cls.step_modes:
@@ -225,7 +219,7 @@ def _time_reference(ctx, method, cfg):
 
 
 def _work_precision(ctx):
-    meths = _methods()
+    meths = formulations()
     cfg = _wp_config(ctx.quick)
     n, T, w = cfg["n"], cfg["t_end"], cfg["window"]
     time_wp, refs = {}, {}
@@ -351,7 +345,7 @@ def performance(ctx) -> str:
     title = "## Performance: benchmarks, cost per step, work-precision"
     out = [title, "", "### Committed benchmark baseline (pytest-benchmark)", ""]
     out += _bench_table(ctx)
-    meths = _methods()
+    meths = formulations()
     if not meths:
         return "\n".join(out + ["", "**Not available yet:** no formulation registered."])
 

@@ -2,7 +2,7 @@
 cross-checked against the time-stepper and the linear theory."""
 from __future__ import annotations
 
-from .build import section
+from .build import fmt, section
 
 PRINTED_OBSERVED = {"6": -0.06013, "7": 0.02652, "8": -0.1204, "9": -0.1220}
 
@@ -41,9 +41,9 @@ def periodic_orbits(ctx) -> str:
         dec = res.get("decay_rate_mean")
         data[case] = {"collocation": res, "reference_n": ref, "linear_mean_speed": lin, "time_stepper_displacement": ts}
         mag = 5 * res["speed_magnitude"] * (1 if U >= 0 else -1) if U is not None else None
-        rows.append(f"| {case} | {res.get('status')} | {res.get('iterations')} | {_f(5 * U if U is not None else None)} | {_f(mag)} | "
-                    f"{_f(abs(U - Uref) * 5 if U is not None and Uref is not None else None, 2)} | {_f(5 * lin)} | {_f(ts)} | "
-                    f"{PRINTED_OBSERVED.get(case, '—')} | {_f(dec)} |")
+        rows.append(f"| {case} | {res.get('status')} | {res.get('iterations')} | {fmt(5 * U if U is not None else None)} | {fmt(mag)} | "
+                    f"{fmt(abs(U - Uref) * 5 if U is not None and Uref is not None else None, 2)} | {fmt(5 * lin)} | {fmt(ts)} | "
+                    f"{PRINTED_OBSERVED.get(case, '—')} | {fmt(dec)} |")
         if ts_mag is not None and ok:
             mag = 5 * res.get("speed_magnitude")
             rel = abs(mag - ts_mag) / ts_mag
@@ -79,6 +79,3 @@ def periodic_orbits(ctx) -> str:
         *rows,
     ])
 
-
-def _f(x, p=6):
-    return "—" if x is None else f"{x:.{p}g}"

@@ -6,21 +6,14 @@ recomputes only what changed.
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from .build import section
+from .build import fmt, formulations, section
 from .io import pyplot, save_figure
 
 PRINTED_TABLE = {"6": (-0.06033, -0.06013), "7": (0.02643, 0.02652),
                  "8": (-0.1201, -0.1204), "9": (-0.1226, -0.1220)}
-
-
-def _methods():
-    from ..formulations import FORMULATIONS
-
-    return FORMULATIONS
 
 
 def _sim(ctx, case, method, n, t_end, **kw):
@@ -40,7 +33,7 @@ def _step_opts(method_cls, quick):
 def swimmers(ctx) -> str:
     from ..cases import CASES
 
-    meths = _methods()
+    meths = formulations()
     default = "method_a" if "method_a" in meths else (next(iter(meths), None))
     if default is None:
         return "## Swimmer numerics\n\n**Not available yet:** no time-stepping formulation is registered."
@@ -56,8 +49,8 @@ def swimmers(ctx) -> str:
             continue
         runs[name] = (res, arr)
         d = _centroid_dx(arr) if arr is not None and res.get("status") == 0 else None
-        lines.append(f"| {name} | {CASES[name].group} | {res.get('status')} | {_f(d)} | "
-                     f"{_f(res.get('wall_time_s'))} |")
+        lines.append(f"| {name} | {CASES[name].group} | {res.get('status')} | {fmt(d, 5)} | "
+                     f"{fmt(res.get('wall_time_s'), 5)} |")
     plt = pyplot()
     groups = [("nonswimmers", ["1", "2"], "fig:nonswimmers"), ("badswimmers", ["3", "4", "5"], "fig:badswimmers"),
               ("goodswimmers", ["6", "7", "8", "9"], "fig:goodswimmers")]
@@ -119,7 +112,7 @@ def swimmers(ctx) -> str:
 
 @section(50, "table")
 def comparison_table(ctx) -> str:
-    meths = _methods()
+    meths = formulations()
     if not meths:
         return "## Table `tab:comparison`\n\n**Not available yet:** no formulation registered."
     # Per-method resolutions: the adaptive tangent-angle methods are cheap at any N; the
@@ -150,7 +143,7 @@ def comparison_table(ctx) -> str:
                     continue
                 results[(case, m, n)] = res
                 p, o = res.get("predicted_displacement_window"), res.get("displacement_window")
-                rows.append(f"| {case} | {m} | {n} | {_f(p)} | {_f(o)} | {res.get('status')} |")
+                rows.append(f"| {case} | {m} | {n} | {fmt(p, 5)} | {fmt(o, 5)} | {res.get('status')} |")
         pp, po = PRINTED_TABLE[case]
         rows.append(f"| {case} | **paper (N=100)** | 100 | {pp} | {po} | printed |")
     # verdicts from the finest N of the default method, with the N-convergence as evidence
@@ -187,19 +180,15 @@ def _centroid_dx(arr, t1=5.0):
     return float(cen[-1] - cen[i])
 
 
-def _f(x):
-    return "—" if x is None else f"{x:.5g}"
-
-
 @section(45, "intterm")
 def integrand_figure(ctx) -> str:
     """fig:intterm: (kappa0)_s (kappa - kappa0) over the last period for cases 1, 3, 6."""
     from ..cases import get_case
 
-    if "method_a" not in _methods():
+    if "method_a" not in formulations():
         return "## Integrand of the swimming expression (`fig:intterm`)\n\n**Not available yet:** needs `method_a`."
     n = 50 if ctx.quick else 100
-    opts = _step_opts(_methods()["method_a"], ctx.quick)
+    opts = _step_opts(formulations()["method_a"], ctx.quick)
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.0), constrained_layout=True)
     notes = []
@@ -247,7 +236,7 @@ def integrand_figure(ctx) -> str:
 @section(60, "appendix")
 def appendix_comparison(ctx) -> str:
     """fig:comparison1-4: Method (a) vs Method (b) on the Appendix tests."""
-    meths = _methods()
+    meths = formulations()
     a, b = "method_a", ("method_b_bdf2" if "method_b_bdf2" in meths else "method_b")
     if a not in meths or b not in meths:
         return "## Appendix: Method (a) vs Method (b)\n\n**Not available yet:** needs both methods."

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from ..sweep.runners import Param, register_runner
-from .build import section
+from .build import formulations, section
 from .io import pyplot, save_figure
 
 ORDER_WINDOW = 0.15
@@ -46,12 +46,6 @@ TOL_PROP_FACTOR = 50.0   # and |error| <= 50 rtol (as the unit test)
 
 
 # ------------------------------------------------------------------------------- helpers
-def _methods():
-    from ..formulations import FORMULATIONS
-
-    return FORMULATIONS
-
-
 def _ok(res) -> bool:
     return res is not None and res.get("status") in (0, "ok", "converged")
 
@@ -159,7 +153,7 @@ def _run_invariance(p):
 # --------------------------------------------------------------------- space and time
 @section(70, "verify_orders")
 def verify_orders(ctx) -> str:
-    meths = _methods()
+    meths = formulations()
     if not meths:
         return "## Verification: convergence orders\n\n**Not available yet:** no formulation registered."
     q = ctx.quick
@@ -422,7 +416,7 @@ def verify_energy(ctx) -> str:
     from ..cases import get_case
     from ..linear.eigen import eigenvalues
 
-    meths = _methods()
+    meths = formulations()
     if not meths:
         return "## Verification: energy\n\n**Not available yet:** no formulation registered."
     q = ctx.quick

@@ -223,16 +223,47 @@ def rate_of_work(traj) -> np.ndarray:
     return _trapz((k - traj.forcing.kappa0(s[None, :], t)) * kt, s, axis=1)
 
 
-def energy_identity_residual(traj, relative: bool = True) -> np.ndarray:
+def energy_identity_residual(traj, relative: bool = True, scale_window=None) -> np.ndarray:
     r"""Residual of the energy identity (eqs. ``Theta_energy`` / ``energy``, with forcing):
 
     .. math::  r(t)=\frac{dG}{dt}+\int_0^1(\kappa-\kappa_0)\,\partial_t\kappa_0\,ds + D(t) = 0,
 
     :math:`G` from :func:`elastic_energy`, :math:`D` from :func:`dissipation`.  For
     :math:`\kappa_0\equiv0` this is eq. ``energy``:
-    :math:`\frac12\frac d{dt}\int\kappa^2=-D`.  With ``relative`` the residual is divided by
-    :math:`\max_t D`.  Both :math:`dG/dt` and :math:`D` come from time differences of the
-    samples, so the residual measures discretisation (space and sampling) error.
+    :math:`\frac12\frac d{dt}\int\kappa^2=-D`.  Both :math:`dG/dt` and :math:`D` come from time
+    differences of the samples, so the residual measures discretisation (space and sampling)
+    error.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    relative : bool
+        Divide by :math:`\max|D|` over the samples selected by ``scale_window``.
+    scale_window : (float, float) or None
+        Times :math:`[t_1, t_2]` over which the normalising :math:`\max|D|` is taken; None: all
+        samples.  Restrict it to the window in which the residual is evaluated when the data
+        are incompatible with the boundary conditions (the semicircle's
+        :math:`\kappa\ne\kappa_0` at the ends): :math:`D(0)` is then the dissipation of an
+        unresolved initial layer, a number that depends on N, the step and the sampling (the
+        relaxing semicircle with ``method_b``, dt = 4e-6: :math:`\max_tD=D(0)=3.5\cdot10^5`
+        at N = 16, :math:`6.6\cdot10^4` at N = 256, against :math:`\max_{t\ge0.001}D\approx
+        1.3\cdot10^3` for all N), so a residual divided by it does not show the residual's
+        own order in N.
+
+    Returns
+    -------
+    r : ndarray (nt,)
+
+    Notes
+    -----
+    :math:`D` is the trapezoidal rule over all N+1 nodes, a second-order quadrature of the
+    continuum dissipation.  A scheme whose end nodes carry no mobility equation (``method_b``:
+    :math:`\mathbf X_0,\mathbf X_N` are algebraic, eq. ``method_b``) dissipates only
+    :math:`\Delta s\sum_{i=1}^{N-1}\dot{\mathbf X}_i\cdot\mathsf M_i\dot{\mathbf X}_i`; its
+    residual here is then the end half-cells' share
+    :math:`\frac{\Delta s}2(\dot{\mathbf X}_0\cdot\mathsf M\dot{\mathbf X}_0+
+    \dot{\mathbf X}_N\cdot\mathsf M\dot{\mathbf X}_N)`, first order in :math:`\Delta s`
+    (see the module docstring of :mod:`rftbench.formulations.method_b`).
     """
     s, k = curvature_with_ends(traj)
     t = traj.t[:, None]
@@ -243,7 +274,13 @@ def energy_identity_residual(traj, relative: bool = True) -> np.ndarray:
     D = dissipation(traj)
     r = dG + forced + D
     if relative:
-        scale = float(np.max(np.abs(D)))
+        sel = np.ones(traj.t.shape, bool)
+        if scale_window is not None:
+            t1, t2 = (float(v) for v in scale_window)
+            sel = (traj.t >= t1) & (traj.t <= t2)
+            if not sel.any():
+                raise ValueError(f"scale_window {scale_window!r} holds no sample")
+        scale = float(np.max(np.abs(D[sel])))
         r = r / scale if scale > 0 else r
     return r
 

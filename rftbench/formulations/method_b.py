@@ -83,7 +83,17 @@ Notes on the implementation
   x_N, y_N]``, and the equations likewise (node i: two velocity rows -- or the two
   :math:`\mathbf F_{1/2}` rows at node 0, the :math:`\mathbf F_{N-1/2}` rows at node N -- and
   the constraint of segment i), so the analytic Jacobian is banded with 7 sub- and 7
-  super-diagonals; each Newton iteration is one O(N) LAPACK ``gbsv`` (``solve_banded``).
+  super-diagonals; each Newton iteration is one O(N) LAPACK ``gbsv``.  The Jacobian is
+  assembled straight into a preallocated Fortran-ordered ``gbsv`` band array through index
+  arrays computed once (:meth:`MethodB._build_pattern`), and the per-step parts (frame,
+  mobility :math:`\mathbf I+\gamma\mathbf e^*_{\rm t}\mathbf e^{*\rm T}_{\rm t}`,
+  :math:`\kappa_0\mathbf e^*_{\rm n}`) are computed once per step, not per iteration.
+  Measured against the previous assembly (COO values summed by ``bincount``, then
+  ``solve_banded``): identical iterates (bitwise equal outputs on case 6, N = 50..400, both
+  schemes) in 1.7-2.1 times less time per step (case 6, dt = 1e-3, same process; timings on
+  a shared machine).  ``simplified_newton=True`` (one factorisation per step, opt-in because
+  its iterates differ from exact Newton's at round-off-to-``newton_tol`` level) saves another
+  factor 1.3-1.7.
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual
@@ -113,6 +123,36 @@ Notes on the implementation
   step) are exact step values; others are linear interpolants (in time) of the two
   neighbouring steps -- an O(dt^2) error, inextensible only to that order.  The number of
   steps taken is ``counters.steps``.
+* Energy (eqs. ``Theta_energy``, ``energy``; :math:`\kappa_0\equiv0`).  The semi-discrete
+  scheme satisfies exactly :math:`dE_h/dt=-D_h`, with
+  :math:`E_h=\frac{\Delta s}2\sum_{i=1}^{N-1}|\mathbf Q_i|^2` (:func:`discrete_energy`) and
+  :math:`D_h=\Delta s\sum_{i=1}^{N-1}\dot{\mathbf X}_i\cdot(\mathbf I+\gamma\mathbf e_{{\rm t},i}
+  \mathbf e_{{\rm t},i}^{\rm T})^{-1}\dot{\mathbf X}_i` (:func:`discrete_dissipation`): dot
+  the velocity rows with :math:`\Delta s\,\dot{\mathbf X}_i`, sum by parts with
+  :math:`\mathbf F_{1/2}=\mathbf F_{N-1/2}=0` and :math:`\mathbf Q_0=\mathbf Q_N=0`, and drop
+  the tension terms by :math:`\mathbf D_j\cdot\dot{\mathbf D}_j=0`.  The end nodes, having no
+  velocity equation, do not dissipate: compared with the continuum
+  :math:`D=\int_0^1\partial_t\mathbf X\cdot\mathsf M\partial_t\mathbf X\,ds` (trapezoid over
+  all nodes in :func:`rftbench.diagnostics.dissipation`) the scheme misses the end half-cells,
+  :math:`\frac{\Delta s}2(q_0+q_N)`, :math:`q_i=\dot{\mathbf X}_i\cdot\mathsf M
+  \dot{\mathbf X}_i` with the end segment's tangent -- the energy-balance face of the
+  O(:math:`\Delta s`) end shift above, so the continuum identity holds to first order in
+  :math:`\Delta s`.  Measured
+  on the passive semicircle, dt = 4e-6, 201 samples of [0, 0.004], residual
+  :math:`\max_{t\ge0.001}|dG/dt+D|/\max_{t\ge0.001}D` at N = 16, 32, 64, 128, 256, 512:
+  backward Euler 0.240, 0.124, 0.063, 0.031, 0.0154, 0.0074 (slope 0.99 over 16..256);
+  BDF2 0.240, 0.125, 0.064, 0.032, 0.0162, 0.0081 (0.975); about 94 % of it (N = 32) is the
+  end half-cell share.  It is dt-independent (N = 64, dt = 1.6e-5, 8e-6, 4e-6, 2e-6, 1e-6:
+  0.0618, 0.0624, 0.0629, 0.0633, 0.0635 backward Euler, 0.0637 for all five with BDF2),
+  whereas the scheme's own residual
+  :math:`\max|dE_h/dt+D_h|` is the time error: N = 32, dt = 8e-6, 4e-6, 2e-6, relative as
+  above, 1.3e-3, 7.6e-4, 3.8e-4 (backward Euler), 9.5e-7, 3.4e-7, 8.6e-8 (BDF2).  Divided by
+  :math:`\max_tD` over *all* samples instead, the residual shows no clean order (0.50 and
+  0.82 over N = 16..256): that maximum is :math:`D(0)`, the unresolved initial layer of the
+  semicircle, which depends on N (3.5e5 at N = 16, 6.6e4 at N = 256, backward Euler).  The
+  initial layer is not the source of the residual itself: from a shape compatible with the
+  end conditions (:math:`\kappa=30\pi s^2(1-s)^2`, so :math:`\kappa=\kappa_s=0` at both
+  ends) it is again the end half-cell share, falling at first order from N = 32 on.
 * Outputs: ``kappa`` at the interior nodes :math:`s_i`, :math:`i=1..N-1`, is the discrete
   turning angle :math:`\angle(\mathbf X_i-\mathbf X_{i-1},\mathbf X_{i+1}-\mathbf X_i)/\Delta s`;
   ``theta`` are the segment angles at the midpoints, unwrapped along :math:`s` and continuous in
@@ -127,12 +167,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solve_banded
+from scipy.linalg import get_lapack_funcs
 
 from .base import Formulation, RawSolution, SolverFailure, register
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
-           "step_grid"]
+           "step_grid", "discrete_energy", "discrete_dissipation"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,6 +220,54 @@ def tension_from_tau_hat(tau_hat: np.ndarray, kappa_nodes: np.ndarray, k0_mid: n
     return tau_hat - k0_mid * kmid
 
 
+def discrete_energy(X: np.ndarray) -> np.ndarray:
+    r"""The scheme's elastic energy for :math:`\kappa_0\equiv0`,
+    :math:`E_h=\frac{\Delta s}2\sum_{i=1}^{N-1}|\mathbf Q_i|^2` (eq. ``Qdisc``;
+    :math:`\mathbf Q_0=\mathbf Q_N=0`).
+
+    Parameters
+    ----------
+    X : ndarray (..., N+1, 2)
+        Node positions (any leading axes, e.g. time).
+
+    Returns
+    -------
+    ndarray (...)
+    """
+    X = np.asarray(X, dtype=float)
+    n = X.shape[-2] - 1
+    Q = (X[..., 2:, :] - 2.0 * X[..., 1:-1, :] + X[..., :-2, :]) * n ** 2
+    return 0.5 / n * np.sum(Q * Q, axis=(-2, -1))
+
+
+def discrete_dissipation(X: np.ndarray, V: np.ndarray, gamma: float) -> np.ndarray:
+    r"""The scheme's dissipation
+    :math:`D_h=\Delta s\sum_{i=1}^{N-1}\mathbf V_i\cdot(\mathbf I+\gamma\mathbf e_{{\rm t},i}
+    \mathbf e_{{\rm t},i}^{\rm T})^{-1}\mathbf V_i`, interior nodes only (the end nodes of
+    eq. ``method_b`` are algebraic), with the nodal tangent of eq. ``Qdisc`` (second line) and
+    :math:`(\mathbf I+\gamma\mathbf e\mathbf e^{\rm T})^{-1}=\mathbf I-\frac\gamma{1+\gamma}
+    \mathbf e\mathbf e^{\rm T}`.
+
+    Parameters
+    ----------
+    X, V : ndarray (..., N+1, 2)
+        Node positions and node velocities.
+    gamma : float
+
+    Returns
+    -------
+    ndarray (...)
+    """
+    X = np.asarray(X, dtype=float)
+    V = np.asarray(V, dtype=float)[..., 1:-1, :]
+    n = X.shape[-2] - 1
+    e = X[..., 2:, :] - X[..., :-2, :]
+    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
+    g = gamma / (1.0 + gamma)
+    q = np.sum(V * V, axis=-1) - g * np.sum(V * e, axis=-1) ** 2
+    return np.sum(q, axis=-1) / n
+
+
 # --------------------------------------------------------------------------------------------
 # the formulation
 # --------------------------------------------------------------------------------------------
@@ -200,6 +288,12 @@ class MethodB(Formulation):
         Project the initial positions onto the algebraic constraints first
         (:meth:`consistent_state`); default False here (the printed scheme), True for
         ``method_b_bdf2``.
+    simplified_newton : bool, optional
+        Factorise the Jacobian once per step (at the Newton guess) and reuse the LU factors
+        in the later iterations (``gbtrs``).  Same equations and stopping rule, hence the same
+        solution to ``newton_tol``, but not the same iterates: results differ from the
+        default (exact Newton, a factorisation per iteration) at the level of ``newton_tol``.
+        Default False.
 
     Notes
     -----
@@ -224,8 +318,10 @@ class MethodB(Formulation):
     _consistent_default = False
 
     def __init__(self, n, params=None, forcing=None, *, newton_tol: float = 1e-10,
-                 max_newton: int = 25, consistent_start: bool | None = None):
+                 max_newton: int = 25, consistent_start: bool | None = None,
+                 simplified_newton: bool = False):
         super().__init__(n, params, forcing)
+        self.simplified_newton = bool(simplified_newton)
         self.consistent_start = (self._consistent_default if consistent_start is None
                                  else bool(consistent_start))
         if not (newton_tol > 0 and math.isfinite(newton_tol)):
@@ -245,54 +341,88 @@ class MethodB(Formulation):
 
     # ---------------------------------------------------------------------------- structure
     def _build_pattern(self):
-        r"""Static parts of the Jacobian: index arrays of every nonzero and the band widths.
+        r"""Static structure of the Jacobian, computed once: where every entry goes.
 
         Row/column layout: node i owns rows/cols ``3i, 3i+1`` (x, y) and, for i < N,
-        ``3i+2`` (constraint of segment i / :math:`\hat\tau_{i+1/2}`).
+        ``3i+2`` (constraint of segment i / :math:`\hat\tau_{i+1/2}`).  The nonzeros come in
+        four groups (:meth:`_jacobian_groups`), each a dense array with a fixed index map:
+
+        1. velocity rows of node i = 1..N-1 against :math:`\mathbf X_{i+o}`, o = -2..2:
+           2x2 blocks, shape (N-1, 5, 2, 2);
+        2. velocity rows against :math:`\hat\tau_{i+1/2}` and :math:`\hat\tau_{i-1/2}`:
+           shape (N-1, 2, 2) (node, which tension, row component);
+        3. the end rows :math:`\mathbf F_{1/2}, \mathbf F_{N-1/2}` against
+           :math:`\mathbf X_{j+o}` (o = -1..2) and :math:`\hat\tau_j`: shape (2, 2, 5);
+        4. the constraint rows against :math:`\mathbf X_j, \mathbf X_{j+1}`: shape (N, 2, 2).
+
+        No (row, column) pair occurs twice, so the values are *assigned* (no summation) into a
+        preallocated Fortran-ordered LAPACK ``gbsv`` band array ``ab[kl+ku+r-c, c] = J[r, c]``
+        through precomputed flat positions; entries outside the matrix (a node index < 0 or
+        > N) go to one spare slot at the end of the buffer.
         """
         N = self.n
         h = self.h
-        self.size = 3 * N + 2
+        self.size = size = 3 * N + 2
         j = np.arange(N)
-        # dF_j/dX_{j+o} = (a_o(j) + tension part) * I, o = -1, 0, 1, 2 (constant parts here)
+        # dF_j/dX_{j+o} = (a_o(j) + tension part) * I, o = -1, 0, 1, 2: columns of _Fcoef
         inQ_next = (j <= N - 2).astype(float)   # Q_{j+1} is not the boundary zero
         inQ_this = (j >= 1).astype(float)       # Q_j is not the boundary zero
         h3 = h ** 3
-        self._Fcoef_const = {
-            -1: -inQ_this / h3,
-            0: (inQ_next + 2.0 * inQ_this) / h3,
-            1: (-2.0 * inQ_next - inQ_this) / h3,
-            2: inQ_next / h3,
-        }
-        self._Fcoef_tau = {0: 1.0 / h, 1: -1.0 / h}     # times tau_j
+        self._Fcoef = np.stack([-inQ_this / h3, (inQ_next + 2.0 * inQ_this) / h3,
+                                (-2.0 * inQ_next - inQ_this) / h3, inQ_next / h3], axis=1)
         # velocity rows i = 1..N-1 couple to F_{i+1/2} (j = i) and F_{i-1/2} (j = i-1), except
         # the boundary fluxes j = 0, N-1 (replaced by zero, see the module notes)
         i = np.arange(1, N)
-        self._i_inner = i
-        self._j_all = j
-        self._ones_inner = np.ones(N - 1)
-        inner = (j >= 1) & (j <= N - 2)
-        for attr, jj in (("_vel_plus", i), ("_vel_minus", i - 1)):
-            sel = inner[jj]
-            ii, jm = i[sel], jj[sel]
-            ok = {o: np.flatnonzero((jm + o >= 0) & (jm + o <= N)) for o in (-1, 0, 1, 2)}
-            sel = np.flatnonzero(sel)
-            kk = {o: (jm + o)[ok[o]] for o in (-1, 0, 1, 2)}
-            setattr(self, attr, (ii, jm, sel, kk, ok))
-        # static sparsity pattern and band storage index
-        z = np.zeros(self.size)
-        zz = z[:3 * N].reshape(N, 3)
-        zz[:, 0] = self.s_nodes[:N]
-        z[3 * N] = 1.0
-        ctx = {"c": 1.0, "et": np.zeros((N + 1, 2)), "bend": 1.0}
-        _, self._rows, self._cols = self._jacobian_values(z, ctx, index=True)
+        inner = ((j >= 1) & (j <= N - 2)).astype(float)
+        self._in_plus = inner[i][:, None]        # flux F_{i+1/2} enters row i
+        self._in_minus = inner[i - 1][:, None]   # flux F_{i-1/2} enters row i
+        two = np.arange(2)
+        # group 1: rows 3i+a, cols 3(i+o)+b
+        o5 = np.arange(-2, 3)
+        k1 = i[:, None, None, None] + o5[None, :, None, None]
+        r1 = 3 * i[:, None, None, None] + two[None, None, :, None] + 0 * k1
+        c1 = 3 * k1 + two[None, None, None, :]
+        ok1 = (k1 >= 0) & (k1 <= N)
+        self._eye5 = np.zeros((1, 5, 2, 2))
+        self._eye5[0, 2] = np.eye(2)
+        # group 2: rows 3i+a, cols 3i+2 (tau_{i+1/2}) and 3(i-1)+2 (tau_{i-1/2})
+        r2 = 3 * i[:, None, None] + two[None, None, :] + np.zeros((1, 2, 1), int)
+        c2 = (3 * (i[:, None, None] - np.array([0, 1])[None, :, None]) + 2) + 0 * r2
+        ok2 = np.ones(r2.shape, bool)
+        # group 3: end rows r0+d (r0 = 0: j = 0; r0 = 3N: j = N-1), cols 3(j+o)+d, o=-1..2, and
+        # 3j+2 (last of the five)
+        jb = np.array([0, N - 1])
+        r3 = np.array([0, 3 * N])[:, None, None] + two[None, :, None] + np.zeros((1, 1, 5), int)
+        kb = jb[:, None, None] + np.array([-1, 0, 1, 2])[None, None, :] + np.zeros((1, 2, 1), int)
+        c3 = np.concatenate([3 * kb + two[None, :, None],
+                             (3 * jb[:, None, None] + 2) + np.zeros((1, 2, 1), int)], axis=2)
+        k3 = np.concatenate([kb, jb[:, None, None] + np.zeros((1, 2, 1), int)], axis=2)
+        ok3 = (k3 >= 0) & (k3 <= N)
+        self._jb = jb
+        # group 4: rows 3j+2, cols 3j+d (-D/h^2) and 3(j+1)+d (+D/h^2)
+        r4 = (3 * j + 2)[:, None, None] + np.zeros((1, 2, 2), int)
+        c4 = 3 * (j[:, None, None] + np.array([0, 1])[None, :, None]) + two[None, None, :]
+        ok4 = np.ones(r4.shape, bool)
+        groups = [np.broadcast_arrays(*g) for g in
+                  ((r1, c1, ok1), (r2, c2, ok2), (r3, c3, ok3), (r4, c4, ok4))]
+        self._ok = [g[2].ravel() for g in groups]
+        self._rows = np.concatenate([g[0].ravel()[g[2].ravel()] for g in groups])
+        self._cols = np.concatenate([g[1].ravel()[g[2].ravel()] for g in groups])
         off = self._rows - self._cols
         lo, up = int(max(off.max(), 0)), int(max(-off.min(), 0))
         if lo > 7 or up > 7:        # the interleaved layout promises 7 + 7 diagonals
             raise AssertionError(f"Jacobian band ({lo}, {up}) wider than the layout allows")
+        if np.unique(self._rows * size + self._cols).size != self._rows.size:
+            raise AssertionError("Jacobian pattern has duplicate entries")
         self.lu_band = (lo, up)
-        self._flat = (up + off) * self.size + self._cols
-        self._nflat = (lo + up + 1) * self.size
+        self._ldab = ldab = 2 * lo + up + 1                # gbsv storage: kl extra rows for LU
+        spare = ldab * size
+        self._pos = []
+        for r, cc, ok in groups:
+            p = np.where(ok, cc * ldab + (lo + up + r - cc), spare)
+            self._pos.append(p.ravel())
+        self._abuf = np.zeros(spare + 1)
+        self._gbsv, self._gbtrs = get_lapack_funcs(("gbsv", "gbtrs"), (self._abuf,))
 
     # ---------------------------------------------------------------------------- residual
     @staticmethod
@@ -313,11 +443,12 @@ class MethodB(Formulation):
         z[3 * N:] = X[N]
         return z
 
-    def _forces(self, X, tau, k0, en):
-        r"""Elastic and tension parts of :math:`\mathbf F_{j+1/2}` (eq. ``Qdisc`` and below)."""
+    def _forces(self, X, tau, k0en):
+        r"""Elastic and tension parts of :math:`\mathbf F_{j+1/2}` (eq. ``Qdisc`` and below);
+        ``k0en`` is :math:`\kappa_{0,i}\mathbf e^*_{{\rm n},i}` at i = 1..N-1 (per step)."""
         h = self.h
         Q = np.zeros_like(X)
-        Q[1:-1] = (X[2:] - 2.0 * X[1:-1] + X[:-2]) / h ** 2 - k0[1:-1, None] * en[1:-1]
+        Q[1:-1] = (X[2:] - 2.0 * X[1:-1] + X[:-2]) / h ** 2 - k0en
         D = X[1:] - X[:-1]
         return (Q[1:] - Q[:-1]) / h, -tau[:, None] * D / h, D
 
@@ -326,7 +457,7 @@ class MethodB(Formulation):
         self.counters.rhs_evals += 1
         N, h = self.n, self.h
         X, tau = self._unpack(z, N)
-        Fe, Ft, D = self._forces(X, tau, ctx["k0"], ctx["en"])
+        Fe, Ft, D = self._forces(X, tau, ctx["k0en"])
         F = Fe + Ft
         Fz = ctx["bend"] * Fe + Ft          # bend = 0 only in the consistent projection
         Fz[0] = 0.0
@@ -345,68 +476,58 @@ class MethodB(Formulation):
         return r
 
     # ---------------------------------------------------------------------------- Jacobian
-    def _jacobian_values(self, z, ctx, index: bool = False):
-        """Analytic Jacobian as COO values (duplicates are summed), in a fixed order.
+    def _jacobian_groups(self, z, ctx):
+        r"""The Jacobian's values as the four dense groups of :meth:`_build_pattern`.
 
-        With ``index=True`` also return the matching row and column arrays (the sparsity
-        pattern is static; :meth:`_build_pattern` caches it once).
+        With :math:`\sigma_o(j)` the coefficient of :math:`\mathbf I` in
+        :math:`\partial\mathbf F_{j+1/2}/\partial\mathbf X_{j+o}` (bending part
+        ``_Fcoef[j, o+1]`` plus :math:`\pm\hat\tau_{j+1/2}/\Delta s` for o = 0, 1), the velocity
+        block of node i against :math:`\mathbf X_{i+o}` is
+        :math:`\delta_{o0}\mathbf I+c\,\sigma_o(i)\mathbf M_i-c\,\sigma_{o+1}(i-1)\mathbf M_i`
+        (:math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`;
+        a flux term only where that flux is not a boundary one), the tension columns are
+        :math:`\mp c\,\mathbf M_i\mathbf D_j/\Delta s`, and the constraint rows
+        :math:`\pm\mathbf D_j/\Delta s^2`.
         """
         N, h = self.n, self.h
-        gam = self.params.gamma
         X, tau = self._unpack(z, N)
         D = X[1:] - X[:-1]
         c = ctx["c"]
-        eti = ctx["et"][1:-1]
-        # scalar coefficient of I in dF_j/dX_{j+o}, o = -1, 0, 1, 2
-        sig = dict(self._Fcoef_const)
-        sig[0] = sig[0] + tau * self._Fcoef_tau[0]
-        sig[1] = sig[1] + tau * self._Fcoef_tau[1]
-        bend = ctx["bend"]
-        if bend == 1.0:
+        M = ctx["M"]
+        sig = self._Fcoef.copy()
+        sig[:, 1] += tau * (1.0 / h)
+        sig[:, 2] += tau * (-1.0 / h)
+        if ctx["bend"] == 1.0:
             sigv = sig                                     # velocity rows
         else:
-            sigv = {o: bend * self._Fcoef_const[o] for o in (-1, 0, 1, 2)}
-            sigv[0] = sigv[0] + tau * self._Fcoef_tau[0]
-            sigv[1] = sigv[1] + tau * self._Fcoef_tau[1]
-        vals, rows, cols = [], [], []
+            sigv = ctx["bend"] * self._Fcoef
+            sigv[:, 1] += tau * (1.0 / h)
+            sigv[:, 2] += tau * (-1.0 / h)
+        # group 1: velocity rows against X_{i+o}, o = -2..2
+        P = np.zeros((N - 1, 5))
+        P[:, 1:] = c * sigv[1:N] * self._in_plus            # F_{i+1/2}: o = -1..2
+        Mn = np.zeros((N - 1, 5))
+        Mn[:, :4] = (-c) * sigv[:N - 1] * self._in_minus     # F_{i-1/2}: o = -2..1
+        Mb = M[:, None]
+        V1 = self._eye5 + P[:, :, None, None] * Mb + Mn[:, :, None, None] * Mb
+        # group 2: tension columns tau_{i+1/2}, tau_{i-1/2}
+        V2 = np.empty((N - 1, 2, 2))
+        V2[:, 0] = ((-c) / h) * np.einsum("kab,kb->ka", M, D[1:N]) * self._in_plus
+        V2[:, 1] = (c / h) * np.einsum("kab,kb->ka", M, D[:N - 1]) * self._in_minus
+        # group 3: end rows F_{1/2} (j = 0) and F_{N-1/2} (j = N-1)
+        V3 = np.empty((2, 2, 5))
+        V3[:, :, :4] = sig[self._jb][:, None, :]
+        V3[:, :, 4] = -D[self._jb] / h
+        # group 4: constraint rows (|D_j|^2/h^2 - 1)/2
+        V4 = np.empty((N, 2, 2))
+        V4[:, 0] = -D / h ** 2
+        V4[:, 1] = D / h ** 2
+        return V1, V2, V3, V4
 
-        def add(v, r=None, cc=None):
-            vals.append(v)
-            if index:
-                rows.append(np.broadcast_to(r, np.shape(v)).ravel())
-                cols.append(np.broadcast_to(cc, np.shape(v)).ravel())
-
-        # boundary rows F_{1/2} (rows 0,1; j = 0) and F_{N-1/2} (rows 3N, 3N+1; j = N-1)
-        for jb, r0 in ((0, 0), (N - 1, 3 * N)):
-            ks = [(o, jb + o) for o in (-1, 0, 1, 2) if 0 <= jb + o <= N]
-            v = np.array([sig[o][jb] for o, _ in ks])
-            for d in (0, 1):
-                add(v, r0 + d, np.array([3 * k + d for _, k in ks]))
-                add(-D[jb, d:d + 1] / h, r0 + d, np.array([3 * jb + 2]))
-        # velocity rows, nodes i = 1..N-1:  I + c M_i (dFz_{i+1/2} - dFz_{i-1/2})
-        i = self._i_inner
-        for d in (0, 1):
-            add(self._ones_inner, 3 * i + d, 3 * i + d)
-        M = (np.eye(2)[None] + gam * eti[:, :, None] * eti[:, None, :])
-        for sign, (ii, jm, sel, kk, ok) in ((1.0, self._vel_plus), (-1.0, self._vel_minus)):
-            Mm = M[sel]
-            for o in (-1, 0, 1, 2):
-                io = ok[o]
-                blk = (sign * c) * sigv[o][jm[io]][:, None, None] * Mm[io]    # (n, 2, 2)
-                add(blk, (3 * ii[io])[:, None, None] + _A, (3 * kk[o])[:, None, None] + _B)
-            # tension column: dF_j/dtau_j = -D_j / h
-            MD = np.einsum("kab,kb->ka", Mm, D[jm])
-            for a in (0, 1):
-                add(-sign * c / h * MD[:, a], 3 * ii + a, 3 * jm + 2)
-        # constraint rows 3j+2: (|D_j|^2/h^2 - 1)/2
-        j = self._j_all
-        for d in (0, 1):
-            add(D[:, d] / h ** 2, 3 * j + 2, 3 * (j + 1) + d)
-            add(-D[:, d] / h ** 2, 3 * j + 2, 3 * j + d)
-        v = np.concatenate([np.ravel(x) for x in vals])
-        if index:
-            return v, np.concatenate(rows), np.concatenate(cols)
-        return v
+    def _jacobian_values(self, z, ctx):
+        """The nonzero values in the order of the static pattern ``self._rows, self._cols``."""
+        return np.concatenate([g.ravel()[ok] for g, ok in
+                               zip(self._jacobian_groups(z, ctx), self._ok)])
 
     def jacobian_sparse(self, z, ctx):
         """The analytic Jacobian as a ``scipy.sparse.csr_matrix`` (tests, inspection)."""
@@ -416,16 +537,26 @@ class MethodB(Formulation):
         return coo_matrix((v, (self._rows, self._cols)), shape=(self.size, self.size)).tocsr()
 
     def _banded(self, z, ctx):
-        """The Jacobian in LAPACK band storage ``ab[u + i - j, j] = J[i, j]``."""
+        r"""The Jacobian in LAPACK ``gbsv`` band storage: a Fortran-ordered view
+        ``ab[kl + ku + i - j, j] = J[i, j]`` of shape (2 kl + ku + 1, 3N+2), the first kl rows
+        being the workspace of the LU fill-in.  The buffer is reused (and overwritten by the
+        factorisation) at every call."""
         self.counters.jac_evals += 1
-        v = self._jacobian_values(z, ctx)
-        return np.bincount(self._flat, weights=v, minlength=self._nflat).reshape(
-            sum(self.lu_band) + 1, self.size)
+        buf = self._abuf
+        buf.fill(0.0)
+        for g, p in zip(self._jacobian_groups(z, ctx), self._pos):
+            buf[p] = g.ravel()
+        return buf[:-1].reshape(self.size, self._ldab).T
 
     # ---------------------------------------------------------------------------- one step
     def _context(self, t_new, Xstar, hist, c, bend=1.0):
+        """Everything of a step that Newton's iterations share: frame and mobility of the
+        lagged state, :math:`\\kappa_0` at :math:`t^n`, history and step factor."""
         et, en = _frame(Xstar)
-        return {"k0": self.forcing.kappa0(self.s_nodes, t_new), "et": et, "en": en,
+        k0 = self.forcing.kappa0(self.s_nodes, t_new)
+        eti = et[1:-1]
+        M = np.eye(2)[None] + self.params.gamma * eti[:, :, None] * eti[:, None, :]
+        return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "M": M,
                 "hist": hist, "c": c, "bend": bend}
 
     def consistent_state(self, X0, t0):
@@ -461,28 +592,34 @@ class MethodB(Formulation):
     def _newton(self, z0, ctx, t_new):
         z = z0.copy()
         N = self.n
+        lo, up = self.lu_band
+        lu = None
         prev = math.inf
         growth = 0
         for it in range(1, self.max_newton + 1):
             r = self._residual(z, ctx)
             if not np.all(np.isfinite(r)):
                 raise SolverFailure(f"{self.name}: non-finite residual in Newton at t={t_new:.6g}")
-            ab = self._banded(z, ctx)
             self.counters.newton_iterations += 1
-            self.counters.lu_factorizations += 1
-            try:
-                dz = solve_banded(self.lu_band, ab, -r, overwrite_ab=True, overwrite_b=True,
-                                  check_finite=False)
-            except (np.linalg.LinAlgError, ValueError) as exc:
+            if lu is None:
+                ab = self._banded(z, ctx)
+                self.counters.lu_factorizations += 1
+                # LAPACK gbsv on the preallocated band array (what solve_banded calls, minus
+                # its validation and the copy into a fresh work array)
+                lub, piv, dz, info = self._gbsv(lo, up, ab, -r, overwrite_ab=1, overwrite_b=1)
+                if self.simplified_newton and info == 0:
+                    lu = (lub, piv)
+            else:                                   # simplified Newton: reuse the factors
+                dz, info = self._gbtrs(lu[0], lo, up, -r, lu[1], overwrite_b=1)
+            if info != 0:
                 raise SolverFailure(f"{self.name}: singular Newton matrix at t={t_new:.6g} "
-                                    f"({exc})") from None
+                                    f"(gbsv info={info})")
             if not np.all(np.isfinite(dz)):
                 raise SolverFailure(f"{self.name}: non-finite Newton step at t={t_new:.6g}")
             z += dz
-            dX, dtau = self._unpack(dz, N)
-            _, tau = self._unpack(z, N)
-            ex = np.max(np.abs(dX))
-            et_ = np.max(np.abs(dtau)) / max(1.0, np.max(np.abs(tau)))
+            dzn = dz[:3 * N].reshape(N, 3)
+            ex = max(np.max(np.abs(dzn[:, :2])), np.max(np.abs(dz[3 * N:])))
+            et_ = np.max(np.abs(dzn[:, 2])) / max(1.0, np.max(np.abs(z[2:3 * N:3])))
             size = max(ex, et_)
             if ex > 10.0:       # a Newton update moving nodes by ten filament lengths
                 raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "
@@ -593,10 +730,6 @@ class MethodB(Formulation):
             t=np.asarray(out["t"]), X=np.asarray(out["X"]), kappa=np.asarray(out["kappa"]),
             s_kappa=self.s_nodes[1:-1].copy(), theta=np.asarray(out["theta"]),
             tension=np.asarray(out["tension"]), s_tension=self.s_mid.copy())
-
-
-_A = np.array([0, 1])[None, :, None]     # row offset a of a 2x2 block entry (a, b)
-_B = np.array([0, 1])[None, None, :]     # column offset b
 
 
 def step_grid(t0: float, t_end: float, t_eval: np.ndarray, dt: float) -> tuple[int, float]:

@@ -14,7 +14,9 @@ import pytest
 
 from rftbench.cases import get_case
 from rftbench.formulations import FORMULATIONS, get_formulation
-from rftbench.formulations.method_b import (MethodB, MethodBBDF2, tension_from_tau_hat,
+from rftbench import diagnostics as dg
+from rftbench.formulations.method_b import (MethodB, MethodBBDF2, discrete_dissipation,
+                                            discrete_energy, tension_from_tau_hat,
                                             turning_angle_curvature)
 
 ORDER_WINDOW = 0.15
@@ -79,8 +81,9 @@ def test_jacobian_matches_finite_differences(n, bend):
 
 
 def test_jacobian_is_banded_and_band_storage_matches():
-    """7 sub- and 7 super-diagonals for every N (interleaved layout), and the LAPACK band array
-    holds exactly the sparse Jacobian."""
+    """7 sub- and 7 super-diagonals for every N (interleaved layout), and the LAPACK ``gbsv``
+    band array (kl extra rows of LU workspace, then ``ab[kl + ku + i - j, j] = J[i, j]``) holds
+    exactly the sparse Jacobian: every entry, nothing else, and zero workspace rows."""
     rng = np.random.default_rng(7)
     for n in (4, 9, 40):
         m = MethodB(n)
@@ -91,11 +94,16 @@ def test_jacobian_is_banded_and_band_storage_matches():
         J = m.jacobian_sparse(z, ctx).toarray()
         ii, jj = np.nonzero(J)
         assert (ii - jj).max() <= 7 and (jj - ii).max() <= 7
-        ab = m._banded(z, ctx)
-        assert ab.shape == (15, 3 * n + 2)          # O(N) storage
         lo, up = m.lu_band
-        for i, j in zip(ii, jj):
-            assert ab[up + i - j, j] == pytest.approx(J[i, j], rel=1e-14, abs=0)
+        for _ in range(2):                      # the reused buffer is refilled, not accumulated
+            ab = m._banded(z, ctx)
+            assert ab.shape == (2 * lo + up + 1, 3 * n + 2)     # O(N) storage
+            assert ab.flags.f_contiguous                        # gbsv works in place
+            assert not ab[:lo].any()
+            for i, j in zip(ii, jj):
+                assert ab[lo + up + i - j, j] == J[i, j]
+            assert np.count_nonzero(ab) == ii.size
+            ab[:] = 1.0                         # what an in-place factorisation might leave
 
 
 # ------------------------------------------------------------------------------ solves
@@ -279,6 +287,71 @@ def test_space_order():
     diffs = [np.linalg.norm(X[n] - X[2 * n][::2], axis=1).max() for n in ns[:-1]]
     p = -_slope(ns[:-1], diffs)
     assert abs(p - MethodB.space_order) <= ORDER_WINDOW, (p, diffs)
+
+
+@pytest.mark.parametrize("name", METHODS)
+def test_simplified_newton_reaches_the_same_solution(name):
+    """``simplified_newton=True`` factorises once per step and reuses the factors: the same
+    discrete equations and stopping rule, so the same solution to the Newton tolerance (a
+    quasi-Newton iterate is not bitwise the exact-Newton one), with one LU per step and a
+    bounded number of extra iterations."""
+    c = get_case("wave")
+    cls = get_formulation(name)
+    kw = dict(dt=0.17 / 50, t_eval=np.linspace(0, 0.17, 11))
+    a = cls(32, c.params, c.forcing).solve(c.shape, (0.0, 0.17), **kw)
+    b = cls(32, c.params, c.forcing, simplified_newton=True).solve(c.shape, (0.0, 0.17), **kw)
+    assert a.success and b.success, (a.message, b.message)
+    tol = MethodB(32).newton_tol
+    assert np.abs(a.X - b.X).max() <= tol
+    np.testing.assert_allclose(b.raw.tension, a.raw.tension, rtol=0,
+                               atol=10 * tol * np.abs(a.raw.tension).max())
+    k = b.counters
+    assert k.lu_factorizations == k.jac_evals == k.steps + (name == "method_b_bdf2")
+    assert k.newton_iterations <= 2 * a.counters.newton_iterations
+
+
+# ------------------------------------------------------------------------------ energy
+@pytest.mark.parametrize("name", METHODS)
+def test_discrete_energy_identity_and_end_half_cells(name):
+    r"""Passive semicircle (kappa0 = 0), N = 32, on the report's window t in [0.001, 0.004].
+
+    1. The scheme's own identity :math:`dE_h/dt + D_h = 0` (:func:`discrete_energy`,
+       :func:`discrete_dissipation`; exact for the semi-discrete scheme) holds up to the time
+       error: its residual decays at the declared time order when dt halves.
+    2. The shared diagnostic (:func:`rftbench.diagnostics.energy_identity_residual`, trapezoid
+       over all nodes) differs from it by the end half-cells' dissipation
+       :math:`\frac{\Delta s}2(q_0+q_N)`, which the printed scheme's algebraic end nodes do not
+       dissipate: the diagnostic's residual is that share up to an O(ds^2) rest (measured 6 %
+       at N = 32) and is >= 100 times the scheme's own residual.
+    """
+    c = get_case("semicircle")
+    cls = get_formulation(name)
+    n, win = 32, (0.001, 0.004)
+    g = c.params.gamma / (1.0 + c.params.gamma)
+    own = []
+    for dt in (4e-6, 2e-6):
+        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, 0.004), dt=dt,
+                                               t_eval=np.linspace(0.0, 0.004, 201))
+        assert tr.success, tr.message
+        late = tr.t >= win[0]
+        V = dg.time_derivative(tr.X, tr.t)
+        scale = dg.dissipation(tr)[late].max()
+        rh = dg.time_derivative(discrete_energy(tr.X), tr.t) + discrete_dissipation(
+            tr.X, V, c.params.gamma)
+        own.append(np.abs(rh[late]).max() / scale)
+        r = dg.energy_identity_residual(tr, scale_window=win)
+        d = np.diff(tr.X, axis=1)
+        et = d / np.linalg.norm(d, axis=2, keepdims=True)
+
+        def q(v, e):
+            return np.sum(v * v, axis=1) - g * np.sum(v * e, axis=1) ** 2
+
+        ends = 0.5 / n * (q(V[:, 0], et[:, 0]) + q(V[:, -1], et[:, -1])) / scale
+        rmax = np.abs(r[late]).max()
+        assert np.abs(r - ends)[late].max() <= 0.1 * rmax, (rmax, np.abs(r - ends)[late].max())
+        assert rmax >= 100 * own[-1], (rmax, own[-1])
+    p = math.log2(own[0] / own[1])
+    assert p >= cls.time_order - ORDER_WINDOW, own
 
 
 # ------------------------------------------------------------------------------ failure

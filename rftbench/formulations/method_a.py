@@ -44,6 +44,35 @@ matrix or DAE support, so its BDF/Radau would need the dense ODE form (the naive
 :math:`\dot x(t_0)` are computed by one sparse linear solve (the algebraic equations are linear
 in the algebraic unknowns), so IDAS' ``calc_ic`` is not used.
 
+Fixed-step mode (``dt=``)
+-------------------------
+``solve(..., dt=h)`` (no ``rtol``) integrates the same semi-discrete DAE by BDF2 with a
+backward-Euler first step and uniform steps (:meth:`_MethodABase._solve_fixed`): per step one
+nonlinear system :math:`F(y)=0` of the size of the DAE, :math:`y=(x,z)`, solved by Newton with
+CasADi's exact sparse SX Jacobian and ``scipy.sparse.linalg.splu`` (factors reused across steps
+while the chord iteration contracts), so O(N) work per step.  Why BDF2: it is L-stable (the
+stiffness grows like :math:`N^4`, and the modes with :math:`\lambda\Delta t\gg1` must be damped,
+not just bounded), a multistep method has no stage order and hence no order reduction from the
+time-dependent boundary forcing :math:`\kappa_0(0,t),\kappa_0(1,t)` (2-stage Radau IIA / SDIRK
+have stage order 2 / 1 and reduce on stiff parabolic problems), its algebraic variables are
+second order as well (index 1, the constraints are enforced at every step), one system of the DAE's
+size per step (Radau IIA: twice the size), and it is the time scheme of ``method_b_bdf2``, so the
+two formulations compare at equal time discretisation.  Declared ``time_order = 2``.
+
+Measured (``tests/verification/test_formulations.py``): curvature at t = 0.17 on the wave test,
+N = 32, dt = 0.17/m, m = 100..3200: successive differences 1.34e-7, 3.34e-8, 8.32e-9, 2.08e-9,
+5.18e-10, least-squares order 2.00 (``method_a_printed``: 2.00).  The positions converge more
+slowly at these steps (x0(0.17) - x0(0.085): 1.54): the incompatible initial data start a fast
+transient that a fixed step does not resolve, and through the nonlinear kinematics of eq.
+``Xparam`` it leaves a dt-dependent rigid offset (case 6, N = 100: D over [5, 10] is second order,
+5.0e-5 -> 1.3e-5 relative for dt = 2e-3 -> 1e-3, while D over [0, 10] carries the offset,
+1.1e-2 -> 8.6e-3).  The adaptive path resolves the layer with tiny first steps.
+
+Default: ``rtol`` (IDAS).  At equal accuracy it is much faster (case 6, 10 periods, same run:
+N = 50, D to 3e-4 / 3e-5: BDF2 dt = 5e-3 4.8 s, IDAS rtol = 1e-6 0.14 s; N = 100: BDF2 dt =
+1e-3 24 s for 1.3e-5 on [5, 10], IDAS rtol = 1e-8 0.78 s for 1.9e-6): variable order up to 5
+beats order 2.
+
 Two registered variants
 -----------------------
 ``method_a_printed`` (:class:`MethodAPrinted`)
@@ -120,14 +149,23 @@ def _progress_bar(total: float, enabled: bool):
 
 
 class _MethodABase(Formulation):
-    """Shared machinery: DAE construction, consistent initialisation, IDAS driver, output.
+    """Shared machinery: DAE construction, consistent initialisation, IDAS driver, the
+    fixed-step BDF2 driver, output.
 
     Subclasses implement :meth:`_dae` (symbolic system) and :meth:`_initial_x`.
+
+    Step modes: ``rtol=`` (default, IDAS variable order) or ``dt=`` (fixed-step BDF2 on the
+    same semi-discrete DAE, :meth:`_solve_fixed`).  ``time_order`` is the order of the
+    fixed-step scheme; the adaptive path controls its error by ``rtol``/``atol``.
     """
 
-    step_modes = frozenset({"rtol"})
+    step_modes = frozenset({"rtol", "dt"})
     default_mode = "rtol"
-    time_order = None
+    time_order = 2.0
+    #: Newton stopping tolerance of the fixed-step path (scaled step, see :meth:`_newton`)
+    newton_tol = 1e-12
+    #: Newton iterations per attempt of the fixed-step path
+    max_newton = 10
     min_n = 4
     has_tension = False
     #: SUNDIALS solver behind casadi.integrator (measured fastest; see the report).
@@ -231,6 +269,8 @@ class _MethodABase(Formulation):
 
     # ---- solve -------------------------------------------------------------------------------
     def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
+        if rtol is None:
+            return self._solve_fixed(shape, t0, t_end, t_eval, dt, progress)
         b = self._build()
         if atol is None:
             atol = rtol  # the state (X0, theta) is O(1)
@@ -283,6 +323,145 @@ class _MethodABase(Formulation):
             if bar is not None:
                 bar.close()
         return self._raw(np.asarray(t_eval, dtype=float), out_x, out_z)
+
+    # ---- fixed-step path ------------------------------------------------------------------------
+    def _step_functions(self):
+        r"""Residual and sparse Jacobian of one implicit step, cached with the DAE build.
+
+        With :math:`y=(x,z)`, history vector :math:`b` and coefficient :math:`c`,
+
+        .. math:: F(y;b,t,c)=\begin{pmatrix}x-b-c\,f(x,z,t)\\ g(x,z,t)\end{pmatrix},
+
+        backward Euler for :math:`b=x_n`, :math:`c=\Delta t` and BDF2 for
+        :math:`b=(4x_n-x_{n-1})/3`, :math:`c=2\Delta t/3`.  :math:`\partial F/\partial y` is
+        CasADi's exact SX Jacobian (banded like the DAE's: O(N) non-zeros).
+        """
+        b = self._build()
+        if "step_res" not in b:
+            x, z, t, ode, alg = self._dae()
+            y = ca.vertcat(x, z)
+            hist = ca.SX.sym("b", x.numel())
+            c = ca.SX.sym("c")
+            F = ca.vertcat(x - hist - c * ode, alg)
+            J = ca.jacobian(F, y)
+            b["step_res"] = ca.Function("step_res", [y, hist, t, c], [F])
+            b["step_jac"] = ca.Function("step_jac", [y, hist, t, c], [J])
+            sparsity = J.sparsity()
+            b["step_jac_pattern"] = (np.asarray(sparsity.row(), dtype=np.int32),
+                                     np.asarray(sparsity.colind(), dtype=np.int32))
+        return b
+
+    def _newton(self, y, hist, t, c, lu):
+        r"""Solve :math:`F(y;b,t,c)=0` for one step from the predictor ``y``.
+
+        Newton with the exact sparse Jacobian, factorised by ``scipy.sparse.linalg.splu``; the
+        factors ``lu = [factor, c]`` are kept across steps (chord iteration) and refreshed at
+        the current iterate whenever the contraction :math:`\rho=\|\delta_{k}\|/\|\delta_{k-1}\|`
+        exceeds 1/4 or is too slow to converge within the iterations left, ``c`` changes or an
+        iterate is non-finite (so steps inside an initial layer run as full Newton, smooth
+        stretches reuse one factorisation over many steps).
+        Stopping test on the Newton step: :math:`|\delta x_i|\le` ``newton_tol``
+        :math:`(1+|x_i|)` and :math:`|\delta z_i|\le\max(` ``newton_tol`` :math:`N^2,\,
+        \epsilon N^4)(1+|z_i|)` (the algebraic unknowns carry round-off growing like the
+        :math:`N^4` conditioning; measured far below this bound at N = 32).  ``atol`` is not used.  ``max_newton`` iterations without convergence, or a
+        non-finite step with fresh factors, raise :class:`SolverFailure`.
+        """
+        b = self._build()
+        nx, n = b["nx"], self.n
+        tol_z = max(self.newton_tol * n**2, np.finfo(float).eps * float(n) ** 4)
+        scale = np.concatenate([np.full(nx, self.newton_tol), np.full(b["nz"], tol_z)])
+        row, colind = b["step_jac_pattern"]
+        cnt = self.counters
+        yk, prev = y.copy(), math.inf
+        refresh = lu[0] is None or lu[1] != c
+        for it in range(self.max_newton):
+            if refresh:
+                vals = np.asarray(b["step_jac"](yk, hist, t, c).nonzeros(), dtype=float)
+                cnt.jac_evals += 1
+                try:
+                    lu[0] = spla.splu(sp.csc_matrix((vals, row, colind), shape=(yk.size,) * 2))
+                except RuntimeError as exc:     # exactly singular
+                    raise SolverFailure(f"{self.name}: singular step Jacobian at "
+                                        f"t={t:.6g}: {exc}") from None
+                lu[1] = c
+                cnt.lu_factorizations += 1
+                prev = math.inf
+            F = np.asarray(b["step_res"](yk, hist, t, c)).ravel()
+            cnt.rhs_evals += 1
+            dy = lu[0].solve(-F)
+            cnt.newton_iterations += 1
+            if not np.all(np.isfinite(dy)):
+                if refresh:
+                    break
+                refresh = True
+                continue
+            yk += dy
+            err = float(np.max(np.abs(dy) / (scale * (1.0 + np.abs(yk)))))
+            if err <= 1.0:
+                return yk
+            rate = err / prev
+            refresh = rate > 0.25 or err * rate ** (self.max_newton - it - 1) > 1.0
+            prev = err
+        raise SolverFailure(f"{self.name}: Newton did not converge at t={t:.6g} (fixed step, "
+                            f"{self.max_newton} iterations, tol {self.newton_tol:g})")
+
+    def _solve_fixed(self, shape, t0, t_end, t_eval, dt, progress):
+        r"""Fixed-step BDF2 (first step backward Euler) on the semi-discrete DAE.
+
+        The steps are uniform, :math:`\Delta t_{\rm eff}\le` ``dt``, chosen by
+        :func:`~rftbench.formulations.method_b.step_grid` so that a uniform commensurate
+        ``t_eval`` is hit exactly; other output times are the quadratic interpolant through
+        the last three step values (linear within the first step): O(dt^3) and O(dt^2), not
+        below the scheme's order.  Index-1 semi-explicit DAE: the algebraic equations are
+        enforced at every step, so :math:`z` is second order as well.
+        """
+        from .method_b import step_grid
+
+        b = self._step_functions()
+        nx = b["nx"]
+        nsteps, h = step_grid(t0, t_end, t_eval, dt)
+        x = self._initial_x(shape)
+        z, _ = self.consistent_z(x, t0)
+        y_prev, y = None, np.concatenate([x, z])
+        out = []
+        times = np.asarray(t_eval, dtype=float)
+        k = 0
+        tiny = 1e-9 * h
+        while k < times.size and times[k] <= t0 + tiny:
+            out.append(y.copy())
+            k += 1
+        lu = [None, None]
+        bar = _progress_bar(t_end - t0, progress)
+        every = max(1, nsteps // 100)
+        try:
+            for i in range(1, nsteps + 1):
+                t_new = t0 + i * h
+                if y_prev is None:            # backward Euler start, constant predictor
+                    hist, c = y[:nx], h       # (an explicit-Euler one overshoots: stiff)
+                    guess = y.copy()
+                else:                         # BDF2, linear-extrapolation predictor
+                    hist, c = (4.0 * y[:nx] - y_prev[:nx]) / 3.0, 2.0 * h / 3.0
+                    guess = 2.0 * y - y_prev
+                try:
+                    y_new = self._newton(guess, hist, t_new, c, lu)
+                except SolverFailure as exc:
+                    exc.partial = self._raw(times[:len(out)], *_split(out, nx))
+                    raise
+                self.counters.steps += 1
+                if not np.all(np.isfinite(y_new)):
+                    err = SolverFailure(f"non-finite state at t={t_new:.6g}")
+                    err.partial = self._raw(times[:len(out)], *_split(out, nx))
+                    raise err
+                while k < times.size and times[k] <= t_new + tiny:
+                    out.append(_interpolate(times[k], t_new, h, y_new, y, y_prev))
+                    k += 1
+                y_prev, y = y, y_new
+                if bar is not None and i % every == 0:
+                    bar.update(t_new - t0 - bar.n)
+        finally:
+            if bar is not None:
+                bar.close()
+        return self._raw(times, *_split(out, nx))
 
     def _add_stats(self, F):
         st = F.stats()
@@ -374,12 +553,13 @@ class MethodA(_MethodABase):
     Orders: second order in space for the positions (local truncation :math:`O(h^2)` in the
     interior and :math:`O(h)` in the two end cells, which costs no order for this fourth-order
     parabolic problem); measured by ``tests/verification/test_formulations.py``.  In time:
-    IDAS variable-order BDF, error controlled by ``rtol``/``atol``.
+    IDAS variable-order BDF, error controlled by ``rtol``/``atol`` (default), or fixed-step
+    BDF2 (``dt=``, second order; module notes).
     """
 
     name = "method_a"
     description = ("Method (a), consistent 2nd-order tangent-angle tension-free scheme; "
-                   "banded DAE, IDAS variable-order BDF")
+                   "banded DAE, IDAS variable-order BDF (rtol) or fixed-step BDF2 (dt)")
     paper_ref = "sec:numerics; Xparam, ourform, ourform2, BCs0 (consistent variant of our_disc0-our_disc2)"
     space_order = 2.0
 
@@ -475,7 +655,7 @@ class MethodAPrinted(_MethodABase):
 
     name = "method_a_printed"
     description = ("Method (a) as printed (our_disc0-our_disc2, literal readings); "
-                   "banded DAE, IDAS variable-order BDF")
+                   "banded DAE, IDAS variable-order BDF (rtol) or fixed-step BDF2 (dt)")
     paper_ref = "sec:numerics; thetass_approx, our_disc0, our_disc1, our_disc1_1, our_disc2"
     space_order = 1.0
 
@@ -530,6 +710,23 @@ class MethodAPrinted(_MethodABase):
         x = ca.vertcat(X0, thi)
         ode = ca.vertcat(V0, om[: n - 1])
         return x, z, t, ode, alg
+
+
+def _split(ys, nx):
+    """Lists of differential and algebraic parts of the stacked states ``ys``."""
+    return [y[:nx] for y in ys], [y[nx:] for y in ys]
+
+
+def _interpolate(t, t_new, h, y_new, y, y_prev):
+    """Value at ``t`` in ``(t_new - h, t_new]``: the step value when ``t`` is on the grid, else
+    the Lagrange interpolant through ``y_prev, y, y_new`` (linear if ``y_prev`` is None)."""
+    u = (t - t_new) / h                       # in (-1, 0]
+    if abs(u) <= 1e-9:
+        return y_new.copy()
+    if y_prev is None:
+        return (1.0 + u) * y_new - u * y
+    return (0.5 * (u + 1.0) * (u + 2.0) * y_new - u * (u + 2.0) * y
+            + 0.5 * u * (u + 1.0) * y_prev)
 
 
 # --------------------------------------------------------------------------------------------

@@ -18,6 +18,14 @@ same pytest run against a converged reference:
   semi-discrete solution; measured (N = 50): BDF2 differences 1.27e-5, 3.16e-6 for
   dt = 2e-3/1e-3/5e-4 (ratio 4.02, so the extrapolation error is ~1e-8, 1e-5 of the target).
 
+Formulations with both step modes (``method_a``, ``method_a_printed``: ``rtol`` IDAS and ``dt``
+BDF2) are benchmarked in each: the fixed-step one under the label ``"<method>:dt"`` (same
+reference, the method's own rtol = 1e-10 run: both modes integrate the same semi-discrete DAE),
+so ``wall_ratio_vs_method_a`` of ``method_a:dt`` is the speed ratio of the two paths at the same
+target -- the measurement behind keeping ``rtol`` as the default.  Measured (N = 50, full): BDF2
+dt = 5e-3 -> 2.9e-4 relative, 4.8 s against IDAS rtol = 1e-6 -> 2.9e-5, 0.14 s (same run, loaded
+machine); smoke (N = 16): dt = 2e-2 -> 2.7e-3, dt = 1e-2 -> 9.9e-4.
+
 Step control per method (``FULL_STEP``) was chosen from measurements at N = 50 to reach the
 target with margin: method_a rtol 1e-6 (3e-5 relative; rtol 1e-4 is 4e-2 off, so tolerance
 proportionality is poor), method_b_bdf2 dt = 2.5e-3 (3e-4), method_b dt = 1.6e-4 (error
@@ -71,6 +79,7 @@ class Config:
 FULL = Config(
     name="full", t_end=10.0, window=(5.0, 10.0), target=1e-3, ns=(50, 100),
     step={"method_a": {"rtol": 1e-6}, "method_a_printed": {"rtol": 1e-6},
+          "method_a:dt": {"dt": 5e-3}, "method_a_printed:dt": {"dt": 5e-3},
           "method_b_bdf2": {"dt": 2.5e-3}, "method_b": {"dt": 1.6e-4}},
     ref_dt={"method_b_bdf2": 2e-3},
     rounds=3)
@@ -80,6 +89,7 @@ SMOKE = Config(
     # measured (N = 16): method_a rtol 1e-5 -> 1.4e-3, method_a_printed 1e-6 -> 6e-4,
     # method_b_bdf2 dt 1e-2 -> 5.4e-3, method_b dt 1e-3 -> 6.0e-3
     step={"method_a": {"rtol": 1e-5}, "method_a_printed": {"rtol": 1e-6},
+          "method_a:dt": {"dt": 2e-2}, "method_a_printed:dt": {"dt": 2e-2},
           "method_b_bdf2": {"dt": 1e-2}, "method_b": {"dt": 1e-3}},
     ref_dt={"method_b_bdf2": 5e-3},
     rounds=1)
@@ -91,7 +101,15 @@ REFERENCE_OF = {"method_b": "method_b_bdf2"}
 #: fixed-step methods skipped at some N in full mode, with the reason
 FULL_SKIP = {("method_b", 100): "62 500 backward-Euler steps at N = 100 add ~1.5 min and no "
                                 "information (per-step cost is mostly Python overhead); N = 50 "
-                                "is run"}
+                                "is run",
+             ("method_a:dt", 100): "the fixed-step path is compared at N = 50 (measured at N = "
+                                   "100: dt = 5e-3, 2.9e-4 relative, 7.9 s vs IDAS 0.45 s)",
+             ("method_a_printed:dt", 100): "as method_a:dt"}
+
+#: Newton iterations per step allowed for fixed-step labels (default 4: a fresh Jacobian per
+#: step); ``method_a``'s chord Newton reuses one factorisation over many steps (~100 LU in 2000
+#: steps) and pays with more, cheaper iterations (measured ~6 per step at newton_tol = 1e-12)
+NEWTON_PER_STEP = {"method_a:dt": 8, "method_a_printed:dt": 8}
 
 #: (method, config name) -> maximum steps (adaptive methods; fixed-step ones take t_end/dt)
 STEP_BUDGET = {("method_a", "full"): 2500, ("method_a_printed", "full"): 3000,
@@ -118,11 +136,12 @@ def _solve(method: str, n: int, cfg: Config, **opts):
     return tr
 
 
-def _step(method: str, cfg: Config) -> dict:
-    if method in cfg.step:
-        return cfg.step[method]
+def _step(label: str, cfg: Config) -> dict:
+    if label in cfg.step:
+        return cfg.step[label]
+    method, _, mode = label.partition(":")
     cls = FORMULATIONS[method]
-    return {"rtol": 1e-6} if "rtol" in cls.step_modes else {"dt": 1e-3}
+    return {"rtol": 1e-6} if "rtol" in cls.step_modes and mode != "dt" else {"dt": 1e-3}
 
 
 def reference(method: str, n: int, cfg: Config) -> tuple[float, str]:
@@ -176,16 +195,23 @@ def method_a_wall(n: int, cfg: Config) -> float:
     return _WALL_CACHE[key]
 
 
-def _cases():
+def _labels():
+    """One label per (formulation, step mode): ``name`` for the default mode, plus
+    ``name:dt`` for an adaptive-by-default formulation that also has a fixed-step mode."""
     out = []
-    for m in FORMULATIONS:
-        for n in FULL.ns:
-            out.append(pytest.param(m, n, id=f"{m}-N{n}"))
+    for m, cls in FORMULATIONS.items():
+        out.append(m)
+        if cls.default_mode == "rtol" and "dt" in cls.step_modes:
+            out.append(f"{m}:dt")
     return out
 
 
-@pytest.mark.parametrize("method,n_full", _cases())
-def test_bench_method_fixed_accuracy(benchmark, method, n_full):
+def _cases():
+    return [pytest.param(m, n, id=f"{m}-N{n}") for m in _labels() for n in FULL.ns]
+
+
+@pytest.mark.parametrize("label,n_full", _cases())
+def test_bench_method_fixed_accuracy(benchmark, label, n_full):
     """Case 6, 10 periods, D = x0(10) - x0(5) to ``TARGET`` relative (time error at fixed N)."""
     cfg = _config(benchmark)
     if benchmark.disabled:
@@ -194,10 +220,11 @@ def test_bench_method_fixed_accuracy(benchmark, method, n_full):
         n = SMOKE.ns[0]
     else:
         n = n_full
-        if (method, n) in FULL_SKIP:
-            pytest.skip(FULL_SKIP[(method, n)])
+        if (label, n) in FULL_SKIP:
+            pytest.skip(FULL_SKIP[(label, n)])
+    method = label.partition(":")[0]
     cls = FORMULATIONS[method]
-    opts = _step(method, cfg)
+    opts = _step(label, cfg)
     d_ref, how = reference(method, n, cfg)
     fixed = "dt" in opts
     # fixed-step Newton methods: one round (the step count is deterministic; no symbolic build
@@ -210,7 +237,7 @@ def test_bench_method_fixed_accuracy(benchmark, method, n_full):
     c = tr.counters
     ratio = wall / method_a_wall(n, cfg) if "method_a" in FORMULATIONS else None
     benchmark.extra_info.update({
-        "method": method, "case": CASE, "config": cfg.name, "n": n, "t_end": cfg.t_end,
+        "method": method, "label": label, "case": CASE, "config": cfg.name, "n": n, "t_end": cfg.t_end,
         "window": list(cfg.window), "step_control": opts, "target_rel_error": cfg.target,
         "rel_error": rel, "displacement": d, "reference": d_ref, "reference_how": how,
         "steps": c.steps, "rejected_steps": c.rejected_steps,
@@ -219,9 +246,10 @@ def test_bench_method_fixed_accuracy(benchmark, method, n_full):
         "wall_time_s": wall, "wall_ratio_vs_method_a": ratio,
         "time_order": cls.time_order, "space_order": cls.space_order})
     assert rel <= cfg.target, (method, n, opts, rel)
-    budget = STEP_BUDGET.get((method, cfg.name))
+    budget = STEP_BUDGET.get((label, cfg.name))
     if budget is not None:
         assert c.steps <= budget, (c.steps, budget)
     if fixed:
         assert c.steps == int(round(cfg.t_end / opts["dt"])), c.steps
-        assert c.newton_iterations <= 4 * c.steps, c.newton_iterations
+        assert c.newton_iterations <= NEWTON_PER_STEP.get(label, 4) * c.steps, \
+            c.newton_iterations

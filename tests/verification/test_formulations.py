@@ -8,6 +8,9 @@ Conventions (GUIDE Sec. 4):
 
 * Orders are least-squares slopes (:func:`rftbench.diagnostics.fit_order`) over >= 4
   refinements, asserted within +-0.15 of the declared order.
+* Step modes: a formulation offering both (``method_a``: ``rtol`` IDAS and ``dt`` BDF2) runs
+  its adaptive path in the generic tests (the default, the faster one at equal accuracy) and
+  its fixed-step path in the time-order tests, so both are exercised and none twice.
 * Space and time are refined separately.  For a fixed-step method the space study couples the
   step to N, :math:`\Delta t\propto N^{-p/q}` (p, q the declared space and time orders), so the
   total error :math:`C_1N^{-p}+C_2\Delta t^q` still decays like :math:`N^{-p}`; adaptive methods
@@ -114,12 +117,36 @@ def _compatible_shape(a=20.0):
     return Shape(Poly((0.0, 0.0, 0.0, a / 3, -a / 2, a / 5)), (0.0, 0.0), "compatible")
 
 
-@pytest.mark.parametrize("cls", [c for c in FORMS if "dt" in c.step_modes],
-                         ids=[c.name for c in FORMS if "dt" in c.step_modes])
+#: fixed-step formulations whose *positions* on the compatible problem below are measured to
+#: be pre-asymptotic at these steps (strict xfail: an improvement shows up as XPASS)
+_POSITION_LAYER = {
+    "method_a": "tangent-angle unknowns: the unresolved stiff transient (kappa_in != kappa0(., 0)"
+                " excites all modes) leaves a dt-dependent rigid offset through the nonlinear "
+                "kinematics X = X0 + int e_t; measured slopes 1.18, 1.49, 1.70, 1.82, 1.88 for "
+                "m = 10..640 (fit 1.46 on m = 10..160); curvature is second order (2.88, 2.23, "
+                "2.13, 2.07, 2.04); see test_time_order_fixed_step_method_a_wave",
+    "method_a_printed": "as method_a (measured fit 1.52 on m = 10..160; curvature 2.87, 2.22, "
+                        "2.13)"}
+
+
+def _fixed_step_params():
+    out = []
+    for c in FORMS:
+        if "dt" not in c.step_modes:
+            continue
+        marks = ([pytest.mark.xfail(strict=True, reason=_POSITION_LAYER[c.name])]
+                 if c.name in _POSITION_LAYER else [])
+        out.append(pytest.param(c, id=c.name, marks=marks))
+    return out
+
+
+@pytest.mark.parametrize("cls", _fixed_step_params())
 def test_time_order_fixed_step(cls):
     """Time order at fixed N = 32 from successive step halvings (no reference bias): the
     differences |X_dt - X_dt/2| decay like dt^q, q the declared time order.  Active forcing
-    vanishing at the ends with a compatible initial shape (no initial layer)."""
+    vanishing at the ends with a compatible initial shape (compatible boundary values; the
+    interior mismatch kappa_in != kappa0(., 0) still excites a fast transient, which the
+    tangent-angle formulations turn into a rigid offset: ``_POSITION_LAYER``)."""
     f, _, _ = _end_vanishing_case()
     params, shape, t_end, n = Params(), _compatible_shape(), 0.02, 32
     steps = [10, 20, 40, 80, 160]
@@ -131,6 +158,59 @@ def test_time_order_fixed_step(cls):
     diffs = [np.max(np.abs(X[i] - X[i + 1])) for i in range(len(X) - 1)]
     q = dg.fit_order([t_end / m for m in steps[:-1]], diffs)
     assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, diffs)
+
+
+@pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
+def test_time_order_fixed_step_method_a_wave(cls):
+    """Method (a) in its ``dt`` mode (BDF2) on the Appendix wave test, where the initial data
+    are incompatible with the torque-free ends: the curvature at t = 0.17 (the shape forgets
+    the initial layer at rate lambda_1; positions keep a dt-dependent rigid offset) converges at
+    the declared time order.  N = 32, dt = 0.17/m, m = 100..1600 (lambda_1 dt <= 1), successive
+    differences, least squares over 4 of them.  Restricted to Method (a): the Method (b)
+    variants have the same study in ``tests/unit/test_method_b.py``."""
+    c = get_case("wave")
+    n, T = 32, 0.17
+    ms = [100, 200, 400, 800, 1600]
+    kap = []
+    for m in ms:
+        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], dt=T / m)
+        assert tr.success, tr.message
+        assert tr.counters.steps == m and tr.counters.lu_factorizations <= tr.counters.jac_evals
+        kap.append(tr.raw.kappa[-1])
+    diffs = [np.max(np.abs(a - b)) for a, b in zip(kap[:-1], kap[1:])]
+    q = dg.fit_order([T / m for m in ms[:-1]], diffs)
+    assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, diffs)
+
+
+@pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
+def test_method_a_fixed_step_agrees_with_adaptive(cls):
+    """Both step modes integrate the same semi-discrete DAE: the BDF2 curvature error against
+    a rtol = 1e-11 IDAS run, divided by the (dt, dt/2) difference, is the Richardson constant
+    1/(1 - 2^-q) ~ 4/3 within 20%, at outputs off the step grid (quadratic interpolation) after
+    the initial layer of the wave test (t >= 0.025, lambda_1 t >= 12; the shape, not the
+    positions: see ``_POSITION_LAYER``)."""
+    c = get_case("wave")
+    n, T = 16, 0.05
+    te = np.linspace(0.0, T, 7)                    # not commensurate with dt: interpolated
+    ref = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, rtol=1e-11)
+    a, b = (cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, dt=dt)
+            for dt in (T / 200, T / 400))
+    assert ref.success and a.success and b.success
+    late = te >= 0.025
+    err = np.max(np.abs(a.raw.kappa[late] - ref.raw.kappa[late]))
+    diff = np.max(np.abs(a.raw.kappa[late] - b.raw.kappa[late]))
+    assert abs(err / diff - 1.0 / (1.0 - 2.0 ** -cls.time_order)) <= 0.2 * 4 / 3, (err, diff)
+
+
+def test_method_a_fixed_step_failure_keeps_samples():
+    """A Newton failure in the ``dt`` mode is ``status -1`` with a message; the samples before
+    it are kept."""
+    c = get_case("wave")
+    F = MethodA(16, c.params, c.forcing)
+    F.max_newton = 1
+    tr = F.solve(c.shape, (0.0, 0.01), t_eval=[0.0, 0.005, 0.01], dt=0.005)
+    assert tr.status == -1 and "Newton" in tr.message
+    np.testing.assert_array_equal(tr.t, [0.0])
 
 
 @pytest.mark.parametrize("cls", [c for c in FORMS if "rtol" in c.step_modes],

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from ..sweep.runners import Param, register_runner
-from .build import formulations, section
+from .build import formulations, richardson, section
 from .io import pyplot, save_figure
 
 ORDER_WINDOW = 0.15
@@ -336,10 +336,6 @@ def verify_orders(ctx) -> str:
     ])
 
 
-def _richardson(v_c, v_f, p):
-    return v_f + (v_f - v_c) / (2.0 ** p - 1.0)
-
-
 def _cross_checks(ctx, meths, wave_X, ns, data, c6, ns_c6, refined) -> list:
     """method_a vs method_b(_bdf2) on the wave test; method_a vs the collocated periodic orbit
     on the case 6 mean speed.  Each value is Richardson-extrapolated in N with its measured
@@ -357,7 +353,7 @@ def _cross_checks(ctx, meths, wave_X, ns, data, c6, ns_c6, refined) -> list:
                 continue
             # compare on the nodes of the coarsest of the last three levels
             X0, X1, X2 = X[0], X[1][::2], X[2][::4]
-            e1, e2 = _richardson(X0, X1, p), _richardson(X1, X2, p)
+            e1, e2 = richardson(X0, X1, p), richardson(X1, X2, p)
             ext[m], est[m] = e2, float(np.max(np.abs(e2 - e1)))
         if len(ext) == 2:
             diff = float(np.max(np.abs(ext[a] - ext[b])))
@@ -376,7 +372,7 @@ def _cross_checks(ctx, meths, wave_X, ns, data, c6, ns_c6, refined) -> list:
     if a and a in c6 and all(v is not None for v in c6[a][-3:]):
         D = c6[a][-3:]
         p = data["case6"][a]["order"]
-        u1, u2 = _richardson(D[0], D[1], p) / 5, _richardson(D[1], D[2], p) / 5
+        u1, u2 = richardson(D[0], D[1], p) / 5, richardson(D[1], D[2], p) / 5
         # + the time error of the rtol = 1e-10 runs, from the tolerance study (error/rtol ratio),
         # propagated through the Richardson combination ((2^p + 1)/(2^p - 1))
         tr = data["tolerance"].get(a, {}).get("max_error_over_rtol")
@@ -446,7 +442,9 @@ def verify_energy(ctx) -> str:
             tr = traj(arr)
             G = dg.elastic_energy(tr)
             inc.append(float(np.max(np.diff(G)) / G[0]))
-            r = dg.energy_identity_residual(tr)
+            # normalised by max D over the evaluation window: the global max is D(0), the
+            # unresolved initial layer of the semicircle, whose size depends on N
+            r = dg.energy_identity_residual(tr, scale_window=(0.001, 0.004))
             late = tr.t >= 0.001
             res_late.append(float(np.max(np.abs(r[late]))))
             if n == ns[-1]:
@@ -463,7 +461,7 @@ def verify_energy(ctx) -> str:
         p = -slope
         ctx.check(name, "energy identity residual (eq. energy), order in N", p,
                   math.isfinite(p) and p >= cls.space_order - ORDER_WINDOW,
-                  f"max |dG/dt + D| / max D on t in [0.001, 0.004] = {_errs(res_late)} at N = {ns} "
+                  f"max |dG/dt + D| / max D, both on t in [0.001, 0.004], = {_errs(res_late)} at N = {ns} "
                   f"({ctrl}); required: decays at >= declared space order {cls.space_order:g} - 0.15")
         data[name] = {"n": ns, "max_relative_increase": inc, "residual_late": res_late, "order": p}
         axes[1].loglog(ns, res_late, marker=markers[name], label=f"{name}: slope {slope:.2f}")
@@ -513,14 +511,6 @@ def verify_energy(ctx) -> str:
                   f"fit of log G on t in [0.01, 0.02], N = {rate_ns}: {', '.join(f'{v:.2f}' for v in rates)}; "
                   f"Richardson from the last two with the observed order {_g(po)} (from the last three) {ext:.3f} vs 2 lambda_1 = {2 * lam1:.2f}{bias}; "
                   "required |rel| <= 2e-3 (+ lambda_1 dt for fixed step)")
-    if "method_a" in rates_all:
-        r = rates_all["method_a"]
-        ctx.claim("periodic_contraction", f"decay rate {r['extrapolated'] / 2:.2f} vs lambda_1 = {lam1:.2f}",
-                  f"method_a, semicircle kappa0 = 0, late-time decay of G on [0.01, 0.02], N = {rate_ns}, Richardson",
-                  "reproduced" if abs(r["relative_error"]) <= 2e-3 else "differs",
-                  f"perturbations decay like exp(-lambda_1 t) (G like exp(-2 lambda_1 t)): relative "
-                  f"difference {r['relative_error']:.1e}; the period-map multiplier exp(-lambda_1 T) ~ "
-                  "1e-217 itself is below round-off")
     ctx.save_json("verify_energy.json", {"energy": data, "decay_rates": rates_all, "lambda_1": lam1})
 
     # -- invariances ---------------------------------------------------------------------
@@ -558,7 +548,11 @@ def verify_energy(ctx) -> str:
         "d_t kappa0 + D = 0 (`rftbench.diagnostics.energy_identity_residual`, 4th-order time "
         f"differences of 201 samples) must vanish under refinement (N = {ns}; fixed-step dt = "
         f"{dt_e:g}; the first quarter of [0, 0.004], where the initial layer is not resolved by "
-        "the samples, is excluded).",
+        "the samples, is excluded, both from the residual and from the max D it is divided by). "
+        "For Method (b) the residual is the end half-cells' share of the continuum dissipation: "
+        "the scheme's own energy identity (interior nodes only, eq. `method_b`) holds to its time "
+        "error, and the half-cells are an O(ds) effect of the printed end treatment "
+        "(`rftbench/formulations/method_b.py`, notes on 'Energy').",
         "",
         "![energy](figures/energy.png)",
         "",
@@ -679,7 +673,7 @@ def amplitude_sweep(ctx) -> str:
                           f"simulate failed: {ra.get('message')} / {rb.get('message')}")
                 continue
             u1, u2 = ra["displacement_window"] / 5.0, rb["displacement_window"] / 5.0
-            ue = _richardson(u1, u2, 2.0)
+            ue = richardson(u1, u2, 2.0)
             sim_pts.append((e, ue))
             if abs(E[j] - e) > 1e-12 * e:
                 rp, _ = _run(ctx, "periodic", {**fixed, "amplitude": e})

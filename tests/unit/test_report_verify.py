@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from rftbench.report import sections_verify as sv
+from rftbench.report.build import richardson
 from rftbench.sweep import run_point
 
 
@@ -23,7 +24,7 @@ def test_fit_recovers_slope_and_drops_roundoff_floor():
 
 def test_richardson_is_exact_for_a_pure_power():
     f = lambda n: 1.5 + 0.7 / n**2                    # noqa: E731
-    assert sv._richardson(f(16), f(32), 2.0) == pytest.approx(1.5, abs=1e-14)
+    assert richardson(f(16), f(32), 2.0) == pytest.approx(1.5, abs=1e-14)
 
 
 @pytest.mark.parametrize("transform", ["rigid", "mirror", "reverse"])

@@ -46,6 +46,12 @@ def fmt(x, p: int = 6) -> str:
     return "—" if x is None else f"{x:.{p}g}"
 
 
+def richardson(v_coarse, v_fine, p: float):
+    """Richardson extrapolation of two levels refined by 2 with order ``p``:
+    :math:`v_f+(v_f-v_c)/(2^p-1)` (arrays or scalars)."""
+    return v_fine + (v_fine - v_coarse) / (2.0 ** p - 1.0)
+
+
 def paper_claims() -> list[dict]:
     from importlib.resources import files
 
@@ -77,6 +83,7 @@ class ReportContext:
     matrix: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
     store: object = None
+    jobs: int | None = 1
 
     @property
     def figures(self) -> Path:
@@ -119,6 +126,18 @@ class ReportContext:
 
         rec = run_point(command, params, self.store)
         return rec.result, rec.arrays
+
+    def prefetch(self, command: str, fixed: dict, axes: dict) -> None:
+        """Compute the points of ``fixed`` x ``axes`` (a sweep spec) that the store lacks, in
+        a process pool of ``jobs`` workers; later :meth:`compute` calls of those points read
+        the store.  A no-op without a store or with ``jobs == 1`` (each point is then computed
+        by :meth:`compute` in this process, with the same result)."""
+        if self.store is None or (self.jobs or 1) == 1:
+            return
+        from ..sweep import run_sweep
+
+        run_sweep({"command": command, "fixed": fixed, "axes": axes}, store=self.store,
+                  jobs=self.jobs, progress=False)
 
 
 def _git(*args) -> str:
@@ -179,15 +198,19 @@ def _matrix_table(ctx: ReportContext) -> str:
     return "\n".join(rows)
 
 
-def build_report(out_dir="reports", quick: bool = True, progress: bool = False) -> dict:
+def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
+                 jobs: int | None = 1) -> dict:
     """Build the report into ``out_dir`` (``index.md``, ``figures/``, ``data/``).
+
+    ``jobs`` > 1 computes the heavy simulation sets of a section in a process pool first
+    (:meth:`ReportContext.prefetch`); the numbers do not depend on it.
 
     Returns a summary dict (wall times, verdict counts, failed checks).
     """
     from . import sections  # noqa: F401  (registers the sections)
 
     out = Path(out_dir)
-    ctx = ReportContext(out=out, quick=quick)
+    ctx = ReportContext(out=out, quick=quick, jobs=jobs)
     try:
         from ..sweep import ResultStore
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .build import fmt, formulations, section
+from .build import fmt, formulations, richardson, section
 from .io import pyplot, save_figure
 
 PRINTED_TABLE = {"6": (-0.06033, -0.06013), "7": (0.02643, 0.02652),
@@ -29,6 +29,21 @@ def _step_opts(method_cls, quick):
     return {"dt": 2e-4 if quick else 5e-5}
 
 
+#: Fixed steps of the tension DAE in the long runs.  BDF2 at dt = 1e-3 is converged in time to
+#: a few 1e-6 of the window displacement (N <= 400); backward Euler's time error is
+#: ~0.4 dt per unit time in x0 and ~8 dt in int U dt (measured on case 6, method_b docstring),
+#: so its step is the smallest affordable and its time error is stated next to its numbers.
+FIXED_DT = {"method_b_bdf2": 1e-3, "method_b": 2.5e-4}
+
+
+def _opts(meths, m, quick):
+    return {"dt": FIXED_DT[m]} if m in FIXED_DT else _step_opts(meths[m], quick)
+
+
+def _opts_text(opts) -> str:
+    return ", ".join(f"{k} = {v:g}" for k, v in opts.items())
+
+
 @section(40, "swimmers")
 def swimmers(ctx) -> str:
     from ..cases import CASES
@@ -38,25 +53,33 @@ def swimmers(ctx) -> str:
     if default is None:
         return "## Swimmer numerics\n\n**Not available yet:** no time-stepping formulation is registered."
     n = 50 if ctx.quick else 100
-    cls = meths[default]
-    opts = _step_opts(cls, ctx.quick)
-    runs, lines = {}, []
-    for name in [str(i) for i in range(1, 10)]:
-        try:
-            res, arr = _sim(ctx, name, default, n, 50.0, samples_per_period=20, **opts)
-        except ImportError as exc:
-            lines.append(f"| {name} | not available ({exc}) | | | |")
-            continue
-        runs[name] = (res, arr)
-        d = _centroid_dx(arr) if arr is not None and res.get("status") == 0 else None
-        lines.append(f"| {name} | {CASES[name].group} | {res.get('status')} | {fmt(d, 5)} | "
-                     f"{fmt(res.get('wall_time_s'), 5)} |")
+    # every formulation in the full report (issue: cases 1-9 over 50 time units at N = 100
+    # with each formulation); the quick report runs the default one only
+    chosen = [default] if ctx.quick else [default] + [m for m in meths if m != default]
+    cases = [str(i) for i in range(1, 10)]
+    for m in chosen:
+        ctx.prefetch("simulate", {"method": m, "n": n, "t_end": 50.0, "samples_per_period": 20,
+                                  **_opts(meths, m, ctx.quick)}, {"case": cases})
+    runs, disp, walls = {}, {}, {}
+    for m in chosen:
+        for name in cases:
+            res, arr = _sim(ctx, name, m, n, 50.0, samples_per_period=20, **_opts(meths, m, ctx.quick))
+            runs[(m, name)] = (res, arr)
+            walls[(m, name)] = res.get("wall_time_s")
+            if arr is not None and res.get("status") == 0:
+                disp[(m, name)] = _centroid_dx(arr)
+    lines = []
+    for name in cases:
+        cells = [fmt(disp[(m, name)], 5) if (m, name) in disp
+                 else f"status {runs[(m, name)][0].get('status')}" for m in chosen]
+        lines.append(f"| {name} | {CASES[name].group} | " + " | ".join(cells) + " | "
+                     + ", ".join(fmt(walls[(m, name)], 3) for m in chosen) + " |")
     plt = pyplot()
     groups = [("nonswimmers", ["1", "2"], "fig:nonswimmers"), ("badswimmers", ["3", "4", "5"], "fig:badswimmers"),
               ("goodswimmers", ["6", "7", "8", "9"], "fig:goodswimmers")]
     figs = []
     for fname, names, label in groups:
-        names = [c for c in names if c in runs and runs[c][1] is not None]
+        names = [c for c in names if runs[(default, c)][1] is not None]
         if not names:
             continue
         fig, axes = plt.subplots(1, len(names) + 1, figsize=(3.2 * (len(names) + 1), 3.0))
@@ -67,7 +90,7 @@ def swimmers(ctx) -> str:
             axes[0].plot(s, -h.B(s), "--", label=f"F2 ({c})")
         axes[0].set_title("F1 (solid), F2 (dashed)"); axes[0].legend(fontsize=6); axes[0].set_xlabel("s")
         for ax, c in zip(axes[1:], names):
-            X, t = runs[c][1]["X"], runs[c][1]["t"]
+            X, t = runs[(default, c)][1]["X"], runs[(default, c)][1]["t"]
             idx = np.arange(0, t.size, max(1, t.size // 60))
             cmap = plt.get_cmap("viridis")
             for i in idx:
@@ -78,36 +101,69 @@ def swimmers(ctx) -> str:
         fig.colorbar(sm, ax=axes[1:].tolist(), label="t", shrink=0.8)
         save_figure(fig, ctx.figure_path(f"{fname}.png"))
         figs.append(f"![{label}](figures/{fname}.png)")
-    # qualitative claims (x-displacement over 50 time units)
-    disp = {c: _centroid_dx(r[1]) for c, r in runs.items()
-            if r[1] is not None and r[0].get("status") == 0}
-    meth = f"{default}, N={n}, {opts}, 50 time units"
-    if {"1", "2", "6"} <= disp.keys():
-        worst = max(abs(disp["1"]), abs(disp["2"]))
-        rel = worst / abs(disp["6"])
-        ctx.claim("nonswimmers", f"|dx| <= {worst:.1e} ({rel:.1e} of case 6)", meth,
-                  "reproduced" if rel < 1e-3 else "differs", "threshold: 1e-3 of case 6")
-    if {"3", "4", "5", "6"} <= disp.keys():
-        small = all(0 < disp[c] < 0.1 * abs(disp["6"]) for c in ("3", "4", "5"))
-        ctx.claim("badswimmers", ", ".join(f"{c}: {disp[c]:.3g}" for c in ("3", "4", "5")), meth,
-                  "reproduced" if small else "differs", "rightward and < 10% of case 6" if small else "")
-    if {"6", "7", "8", "9"} <= disp.keys():
-        far = max(abs(disp[c]) for c in ("6", "7")) < min(abs(disp[c]) for c in ("8", "9"))
-        ctx.claim("goodswimmers", ", ".join(f"{c}: {disp[c]:.3g}" for c in ("6", "7", "8", "9")), meth,
-                  "reproduced" if far else "differs")
-    ctx.save_json("swimmers.json", {c: r[0] for c, r in runs.items()})
-    # the trajectories themselves, every 10th sample (the full arrays live in the sweep store)
-    ctx.save_npz("swimmers.npz", **{f"case{c}_{k}": r[1][k][::10] for c, r in runs.items()
-                                    if r[1] is not None for k in ("t", "X")})
+    # the paper's qualitative claims (x-displacement over [5, 50]); the verdicts use the
+    # default formulation, every other formulation is checked against the same criteria
+    for m in chosen:
+        d = {c: disp[(m, c)] for c in cases if (m, c) in disp}
+        meth = f"{m}, N={n}, {_opts_text(_opts(meths, m, ctx.quick))}, 50 time units"
+        verdicts = _swimmer_verdicts(d)
+        for cid, (ours, ok, evidence) in verdicts.items():
+            if m == default:
+                ctx.claim(cid, ours, meth, "reproduced" if ok else "differs", evidence)
+            ctx.check(m, f"{cid} (subsec:swim_num): {evidence}", ours, ok, meth)
+        if len(d) < len(cases):
+            ctx.check(m, "cases 1-9 over 50 time units: every run succeeded", len(d), False, meth)
+    ctx.save_json("swimmers.json", {f"{m}/case{c}": r[0] for (m, c), r in runs.items()})
+    # the trajectories of the default formulation, every 10th sample (all arrays are in the
+    # sweep store)
+    ctx.save_npz("swimmers.npz", **{f"case{c}_{k}": r[1][k][::10] for (m, c), r in runs.items()
+                                    if m == default and r[1] is not None for k in ("t", "X")})
+    heads = " | ".join(f"`{m}` x(50) - x(5)" for m in chosen)
+    steps = "; ".join(f"`{m}`: {_opts_text(_opts(meths, m, ctx.quick))}" for m in chosen)
     return "\n".join([
         "## Swimmer numerics over 50 time units (`subsec:swim_num`)",
         "",
-        f"Method `{default}` (N = {n}, {opts}), straight initial fibre on the x-axis, gamma = 1, "
-        "omega = 2 pi. Snapshots coloured by time.",
+        f"N = {n}, straight initial fibre on the x-axis, gamma = 1, omega = 2 pi; step control "
+        f"{steps}. Centroid x-displacement over [5, 50] per formulation (the spread between "
+        "formulations is their space error at this N: first order for all but `method_a`, see "
+        "the Table section for the convergence in N). Snapshots (coloured by time) from "
+        f"`{default}`.",
         "",
-        "| case | group | status | centroid x(50) - x(5) | wall (s) |", "|---|---|---|---|---|",
+        f"| case | group | {heads} | wall (s) per formulation |",
+        "|---|---|" + "---|" * len(chosen) + "---|",
         *lines, "", *figs,
     ])
+
+
+def _swimmer_verdicts(d: dict) -> dict:
+    """The paper's qualitative claims of ``subsec:swim_num`` on the displacements ``d``
+    (case -> centroid x(50) - x(5)): ``{claim id: (ours, holds, evidence)}``."""
+    out = {}
+    if {"1", "2", "6"} <= d.keys():
+        worst = max(abs(d["1"]), abs(d["2"]))
+        rel = worst / abs(d["6"])
+        out["nonswimmers"] = (f"|dx| <= {worst:.1e} ({rel:.1e} of case 6)", rel < 1e-3,
+                              "non-swimmers: |dx| < 1e-3 of case 6")
+    if {"3", "4", "5", "6"} <= d.keys():
+        small = all(0 < d[c] < 0.1 * abs(d["6"]) for c in ("3", "4", "5"))
+        out["badswimmers"] = (", ".join(f"{c}: {d[c]:.3g}" for c in ("3", "4", "5")), small,
+                              "bad swimmers: rightward and < 10% of case 6")
+    if {"6", "7", "8", "9"} <= d.keys():
+        far = max(abs(d[c]) for c in ("6", "7")) < min(abs(d[c]) for c in ("8", "9"))
+        out["goodswimmers"] = (", ".join(f"{c}: {d[c]:.3g}" for c in ("6", "7", "8", "9")), far,
+                               "good swimmers: the optima 8, 9 outswim 6, 7")
+    return out
+
+
+def _extrapolate(qs, p):
+    """Richardson extrapolation of the two finest of ``qs`` (refinement by 2 in N) with the
+    declared order ``p``, and the observed order from the three finest (nan if < 3)."""
+    q1, q2 = qs[-2], qs[-1]
+    ext = richardson(q1, q2, p)
+    obs = float("nan")
+    if len(qs) >= 3 and (q2 - q1) != 0 and (qs[-3] - q1) != 0:
+        obs = float(np.log2(abs((q1 - qs[-3]) / (q2 - q1))))
+    return ext, obs
 
 
 @section(50, "table")
@@ -116,55 +172,87 @@ def comparison_table(ctx) -> str:
     if not meths:
         return "## Table `tab:comparison`\n\n**Not available yet:** no formulation registered."
     # Per-method resolutions: the adaptive tangent-angle methods are cheap at any N; the
-    # fixed-step tension DAE costs ~t/dt Newton solves (BDF2: dt = 1e-3 is converged in time to
-    # ~3e-6 at N <= 200; backward Euler needs dt << ds and is run at one N on case 6 only).
+    # fixed-step tension DAE costs ~t/dt Newton solves of O(N) each (FIXED_DT).
     if ctx.quick:
         plan = {"method_a": [25, 50, 100], "method_a_printed": [25, 50, 100]}
     else:
         plan = {"method_a": [50, 100, 200, 400], "method_a_printed": [50, 100, 200, 400],
-                "method_b_bdf2": [50, 100], "method_b": [50]}
+                "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200]}
     plan = {m: v for m, v in plan.items() if m in meths}
     chosen = list(plan)
-    dt_plan = {"method_b_bdf2": 1e-3, "method_b": 2.5e-4}
-    Ns = plan[chosen[0]]
+    cases = ("6", "7", "8", "9")
+    for m in chosen:
+        ctx.prefetch("simulate", {"method": m, "t_end": 10.0, "window": [5.0, 10.0],
+                                  **_opts(meths, m, ctx.quick)}, {"case": list(cases), "n": plan[m]})
+    keys = (("predicted", "predicted_displacement_window"), ("observed", "displacement_window"))
     rows = ["| case | method | N | predicted int_5^10 U dt | observed x0(10)-x0(5) | status |",
             "|---|---|---|---|---|---|"]
-    results = {}
-    for case in ("6", "7", "8", "9"):
+    results, extrap = {}, {}
+    for case in cases:
         for m in chosen:
-            if m == "method_b" and case != "6":
-                continue
+            vals = []
             for n in plan[m]:
-                opts = {"dt": dt_plan[m]} if m in dt_plan else _step_opts(meths[m], ctx.quick)
-                try:
-                    res, _ = _sim(ctx, case, m, n, 10.0, window=[5.0, 10.0], **opts)
-                except ImportError as exc:
-                    rows.append(f"| {case} | {m} | {n} | not available ({exc}) | | |")
-                    continue
+                res, _ = _sim(ctx, case, m, n, 10.0, window=[5.0, 10.0], **_opts(meths, m, ctx.quick))
                 results[(case, m, n)] = res
                 p, o = res.get("predicted_displacement_window"), res.get("displacement_window")
                 rows.append(f"| {case} | {m} | {n} | {fmt(p, 5)} | {fmt(o, 5)} | {res.get('status')} |")
+                if res.get("status") == 0 and p is not None and o is not None:
+                    vals.append((n, p, o))
+            if len(vals) >= 2 and [v[0] for v in vals] == plan[m][-len(vals):]:
+                order = float(meths[m].space_order)
+                ns = [v[0] for v in vals]
+                ep, op = _extrapolate([v[1] for v in vals], order)
+                eo, oo = _extrapolate([v[2] for v in vals], order)
+                extrap[(case, m)] = {"predicted": ep, "observed": eo, "fine_predicted": vals[-1][1],
+                                     "fine_observed": vals[-1][2], "observed_order_predicted": op,
+                                     "observed_order_observed": oo, "declared_order": order,
+                                     "n": ns[-2:]}
+                rows.append(f"| {case} | {m}, Richardson p = {order:g} (observed orders "
+                            f"{fmt(op, 2)}, {fmt(oo, 2)}) | N -> inf | **{fmt(ep, 5)}** | "
+                            f"**{fmt(eo, 5)}** | extrapolated |")
         pp, po = PRINTED_TABLE[case]
         rows.append(f"| {case} | **paper (N=100)** | 100 | {pp} | {po} | printed |")
     # verdicts from the finest N of the default method, with the N-convergence as evidence
-    ref = chosen[0]
-    for case in ("6", "7", "8", "9"):
+    ref, Ns = chosen[0], plan[chosen[0]]
+    for case in cases:
         r = results.get((case, ref, Ns[-1]))
         r2 = results.get((case, ref, Ns[-2]))
         if not r or r.get("status") != 0 or r.get("displacement_window") is None:
             continue
-        for kind, key in (("predicted", "predicted_displacement_window"), ("observed", "displacement_window")):
+        spread = [abs(e[k] - extrap[(case, ref)][k]) for (c, m), e in extrap.items()
+                  if c == case and m != ref and (case, ref) in extrap for k in ("predicted", "observed")]
+        for kind, key in keys:
             change = abs(r[key] - r2[key]) if r2 and r2.get(key) is not None else float("nan")
-            ctx.claim_number(f"table_case{case}_{kind}", float(r[key]),
-                             f"{ref}, N={Ns[-1]}", f"change from N={Ns[-2]}: {change:.1e}")
-    ctx.save_json("table_comparison.json", list(results.values()))
+            ev = f"change from N={Ns[-2]}: {change:.1e}"
+            if spread:
+                ev += f"; other formulations extrapolated in N agree to {max(spread):.1e}"
+            ctx.claim_number(f"table_case{case}_{kind}", float(r[key]), f"{ref}, N={Ns[-1]}", ev)
+    # every formulation converges to the same limit: extrapolation in N must remove most of
+    # the distance between its finest run and the reference limit (asymptotic convergence
+    # to a common value, not to one another's errors)
+    for (case, m), e in extrap.items():
+        if m == ref or (case, ref) not in extrap:
+            continue
+        for kind in ("predicted", "observed"):
+            lim = extrap[(case, ref)][kind]
+            before, after = abs(e["fine_" + kind] - lim), abs(e[kind] - lim)
+            ctx.check(m, f"case {case} {kind} window displacement: Richardson limit in N vs "
+                      f"{ref}'s", after, after <= 0.25 * before or after <= 1e-5,
+                      f"finest N={e['n'][-1]} differs by {before:.2e}, extrapolated by {after:.2e} "
+                      f"(pass: extrapolation removes >= 75 % of it, or <= 1e-5)")
+    ctx.save_json("table_comparison.json", {"runs": list(results.values()),
+                                            "extrapolated": {f"{c}/{m}": e for (c, m), e in extrap.items()}})
     return "\n".join([
         "## Table `tab:comparison`: predicted vs observed displacement over t in [5, 10]",
         "",
         "predicted = int_5^10 U dt with U = -gamma int (kappa0)_s (kappa - kappa0) ds from the "
         "simulated curvature (eq. `swim_speed1`; trapezoid over whole periods); observed = "
-        f"x0(10) - x0(5). Step control: {', '.join(f'{m}: ' + (f'dt={dt_plan[m]:g}' if m in dt_plan else str(_step_opts(meths[m], ctx.quick))) for m in chosen)}. "
-        "The paper's rows are its printed values (its N = 100); ours converge in N as shown.",
+        f"x0(10) - x0(5). Step control: {'; '.join(f'{m}: ' + _opts_text(_opts(meths, m, ctx.quick)) for m in chosen)}. "
+        "The paper's rows are its printed values (its N = 100); ours converge in N as shown. "
+        "'Richardson' rows extrapolate the two finest N with the formulation's declared space "
+        "order; the observed orders come from the three finest. Backward Euler (`method_b`) "
+        f"carries a time error ~8 dt in the predicted and ~0.4 dt per unit time in the observed "
+        "column at its dt (method_b docstring), not removed by the extrapolation in N.",
         "",
         *rows,
     ])

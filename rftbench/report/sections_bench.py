@@ -340,6 +340,88 @@ def _wp_figure(ctx, cfg, time_wp, total, d_conv, coll):
 
 
 # ------------------------------------------------------------------------------- the section
+#: accuracy targets of the collocation vs time-stepping comparison (relative error of <U>)
+RACE_TARGETS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
+RACE_NS = (25, 50, 100, 200, 400)
+RACE_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+
+
+def _periodic_state_race(ctx, cfg):
+    r"""Cost of the periodic mean speed :math:`\langle U\rangle` to a given accuracy, by
+    collocation (one periodic solve, build included) and by time-stepping to the periodic state
+    (``method_a`` from a straight fibre, displacement over [1, 2]: after t = 1 the transient
+    has decayed like :math:`e^{-\lambda_1 t}` far below round-off).  Errors against the finest
+    collocation (spectral in N and order 2d - 1 = 5 in K: its own error is below 1e-10).
+    The time-stepper runs on the grid ``RACE_NS`` x ``RACE_RTOLS`` and, per target, the
+    cheapest run meeting it counts; the collocation takes the smallest size of the
+    work-precision study meeting it.  Returns
+    ``{"reference": U, "targets": [{target, collocation: {...}, time_stepper: {...}}]}``."""
+    if "method_a" not in formulations():
+        return None
+    sizes = list(cfg["coll"]) + [cfg["coll_ref"]]
+    coll = []
+    for nn, k in sizes:
+        r, _ = ctx.compute("periodic", {"case": CASE, "n": nn, "intervals": k, "degree": 3,
+                                        "scheme": "radau"})
+        if r is not None and r.get("status") == "converged":
+            coll.append({"n": nn, "intervals": k, "speed": r["speed_magnitude"],
+                         "wall_s": r.get("total_time_s", r["wall_time_s"])})
+    if not coll or (coll[-1]["n"], coll[-1]["intervals"]) != tuple(cfg["coll_ref"]):
+        return None
+    ref = coll[-1]["speed"]
+    grid = []                       # (N, rtol) grid of the time-stepper, all cached
+    for nn in RACE_NS + (() if ctx.quick else (800,)):
+        for rt in RACE_RTOLS:
+            res, arr = ctx.compute("simulate", {"case": CASE, "method": "method_a", "n": nn,
+                                                "t_end": 2.0, "window": [1.0, 2.0], "rtol": rt})
+            if res.get("status") != 0 or arr is None:
+                continue
+            i1 = int(np.argmin(np.abs(arr["t"] - 1.0)))
+            d = arr["X"][-1, 0] - arr["X"][i1, 0]
+            grid.append({"n": nn, "rtol": rt, "steps": res.get("steps"), "wall_s": res["wall_time_s"],
+                         "rel_error": abs(float(np.hypot(*d)) / ref - 1)})   # frame-independent
+    targets = []
+    for tgt in RACE_TARGETS:
+        c = next(({**x, "rel_error": abs(x["speed"] / ref - 1)} for x in coll[:-1]
+                  if abs(x["speed"] / ref - 1) <= tgt), None)
+        # a point counts only if the next tighter rtol at the same N meets the target too
+        # (time error resolved, not a lucky cancellation of time and space errors)
+        meets = {(g["n"], RACE_RTOLS.index(g["rtol"])) for g in grid if g["rel_error"] <= tgt}
+        ok = [g for g in grid if (g["n"], RACE_RTOLS.index(g["rtol"])) in meets
+              and (g["n"], RACE_RTOLS.index(g["rtol"]) + 1) in meets]
+        targets.append({"target": tgt, "collocation": c,
+                        "time_stepper": min(ok, key=lambda g: g["wall_s"]) if ok else None})
+    return {"reference": ref, "reference_size": list(cfg["coll_ref"]), "targets": targets}
+
+
+def _race_table(race) -> list[str]:
+    if not race:
+        return ["", "Collocation vs time-stepping at equal accuracy: **not available**."]
+    out = ["", "### Collocation vs time-stepping to the periodic state, equal accuracy", "",
+           f"Case {CASE}, mean speed |<V>| per period; errors against collocation "
+           f"N x K = {race['reference_size'][0]} x {race['reference_size'][1]} "
+           f"(|<V>| = {race['reference']:.10g}). Time-stepper: `method_a` from a straight fibre "
+           "to t = 2, displacement over [1, 2] (the transient has decayed like exp(-lambda_1 t)), "
+           f"the cheapest run meeting the target on the grid N in {list(RACE_NS)} x rtol in "
+           f"{list(RACE_RTOLS)} (the displacement per period is a small difference of "
+           "positions: it needs rtol ~ 1e-3 of the target; a point counts only if the next "
+           "tighter rtol at its N meets the target too, so a lucky cancellation of time and "
+           "space errors does not count); "
+           "collocation: Radau d = 3, Newton from the linear-theory guess, smallest N x K meeting "
+           "it, wall including the symbolic build. Same run, same machine.", "",
+           "| target | collocation N x K | error | wall (s) | time-stepper N (rtol) | error | wall (s) | time-stepper / collocation |",
+           "|---|---|---|---|---|---|---|---|"]
+    for t in race["targets"]:
+        c, ts = t["collocation"], t["time_stepper"]
+        cc = (f"{c['n']} x {c['intervals']} | {c['rel_error']:.1e} | {c['wall_s']:.3g}" if c
+              else "not reached | | ")
+        tt = (f"{ts['n']} ({ts['rtol']:g}) | {ts['rel_error']:.1e} | {ts['wall_s']:.3g}" if ts
+              else "not reached on the grid | | ")
+        ratio = f"{ts['wall_s'] / c['wall_s']:.3g}" if c and ts else "—"
+        out.append(f"| {t['target']:g} | {cc} | {tt} | {ratio} |")
+    return out
+
+
 @section(90, "performance")
 def performance(ctx) -> str:
     title = "## Performance: benchmarks, cost per step, work-precision"
@@ -447,8 +529,11 @@ def performance(ctx) -> str:
     else:
         out += ["", "Collocation work-precision: **not available** (`rftbench.commands.periodic` "
                 "not importable or its runs failed)."]
+    race = _periodic_state_race(ctx, cfg)
+    out += _race_table(race)
     out += ["", "![work-precision](figures/bench_work_precision.png)"]
     ctx.save_json("bench_work_precision.json", {
+        "periodic_state_race": race,
         "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.items()},
         "time": {m: [{"step": s, "rel_error": e, "wall_s": wl, "steps": st, "newton": nw}
                      for s, e, wl, st, nw in pts] for m, pts in time_wp.items()},

@@ -345,9 +345,7 @@ class OptimalForcingNLP:
     def ensure_scaling(self, w0, c0):
         """Row equilibration of the transcription at ``(w0, c0)`` (set once)."""
         pc = self.pc
-        if pc.row_scale is None:
-            pc.row_scale = pc._scale(w0, self.params_of(c0))
-            pc._scaled = None
+        pc.equilibrate(w0, self.params_of(c0))
 
     def newton_orbit(self, c, guess=None, tol: float = 1e-10, max_iter: int = 50):
         r"""Periodic orbit at coefficients ``c`` by the transcription's Newton solver.
@@ -362,7 +360,7 @@ class OptimalForcingNLP:
             scale = float(np.linalg.norm(c) / np.linalg.norm(self.c_ref))
             guess = pc.initial_guess(scale)
         self.ensure_scaling(guess, c)
-        S = pc._get_solver("newton", {"tol": tol * 0.1, "max_iter": max_iter})
+        S = pc.newton_solver(tol=tol * 0.1, max_iter=max_iter)
         p = self.params_of(c)
         with _quiet_stdout():
             w = np.asarray(S(guess, p)).ravel()
@@ -400,7 +398,7 @@ class OptimalForcingNLP:
 
         pc, k, prob = self.pc, self.k_max, self.problem
         nw, T = pc.nw, prob.period
-        g_scaled, _ = pc._scaled_functions()
+        g_scaled = pc.scaled_residual_function()
         w, c = self._w, self._c
         aux = ca.MX.sym("aux", 3)
         q = ca.MX.sym("q", 3)
@@ -423,7 +421,7 @@ class OptimalForcingNLP:
         # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
         # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
         # each dense row is one reverse sweep (casadi.gradient).
-        _, (pw, pp, Jw, Jp) = pc._jacobians(pc.row_scale)
+        pw, pp, Jw, Jp = pc.scaled_jacobian_expressions()
         jfun = ca.Function("coll_jac", [pw, pp], [Jw, Jp])
         Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c))
         Jc = ca.mtimes(Jp_, ca.DM(self.M))

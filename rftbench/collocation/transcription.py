@@ -38,22 +38,58 @@ function and scattered into the global sparsity by a constant sparse matrix
 handed to ``rootfinder`` as ``jacobian_function`` and to IPOPT as the ``custom_jacobian`` of
 the scaled residual.
 
-Solvers (measured, case 6, eps = 1, Radau d = 3, from the linear-theory guess, 2 shared cores):
+Solvers (measured, case 6, eps = 1, Radau d = 3, from the linear-theory guess, on 2 cores
+shared with other jobs (load average 2-5), so wall times are noisy; "same run" marks solves
+measured in one process one after the other):
 
-=============  =====================================  ====================================
-N = K          Newton (``rootfinder``, MUMPS)          IPOPT (limited-memory, METIS)
-=============  =====================================  ====================================
-32             3 it, 1.4 s                             3 it, 3.4 s
-40             3 it, ~2.5 s                            3 it, 9.7 s
-64             3 it, 10.6 s (28 992 unknowns)          > 8 min, 2.4 GB: stopped
-=============  =====================================  ====================================
+=============  ============================  ============================  =====================
+N = K          Newton (``rootfinder``,       IPOPT, ``hessian='zero'``     IPOPT, limited-memory
+               MUMPS)                        (default)                     (the former default)
+=============  ============================  ============================  =====================
+16             3 it, 0.15-0.54 s             2 it, 0.15-0.55 s (same run)  --
+32             3 it, 1.4 s                   --                            2 it, 0.9-3.4 s
+40             3 it, ~2.5 s                  2 it, 3.4 s                   3 it, 6.2-9.7 s
+48             --                            2 it, 3.7-4.0 s               2 it, 4.8 s
+64             3 it, 7.0 s then 1.8 s        2 it, 7.8 s then 6.9 s        killed after 300 s
+               (same run)                    (same run)                    in iteration 0,
+                                                                             2.7 GB
+64, benchmark  3 it, 7.2 s / 12.6 s          2 it, 16.2 s / 28.6 s         --
+=============  ============================  ============================  =====================
 
-Newton's linear solver: MUMPS 1.7 s per factorisation at N = K = 64 vs 'csparse' 7.6 s and
-'qr' slower still (scipy's SuperLU: 1.1 s); the line search of CasADi's Newton is switched
-off (with it, step lengths 1/8-1/4 took 12 iterations instead of 3).  IPOPT factorises the
-symmetric indefinite KKT matrix of twice the size, whose fill-in with the dense spectral
-blocks is far worse; MUMPS' METIS ordering is 4.5x faster than its automatic choice.  Newton is
-therefore the default; IPOPT is provided (and tested) for the optimisation path.
+(28 992 unknowns at N = K = 64; the benchmark rows are two runs of
+``test_bench_periodic_ipopt_vs_newton[N64-K64]``, IPOPT/Newton = 2.25 and 2.28.  IPOPT at 64
+alone: 6.0 s wall, 8.2 s CPU, 1.2 GB peak.  Rows 32/40 Newton and the upper ends of the
+limited-memory ranges are earlier measurements.) IPOPT and Newton mean speeds agree to 4e-15
+relative (16 and 64).  Newton's linear solver: MUMPS 1.7 s per factorisation at N = K = 64 vs
+'csparse' 7.6 s and 'qr' slower still (scipy's SuperLU: 1.1 s); the line search of CasADi's
+Newton is switched off (with it, step lengths 1/8-1/4 took 12 iterations instead of 3).
+Newton stays the default.
+
+IPOPT's Hessian.  The problem handed to IPOPT is a feasibility NLP (objective 0, equality
+constraints = scaled residual), whose KKT matrix is :math:`[W, J^T; J, 0]` of order
+:math:`2n_w`.  With the limited-memory quasi-Newton :math:`W=\sigma I` (:math:`\sigma=1`) the
+step solves :math:`J^T\Delta\lambda=-\sigma\Delta x`: the multipliers are spurious and of size
+:math:`\|J^{-T}\|\,\|\Delta x\|` (measured norm of the KKT solution 1.2e6 at N = K = 24,
+1.2e10 at 64, for a Newton step of norm 2e-2).  IPOPT's iterative refinement measures the
+residual relative to that norm: at 24 the ratio is 2e-9 (> ``residual_ratio_max`` = 1e-10), so
+MUMPS' pivot tolerance is raised 1e-6 -> 1e-3 and the system refactorised (at 48 again in
+iteration 1, to 3.2e-2; up to 3 factorisations per iteration at 40); at 40 one of these
+refactorisations had 28 108 delayed pivots instead of 51 (14.3 M instead of 4.7 M factor
+entries, 2.7 s instead of 0.16 s); at 64 the ratio is 0.33: refinement fails, the pivot
+tolerance is raised, then the system is declared singular and refactorised with
+:math:`\delta_c=1.5\cdot10^{-11}` -- that factorisation did not finish in 4 min and took the
+process to 2.7 GB (the normal one at this size: 17.6 M entries, 1.7-4.9 s, 218 MB used).  So
+it is neither the ordering (one symbolic analysis, reused) nor CasADi, but the conditioning of
+the KKT system that the quasi-Newton :math:`W` creates (confirmation: limited-memory with
+``residual_ratio_max`` 0.5 and ``residual_ratio_singular`` 1 converges at 64 in 2 iterations,
+8.8 s).  The exact Hessian of this NLP is zero (see
+:meth:`PeriodicCollocation._zero_hessian`): with :math:`W=0` the multipliers stay 0, the KKT
+solve is Newton's step (solution norm 2.1e-2 at 24, residual ratio 3e-18 after one refinement
+step), one MUMPS factorisation per iteration (N = K = 64: METIS analysis 2.1 s, factorisation
+2.1-4.8 s, 5.9 GFlop, 17.6 M entries, 221 delayed pivots, three Jacobian evaluations 1.25 s
+each).  MUMPS' METIS ordering (``mumps_pivot_order`` 5) is kept: at N = K = 48 with the zero
+Hessian it took 3.7 s, PORD (4) 4.9 s, automatic (7) 13.9 s, QAMD (6) 19.2 s, AMD (0) 23.7 s,
+AMF (2) 31.5 s.
 """
 from __future__ import annotations
 
@@ -91,10 +127,14 @@ def _quiet_stdout(enabled: bool = True):
         os.close(saved)
 
 
-__all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS"]
+__all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
+           "IPOPT_HESSIANS"]
 
 SCHEMES = ("legendre", "radau")
 SOLVERS = ("newton", "ipopt")
+#: IPOPT Hessian modes: ``zero`` (exact for the feasibility NLP, the default) or IPOPT's
+#: ``limited-memory`` quasi-Newton (kept for comparison; see the module docstring).
+IPOPT_HESSIANS = ("zero", "limited-memory")
 
 
 @dataclass(frozen=True)
@@ -442,18 +482,54 @@ class PeriodicCollocation:
         return x0, x, z
 
     # ---------------------------------------------------------------------------------------
-    def _scale(self, w, p):
-        """Row equilibration: 1 / (inf-norm of each Jacobian row) at ``(w, p)``."""
-        import scipy.sparse as sps
+    # public building blocks (also used by :mod:`rftbench.optimize`)
+    def equilibrate(self, w, p) -> np.ndarray:
+        r"""Fix the row equilibration at ``(w, p)`` unless it is already set; return it.
 
-        Jsp = sps.csr_matrix(self.jacobian()(w, p).sparse())
-        rn = np.asarray(abs(Jsp).max(axis=1).todense()).ravel()
-        rn[rn == 0.0] = 1.0
-        return 1.0 / rn
+        ``row_scale[i]`` is 1 / (:math:`\infty`-norm of row :math:`i` of :math:`\partial G/\partial w`
+        at ``(w, p)``; 1 for an empty row).  The scaling is set once per instance: the scaled
+        functions and solvers built from it are cached.
+        """
+        if self.row_scale is None:
+            import scipy.sparse as sps
+
+            Jsp = sps.csr_matrix(self.jacobian()(w, p).sparse())
+            rn = np.asarray(abs(Jsp).max(axis=1).todense()).ravel()
+            rn[rn == 0.0] = 1.0
+            self.row_scale = 1.0 / rn
+            self._scaled = None
+            self._solvers = {}
+        return self.row_scale
+
+    def _require_scale(self):
+        if self.row_scale is None:
+            raise RuntimeError("row scaling not set: call equilibrate(w, p) (or solve) first")
+
+    def scaled_residual_function(self) -> ca.Function:
+        """``g_scaled(w, p)``: the row-scaled residual, carrying its exact sparse Jacobian as
+        ``custom_jacobian`` (so nlpsol/rootfinder and compositions such as ``g_scaled(w, M c)``
+        differentiate it without AD of the mapped residual).  Requires :meth:`equilibrate`."""
+        return self._scaled_functions()[0]
+
+    def scaled_jacobian_expressions(self):
+        r"""``(w, p, Jw, Jp)``: the MX symbols and the row-scaled sparse Jacobians
+        :math:`S\,\partial G/\partial w`, :math:`S\,\partial G/\partial p` as expressions of
+        them (assembled from the pointwise blocks, :meth:`_structure`).  Requires
+        :meth:`equilibrate`."""
+        self._require_scale()
+        return self._jacobians(self.row_scale)[1]
+
+    def newton_solver(self, tol: float = 1e-11, max_iter: int = 50, **opts) -> ca.Function:
+        """The cached ``rootfinder('newton')`` of the scaled system, ``S(w0, p) -> w``
+        (``S.stats()`` after a call: ``success``, ``iter_count``).  ``opts`` as for
+        :meth:`solve` (``linear_solver``, ``line_search``, ``verbose``).  Requires
+        :meth:`equilibrate`."""
+        return self._get_solver("newton", dict(opts, tol=tol, max_iter=max_iter))
 
     def _scaled_functions(self):
         """Scaled residual ``g_scaled(w, p)`` carrying its exact sparse Jacobian
         (``custom_jacobian``, used by IPOPT) and the Newton Jacobian ``[dg/dw, g]``."""
+        self._require_scale()
         if getattr(self, "_scaled", None) is None:
             S = ca.DM(self.row_scale)
             Gs = S * self._G
@@ -467,8 +543,24 @@ class PeriodicCollocation:
         return self._scaled
 
     def scaled_residual(self, w, amplitude: float = 1.0) -> np.ndarray:
+        """Row-scaled residual at ``w`` for the forcing amplitude ``amplitude`` (numpy)."""
+        self._require_scale()
         r = np.asarray(self.residual(w, self.parameters(amplitude))).ravel()
         return r * self.row_scale
+
+    def _zero_hessian(self) -> ca.Function:
+        r"""IPOPT ``hess_lag`` returning the structurally empty :math:`n_w\times n_w` matrix.
+
+        Exact for the feasibility NLP: with :math:`f=0` the least-squares initial multipliers
+        are :math:`\lambda_0=0`, and with :math:`W=0` the dual row of the KKT system reads
+        :math:`J^T(\lambda+\Delta\lambda)=0`, so :math:`\lambda\equiv0` for a nonsingular
+        :math:`J` and :math:`\nabla^2L=\sum_i\lambda_i\nabla^2g_i=0` on every iterate.  IPOPT
+        then takes exactly Newton's step, with its filter line search.
+        """
+        x, lam_g = ca.MX.sym("x", self.nw), ca.MX.sym("lam_g", self.nw)
+        p, lam_f = ca.MX.sym("p", self._p.numel()), ca.MX.sym("lam_f")
+        return ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.MX(self.nw, self.nw)],
+                           ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
     def _get_solver(self, solver: str, opts: dict):
         key = (solver, tuple(sorted((k, str(v)) for k, v in opts.items())))
@@ -483,6 +575,10 @@ class PeriodicCollocation:
                      "error_on_fail": False, "print_iteration": bool(opts.get("verbose", False))}
                 self._solvers[key] = ca.rootfinder("periodic_newton", "newton", g, o)
             elif solver == "ipopt":
+                hessian = opts.get("hessian", "zero")
+                if hessian not in IPOPT_HESSIANS:
+                    raise ValueError(f"hessian must be one of {', '.join(IPOPT_HESSIANS)}, "
+                                     f"got {hessian!r}")
                 wv, pv = ca.MX.sym("w", self.nw), ca.MX.sym("p", self._p.numel())
                 nlp = {"x": wv, "p": pv, "f": 0, "g": g(wv, pv)}
                 o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
@@ -490,15 +586,19 @@ class PeriodicCollocation:
                      "ipopt.tol": opts.get("tol", 1e-11),
                      "ipopt.constr_viol_tol": opts.get("tol", 1e-11),
                      "ipopt.max_iter": opts.get("max_iter", 50),
-                     "ipopt.hessian_approximation": opts.get("hessian", "limited-memory"),
                      # METIS ordering: measured 4.5x faster than MUMPS' automatic choice on
                      # this KKT system (N = K = 40) and no loss of accuracy
                      "ipopt.mumps_pivot_order": 5,
                      "error_on_fail": False}
-                for key in ("mumps_pivot_order", "mumps_permuting_scaling", "mumps_scaling",
-                            "mumps_mem_percent"):
-                    if key in opts:
-                        o["ipopt." + key] = int(opts[key])
+                if hessian == "zero":           # exact here, see _zero_hessian
+                    o.update({"ipopt.hessian_approximation": "exact",
+                              "ipopt.hessian_constant": "yes", "hess_lag": self._zero_hessian()})
+                else:
+                    o["ipopt.hessian_approximation"] = "limited-memory"
+                for key_ in ("mumps_pivot_order", "mumps_permuting_scaling", "mumps_scaling",
+                             "mumps_mem_percent"):
+                    if key_ in opts:
+                        o["ipopt." + key_] = int(opts[key_])
                 if "max_wall_time" in opts:
                     o["ipopt.max_wall_time"] = float(opts["max_wall_time"])
                 self._solvers[key] = ca.nlpsol("periodic_ipopt", "ipopt", nlp, o)
@@ -515,7 +615,9 @@ class PeriodicCollocation:
         solver : {'newton', 'ipopt'}
             ``casadi.rootfinder('newton')`` on the scaled square system, or IPOPT on the
             feasibility NLP (objective 0, equality constraints = scaled residual,
-            ``nlp_scaling_method = none`` because the rows are already equilibrated).
+            ``nlp_scaling_method = none`` because the rows are already equilibrated; with the
+            default zero Hessian IPOPT's step is Newton's, safeguarded by its filter line
+            search).
         amplitude : float
             :math:`\varepsilon`.
         guess : array, optional
@@ -530,8 +632,11 @@ class PeriodicCollocation:
             threshold used is ``tol * min(1, eps^2)``; the solver's own tolerance is a tenth
             of it).
         **opts
-            ``max_iter``, ``linear_solver`` (newton), ``hessian`` (ipopt), ``verbose``,
-            ``max_wall_time`` (ipopt).
+            ``max_iter``, ``linear_solver`` (newton), ``verbose``; for IPOPT ``hessian``
+            (``'zero'``, default: the exact Lagrangian Hessian of the feasibility NLP, see
+            :meth:`_zero_hessian`; or ``'limited-memory'``, unreliable at large N, see the
+            module docstring), ``max_wall_time``, ``mumps_pivot_order``,
+            ``mumps_permuting_scaling``, ``mumps_scaling``, ``mumps_mem_percent``.
         """
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
@@ -540,9 +645,7 @@ class PeriodicCollocation:
             raise ValueError(f"amplitude must be finite, got {amplitude!r}")
         t0 = time.perf_counter()
         w0 = self.initial_guess(amplitude) if guess is None else np.asarray(guess, dtype=float)
-        if self.row_scale is None:
-            self.row_scale = self._scale(w0, self.parameters(amplitude))
-            self._scaled = None
+        self.equilibrate(w0, self.parameters(amplitude))
         # The orbit scales like the amplitude eps and the mean speed like eps^2 (through
         # products of eps-sized fields): an absolute threshold accepts the linear guess, whose
         # residual is O(eps^3), unconverged at small eps.  To resolve U/eps^2 to a relative

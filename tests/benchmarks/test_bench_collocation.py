@@ -14,8 +14,11 @@ Gated on work counters and accuracy, never on wall time:
 ``extra_info``: N, K, d, unknowns, iterations, mean speed, its difference from the reference,
 the solve wall time (from the linear-theory guess, continuation included) and the total time
 (symbolic build included), and ``wall_ratio_vs_16x16`` (this size's solve / the 16 x 16 solve,
-both measured in this run).  ``test_bench_periodic_ipopt_vs_newton`` records the ratio of
-IPOPT to Newton at 16 x 16 (same problem, same run).
+both measured in this run).  ``test_bench_periodic_ipopt_vs_newton`` (16 x 16 and 64 x 64)
+runs IPOPT on the same problem and records its iterations, return status, wall time and the
+ratio to the Newton solve of the same run; it gates the IPOPT iteration budget
+(``IPOPT_ITER_BUDGET`` = 30, issue 4) and the agreement of the mean speed with Newton
+(``IPOPT_REL_TOL`` = 1e-10 relative), not the time.
 
 ``--benchmark-disable``: only 16 x 16 (plus the 24 x 24 reference and the IPOPT comparison at
 16 x 16), ~2 s.
@@ -33,6 +36,9 @@ ITER_BUDGET = 8
 REL_TOL = 1e-6
 FULL_SIZES = [(16, 16), (32, 32), (64, 32), (32, 64), (64, 64)]
 SMOKE_SIZES = [(16, 16)]
+IPOPT_SIZES = [(16, 16), (64, 64)]
+IPOPT_ITER_BUDGET = 30      # issue 4 target; measured 2 at 16 x 16 and at 64 x 64
+IPOPT_REL_TOL = 1e-10       # IPOPT vs Newton mean speed, same discretisation
 
 _CACHE: dict = {}
 
@@ -82,26 +88,37 @@ def test_bench_periodic_size(benchmark, n, k):
     assert rel <= REL_TOL, rel
 
 
-def test_bench_periodic_ipopt_vs_newton(benchmark):
-    """Same 16 x 16 problem with IPOPT (``nlp_scaling_method`` as configured by the
-    collocation module) against the default Newton solve, both in this run."""
-    newton = _solve(16, 16)
+@pytest.mark.parametrize("n,k", IPOPT_SIZES, ids=[f"N{n}-K{k}" for n, k in IPOPT_SIZES])
+def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
+    """Same problem with IPOPT (feasibility NLP, zero = exact Lagrangian Hessian, as configured
+    by the collocation module) against the default Newton solve, both in this run.  Issue 4
+    (section 5): at N = K = 64 <= ``IPOPT_ITER_BUDGET`` iterations (gated) and <= 30 s (recorded
+    only, ``ipopt_wall_s``)."""
+    if benchmark.disabled and (n, k) not in SMOKE_SIZES:
+        pytest.skip("smoke mode (--benchmark-disable) runs 16 x 16 only")
+    newton = _solve(n, k)
     out = {}
 
     def run():
-        r, _ = periodic.periodic_result(CASE, 16, 16, DEGREE, "radau", solver="ipopt")
+        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau", solver="ipopt")
+        out.setdefault("walls", []).append(r["wall_time_s"])
         out["r"] = r
         return r
 
-    benchmark.pedantic(run, rounds=1 if benchmark.disabled else 2, iterations=1,
+    big = n * k >= 64 * 64
+    benchmark.pedantic(run, rounds=1 if (benchmark.disabled or big) else 2, iterations=1,
                        warmup_rounds=0)
     r = out["r"]
     rel = abs(r["mean_speed"] / newton["mean_speed"] - 1.0)
+    wall = min(out["walls"])
     benchmark.extra_info.update({
-        "n": 16, "intervals": 16, "degree": DEGREE, "ipopt_iterations": r["iterations"],
-        "ipopt_return_status": r["return_status"], "newton_iterations": newton["iterations"],
-        "ipopt_wall_s": r["wall_time_s"], "newton_wall_s": newton["wall_time_s"],
-        "ratio_ipopt_over_newton": r["wall_time_s"] / newton["wall_time_s"],
-        "rel_diff": rel})
+        "n": n, "intervals": k, "degree": DEGREE, "n_unknowns": r["n_unknowns"],
+        "ipopt_iterations": r["iterations"], "ipopt_return_status": r["return_status"],
+        "ipopt_constraint_violation": r["constraint_violation"],
+        "newton_iterations": newton["iterations"],
+        "ipopt_wall_s": wall, "ipopt_total_s": r["total_time_s"],
+        "newton_wall_s": newton["wall_time_s"],
+        "ratio_ipopt_over_newton": wall / newton["wall_time_s"], "rel_diff": rel})
     assert r["status"] == "converged", r["return_status"]
-    assert rel <= REL_TOL, rel
+    assert r["iterations"] <= IPOPT_ITER_BUDGET, r["iterations"]
+    assert rel <= IPOPT_REL_TOL, rel

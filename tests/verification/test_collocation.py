@@ -266,13 +266,22 @@ def test_orbit_is_periodic_under_idas():
     assert np.max(np.abs(xT[m + 1:] - Db)) <= 1e-5 * abs(Db[0])
 
 
-def test_ipopt_agrees_with_newton():
+@pytest.mark.parametrize("hessian", ["zero", "limited-memory"])
+def test_ipopt_agrees_with_newton(hessian):
+    """IPOPT on the feasibility NLP, with the (exact) zero Hessian -- the default -- and with
+    IPOPT's limited-memory quasi-Newton, against Newton on the same square system."""
     pc = _build("7", 12, 8)
     a = pc.solve("newton", 1.0)
-    b = pc.solve("ipopt", 1.0)
+    b = pc.solve("ipopt", 1.0, hessian=hessian)
     assert a.converged and b.converged, (a.return_status, b.return_status)
     assert b.iterations <= 10
     assert abs(a.outputs["mean_speed"] - b.outputs["mean_speed"]) <= 1e-10 * abs(a.outputs["mean_speed"])
+
+
+def test_ipopt_rejects_unknown_hessian():
+    pc = _build("7", 12, 8)
+    with pytest.raises(ValueError, match="hessian"):
+        pc.solve("ipopt", 1.0, hessian="exact")
 
 
 @pytest.mark.parametrize("solver", ["newton", "ipopt"])

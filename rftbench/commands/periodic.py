@@ -27,13 +27,19 @@ def register(sub) -> None:
     p.add_argument("--max-iter", type=positive_int(1, "max_iter"), default=50)
     p.add_argument("--decay-rate", action="store_true",
                    help="also report the contraction rate of the linearised operator (vs -lambda_1)")
+    p.add_argument("--floquet", action="store_true",
+                   help="also report the leading Floquet exponent of the shape's period map "
+                        "(continuous Magnus and discrete transcription; vs -lambda_1)")
+    p.add_argument("--floquet-substeps", type=positive_int(1, "floquet_substeps"), default=8,
+                   help="Magnus steps per collocation interval for --floquet (default 8)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_periodic)
 
 
 def periodic_result(case: str, n: int, intervals: int, degree: int, scheme: str = "radau",
                     solver: str = DEFAULT_SOLVER, amplitude: float = 1.0, max_iter: int = 50,
-                    progress=None, decay_rate: bool = False) -> tuple[dict, dict[str, np.ndarray]]:
+                    progress=None, decay_rate: bool = False, floquet: bool = False,
+                    floquet_substeps: int = 8) -> tuple[dict, dict[str, np.ndarray]]:
     r"""Solve one periodic orbit; return ``(summary, arrays)``.
 
     ``summary`` holds scalars (status, iterations, mean_speed, displacement_per_period,
@@ -43,7 +49,13 @@ def periodic_result(case: str, n: int, intervals: int, degree: int, scheme: str 
     ``arrays`` the orbit (``t``, ``s``, ``kappa_bar``, ``tau_bar``, ``t_coll``, ``theta0``,
     ``X0``) for the sweep store.  With ``decay_rate`` the spectral abscissa of the linearised
     shape operator along the orbit is added (``decay_rate_mean/min/max``, compare with
-    :math:`-\lambda_1`; see :meth:`PeriodicCollocation.decay_rates`).  Bad input raises
+    :math:`-\lambda_1`; see :meth:`PeriodicCollocation.decay_rates`).  With ``floquet`` the
+    leading Floquet exponent of the shape's period map (Thm. ``thm:periodic``, eq. ``per_conv``;
+    :func:`rftbench.collocation.floquet.period_map_exponents`) is added: ``floquet_exponent``
+    (continuous, commutator-free Magnus with ``floquet_substeps`` steps per interval),
+    ``floquet_exponent_discrete`` (the linearised transcription itself), ``floquet_log10_multiplier``
+    (:math:`T\mu_1/\ln10`), ``minus_lambda_1`` and ``floquet_substeps``; the spatial/temporal
+    resolution is the solve's (``n``, ``intervals``, ``degree``, ``scheme``).  Bad input raises
     ``ValueError``.
     """
     from ..collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
@@ -64,6 +76,13 @@ def periodic_result(case: str, n: int, intervals: int, degree: int, scheme: str 
         sol = pc.solve(solver, amplitude=amplitude, max_iter=max_iter, progress=progress)
         n_unknowns = pc.nw
         rates = pc.decay_rates(sol.w, amplitude) if decay_rate else None
+        if floquet:
+            from ..collocation.floquet import period_map_exponents
+
+            fl = period_map_exponents(pc, sol.w, amplitude, substeps=floquet_substeps,
+                                      n_exponents=1)
+        else:
+            fl = None
         del pc
         gc.collect()
     out = {"case": c.name, "n": int(n), "intervals": method.intervals, "degree": method.degree,
@@ -81,6 +100,10 @@ def periodic_result(case: str, n: int, intervals: int, degree: int, scheme: str 
         out["decay_rate_mean"] = rates["mean"]
         out["decay_rate_min"], out["decay_rate_max"] = rates["min"], rates["max"]
         out["lambda_1"] = float(eigenvalues(1)[0])
+    if fl is not None:
+        out.update({k: fl[k] for k in ("floquet_exponent", "floquet_exponent_discrete",
+                                       "floquet_log10_multiplier", "minus_lambda_1")})
+        out["floquet_substeps"] = fl["substeps"]
     out["continuation"] = sol.continuation
     arrays = {k: np.asarray(v) for k, v in sol.orbit.items()}
     return out, arrays
@@ -96,7 +119,7 @@ def run_periodic(args) -> int:
                  f"({args.scheme}), solver {args.solver} ...")
     res, _ = periodic_result(args.case, args.n, args.intervals, args.degree, args.scheme,
                              args.solver, args.amplitude, args.max_iter, progress,
-                             args.decay_rate)
+                             args.decay_rate, args.floquet, args.floquet_substeps)
 
     def human(r):
         flag = "" if r["status"] == "converged" else "   <-- NOT CONVERGED: numbers are not results"
@@ -118,6 +141,11 @@ def run_periodic(args) -> int:
                 *([("decay rate <alpha> (min, max)", "%.6g (%.6g, %.6g); -lambda_1 = %.6g"
                     % (r["decay_rate_mean"], r["decay_rate_min"], r["decay_rate_max"],
                        -r["lambda_1"]))] if "decay_rate_mean" in r else []),
+                *([("Floquet exponent: continuous (S=%d), discrete; -lambda_1" % r["floquet_substeps"],
+                    "%.10g, %.10g; %.10g" % (r["floquet_exponent"], r["floquet_exponent_discrete"],
+                                           r["minus_lambda_1"])),
+                   ("log10 |multiplier| per period", r["floquet_log10_multiplier"])]
+                  if "floquet_exponent" in r else []),
                 ("total_time_s (build + solve)", r["total_time_s"])]
         print(table(rows, ["quantity", "value"]))
     emit(res, args.json, human)

@@ -40,9 +40,34 @@ MX linear solve inside the right-hand side, so a dense Jacobian) took 0.25 s and
 Linear solvers inside IDAS (per step, N = 50/200/800): ``qr`` 86/256/557 us, ``csparse``
 81/313/813 us, ``lapacklu`` (dense) 1.4 ms/11 ms/0.66 s.  scipy's ``solve_ivp`` has no mass
 matrix or DAE support, so its BDF/Radau would need the dense ODE form (the naive baseline of
-``tests/benchmarks``: ~50x slower at N = 50).  The consistent algebraic state and
+``tests/benchmarks/test_bench_formulations.py``).  The consistent algebraic state and
 :math:`\dot x(t_0)` are computed by one sparse linear solve (the algebraic equations are linear
 in the algebraic unknowns), so IDAS' ``calc_ic`` is not used.
+
+Cost of a solve and what is cached (case 6, N = 50, one period, rtol = 1e-7, 456 IDAS
+steps).  A solve is: symbolic build of the DAE, consistent start, creation of the
+``casadi.integrator`` (CasADi derives the DAE's symbolic Jacobian for IDAS: the largest fixed
+cost), the IDAS run.  Per (variant, N, gamma, forcing) the build is cached, and in it the
+integrators per (t0, output grid, tolerances, :math:`\dot x(t_0)`) and the consistent starts
+per (x0, t0): a repeated solve of the same problem (a benchmark round, a sweep point solved
+again) pays only the IDAS run; a new initial shape creates one integrator.  IDAS is
+re-initialised on every call, so a reused integrator gives bit-identical results.  The
+consistent start's :math:`J_z` comes from one symbolic forward sweep mapped over a column
+colouring (:class:`_AlgJacobian`) instead of a symbolic Jacobian, and the residuals use
+:math:`\mathsf M` in projection form and :math:`\mathbf e_n\cdot\mathsf M\mathbf W=
+\mathbf e_n\cdot\mathbf W` (:meth:`_MethodABase._kinematics`; 3814 -> 3060 CasADi
+instructions).  Measured old -> new (the previous version of this module imported side by
+side, solves interleaved in one process, 2 shared cores), min / median of 18 warm and 6 cold
+solves: warm 23.8 / 28.5 ms -> 11.8 / 12.9 ms, cold (``_BUILD_CACHE`` cleared: build,
+start, integrator creation included) 35.9 / 43.1 ms -> 27.8 / 31.6 ms; against the naive
+baseline in the same process (1.19 s min at rtol = 1e-7, 0.77 s at rtol = 1e-6): warm 50x ->
+101x, cold 33x -> 43x at equal tolerance, warm 32x -> 65x, cold 22x -> 28x at equal accuracy
+(the baseline at rtol = 1e-6 still meets the 1e-6 node-error target, with 7.6e-8).  Cold now:
+DAE expression 2.7 ms, :class:`_AlgJacobian` 2.3 ms, consistent start 2.2 ms, integrator
+creation 7.4 ms, IDAS run ~11 ms.  The projection form changes the residual's round-off only: X differs from the matrix form by
+1.4e-13 on that run, by 2.5e-8 (method_a) and 2.8e-5 (method_a_printed, a different step
+sequence) over 10 periods at rtol = 1e-6, where either's error against rtol = 1e-10 is
+1.2e-5 / 4e-5.
 
 Fixed-step mode (``dt=``)
 -------------------------
@@ -69,7 +94,8 @@ transient that a fixed step does not resolve, and through the nonlinear kinemati
 1.1e-2 -> 8.6e-3).  The adaptive path resolves the layer with tiny first steps.
 
 Default: ``rtol`` (IDAS).  At equal accuracy it is much faster (case 6, 10 periods, same run:
-N = 50, D to 3e-4 / 3e-5: BDF2 dt = 5e-3 4.8 s, IDAS rtol = 1e-6 0.14 s; N = 100: BDF2 dt =
+N = 50, D to 3e-4 / 3e-5: BDF2 dt = 5e-3 4.8 s, IDAS rtol = 1e-6 0.14 s; re-measured with the
+cached integrator, fastest of 3 warm rounds: 1.50 s and 0.033 s, 44x; N = 100: BDF2 dt =
 1e-3 24 s for 1.3e-5 on [5, 10], IDAS rtol = 1e-8 0.78 s for 1.9e-6): variable order up to 5
 beats order 2.
 
@@ -135,6 +161,52 @@ def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
 
 _BUILD_CACHE: dict = {}
 _BUILD_CACHE_SIZE = 16
+#: IDAS integrators (and consistent starts) kept per build, least recently used dropped first
+_PER_BUILD_CACHE_SIZE = 8
+
+
+def _lru_get(cache: dict, key, make, size: int = _PER_BUILD_CACHE_SIZE):
+    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
+    recently used dropped first (``dict`` keeps insertion order)."""
+    try:
+        value = cache.pop(key)                      # re-inserted: the most recently used
+    except KeyError:
+        value = make()
+        if len(cache) >= size:
+            cache.pop(next(iter(cache)), None)
+    cache[key] = value
+    return value
+
+
+class _AlgJacobian:
+    r"""``g(x, z, t) -> (alg, J_z)`` (``casadi.DM``; :math:`J_z=\partial g/\partial z`
+    sparse), built without a symbolic Jacobian.
+
+    One symbolic forward sweep (``casadi.jtimes``: :math:`J_z v`) mapped over the seeds of a
+    column colouring of the sparsity of :math:`J_z` (structurally orthogonal columns share a
+    seed), so one call gives every non-zero; the values are bit-identical to
+    ``casadi.jacobian``'s, at a fraction of its symbolic cost (measured N = 50: 7 colours,
+    ~2 ms against ~10 ms).
+    """
+
+    def __init__(self, x, z, t, alg):
+        self.sparsity = ca.jacobian_sparsity(alg, z)
+        colouring = self.sparsity.uni_coloring()        # (nz, colours): column -> its colour
+        cols, colours = colouring.get_triplet()
+        colour_of = np.empty(z.numel(), dtype=int)
+        colour_of[np.asarray(cols)] = colours
+        self.rows, cols = (np.asarray(a) for a in self.sparsity.get_triplet())  # non-zero order
+        self.pick = colour_of[cols]
+        hits = self.rows * colouring.size2() + self.pick  # no row meets two columns of a colour
+        assert np.unique(hits).size == hits.size, "column colouring of J_z is not orthogonal"
+        v = ca.SX.sym("v", z.numel())
+        self.gmap = ca.Function("g", [x, z, t, v],
+                                [alg, ca.jtimes(alg, z, v)]).map(colouring.size2())
+        self.seeds = ca.DM(colouring, 1.0)
+
+    def __call__(self, x, z, t):
+        res, jv = self.gmap(x, z, t, self.seeds)       # jv[:, k] = J_z @ (seed of colour k)
+        return res[:, 0], ca.DM(self.sparsity, np.asarray(jv)[self.rows, self.pick])
 
 
 def _progress_bar(total: float, enabled: bool):
@@ -191,33 +263,32 @@ class _MethodABase(Formulation):
 
     # ---- construction -----------------------------------------------------------------------
     def _build(self):
-        """Symbolic DAE and its CasADi functions, cached per (variant, N, gamma, forcing).
+        r"""Symbolic DAE and its CasADi functions, cached per (variant, N, gamma, forcing).
 
-        Reusing one DAE ``casadi.Function`` across integrators also lets CasADi reuse its
-        derivative functions (measured at N = 50: integrator creation 22 ms -> 14 ms, plus
-        the 20 ms symbolic build saved on repeated solves)."""
+        ``dae`` (handed to IDAS), ``f`` (:math:`\dot x`), ``g`` (algebraic residual and
+        :math:`J_z`, :class:`_AlgJacobian`).  The build also caches the integrators and
+        consistent starts made on it (:meth:`_integrator`, :meth:`consistent_z`)."""
         if self._built is None:
             try:
                 key = (type(self).__name__, self.n, self.params.gamma, self.forcing)
                 hash(key)
             except TypeError:  # pragma: no cover - unhashable custom forcing
                 key = None
-            if key is not None and key in _BUILD_CACHE:
-                self._built = _BUILD_CACHE[key]
-                return self._built
-            x, z, t, ode, alg = self._dae()
-            gfun = ca.Function("g", [x, z, t], [alg, ca.jacobian(alg, z)])
-            ffun = ca.Function("f", [x, z, t], [ode])
-            ins = {"t": t, "x": x, "z": z, "p": ca.SX.sym("p", 0), "u": ca.SX.sym("u", 0)}
-            outs = {"ode": ode, "alg": alg, "quad": ca.SX(0, 1), "zero": ca.SX(0, 1)}
-            dae = ca.Function("method_a_dae", [ins[k] for k in ca.dyn_in()],
-                              [outs[k] for k in ca.dyn_out()], ca.dyn_in(), ca.dyn_out())
-            self._built = {"dae": dae, "g": gfun, "f": ffun, "nx": x.numel(), "nz": z.numel()}
-            if key is not None:
-                if len(_BUILD_CACHE) >= _BUILD_CACHE_SIZE:
-                    _BUILD_CACHE.pop(next(iter(_BUILD_CACHE)))
-                _BUILD_CACHE[key] = self._built
+            if key is None:
+                self._built = self._new_build()
+            else:
+                self._built = _lru_get(_BUILD_CACHE, key, self._new_build, _BUILD_CACHE_SIZE)
         return self._built
+
+    def _new_build(self) -> dict:
+        """Uncached :meth:`_build`."""
+        x, z, t, ode, alg = self._dae()
+        ins = {"t": t, "x": x, "z": z, "p": ca.SX.sym("p", 0), "u": ca.SX.sym("u", 0)}
+        outs = {"ode": ode, "alg": alg, "quad": ca.SX(0, 1), "zero": ca.SX(0, 1)}
+        dae = ca.Function("method_a_dae", [ins[k] for k in ca.dyn_in()],
+                          [outs[k] for k in ca.dyn_out()], ca.dyn_in(), ca.dyn_out())
+        return {"dae": dae, "f": ca.Function("f", [x, z, t], [ode]),
+                "g": _AlgJacobian(x, z, t, alg), "nx": x.numel(), "nz": z.numel()}
 
     def consistent_z(self, x0: np.ndarray, t0: float) -> tuple[np.ndarray, np.ndarray]:
         r"""Algebraic state and :math:`\dot x` consistent with ``x0`` at ``t0``.
@@ -225,9 +296,17 @@ class _MethodABase(Formulation):
         Newton on :math:`g(x_0,z,t_0)=0` with the exact sparse Jacobian :math:`J_z` (sparse LU).
         For ``method_a`` the algebraic equations are affine in ``z``, so one step is exact; for
         ``method_a_printed`` :math:`\theta_N` is algebraic and enters nonlinearly.  Stops on the
-        size of the Newton step.  Then :math:`\dot x_0=f(x_0,z_0,t_0)`.
+        size of the Newton step.  Then :math:`\dot x_0=f(x_0,z_0,t_0)`.  Cached with the
+        build per ``(x0, t0)`` (a repeated solve from the same shape skips it).
         """
         b = self._build()
+        x0 = np.asarray(x0, dtype=float)
+        z0, xdot0 = _lru_get(b.setdefault("starts", {}), (x0.tobytes(), float(t0)),
+                             lambda: self._consistent_z(b, x0, t0))
+        return z0.copy(), xdot0.copy()
+
+    def _consistent_z(self, b, x0, t0):
+        """Uncached :meth:`consistent_z` on the build ``b``."""
         nz = b["nz"]
         z0 = np.zeros(nz)
         for _ in range(30):
@@ -250,8 +329,30 @@ class _MethodABase(Formulation):
         xdot0 = np.asarray(b["f"](x0, z0, t0)).ravel()
         return z0, xdot0
 
-    def _integrator(self, t0, grid, rtol, atol, xdot0, dt):
+    def _integrator(self, t0, grid, rtol, atol, xdot0, dt, cache=True):
+        r"""IDAS ``casadi.integrator`` from ``t0`` to the output times ``grid``.
+
+        Created once per (build, ``t0``, ``grid``, tolerances, :math:`\dot x(t_0)`, ``dt``)
+        and reused: the initial state enters at call time (``x0``, ``z0``), but
+        :math:`\dot x(t_0)` is a creation option (``init_xdot``), so a repeated solve of the
+        same problem reuses the integrator while a new initial shape creates one.  Creation
+        is the costly part (CasADi builds the DAE's symbolic Jacobian, measured 7-13 ms at
+        N = 50); every call re-initialises IDAS (``IDAReInit``), so a reused integrator
+        gives bit-identical results.  ``cache=False`` (the chunks of a run split for a progress
+        bar: each starts from a new state) creates one without keeping it.
+        """
         b = self._build()
+        grid = tuple(float(g) for g in grid)
+        xdot0 = np.asarray(xdot0, dtype=float)
+        if not cache:
+            return self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt)
+        key = (float(t0), grid, float(rtol), float(atol), xdot0.tobytes(),
+               None if dt is None else float(dt), self.integrator_plugin, self.linear_solver)
+        return _lru_get(b.setdefault("integrators", {}), key,
+                        lambda: self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt))
+
+    def _new_integrator(self, b, t0, grid, rtol, atol, xdot0, dt):
+        """A fresh IDAS integrator (uncached :meth:`_integrator`)."""
         # Algebraic unknowns (rates, node velocities, running integrals) are determined by a
         # system whose condition grows like N^4: their round-off (~1e-16 N^4 |z|) must not
         # enter the Newton convergence test, or IDAS stalls at tight tolerances (measured:
@@ -265,7 +366,7 @@ class _MethodABase(Formulation):
         if dt is not None:
             opts["step0"] = float(dt)
         return ca.integrator("method_a", self.integrator_plugin, b["dae"], float(t0),
-                             [float(g) for g in grid], opts)
+                             list(grid), opts)
 
     # ---- solve -------------------------------------------------------------------------------
     def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
@@ -295,7 +396,7 @@ class _MethodABase(Formulation):
             for chunk in chunks:
                 if chunk.size == 0:
                     continue
-                F = self._integrator(tcur, chunk, rtol, atol, xdot, dt)
+                F = self._integrator(tcur, chunk, rtol, atol, xdot, dt, cache=len(chunks) == 1)
                 try:
                     res = F(x0=x, z0=z)
                 except RuntimeError as exc:
@@ -495,10 +596,29 @@ class _MethodABase(Formulation):
         return RawSolution(t, pos, kap, np.linspace(0.0, 1.0, n + 1), theta)
 
     # ---- helpers shared by both variants -------------------------------------------------------
-    def _mobility(self, th):
+    def _kinematics(self, th, om, V0, Vx, Vy):
+        r"""Residual pieces shared by both variants, per segment :math:`i=1..N` (SX columns).
+
+        Returns :math:`\cos\theta_i`, :math:`\sin\theta_i`, the previous node velocities
+        :math:`\mathbf V_{i-1}` (x, y), the node-velocity residuals
+        :math:`\mathbf V_i-\mathbf V_{i-1}-h\,\omega_i\mathbf e_{n,i}` (eq. ``Xparam``
+        differentiated) and :math:`h\,\mathsf M_i\tfrac12(\mathbf V_{i-1}+\mathbf V_i)`.
+        :math:`\mathsf M\mathbf S=\mathbf S-\tfrac{\gamma}{1+\gamma}(\mathbf e_t\cdot
+        \mathbf S)\mathbf e_t` (eq. ``h_solve``) in projection form: fewer operations than
+        the 2x2 matrix (the DAE, 3814 -> 3060 CasADi instructions at N = 50, and with it each
+        residual evaluation and IDAS' symbolic Jacobian, are ~20% cheaper).
+        """
+        h = 1.0 / self.n
         g = self.params.gamma / (1.0 + self.params.gamma)
         c, s = ca.cos(th), ca.sin(th)
-        return 1 - g * c * c, -g * c * s, 1 - g * s * s, -s, c
+        Vxp = ca.vertcat(V0[0], Vx[:-1])
+        Vyp = ca.vertcat(V0[1], Vy[:-1])
+        Sx, Sy = Vxp + Vx, Vyp + Vy
+        gd = g * (c * Sx + s * Sy)
+        hom = h * om
+        rV = (Vx - Vxp + hom * s, Vy - Vyp - hom * c)
+        hMV = (0.5 * h * (Sx - gd * c), 0.5 * h * (Sy - gd * s))
+        return c, s, (Vxp, Vyp), rV, hMV
 
 
 @register
@@ -576,25 +696,18 @@ class MethodA(_MethodABase):
         V0 = ca.SX.sym("V0", 2)
         Zs = ca.SX.sym("Z", 5, n)           # rows: omega, Vx, Vy, Px, Py (segment-major)
         om, Vx, Vy, Px, Py = (Zs[r, :].T for r in range(5))
-        mxx, mxy, myy, enx, eny = self._mobility(th)
-        Vxa = ca.vertcat(V0[0], Vx)          # V_0..V_N
-        Vya = ca.vertcat(V0[1], Vy)
+        c, s, (Vxp, Vyp), (rV_x, rV_y), (mvx, mvy) = self._kinematics(th, om, V0, Vx, Vy)
         Pxp = ca.vertcat(0, Px[:-1])         # P_{i-1}, P_0 = 0
         Pyp = ca.vertcat(0, Py[:-1])
-        Vmx = 0.5 * (Vxa[:-1] + Vxa[1:])
-        Vmy = 0.5 * (Vya[:-1] + Vya[1:])
-        Wx = 0.25 * (3 * Vxa[:-1] + Vxa[1:])
-        Wy = 0.25 * (3 * Vya[:-1] + Vya[1:])
-        Ghx = Pxp + 0.5 * h * (mxx * Wx + mxy * Wy)
-        Ghy = Pyp + 0.5 * h * (mxy * Wx + myy * Wy)
         kap = ca.vertcat(forcing_sx(self.forcing, 0.0, t), n * (th[1:] - th[:-1]),
                          forcing_sx(self.forcing, 1.0, t))
         k0s = forcing_sx(self.forcing, (np.arange(n) + 0.5) * h, t, deriv=1)
-        rV_x = Vx - Vxa[:-1] - h * om * enx
-        rV_y = Vy - Vya[:-1] - h * om * eny
-        rP_x = Px - Pxp - h * (mxx * Vmx + mxy * Vmy)
-        rP_y = Py - Pyp - h * (mxy * Vmx + myy * Vmy)
-        rE = enx * Ghx + eny * Ghy + n * (kap[1:] - kap[:-1]) - k0s
+        rP_x = Px - Pxp - mvx
+        rP_y = Py - Pyp - mvy
+        # e_n . G_{j-1/2} with G_{j-1/2} = P_{j-1} + (h/2) M_j W_j, W_j = (3 V_{j-1} + V_j)/4:
+        # e_n . M W = e_n . W (M symmetric, M e_n = e_n)
+        enW = 0.25 * (3 * (c * Vyp - s * Vxp) + (c * Vy - s * Vx))
+        rE = (c * Pyp - s * Pxp) + 0.5 * h * enW + n * (kap[1:] - kap[:-1]) - k0s
         R = ca.horzcat(rE, rV_x, rV_y, rP_x, rP_y).T   # 5 x n, segment-major like Zs
         alg = ca.vertcat(ca.vec(R), Px[-1], Py[-1])
         z = ca.vertcat(V0, ca.vec(Zs))
@@ -677,24 +790,18 @@ class MethodAPrinted(_MethodABase):
         Zs = ca.SX.sym("Z", 5, n)            # omega_i, V_i (node i), Q_i (running sum) per segment
         om, Vx, Vy, Qx, Qy = (Zs[r, :].T for r in range(5))
         th = ca.vertcat(thi, thN)
-        mxx, mxy, myy, enx, eny = self._mobility(th)
-        Vxa = ca.vertcat(V0[0], Vx)
-        Vya = ca.vertcat(V0[1], Vy)
+        # midpoint velocity = derivative of eq. Xparam, (V_{i-1} + V_i)/2 (reading 3)
+        c, s, _, (rV_x, rV_y), (mvx, mvy) = self._kinematics(th, om, V0, Vx, Vy)
         Qxp = ca.vertcat(0, Qx[:-1])
         Qyp = ca.vertcat(0, Qy[:-1])
-        # midpoint velocity = derivative of eq. Xparam, (V_{i-1} + V_i)/2 (reading 3)
-        Xdx = 0.5 * (Vxa[:-1] + Vxa[1:])
-        Xdy = 0.5 * (Vya[:-1] + Vya[1:])
         mid = (np.arange(n) + 0.5) * h
         k0m = forcing_sx(self.forcing, mid, t)
         k0sm = forcing_sx(self.forcing, mid, t, deriv=1)
         k0N_t = forcing_sx(self.forcing, mid[-1], t, t_deriv=1)
         k0sN_t = forcing_sx(self.forcing, mid[-1], t, deriv=1, t_deriv=1)
-        rV_x = Vx - Vxa[:-1] - h * om * enx
-        rV_y = Vy - Vya[:-1] - h * om * eny
-        rQ_x = Qx - Qxp - h * (mxx * Xdx + mxy * Xdy)
-        rQ_y = Qy - Qyp - h * (mxy * Xdx + myy * Xdy)
-        lhs = enx * Qx + eny * Qy            # e_n,j . (1/N) sum_{i<=j} M_i Xdot_{i-1/2}
+        rQ_x = Qx - Qxp - mvx
+        rQ_y = Qy - Qyp - mvy
+        lhs = c * Qy - s * Qx                # e_n,j . (1/N) sum_{i<=j} M_i Xdot_{i-1/2}
         rows = [lhs[0] + n * n * (2 * th[1] - 2 * th[0]) - 2 * n * k0m[0]]           # our_disc1_1
         if n > 2:
             j = slice(1, n - 1)

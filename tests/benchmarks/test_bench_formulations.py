@@ -31,7 +31,7 @@ def test_bench_case6_displacement_1e6(benchmark, case6_reference):
     [5,10]) to 1e-6 relative of a rtol = 1e-11 run; target <= 2 s (recorded)."""
     c = get_case("6")
     te = np.linspace(0.0, 10.0, 501)
-    rtol = 1e-9      # measured: 1e-8 gives 3.2e-6 relative, 1e-9 gives 3.7e-8
+    rtol = 1e-9      # measured: 1e-8 gives 3.2e-6 relative, 1e-9 gives 1.0e-7 (4082 steps)
 
     def run():
         return MethodA(100, c.params, c.forcing).solve(c.shape, (0.0, 10.0), t_eval=te,
@@ -45,7 +45,7 @@ def test_bench_case6_displacement_1e6(benchmark, case6_reference):
                                  "steps": tr.counters.steps, "wall_time_s": tr.wall_time_s,
                                  "lu_factorizations": tr.counters.lu_factorizations})
     assert tr.success and rel <= 1e-6
-    assert tr.counters.steps < 8000                   # work budget (measured 4251)
+    assert tr.counters.steps < 8000                   # work budget (measured 4082)
 
 
 def _per_step(n, rtol=1e-8):
@@ -81,50 +81,84 @@ def test_bench_time_per_step_scaling(benchmark):
     assert slope <= 1.2, (per, slope)
 
 
+#: naive-baseline tolerances: the fast path's own (``rtol = atol = 1e-7``), and the loosest
+#: decade at which the baseline still meets the target (measured, N = 50: node error 2.9e-8 at
+#: 1e-7, 7.6e-8 at 1e-6, 1.3e-6 at 3e-6).  The fast path needs 1e-7 (7.0e-7; 3e-7 gives
+#: 1.8e-6), so the baseline at 1e-6 is the equal-accuracy comparison, at 1e-7 the
+#: equal-tolerance one; both ratios are recorded.
+NAIVE_RTOLS = (1e-7, 1e-6)
+FAST_RTOL = 1e-7
+NAIVE_TARGET = 1e-6
+
+
+def _naive_dense(c, n, T, rtol):
+    """The naive baseline: ``dense_velocity_method_a`` as the right-hand side of scipy's
+    ``solve_ivp`` BDF with its dense finite-difference Jacobian.  Returns the final nodes,
+    the wall time and the solution object."""
+    y0 = MethodA(n, c.params, c.forcing)._initial_x(c.shape)
+    t0 = time.perf_counter()
+    sol = solve_ivp(lambda t, y: dense_velocity_method_a(y[2:], t, c.forcing, c.params.gamma),
+                    (0.0, T), y0, method="BDF", rtol=rtol, atol=rtol)
+    wall = time.perf_counter() - t0
+    y, th = sol.y[:, -1], sol.y[2:, -1]
+    X = np.stack([y[0] + np.concatenate([[0.0], np.cumsum(np.cos(th)) / n]),
+                  y[1] + np.concatenate([[0.0], np.cumsum(np.sin(th)) / n])], axis=1)
+    return X, wall, sol
+
+
 def test_bench_naive_dense_baseline_ratio(benchmark):
     """Naive baseline: the same Method (a) system assembled densely, scipy ``solve_ivp`` BDF
     with a dense finite-difference Jacobian, N = 50, case 6 over one period, both to a node
     error <= 1e-6 against a rtol = 1e-11 run.  Records the speed ratio (target >= 50x), warm
-    (the DAE's symbolic build cached, as in repeated solves) and cold (build included)."""
+    (repeated solves of the same problem: the DAE's build, IDAS integrator and consistent
+    start cached) and cold (``_BUILD_CACHE`` cleared: symbolic build, integrator creation and
+    consistent start included), as min and median over repeated solves, against the
+    baseline's fastest of two runs at each of ``NAIVE_RTOLS``.  With ``--benchmark-disable``:
+    one baseline run at the fast path's tolerance, one cold and one warm solve."""
+    from rftbench.formulations import method_a as _ma
+
     c = get_case("6")
     n, T = 50, 1.0
     ref = MethodA(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], rtol=1e-11)
-    y0 = MethodA(n, c.params, c.forcing)._initial_x(c.shape)
+    smoke = benchmark.disabled
+    naive = {}
+    for rtol in NAIVE_RTOLS[:1] if smoke else NAIVE_RTOLS:
+        runs = [_naive_dense(c, n, T, rtol) for _ in range(1 if smoke else 2)]
+        X, _, sol = runs[0]
+        naive[rtol] = {"s": min(r[1] for r in runs), "err": float(np.max(np.abs(X - ref.X[-1]))),
+                       "nfev": int(sol.nfev), "njev": int(sol.njev)}
 
-    def naive():
-        sol = solve_ivp(lambda t, y: dense_velocity_method_a(y[2:], t, c.forcing,
-                                                             c.params.gamma),
-                        (0.0, T), y0, method="BDF", rtol=1e-7, atol=1e-7)
-        return sol
-
-    t0 = time.perf_counter()
-    sol = naive()
-    t_naive = time.perf_counter() - t0
-    th = sol.y[2:, -1]
-    X = np.stack([sol.y[0, -1] + np.concatenate([[0.0], np.cumsum(np.cos(th)) / n]),
-                  sol.y[1, -1] + np.concatenate([[0.0], np.cumsum(np.sin(th)) / n])], axis=1)
-    err_naive = np.max(np.abs(X - ref.X[-1]))
+    walls = []
 
     def fast():
-        return MethodA(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T],
-                                                     rtol=1e-7)
+        tr = MethodA(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T],
+                                                   rtol=FAST_RTOL)
+        walls.append(tr.wall_time_s)
+        return tr
 
-    from rftbench.formulations import method_a as _ma
-
-    _ma._BUILD_CACHE.clear()                          # cold: symbolic build included
-    t0 = time.perf_counter()
-    fast()
-    t_cold = time.perf_counter() - t0
-    tr = benchmark.pedantic(fast, rounds=3, iterations=1, warmup_rounds=1)
-    t0 = time.perf_counter()
-    fast()
-    t_fast = time.perf_counter() - t0                  # warm, one more solve
-    err_fast = np.max(np.abs(tr.X[-1] - ref.X[-1]))
-    ratio = t_naive / t_fast
-    benchmark.extra_info.update({"n": n, "naive_s": t_naive, "fast_s": t_fast, "ratio": ratio,
-                                 "fast_cold_s": t_cold, "ratio_cold": t_naive / t_cold,
-                                 "err_naive": err_naive, "err_fast": err_fast,
-                                 "naive_nfev": int(sol.nfev), "naive_njev": int(sol.njev),
-                                 "fast_steps": tr.counters.steps})
-    assert err_naive <= 1e-6 and err_fast <= 1e-6
-    assert ratio > 5.0                                 # gate loosely (noisy machine); see info
+    cold = []
+    for _ in range(1 if smoke else 3):
+        _ma._BUILD_CACHE.clear()                      # cold: symbolic build included
+        fast()
+        cold.append(walls.pop())
+    tr = benchmark.pedantic(fast, rounds=1 if smoke else 5, iterations=1,
+                            warmup_rounds=0 if smoke else 1)
+    warm = walls[-(1 if smoke else 5):]
+    err_fast = float(np.max(np.abs(tr.X[-1] - ref.X[-1])))
+    t_naive = naive[FAST_RTOL]["s"]
+    info = {"n": n, "fast_rtol": FAST_RTOL, "err_fast": err_fast,
+            "fast_s": min(warm), "fast_median_s": float(np.median(warm)),
+            "fast_cold_s": min(cold), "fast_cold_median_s": float(np.median(cold)),
+            "naive_s": t_naive, "err_naive": naive[FAST_RTOL]["err"],
+            "ratio": t_naive / min(warm), "ratio_median": t_naive / float(np.median(warm)),
+            "ratio_cold": t_naive / min(cold),
+            "ratio_cold_median": t_naive / float(np.median(cold)),
+            "naive": {f"{r:g}": v for r, v in naive.items()}, "fast_steps": tr.counters.steps}
+    for rtol, v in naive.items():
+        if rtol != FAST_RTOL and v["err"] <= NAIVE_TARGET:      # the equal-accuracy ratios
+            info.update({f"ratio_naive_rtol_{rtol:g}": v["s"] / min(warm),
+                         f"ratio_cold_naive_rtol_{rtol:g}": v["s"] / min(cold)})
+    benchmark.extra_info.update(info)
+    assert all(v["err"] <= NAIVE_TARGET for r, v in naive.items() if r == FAST_RTOL)
+    assert err_fast <= NAIVE_TARGET
+    assert info["ratio"] > 5.0                         # gate loosely (noisy machine); see info

@@ -124,7 +124,10 @@ _POSITION_LAYER = {
                 " excites all modes) leaves a dt-dependent rigid offset through the nonlinear "
                 "kinematics X = X0 + int e_t; measured slopes 1.18, 1.49, 1.70, 1.82, 1.88 for "
                 "m = 10..640 (fit 1.46 on m = 10..160); curvature is second order (2.88, 2.23, "
-                "2.13, 2.07, 2.04); see test_time_order_fixed_step_method_a_wave",
+                "2.13, 2.07, 2.04); not the first step: a graded start (K = 6..20 geometric "
+                "sub-steps of ratio 2 filling the first step, variable-step BDF2) measured "
+                "slopes 0.98, 1.42, 1.67, 1.79 (fit 1.36); see "
+                "test_time_order_fixed_step_method_a_wave",
     "method_a_printed": "as method_a (measured fit 1.52 on m = 10..160; curvature 2.87, 2.22, "
                         "2.13)"}
 

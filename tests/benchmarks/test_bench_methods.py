@@ -24,7 +24,9 @@ reference, the method's own rtol = 1e-10 run: both modes integrate the same semi
 so ``wall_ratio_vs_method_a`` of ``method_a:dt`` is the speed ratio of the two paths at the same
 target -- the measurement behind keeping ``rtol`` as the default.  Measured (N = 50, full): BDF2
 dt = 5e-3 -> 2.9e-4 relative, 4.8 s against IDAS rtol = 1e-6 -> 2.9e-5, 0.14 s (same run, loaded
-machine); smoke (N = 16): dt = 2e-2 -> 2.7e-3, dt = 1e-2 -> 9.9e-4.
+machine); after method_a's integrator cache (warm rounds reuse the IDAS integrator): 1.50 s
+against 0.033 s (44x; method_a_printed:dt 1.42 s, 42x); smoke (N = 16): dt = 2e-2 -> 2.7e-3,
+dt = 1e-2 -> 9.9e-4.
 
 Step control per method (``FULL_STEP``) was chosen from measurements at N = 50 to reach the
 target with margin: method_a rtol 1e-6 (3e-5 relative; rtol 1e-4 is 4e-2 off, so tolerance

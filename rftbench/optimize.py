@@ -73,7 +73,9 @@ warm-started with the previous multipliers.
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
-below ``constraint_tol``; otherwise ``"failed"`` — the continuation stops and the numbers are
+below ``constraint_tol`` and its work per period is positive (on a periodic orbit
+:math:`W` is the dissipation; an "acceptable" IPOPT point with :math:`W<0` was seen at
+N = K = 16, A = 2.5); otherwise ``"failed"`` — the continuation stops and the numbers are
 kept but flagged (``status != optimal/acceptable``); they are never an optimum.
 """
 from __future__ import annotations
@@ -645,9 +647,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     norm_constraint : bool
         Impose :math:`\sum a^2=\sum b^2=A^2`.  At least one constraint is required.
     amplitudes : list of float, optional
-        Continuation amplitudes (default :func:`continuation_amplitudes`; without the norm
-        constraint these are relative to the linear optimum's amplitude and the work target
-        scales with their square).
+        Continuation amplitudes :math:`A_j` of the coefficients (default
+        :func:`continuation_amplitudes`), absolute: the last is replaced by the target
+        amplitude (without the norm constraint, the amplitude of the linear optimum at the work
+        target; the work target of step j is scaled by :math:`(A_j/A)^2`).
     max_iter, tol, constraint_tol
         IPOPT ``max_iter`` (per step), ``tol`` (relative: objective scaled by
         :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
@@ -747,6 +750,11 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         status = ok_ret.get(ret, "failed") if viol <= constraint_tol else "failed"
         ev = nlp.evaluate(w, c) if np.all(np.isfinite(x)) else {"mean_speed": math.nan,
                                                                  "work_per_period": math.nan}
+        if status in CONVERGED_STATUSES and not ev["work_per_period"] > 0.0:
+            # on a periodic orbit W is the dissipation (eq. work): W <= 0 is not an orbit of
+            # the model, whatever IPOPT's status (seen once: "acceptable" at W = -1.05)
+            status = "failed"
+            ret = f"{ret}; rejected: work per period {ev['work_per_period']:.3g} <= 0"
         a, b = c[:k_max], c[k_max:]
         rec = {"amplitude": Aj, "status": status, "return_status": ret, "iterations": its,
                "constraint_violation": viol,

@@ -122,3 +122,4 @@ from . import sections_sim  # noqa: E402,F401  (registers the simulation section
 from . import sections_bench  # noqa: E402,F401
 from . import sections_verify  # noqa: E402,F401
 from . import sections_periodic  # noqa: E402,F401
+from . import sections_nlopt  # noqa: E402,F401

@@ -34,10 +34,13 @@ def _step_opts(method_cls, quick):
 #: ~0.4 dt per unit time in x0 and ~8 dt in int U dt (measured on case 6, method_b docstring),
 #: so its step is the smallest affordable and its time error is stated next to its numbers.
 FIXED_DT = {"method_b_bdf2": 1e-3, "method_b": 2.5e-4}
+#: the 50-unit runs: backward Euler at twice the Table's step (time error ~1 % of the
+#: displacement over [5, 50], below its space error at N = 100)
+SWIM_DT = dict(FIXED_DT, method_b=5e-4)
 
 
-def _opts(meths, m, quick):
-    return {"dt": FIXED_DT[m]} if m in FIXED_DT else _step_opts(meths[m], quick)
+def _opts(meths, m, quick, table=FIXED_DT):
+    return {"dt": table[m]} if m in table else _step_opts(meths[m], quick)
 
 
 def _opts_text(opts) -> str:
@@ -59,11 +62,11 @@ def swimmers(ctx) -> str:
     cases = [str(i) for i in range(1, 10)]
     for m in chosen:
         ctx.prefetch("simulate", {"method": m, "n": n, "t_end": 50.0, "samples_per_period": 20,
-                                  **_opts(meths, m, ctx.quick)}, {"case": cases})
+                                  **_opts(meths, m, ctx.quick, SWIM_DT)}, {"case": cases})
     runs, disp, walls = {}, {}, {}
     for m in chosen:
         for name in cases:
-            res, arr = _sim(ctx, name, m, n, 50.0, samples_per_period=20, **_opts(meths, m, ctx.quick))
+            res, arr = _sim(ctx, name, m, n, 50.0, samples_per_period=20, **_opts(meths, m, ctx.quick, SWIM_DT))
             runs[(m, name)] = (res, arr)
             walls[(m, name)] = res.get("wall_time_s")
             if arr is not None and res.get("status") == 0:
@@ -105,7 +108,7 @@ def swimmers(ctx) -> str:
     # default formulation, every other formulation is checked against the same criteria
     for m in chosen:
         d = {c: disp[(m, c)] for c in cases if (m, c) in disp}
-        meth = f"{m}, N={n}, {_opts_text(_opts(meths, m, ctx.quick))}, 50 time units"
+        meth = f"{m}, N={n}, {_opts_text(_opts(meths, m, ctx.quick, SWIM_DT))}, 50 time units"
         verdicts = _swimmer_verdicts(d)
         for cid, (ours, ok, evidence) in verdicts.items():
             if m == default:
@@ -119,7 +122,7 @@ def swimmers(ctx) -> str:
     ctx.save_npz("swimmers.npz", **{f"case{c}_{k}": r[1][k][::10] for (m, c), r in runs.items()
                                     if m == default and r[1] is not None for k in ("t", "X")})
     heads = " | ".join(f"`{m}` x(50) - x(5)" for m in chosen)
-    steps = "; ".join(f"`{m}`: {_opts_text(_opts(meths, m, ctx.quick))}" for m in chosen)
+    steps = "; ".join(f"`{m}`: {_opts_text(_opts(meths, m, ctx.quick, SWIM_DT))}" for m in chosen)
     return "\n".join([
         "## Swimmer numerics over 50 time units (`subsec:swim_num`)",
         "",

@@ -30,6 +30,9 @@ Built-in runners
     keyword arguments only when the underlying function declares them (checked with
     :func:`inspect.signature`); a non-default value for a function that lacks them fails the
     point with a one-line message instead of silently running the unscaled problem.
+``optimize``
+    Nonlinear optimal forcing with amplitude continuation (:mod:`rftbench.optimize`), every
+    converged step re-simulated by ``method_a``; one point is one continuation path.
 ``_selftest``
     Deterministic numbers from its parameters, optional real CPU work, sleep, and requested
     failures (``mode``): used by the reliability tests and benchmarks of the sweep machinery.
@@ -334,14 +337,130 @@ def _run_simulate(p):
     Param("solver", "str", None, nullable=True, help="None: the command's default"),
     Param("max_iter", "int", None, nullable=True, minimum=1, help="None: the command's default"),
     Param("decay_rate", "bool", False, help="also compute the decay rates of the linearised orbit"),
+    Param("floquet", "bool", False, help="also compute the leading Floquet exponent of the period map"),
+    Param("floquet_substeps", "int", 8, minimum=1, help="Magnus steps per interval for floquet"),
 ) + _EXTENSIONS, description="CasADi collocation of the periodic orbit (rftbench periodic)")
 def _run_periodic(p):
     func = _lazy("commands.periodic", "periodic_result")
     kwargs = {k: p[k] for k in ("case", "n", "intervals", "degree", "scheme")}
     if p["decay_rate"]:
         kwargs["decay_rate"] = True
+    if p["floquet"]:
+        kwargs.update(floquet=True, floquet_substeps=p["floquet_substeps"])
     return _split(_call(func, kwargs, {"solver": p["solver"], "max_iter": p["max_iter"]},
                         _extensions(p)))
+
+
+def _continuation_steps(target: float, first: float, ratio: float) -> list[float]:
+    """``[first, first ratio, first ratio^2, ..., target]`` (``[target]`` if ``target <= first``):
+    :func:`rftbench.optimize.continuation_amplitudes` with a chosen ratio (that one is ratio 2)."""
+    if target <= first:
+        return [target]
+    out = [first]
+    while out[-1] * ratio < target * (1 - 1e-12):
+        out.append(out[-1] * ratio)
+    return out + [target]
+
+
+def _verify_step(verify, a, b, n: int, order: float) -> dict:
+    """Time-stepper speed of ``(a, b)`` at ``n`` and ``n // 2`` segments, and the Richardson
+    extrapolation with the formulation's declared space ``order``."""
+    from ..report.build import richardson
+
+    fine, coarse = verify(a, b, n=n), verify(a, b, n=n // 2)
+    out = {"verified_mean_speed": fine["mean_speed"], "verified_mean_speed_coarse": coarse["mean_speed"],
+           "verified_mean_speed_extrapolated": None, "verify_status": fine["status"],
+           "verify_wall_time_s": fine["wall_time_s"] + coarse["wall_time_s"]}
+    if fine["mean_speed"] is not None and coarse["mean_speed"] is not None:
+        out["verified_mean_speed_extrapolated"] = richardson(coarse["mean_speed"], fine["mean_speed"], order)
+    return out
+
+
+@register_runner("optimize", params=(
+    Param("n", "int", minimum=8, help="Chebyshev N of the collocation"),
+    Param("intervals", "int", minimum=2, help="collocation intervals K in time"),
+    Param("degree", "int", 3, minimum=1),
+    Param("k_max", "int", 6, minimum=1, help="eigenmodes psi_1..psi_kmax"),
+    Param("amplitude", "float", None, nullable=True, minimum=0.0, exclusive=True,
+          help="target A of sum a^2 = sum b^2 = A^2 (norm, both; None = 1); None for work"),
+    Param("constraint", "str", "norm", choices=("norm", "work", "both")),
+    Param("work", "float", None, nullable=True, minimum=0.0, exclusive=True,
+          help="work per period W* (work, both)"),
+    Param("first", "float", 0.25, minimum=0.0, exclusive=True, help="first continuation amplitude"),
+    Param("ratio", "float", 2.0, minimum=1.0, exclusive=True, help="continuation ratio A_j+1/A_j"),
+    Param("max_iter", "int", 300, minimum=1, help="IPOPT iterations per continuation step"),
+    Param("verify", "bool", True, help="time-step every converged step (method_a, straight start)"),
+    Param("verify_n", "int", 128, minimum=16, help="segments of the verification (and n/2)"),
+), description="nonlinear optimal forcing by IPOPT with amplitude continuation (rftbench optimize)")
+def _run_optimize(p):
+    r"""Continuation of the nonlinear optimum (:func:`rftbench.optimize.solve_nonlinear_optimum`)
+    from the linear optimum, each converged step re-simulated from a straight fibre.
+
+    Result: ``status`` (``converged`` when every step is an optimum, else ``failed``),
+    ``optimizer_status``, the final step's ``mean_speed``, ``work_per_period``, ``a``, ``b``,
+    ``linear_mean_speed``/``linear_work`` (:math:`U^{lin}A^2`, :math:`W^{lin}A^2` of the linear
+    optimum of the same constraints), ``linear_a``/``linear_b`` (its coefficients at the target),
+    ``coefficient_overlap`` :math:`c\cdot c^{lin}/(|c||c^{lin}|)` and
+    ``coefficient_overlap_modulo_shift`` (maximised over time shifts :math:`J_\phi c`, which
+    change neither speed nor work), ``verified_*`` (time-stepper at ``verify_n``, ``verify_n/2``,
+    Richardson-extrapolated with the declared ``space_order``) and
+    ``verified_relative_difference`` (extrapolated vs optimum), and ``steps``: the same per
+    continuation amplitude (``amplitude``, ``status``, ``iterations``, ...).  Arrays:
+    ``amplitudes``, ``a``, ``b`` (one row per step), ``linear_a``, ``linear_b``.
+    """
+    opt = _lazy("optimize", "solve_nonlinear_optimum")
+    linear_start = _lazy("optimize", "linear_start")
+    verify = _lazy("optimize", "verify_by_time_stepping")
+    from ..formulations import get_formulation
+
+    norm = p["constraint"] in ("norm", "both")
+    work = p["work"]
+    if (work is None) == (p["constraint"] != "norm"):
+        raise ValueError(f"constraint {p['constraint']!r} {'needs' if work is None else 'takes no'} work")
+    amplitude = (1.0 if p["amplitude"] is None else p["amplitude"]) if norm else p["amplitude"]
+    if not norm and amplitude is not None:
+        raise ValueError("constraint 'work' fixes the amplitude: give no amplitude")
+    lin = linear_start(p["k_max"], amplitude, work, norm)
+    c_lin = np.concatenate([lin["a"], lin["b"]])
+    res = opt(n=p["n"], intervals=p["intervals"], k_max=p["k_max"], degree=p["degree"],
+              amplitude=amplitude, work=work, norm_constraint=norm, max_iter=p["max_iter"],
+              amplitudes=_continuation_steps(lin["amplitude"], p["first"], p["ratio"]))
+    order = get_formulation("method_a").space_order
+    steps = []
+    for s in res.steps:
+        c = np.concatenate([s["a"], s["b"]])
+        cl = c_lin * (s["amplitude"] / lin["amplitude"])
+        nn = np.linalg.norm(c) * np.linalg.norm(cl)
+        row = {k: s[k] for k in ("amplitude", "status", "return_status", "iterations",
+                                 "constraint_violation", "collocation_violation", "mean_speed",
+                                 "work_per_period", "nonlinear_speed_of_linear_optimum",
+                                 "nonlinear_work_of_linear_optimum", "delta_modulo_time_shift",
+                                 "a", "b", "wall_time_s")}
+        row.update(linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
+                   coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl
+                   coefficient_overlap_modulo_shift=float(
+                       (c @ c + cl @ cl - s["delta_modulo_time_shift"] ** 2) / (2 * nn)),
+                   verified_mean_speed=None, verified_relative_difference=None)
+        if p["verify"] and s["status"] in ("optimal", "acceptable"):
+            row.update(_verify_step(verify, s["a"], s["b"], p["verify_n"], order))
+            ve = row["verified_mean_speed_extrapolated"]
+            if ve is not None:
+                row["verified_relative_difference"] = abs(ve - s["mean_speed"]) / abs(s["mean_speed"])
+        steps.append(row)
+    last = steps[-1]
+    out = {k: last[k] for k in last if k not in ("status", "amplitude", "wall_time_s")}
+    out.update(status="converged" if res.converged else "failed", optimizer_status=res.status,
+               iterations=res.iterations, amplitude=res.amplitude, n=p["n"], intervals=p["intervals"],
+               k_max=p["k_max"], linear_a=lin["a"], linear_b=lin["b"],
+               linear_speed_unit=lin["U_unit"], linear_source=lin["source"], steps=steps,
+               wall_time_s=res.wall_time_s,
+               verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps))
+    if not res.converged:
+        out["message"] = f"step A = {last['amplitude']:g}: {last['return_status']}"
+    arrays = {"amplitudes": np.array([r["amplitude"] for r in steps]),
+              "a": np.array([r["a"] for r in steps]), "b": np.array([r["b"] for r in steps]),
+              "linear_a": lin["a"], "linear_b": lin["b"]}
+    return out, arrays
 
 
 @register_runner("_selftest", params=(

@@ -73,7 +73,8 @@ warm-started with the previous multipliers.
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
-below ``constraint_tol`` and its work per period is positive (on a periodic orbit
+below ``constraint_tol``, its coefficients are off the safeguard box and its work per period
+is positive (on a periodic orbit
 :math:`W` is the dissipation; an "acceptable" IPOPT point with :math:`W<0` was seen at
 N = K = 16, A = 2.5); otherwise ``"failed"`` — the continuation stops and the numbers are
 kept but flagged (``status != optimal/acceptable``); they are never an optimum.
@@ -750,6 +751,12 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         status = ok_ret.get(ret, "failed") if viol <= constraint_tol else "failed"
         ev = nlp.evaluate(w, c) if np.all(np.isfinite(x)) else {"mean_speed": math.nan,
                                                                  "work_per_period": math.nan}
+        if status in CONVERGED_STATUSES and np.max(np.abs(c)) >= (1.0 - 1e-6) * cb_:
+            # the box is an artificial safeguard: a point on it is not an optimum of the stated
+            # problem (seen once: work only, no continuation, "Solve_Succeeded" at 1150x the
+            # linear speed with the coefficients on the box)
+            status = "failed"
+            ret = f"{ret}; rejected: coefficient box |c_k| <= {cb_:.4g} active"
         if status in CONVERGED_STATUSES and not ev["work_per_period"] > 0.0:
             # on a periodic orbit W is the dissipation (eq. work): W <= 0 is not an orbit of
             # the model, whatever IPOPT's status (seen once: "acceptable" at W = -1.05)

@@ -359,6 +359,38 @@ def test_cross_check_with_time_stepper(name):
     assert abs(rich - D) <= 2e-4 * D, (mags, rich, D)
 
 
+@pytest.mark.parametrize("name", ["6", "7"])
+def test_orbit_agrees_with_time_stepper(name):
+    r"""The orbit itself, not only its speed: the collocated curvature
+    :math:`\kappa=\bar\kappa+\kappa_0` (Chebyshev N = 24, spectral; K = 64) against ``method_a``
+    from the straight fibre over the period [2, 3] (after the transient), at method_a's nodes
+    and every distinct orbit time, Richardson-extrapolated from N = 64, 128 (order 2).
+    Measured max difference relative to max |kappa|: 2e-4 (N = 128) and 3.7e-9 / 6.5e-10
+    extrapolated (128/256; cases 6 / 7); asserted 1e-6 (issue 4: orbits agree to 1e-6)."""
+    from rftbench.formulations import FORMULATIONS
+
+    if "method_a" not in FORMULATIONS:
+        pytest.skip("time-stepper method_a not available")
+    c = get_case(name)
+    pc, sol = _solve(name, 24, 64)
+    assert sol.converged
+    t = sol.orbit["t"]
+    keep = (t < pc.problem.period - 1e-12) & np.concatenate([[True], np.diff(t) > 1e-12])
+    tt, kb = t[keep], sol.orbit["kappa_bar"][:, keep]
+    kap = {}
+    for n in (64, 128):
+        tr = FORMULATIONS["method_a"](n, c.params, c.forcing).solve(
+            c.shape, (0.0, 3.0), t_eval=np.concatenate([[0.0], 2.0 + tt]), rtol=1e-11)
+        assert tr.success, tr.message
+        kap[n] = (tr.raw.s_kappa, tr.raw.kappa[1:])
+    s = kap[64][0]
+    np.testing.assert_allclose(kap[128][0][::2], s, atol=1e-15)      # nested nodes
+    ext = kap[128][1][:, ::2] + (kap[128][1][:, ::2] - kap[64][1]) / 3.0
+    k_coll = (pc.problem.space.kappa_matrix(0, targets=s) @ kb).T + c.forcing.kappa0(s[None, :], tt[:, None])
+    rel = np.max(np.abs(ext - k_coll)) / np.max(np.abs(k_coll))
+    assert rel <= 1e-6, rel
+
+
 def test_forcing_data_is_linear_in_modal_coefficients():
     """Design hook for optimising the forcing: p(t) = Pc(t) a - Ps(t) b (eigenmode basis)."""
     from rftbench.model import Eigenmode, eigenmode_forcing

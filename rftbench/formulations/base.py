@@ -54,6 +54,9 @@ class WorkCounters:
     jac_evals: int = 0
     lu_factorizations: int = 0
     newton_iterations: int = 0
+    #: Newton solves ended at the round-off floor: the step stagnated within a factor
+    #: ``ROUNDOFF_BAND`` of the tolerance instead of falling below it (accepted, counted)
+    roundoff_accepts: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -102,7 +102,10 @@ Notes on the implementation
   relative, N = 50..1600), hence the second term; the X update reaches :math:`10^{-16}`.
   Non-finite iterates, an update larger than 10 filament lengths, a step that grows for 4
   consecutive iterations, or ``max_newton`` iterations raise :class:`SolverFailure` (the
-  samples reached so far are attached).  The Newton guess is the linear extrapolation of the
+  samples reached so far are attached) -- unless the smallest step of the stalled solve is
+  within ``ROUNDOFF_BAND`` (10) of the tolerances: then the solve has reached its round-off
+  floor, its best iterate is accepted and counted (``counters.roundoff_accepts``; seen on
+  cases 8/9 at N = 100 after ~45 time units, steps stalling at 3e-10).  The Newton guess is the linear extrapolation of the
   last two steps (it changes the iteration count, not the scheme).
 * Initial data: :math:`\mathbf X^0_i` = ``shape.positions(s_i)`` (exact curve points, whose
   chords are :math:`O(\Delta s^3)` shorter than :math:`\Delta s`, and which need not satisfy
@@ -170,6 +173,10 @@ import numpy as np
 from scipy.linalg import get_lapack_funcs
 
 from .base import Formulation, RawSolution, SolverFailure, register
+
+#: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
+#: this factor of the tolerance (see :meth:`MethodB._roundoff_or_fail`).
+ROUNDOFF_BAND = 10.0
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "step_grid", "discrete_energy", "discrete_dissipation"]
@@ -596,6 +603,7 @@ class MethodB(Formulation):
         lu = None
         prev = math.inf
         growth = 0
+        best = (math.inf, math.inf, None)          # smallest (X step, tau step) and its iterate
         for it in range(1, self.max_newton + 1):
             r = self._residual(z, ctx)
             if not np.all(np.isfinite(r)):
@@ -624,16 +632,33 @@ class MethodB(Formulation):
             if ex > 10.0:       # a Newton update moving nodes by ten filament lengths
                 raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "
                                     f"(|dX|={ex:.3g} at iteration {it})")
-            if ex <= self.newton_tol and et_ <= max(self.newton_tol, self._tau_floor):
+            tol_t = max(self.newton_tol, self._tau_floor)
+            if ex <= self.newton_tol and et_ <= tol_t:
                 return z
+            if size < max(best[0], best[1]):
+                best = (ex, et_, z.copy())
             growth = growth + 1 if size > prev else 0
             if growth >= 4:
-                raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "
-                                    f"(step grew for 4 iterations, |step|={size:.3g})")
+                return self._roundoff_or_fail(best, tol_t, t_new, f"Newton diverged at t={t_new:.6g} "
+                                              f"(step grew for 4 iterations, |step|={size:.3g})")
             prev = size
-        raise SolverFailure(f"{self.name}: Newton did not converge in {self.max_newton} "
-                            f"iterations at t={t_new:.6g} (last scaled step {size:.3g}, "
-                            f"tol {self.newton_tol:g})")
+        return self._roundoff_or_fail(best, max(self.newton_tol, self._tau_floor), t_new,
+                                      f"Newton did not converge in {self.max_newton} iterations "
+                                      f"at t={t_new:.6g} (last scaled step {size:.3g}, tol "
+                                      f"{self.newton_tol:g})")
+
+    def _roundoff_or_fail(self, best, tol_t, t_new, message):
+        r"""A Newton solve that stalls: accept its best iterate if the steps stagnated at the
+        round-off floor, within ``ROUNDOFF_BAND`` of the tolerances (counted in
+        ``counters.roundoff_accepts``), else raise :class:`SolverFailure` with ``message``.
+        Seen on cases 8/9 at N = 100 after ~45 time units: steps stalling at 3e-10 against
+        ``newton_tol`` = 1e-10 (the residual carries :math:`1/\Delta s^4`: its round-off,
+        amplified by the Newton matrix, sits near the tolerance at this N)."""
+        ex, et_, z = best
+        if z is not None and ex <= ROUNDOFF_BAND * self.newton_tol and et_ <= ROUNDOFF_BAND * tol_t:
+            self.counters.roundoff_accepts += 1
+            return z
+        raise SolverFailure(f"{self.name}: {message}")
 
     # ---------------------------------------------------------------------------- outputs
     def _record(self, X, tau, t, theta0):

@@ -375,3 +375,23 @@ def test_iteration_cap_is_a_failure_status(name):
     assert tr.status == -1
     assert "did not converge in 1 iterations" in tr.message
     assert tr.t.size <= 1
+
+
+def test_stalled_newton_accepted_only_at_the_roundoff_floor():
+    """A stalled Newton solve (steps no longer decreasing) is accepted, and counted, only when
+    its best step is within ROUNDOFF_BAND of the tolerances; otherwise it is a failure."""
+    from rftbench.formulations.base import SolverFailure
+    from rftbench.formulations.method_b import ROUNDOFF_BAND, MethodB
+
+    F = MethodB(8)
+    z = np.arange(3.0)
+    tol = F.newton_tol
+    out = F._roundoff_or_fail((0.5 * ROUNDOFF_BAND * tol, tol, z), tol, 1.0, "stalled")
+    assert out is z and F.counters.roundoff_accepts == 1
+    with pytest.raises(SolverFailure, match="stalled"):
+        F._roundoff_or_fail((2.0 * ROUNDOFF_BAND * tol, tol, z), tol, 1.0, "stalled")
+    with pytest.raises(SolverFailure):
+        F._roundoff_or_fail((tol, 2.0 * ROUNDOFF_BAND * tol, z), tol, 1.0, "stalled")
+    with pytest.raises(SolverFailure):
+        F._roundoff_or_fail((np.inf, np.inf, None), tol, 1.0, "stalled")
+    assert F.counters.roundoff_accepts == 1

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -60,5 +61,22 @@ def main(argv=None) -> int:
         return 130
 
 
+def entry() -> None:  # pragma: no cover - process entry point
+    """Console-script / ``python -m rftbench`` entry: :func:`main`, then exit with its code.
+
+    Before exiting, file descriptor 1 is pointed at ``/dev/null``: MUMPS (inside CasADi)
+    prints a banner when its instances are destroyed at interpreter shutdown, after our
+    output, which would corrupt ``--json`` on stdout.  Everything of ours is flushed first.
+    """
+    rc = main()
+    try:
+        sys.stdout.flush()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
+    sys.exit(rc)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    entry()

@@ -125,28 +125,4 @@ def run_optimize(args) -> int:
 
     with _quiet_stdout():
         gc.collect()
-    _silence_fd1_at_exit()
     return 0
-
-
-_SILENCED = []
-
-
-def _silence_fd1_at_exit() -> None:
-    """MUMPS prints a banner on fd 1 when a solver instance still alive at interpreter exit is
-    destroyed (measured at N = 32), which would corrupt ``--json`` output: at exit (atexit runs
-    before the final teardown) fd 1 is pointed at /dev/null."""
-    if _SILENCED:
-        return
-    import atexit
-    import os
-
-    def _hush():
-        try:
-            sys.stdout.flush()
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError, AttributeError):
-            pass
-    atexit.register(_hush)
-    _SILENCED.append(True)

@@ -32,7 +32,7 @@ __all__ = [
     "swimming_velocity", "curvature_with_ends", "predicted_speed", "predicted_displacement",
     "observed_displacement", "window_indices", "elastic_energy", "dissipation",
     "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
-    "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order",
+    "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order", "richardson",
 ]
 
 
@@ -73,6 +73,12 @@ def time_derivative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     d[-1] = (25 * y[-1] - 48 * y[-2] + 36 * y[-3] - 16 * y[-4] + 3 * y[-5]) / (12 * dt)
     d[-2] = (3 * y[-1] + 10 * y[-2] - 18 * y[-3] + 6 * y[-4] - y[-5]) / (12 * dt)
     return d
+
+
+def richardson(v_coarse, v_fine, p: float):
+    """Richardson extrapolation of two levels refined by 2 with order ``p``:
+    :math:`v_f+(v_f-v_c)/(2^p-1)` (arrays or scalars)."""
+    return v_fine + (v_fine - v_coarse) / (2.0 ** p - 1.0)
 
 
 def fit_order(h, err) -> float:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from ..diagnostics import richardson  # noqa: F401  (re-exported for the sections)
 from .io import atomic_write_text, write_json, write_npz
 
 __all__ = ["ReportContext", "section", "build_report", "SECTIONS", "paper_claims", "formulations",
@@ -44,12 +45,6 @@ def formulations() -> dict:
 def fmt(x, p: int = 6) -> str:
     """``x`` to ``p`` significant digits, or an em dash for a missing value."""
     return "—" if x is None else f"{x:.{p}g}"
-
-
-def richardson(v_coarse, v_fine, p: float):
-    """Richardson extrapolation of two levels refined by 2 with order ``p``:
-    :math:`v_f+(v_f-v_c)/(2^p-1)` (arrays or scalars)."""
-    return v_fine + (v_fine - v_coarse) / (2.0 ** p - 1.0)
 
 
 def paper_claims() -> list[dict]:

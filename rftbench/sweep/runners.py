@@ -365,7 +365,7 @@ def _continuation_steps(target: float, first: float, ratio: float) -> list[float
 def _verify_step(verify, a, b, n: int, order: float) -> dict:
     """Time-stepper speed of ``(a, b)`` at ``n`` and ``n // 2`` segments, and the Richardson
     extrapolation with the formulation's declared space ``order``."""
-    from ..report.build import richardson
+    from ..diagnostics import richardson
 
     fine, coarse = verify(a, b, n=n), verify(a, b, n=n // 2)
     out = {"verified_mean_speed": fine["mean_speed"], "verified_mean_speed_coarse": coarse["mean_speed"],

@@ -15,14 +15,17 @@ to :math:`t=0.17` (and :math:`t=1`).
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from importlib.resources import files
 from typing import Callable
 
-from .model import (Cos, Forcing, Params, Poly, Shape, Sin, semicircle, straight, travelling_wave,
-                    two_mode, zero_forcing)
+from ._util import InputError
+from .model import (Cos, Forcing, Params, Poly, Shape, Sin, eigen_combination, semicircle,
+                    straight, travelling_wave, two_mode, zero_forcing)
 
-__all__ = ["Case", "CASES", "get_case", "case_names"]
+__all__ = ["Case", "CASES", "get_case", "case_names", "optimum_coefficients"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -57,7 +60,7 @@ class Case:
 
     @property
     def forcing(self) -> Forcing:
-        """The forcing (built on first use; cases 8 and 9 run an optimisation)."""
+        """The forcing (built on first use)."""
         return _forcing_cache(self.name, self.make_forcing)
 
 
@@ -74,12 +77,24 @@ def _tm(F1, F2, label):
     return lambda: two_mode(F1, F2, TWO_PI, normalize=True, label=label)
 
 
-def _optimum(index):
+def _optimum(name: str):
+    """Cases 8/9 from their shipped coefficients (``data/linear_optima_cases.json``; the test
+    ``tests/unit/test_cases.py`` recomputes them with :mod:`rftbench.linear.optimize`):
+    :math:`F_1=A_1`, :math:`F_2=-B_1`, normalised as in
+    :func:`rftbench.linear.optimize.norm_constrained_optima`."""
     def make():
-        from .linear.optimize import norm_constrained_optima
-
-        return norm_constrained_optima()[index].forcing
+        c = optimum_coefficients(name)
+        A1 = eigen_combination(c["a"], name=f"A_1 (case {name})")
+        B1 = eigen_combination(c["b"], name=f"B_1 (case {name})")
+        return two_mode(A1, -1.0 * B1, TWO_PI, normalize=True,
+                        label=f"case {name}: F1 = A_1, F2 = -B_1 (norm-only optimum)")
     return make
+
+
+def optimum_coefficients(name: str) -> dict:
+    """``{"a": [...], "b": [...], "mean_speed": ..., "parity": ...}`` of case 8 or 9."""
+    doc = json.loads(files("rftbench").joinpath("data/linear_optima_cases.json").read_text())
+    return doc["cases"][name]
 
 
 _C2, _S2 = Cos(TWO_PI), Sin(TWO_PI)
@@ -90,7 +105,7 @@ CASES: dict[str, Case] = {}
 
 def _add(case: Case) -> None:
     if case.name in CASES:
-        raise ValueError(f"duplicate case {case.name!r}")
+        raise InputError(f"duplicate case {case.name!r}")
     CASES[case.name] = case
 
 
@@ -110,9 +125,9 @@ _add(Case("7", "F1 = s^2, F2 = (s - 1)^2", "good swimmer",
           "subsec:swim_num (7); fig:goodswimmers; tab:comparison",
           _tm(Poly((0.0, 0.0, 1.0)), Poly((1.0, -2.0, 1.0)), "case 7")))
 _add(Case("8", "F1 = A_1, F2 = -B_1 (A_1 ~odd, B_1 ~even): optimum of optimization2, norm-constrained variant",
-          "good swimmer", "subsec:swim_num (8); subfig:optimize2; tab:comparison", _optimum(0)))
+          "good swimmer", "subsec:swim_num (8); subfig:optimize2; tab:comparison", _optimum("8")))
 _add(Case("9", "case 8 shifted by T/4 (A_1 ~even, B_1 ~odd): the other optimum of the same variant",
-          "good swimmer", "subsec:swim_num (9); subfig:optimize3; tab:comparison", _optimum(1)))
+          "good swimmer", "subsec:swim_num (9); subfig:optimize3; tab:comparison", _optimum("9")))
 _add(Case("semicircle", "passive relaxation of a semicircle, kappa0 = 0", "appendix",
           "app:num; fig:comparison1-2", lambda: zero_forcing(TWO_PI), shape=semicircle(),
           t_end=0.004, window=None))
@@ -129,5 +144,5 @@ def get_case(name) -> Case:
     """Look up a case by name; unknown names raise a one-line ``ValueError``."""
     key = str(name)
     if key not in CASES:
-        raise ValueError(f"unknown case {name!r}; known cases: {', '.join(CASES)}")
+        raise InputError(f"unknown case {name!r}; known cases: {', '.join(CASES)}")
     return CASES[key]

@@ -25,7 +25,8 @@ import math
 
 import numpy as np
 
-from .model import Combination, Poly, Shape, finite_float
+from ._util import finite_float
+from .model import Combination, Poly, Shape
 
 __all__ = [
     "basepoint_displacement", "centroid", "centroid_displacement", "time_derivative",
@@ -33,6 +34,7 @@ __all__ = [
     "observed_displacement", "window_indices", "elastic_energy", "dissipation",
     "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
     "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order", "richardson",
+    "mean_speed",
 ]
 
 
@@ -81,10 +83,21 @@ def richardson(v_coarse, v_fine, p: float):
     return v_fine + (v_fine - v_coarse) / (2.0 ** p - 1.0)
 
 
-def fit_order(h, err) -> float:
-    r"""Least-squares slope of :math:`\log err` against :math:`\log h` (the observed order)."""
+def fit_order(h, err, floor: float | None = None) -> float:
+    r"""Observed order :math:`p` of :math:`e\approx Ch^p`: the least-squares slope of
+    :math:`\log e` against :math:`\log h` (``h`` a step or :math:`1/N`).
+
+    Without ``floor`` every error must be positive (else ``ValueError``).  With ``floor``,
+    points with :math:`|e|\le` ``floor`` (at the round-off or tolerance floor) are dropped
+    first; fewer than two points left gives ``nan``.
+    """
     h = np.asarray(h, dtype=float)
-    err = np.asarray(err, dtype=float)
+    err = np.abs(np.asarray(err, dtype=float)) if floor is not None else np.asarray(err, dtype=float)
+    if floor is not None:
+        keep = np.isfinite(err) & (err > floor) & (h > 0)
+        if keep.sum() < 2:
+            return float("nan")
+        h, err = h[keep], err[keep]
     if h.size < 2 or np.any(err <= 0) or np.any(h <= 0):
         raise ValueError("fit_order needs >= 2 positive step sizes and errors")
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
@@ -138,6 +151,34 @@ def observed_displacement(traj, window) -> float:
     ``tab:comparison``)."""
     i1, i2 = window_indices(traj.t, window)
     return float(traj.X[i2, 0, 0] - traj.X[i1, 0, 0])
+
+
+def mean_speed(traj, window) -> dict:
+    r"""Mean swimming speed over ``window`` :math:`[T_1,T_2]` along the swimming direction.
+
+    With the centroid displacement :math:`\Delta\mathbf c=\mathbf c(T_2)-\mathbf c(T_1)`
+    and the mean orientation :math:`\bar\theta` (time average over the window -- trapezoid on
+    the samples, spectral for periodic data on a uniform grid -- of the length-weighted mean
+    segment angle), ``mean_speed`` :math:`=\Delta\mathbf c\cdot\mathbf e(\bar\theta)/(T_2-T_1)`:
+    the displacement per unit time along the body (negative: towards the :math:`s=0` end when
+    the fibre lies along +x), the definition of the periodic orbit's mean speed in
+    :mod:`rftbench.optimize`.  Also ``speed_magnitude`` :math:`|\Delta\mathbf c|/(T_2-T_1)`,
+    ``mean_orientation`` :math:`\bar\theta` and ``displacement`` :math:`\Delta\mathbf c`.
+    Over whole periods after the transient it equals the periodic orbit's value.
+    """
+    i1, i2 = window_indices(traj.t, window)
+    cen = centroid(traj)
+    dc = cen[i2] - cen[i1]
+    seg = np.diff(traj.X, axis=1)                                  # (nt, n, 2)
+    ang = np.unwrap(np.arctan2(seg[..., 1], seg[..., 0]), axis=1)
+    ln = np.linalg.norm(seg, axis=2)
+    th = np.sum(ang * ln, axis=1) / np.sum(ln, axis=1)
+    tw = traj.t[i1:i2 + 1]
+    thbar = float(_trapz(th[i1:i2 + 1], tw) / (tw[-1] - tw[0]))
+    span = float(traj.t[i2] - traj.t[i1])
+    return {"mean_speed": float(dc @ np.array([math.cos(thbar), math.sin(thbar)]) / span),
+            "speed_magnitude": float(np.linalg.norm(dc) / span),
+            "mean_orientation": thbar, "displacement": dc.tolist()}
 
 
 def end_to_end(traj) -> np.ndarray:

@@ -21,22 +21,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._util import InputError, finite_float
+from .eigen import gauss_legendre, psi
+
 __all__ = [
     "Params", "Profile", "Cos", "Sin", "Poly", "Eigenmode", "Combination", "Reflected",
     "Harmonic", "Forcing", "two_mode", "eigenmode_forcing", "travelling_wave", "zero_forcing",
-    "Shape", "straight", "semicircle", "positions_from_theta", "finite_float",
+    "Shape", "straight", "semicircle", "positions_from_theta",
 ]
-
-
-def finite_float(value, name: str) -> float:
-    """Return ``float(value)`` or raise a one-line ``ValueError`` naming ``name``."""
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return out
 
 
 @dataclass(frozen=True)
@@ -60,9 +52,9 @@ class Params:
         g = finite_float(self.gamma, "gamma")
         w = finite_float(self.omega, "omega")
         if g <= -1.0:
-            raise ValueError(f"gamma must be > -1 (c_par/c_perp > 0), got {g}")
+            raise InputError(f"gamma must be > -1 (c_par/c_perp > 0), got {g}")
         if w <= 0.0:
-            raise ValueError(f"omega must be > 0, got {w}")
+            raise InputError(f"omega must be > 0, got {w}")
         object.__setattr__(self, "gamma", g)
         object.__setattr__(self, "omega", w)
 
@@ -116,8 +108,6 @@ class Profile(ABC):
 
     def l2_norm(self) -> float:
         """:math:`\\|F\\|_{L^2(0,1)}` by 1024-point Gauss-Legendre quadrature."""
-        from .linear.eigen import gauss_legendre
-
         s, w = gauss_legendre(_NORM_NODES)
         return float(np.sqrt(np.sum(w * self(s) ** 2)))
 
@@ -180,8 +170,6 @@ class Eigenmode(Profile):
     k: int
 
     def _eval(self, s, n):
-        from .linear.eigen import psi
-
         return psi(self.k, s, n)
 
     def label(self):
@@ -244,7 +232,7 @@ class Harmonic:
 
     def __post_init__(self):
         if int(self.m) != self.m or self.m < 1:
-            raise ValueError(f"harmonic index m must be an integer >= 1, got {self.m!r}")
+            raise InputError(f"harmonic index m must be an integer >= 1, got {self.m!r}")
 
 
 @dataclass(frozen=True)
@@ -267,7 +255,7 @@ class Forcing:
     def __post_init__(self):
         w = finite_float(self.omega, "omega")
         if w <= 0:
-            raise ValueError(f"omega must be > 0, got {w}")
+            raise InputError(f"omega must be > 0, got {w}")
         object.__setattr__(self, "omega", w)
         object.__setattr__(self, "harmonics", tuple(self.harmonics))
 
@@ -301,6 +289,10 @@ class Forcing:
         return out
 
     # transformations --------------------------------------------------------------------
+    def with_omega(self, omega) -> "Forcing":
+        r"""The same profiles at another frequency: :math:`\kappa_0(s,t)\to\kappa_0(s,t\,\omega'/\omega)`."""
+        return Forcing(self.harmonics, omega, self.label)
+
     def scaled(self, eps) -> "Forcing":
         """:math:`\\varepsilon\\kappa_0`."""
         eps = finite_float(eps, "amplitude")
@@ -329,12 +321,14 @@ class Forcing:
                        f"reversed({self.label})")
 
 
-def two_mode(F1: Profile, F2: Profile, omega: float = 2 * math.pi, normalize: bool = True,
+def two_mode(F1: Profile, F2: Profile, omega: float = 2 * math.pi, *, normalize: bool,
              label: str = "") -> Forcing:
     r""":math:`\kappa_0 = F_1(s)\cos\omega t + F_2(s)\sin\omega t` (eq. ``kap0_form``).
 
-    With ``normalize`` (the paper's choice, Sec. ``subsec:swim_num``) each of :math:`F_1, F_2`
-    is scaled to unit :math:`L^2` norm (a zero profile stays zero).  In the harmonic convention
+    ``normalize`` must be given (no default: a user who wrote ``2*Cos(...)`` must not have the
+    2 silently divided away).  With ``normalize=True`` (the paper's choice, Sec.
+    ``subsec:swim_num``) each of :math:`F_1, F_2` is scaled to unit :math:`L^2` norm (a zero
+    profile stays zero); with ``False`` they are taken as given.  In the harmonic convention
     this is :math:`A_1 = F_1`, :math:`B_1 = -F_2`.
     """
     if normalize:
@@ -349,9 +343,9 @@ def eigenmode_forcing(a, b, omega: float = 2 * math.pi, label: str = "") -> Forc
     a = np.atleast_2d(np.asarray(a, dtype=float))
     b = np.atleast_2d(np.asarray(b, dtype=float))
     if a.shape != b.shape:
-        raise ValueError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
+        raise InputError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        raise ValueError("eigenmode coefficients must be finite")
+        raise InputError("eigenmode coefficients must be finite")
     hs = tuple(Harmonic(m + 1, eigen_combination(a[m]), eigen_combination(b[m]))
                for m in range(a.shape[0]) if np.any(a[m]) or np.any(b[m]))
     return Forcing(hs, omega, label or f"eigenmode forcing {a.shape}")
@@ -393,8 +387,6 @@ class Shape:
 
 def positions_from_theta(theta: Profile, s, X0=(0.0, 0.0), nodes: int = 64) -> np.ndarray:
     """Integrate the unit tangent exactly (Gauss-Legendre per target point); shape ``(len(s), 2)``."""
-    from .linear.eigen import gauss_legendre
-
     s = np.atleast_1d(np.asarray(s, dtype=float))
     x, w = gauss_legendre(nodes)
     pts = s[:, None] * x[None, :]

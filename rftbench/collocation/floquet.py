@@ -331,7 +331,7 @@ def period_map_exponents(pc, w, amplitude: float = 1.0, substeps: int = 8, n_exp
         (continuum :math:`-\lambda_1`), and the resolution (``n``, ``intervals``, ``degree``,
         ``collocation_scheme``, ``substeps``).
     """
-    from ..linear.eigen import eigenvalues
+    from ..eigen import eigenvalues
 
     T = pc.problem.period
     out = {"n": int(pc.problem.space.n), "intervals": pc.K, "degree": pc.d,

@@ -33,10 +33,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..model import Forcing, Params, Shape, finite_float
+from .._util import finite_float
+from ..model import Forcing, Params, Shape
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
-           "FORMULATIONS", "register", "get_formulation"]
+           "FORMULATIONS", "register", "get_formulation", "step_grid"]
 
 
 class SolverFailure(RuntimeError):
@@ -290,3 +291,29 @@ class Formulation(ABC):
 
 def _empty_raw(n: int) -> RawSolution:
     return RawSolution(np.zeros(0), np.zeros((0, n + 1, 2)), np.zeros((0, 0)), np.zeros(0))
+
+
+def step_grid(t0: float, t_end: float, t_eval: np.ndarray, dt: float) -> tuple[int, float]:
+    """Uniform step ``(n_steps, dt_eff)`` with ``dt_eff <= dt``, landing on ``t_eval`` if it can.
+
+    If ``t_eval`` is a uniform grid of spacing ``D >= dt`` commensurate with the span
+    (``(t_eval[0] - t0)/D`` and ``(t_end - t0)/D`` integers to 1e-9),
+    ``dt_eff = D / ceil(D/dt)``, in ``(dt/2, dt]``: every output time is a step.  Otherwise
+    (including outputs denser than ``dt``, which would otherwise force a smaller step)
+    ``dt_eff = (t_end - t0) / ceil((t_end - t0)/dt)`` and off-grid outputs are interpolated
+    linearly (module notes).  Order fits should use the effective step
+    ``(t_end - t0) / counters.steps``.
+    """
+    span = t_end - t0
+    if t_eval.size >= 2:
+        d = np.diff(t_eval)
+        D = float(np.mean(d))
+        if D >= dt * (1.0 - 1e-9) and np.all(np.abs(d - D) <= 1e-9 * D):
+            k0, kt = (t_eval[0] - t0) / D, span / D
+            if abs(k0 - round(k0)) <= 1e-9 * max(1.0, k0) and \
+                    abs(kt - round(kt)) <= 1e-9 * max(1.0, kt) and round(kt) >= 1:
+                per = max(1, int(math.ceil(D / dt - 1e-9)))
+                n = int(round(kt)) * per
+                return n, span / n
+    n = max(1, int(math.ceil(span / dt - 1e-9)))
+    return n, span / n

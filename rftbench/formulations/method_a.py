@@ -128,7 +128,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .base import Formulation, RawSolution, SolverFailure, register
+from .base import Formulation, RawSolution, SolverFailure, register, step_grid
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
@@ -510,14 +510,12 @@ class _MethodABase(Formulation):
         r"""Fixed-step BDF2 (first step backward Euler) on the semi-discrete DAE.
 
         The steps are uniform, :math:`\Delta t_{\rm eff}\le` ``dt``, chosen by
-        :func:`~rftbench.formulations.method_b.step_grid` so that a uniform commensurate
+        :func:`~rftbench.formulations.base.step_grid` so that a uniform commensurate
         ``t_eval`` is hit exactly; other output times are the quadratic interpolant through
         the last three step values (linear within the first step): O(dt^3) and O(dt^2), not
         below the scheme's order.  Index-1 semi-explicit DAE: the algebraic equations are
         enforced at every step, so :math:`z` is second order as well.
         """
-        from .method_b import step_grid
-
         b = self._step_functions()
         nx = b["nx"]
         nsteps, h = step_grid(t0, t_end, t_eval, dt)

@@ -119,7 +119,7 @@ Notes on the implementation
   ``consistent_start``.  :math:`\hat\tau` is an algebraic variable, not initial data: the
   first Newton solve starts from :math:`\hat\tau=0`, and the tension sample at ``t0`` is that
   of the first step (a documented stand-in; NaN if the first step fails).
-* Time grid (:func:`step_grid`): uniform steps ``dt_eff <= dt``, chosen to land on every
+* Time grid (:func:`~rftbench.formulations.base.step_grid`): uniform steps ``dt_eff <= dt``, chosen to land on every
   output time when ``t_eval`` is a uniform grid commensurate with the span and no denser than
   ``dt`` (``dt_eff = D/ceil(D/dt)`` for output spacing ``D >= dt``), else
   ``dt_eff = (t_end - t0)/ceil((t_end - t0)/dt)``.  Output times on the grid (to 1e-9 of a
@@ -172,14 +172,14 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
-from .base import Formulation, RawSolution, SolverFailure, register
+from .base import Formulation, RawSolution, SolverFailure, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
 #: this factor of the tolerance (see :meth:`MethodB._roundoff_or_fail`).
 ROUNDOFF_BAND = 10.0
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
-           "step_grid", "discrete_energy", "discrete_dissipation"]
+           "discrete_energy", "discrete_dissipation"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -755,32 +755,6 @@ class MethodB(Formulation):
             t=np.asarray(out["t"]), X=np.asarray(out["X"]), kappa=np.asarray(out["kappa"]),
             s_kappa=self.s_nodes[1:-1].copy(), theta=np.asarray(out["theta"]),
             tension=np.asarray(out["tension"]), s_tension=self.s_mid.copy())
-
-
-def step_grid(t0: float, t_end: float, t_eval: np.ndarray, dt: float) -> tuple[int, float]:
-    """Uniform step ``(n_steps, dt_eff)`` with ``dt_eff <= dt``, landing on ``t_eval`` if it can.
-
-    If ``t_eval`` is a uniform grid of spacing ``D >= dt`` commensurate with the span
-    (``(t_eval[0] - t0)/D`` and ``(t_end - t0)/D`` integers to 1e-9),
-    ``dt_eff = D / ceil(D/dt)``, in ``(dt/2, dt]``: every output time is a step.  Otherwise
-    (including outputs denser than ``dt``, which would otherwise force a smaller step)
-    ``dt_eff = (t_end - t0) / ceil((t_end - t0)/dt)`` and off-grid outputs are interpolated
-    linearly (module notes).  Order fits should use the effective step
-    ``(t_end - t0) / counters.steps``.
-    """
-    span = t_end - t0
-    if t_eval.size >= 2:
-        d = np.diff(t_eval)
-        D = float(np.mean(d))
-        if D >= dt * (1.0 - 1e-9) and np.all(np.abs(d - D) <= 1e-9 * D):
-            k0, kt = (t_eval[0] - t0) / D, span / D
-            if abs(k0 - round(k0)) <= 1e-9 * max(1.0, k0) and \
-                    abs(kt - round(kt)) <= 1e-9 * max(1.0, kt) and round(kt) >= 1:
-                per = max(1, int(math.ceil(D / dt - 1e-9)))
-                n = int(round(kt)) * per
-                return n, span / n
-    n = max(1, int(math.ceil(span / dt - 1e-9)))
-    return n, span / n
 
 
 def _seg_angle(X):

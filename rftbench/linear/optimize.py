@@ -88,7 +88,7 @@ import numpy as np
 import scipy.linalg
 
 from ..model import Forcing, Params, Profile, eigen_combination, eigenmode_forcing, two_mode
-from .eigen import _check_kmax
+from ..eigen import _check_kmax
 from .theory import quadratic_forms
 
 __all__ = [

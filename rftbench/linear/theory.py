@@ -44,7 +44,7 @@ import numpy as np
 from numpy.polynomial import Chebyshev
 
 from ..model import Forcing, Params, Profile
-from .eigen import _check_kmax, eigenvalues, derivative_matrix, gauss_legendre, psi_matrix
+from ..eigen import _check_kmax, eigenvalues, derivative_matrix, gauss_legendre, psi_matrix
 
 __all__ = [
     "Projection", "project", "modal_coefficients", "coeffs_cd", "mean_speed_modal",

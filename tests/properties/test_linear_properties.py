@@ -18,7 +18,7 @@ from hypothesis import given, strategies as st
 
 from rftbench.linear.theory import (LinearPeriodicSolution, mean_speed_modal, modal_coefficients,
                                     quadratic_forms, work_modal)
-from rftbench.linear.eigen import mass_matrix, psi_matrix, gauss_legendre
+from rftbench.eigen import mass_matrix, psi_matrix, gauss_legendre
 from rftbench.model import Cos, Poly, Sin, eigenmode_forcing, two_mode
 
 TWO_PI = 2 * math.pi
@@ -90,7 +90,7 @@ def _abs_integrals(sol):
 
 @given(profiles, profiles, st.floats(0.01, 10.0))
 def test_quadratic_scaling_in_amplitude(F1, F2, eps):
-    f = two_mode(F1, F2)
+    f = two_mode(F1, F2, normalize=True)
     sol, big = LinearPeriodicSolution(f), LinearPeriodicSolution(f.scaled(eps))
     # round-off scale of the quadratures: the integrals of |integrand| (cancellation-free)
     su, sw = _abs_integrals(sol)
@@ -113,7 +113,7 @@ def test_work_nonnegative_zero_only_for_zero_forcing(ab):
 
 @given(profiles, profiles, st.floats(-3.0, 3.0))
 def test_time_shift_invariance(F1, F2, c):
-    f = two_mode(F1, F2)
+    f = two_mode(F1, F2, normalize=True)
     sol, sh = LinearPeriodicSolution(f), LinearPeriodicSolution(f.time_shifted(c))
     assert abs(sh.mean_speed - sol.mean_speed) < _tol(sol.mean_speed, atol=1e-15)
     assert abs(sh.work - sol.work) < _tol(sol.work, atol=1e-15)

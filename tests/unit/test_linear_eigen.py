@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from rftbench.linear.eigen import (derivative_matrix, eigenvalues, gauss_legendre, mass_matrix,
+from rftbench.eigen import (derivative_matrix, eigenvalues, gauss_legendre, mass_matrix,
                                    psi, xi)
 
 EPS = np.finfo(float).eps

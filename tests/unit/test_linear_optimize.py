@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from rftbench.cases import get_case
-from rftbench.linear.eigen import eigenvalues, psi_matrix
+from rftbench.eigen import eigenvalues, psi_matrix
 from rftbench.linear.optimize import (FEASIBILITY_TOL, MAX_NLP_MODES, _balanced_points, _J,
                                       _sign_fixed, closed_form_mean_speed, max_work_under_norms,
                                       norm_constrained_closed_form, norm_constrained_optima,

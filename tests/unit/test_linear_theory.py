@@ -88,7 +88,7 @@ def test_mean_speed_is_time_average_of_speed_history():
 def test_travelling_wave_with_unit_wave_speed_has_U_equal_minus_gamma_W():
     """kappa0 = cos(2 pi (s - t)): (kappa0)_s = -kdot0, so U = -gamma W exactly (eq. swim_speed1)."""
     for gamma in (0.5, 1.0, 2.0):
-        f = two_mode(Cos(TWO_PI), Sin(TWO_PI))          # = cos(2 pi (s - t))
+        f = two_mode(Cos(TWO_PI), Sin(TWO_PI), normalize=True)          # = cos(2 pi (s - t))
         sol = LinearPeriodicSolution(f, gamma)
         assert abs(sol.mean_speed + gamma * sol.work) < 1e-14
 

@@ -194,7 +194,7 @@ def test_t_eval_off_grid_is_linear_interpolation():
 def test_steps_land_on_uniform_t_eval():
     """A uniform, commensurate t_eval makes every output a step (dt_eff = D / ceil(D / dt));
     otherwise the grid is span / ceil(span / dt)."""
-    from rftbench.formulations.method_b import step_grid
+    from rftbench.formulations.base import step_grid
 
     assert step_grid(0.0, 10.0, np.linspace(0.0, 10.0, 501), 8e-3) == (1500, 10.0 / 1500)
     assert step_grid(0.0, 10.0, np.linspace(5.0, 10.0, 251), 4e-3) == (2500, 4e-3)

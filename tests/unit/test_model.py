@@ -32,7 +32,7 @@ def test_normalisation():
 
 
 def test_forcing_time_derivative_matches_finite_differences():
-    f = two_mode(Cos(TWO_PI), Poly((0, 1, 1)))
+    f = two_mode(Cos(TWO_PI), Poly((0, 1, 1)), normalize=True)
     s = np.linspace(0, 1, 5)
     for t in (0.0, 0.3):
         h = 1e-5
@@ -51,7 +51,7 @@ def test_two_mode_convention_and_travelling_wave():
 
 
 def test_transformations():
-    f = two_mode(Cos(TWO_PI), Poly((0, 1)))
+    f = two_mode(Cos(TWO_PI), Poly((0, 1)), normalize=True)
     s, t, c = np.linspace(0, 1, 5), 0.2, 0.13
     np.testing.assert_allclose(f.time_shifted(c).kappa0(s, t), f.kappa0(s, t + c), atol=1e-14)
     np.testing.assert_allclose(f.reflected().kappa0(s, t), f.kappa0(1 - s, t), atol=1e-14)

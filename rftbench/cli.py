@@ -17,6 +17,7 @@ import pkgutil
 import sys
 
 from . import __version__
+from ._util import InputError
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -30,20 +31,41 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+class _Help(argparse.HelpFormatter):
+    """Help text with the default appended where the text does not state it already."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if ("default" not in text and action.default not in (None, False, argparse.SUPPRESS)
+                and action.option_strings and action.nargs != 0):
+            text += f" (default: {action.default})"
+        return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import commands
 
     parser = _Parser(prog="rftbench", description="Verification benchmarks for the "
                      "elastohydrodynamics of a swimming filament (Mori & Ohm).")
     parser.add_argument("--version", action="version", version=f"rftbench {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
         mod = importlib.import_module(f"{commands.__name__}.{info.name}")
         mod.register(sub)
+    for p in _all_parsers(parser):
+        p.formatter_class = _Help
     return parser
+
+
+def _all_parsers(parser):
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for p in dict.values(action.choices) if isinstance(action.choices, dict) else ():
+                yield from _all_parsers(p)
 
 
 def main(argv=None) -> int:
@@ -52,7 +74,7 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         rc = args.func(args)
         return int(rc or 0)
-    except (UsageError, ValueError) as exc:
+    except (UsageError, InputError, ValueError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
         print(f"rftbench: error: {msg}", file=sys.stderr)
         return 2

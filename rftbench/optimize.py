@@ -89,7 +89,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from .collocation.transcription import _quiet_stdout
+from ._util import Status, quiet_c_output
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
@@ -99,7 +99,7 @@ __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "Optimal
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
 #: Statuses reported as optima.
-CONVERGED_STATUSES = ("optimal", "acceptable")
+CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -243,7 +243,7 @@ class OptimalForcingNLP:
         forcing = eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], omega)
         params = Params(gamma=gamma, omega=omega)
         self.problem = prob = PeriodicFilamentProblem(forcing, params, n)
-        with _quiet_stdout():
+        with quiet_c_output():
             self.pc = pc = PeriodicCollocation(prob, Collocation(intervals, degree, scheme))
         Pc, Ps = prob.forcing_basis([Eigenmode(j + 1) for j in range(k)])
         self.M = np.vstack([np.hstack([Pc(t), -Ps(t)]) for t in pc.t_coll])
@@ -365,7 +365,7 @@ class OptimalForcingNLP:
         self.ensure_scaling(guess, c)
         S = pc.newton_solver(tol=tol * 0.1, max_iter=max_iter)
         p = self.params_of(c)
-        with _quiet_stdout():
+        with quiet_c_output():
             w = np.asarray(S(guess, p)).ravel()
         st = S.stats()
         r = np.asarray(pc.residual(w, p)).ravel() * pc.row_scale
@@ -538,7 +538,7 @@ class OptimalForcingNLP:
 class NonlinearOptimum:
     r"""Result of :func:`solve_nonlinear_optimum`.
 
-    ``status`` — ``"optimal"``/``"acceptable"`` (an optimum) or ``"failed"`` (numbers kept, not an
+    ``status`` — ``"success"``/``"acceptable"`` (an optimum; :class:`rftbench._util.Status`) or ``"failed"`` (numbers kept, not an
     optimum); ``steps`` — one record per continuation amplitude (IPOPT ``return_status``,
     iterations, ``constraint_violation``, speeds, works, coefficient change ...);
     ``a``, ``b``, ``mean_speed``, ``work_per_period`` refer to the last step attempted.
@@ -734,7 +734,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         if lam_g is not None:
             args["lam_g0"] = lam_g
             args["lam_x0"] = lam_x
-        with _quiet_stdout(not verbose):
+        with quiet_c_output(not verbose):
             sol = S(**args)
         st = S.stats()
         for tk, tv in st.items():
@@ -747,20 +747,20 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         it_total += max(its, 0)
         gv = np.asarray(sol["g"]).ravel()
         viol = float(np.max(np.abs(gv))) if np.all(np.isfinite(gv)) else math.inf
-        ok_ret = {"Solve_Succeeded": "optimal", "Solved_To_Acceptable_Level": "acceptable"}
-        status = ok_ret.get(ret, "failed") if viol <= constraint_tol else "failed"
+        ok_ret = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
+        status = ok_ret.get(ret, Status.FAILED) if viol <= constraint_tol else Status.FAILED
         ev = nlp.evaluate(w, c) if np.all(np.isfinite(x)) else {"mean_speed": math.nan,
                                                                  "work_per_period": math.nan}
         if status in CONVERGED_STATUSES and np.max(np.abs(c)) >= (1.0 - 1e-6) * cb_:
             # the box is an artificial safeguard: a point on it is not an optimum of the stated
             # problem (seen once: work only, no continuation, "Solve_Succeeded" at 1150x the
             # linear speed with the coefficients on the box)
-            status = "failed"
+            status = Status.FAILED
             ret = f"{ret}; rejected: coefficient box |c_k| <= {cb_:.4g} active"
         if status in CONVERGED_STATUSES and not ev["work_per_period"] > 0.0:
             # on a periodic orbit W is the dissipation (eq. work): W <= 0 is not an orbit of
             # the model, whatever IPOPT's status (seen once: "acceptable" at W = -1.05)
-            status = "failed"
+            status = Status.FAILED
             ret = f"{ret}; rejected: work per period {ev['work_per_period']:.3g} <= 0"
         a, b = c[:k_max], c[k_max:]
         rec = {"amplitude": Aj, "status": status, "return_status": ret, "iterations": its,
@@ -794,7 +794,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         lam_x = np.asarray(sol["lam_x"]).ravel()
     rec, w, c = final
     complete = rec["status"] in CONVERGED_STATUSES and len(steps) == len(amps)
-    status = rec["status"] if complete else "failed"
+    status = rec["status"] if complete else Status.FAILED
     details = {"speed_magnitude": rec.get("speed_magnitude"),
                "mean_velocity": nlp.evaluate(w, c)["mean_velocity"] if np.all(np.isfinite(c)) else None,
                "mean_orientation": nlp.evaluate(w, c)["mean_orientation"] if np.all(np.isfinite(c)) else None,
@@ -820,10 +820,9 @@ def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float =
     Simulates :math:`[0,T_2]` with ``method`` (default ``method_a``) at ``n`` segments and
     measures, over the window :math:`[T_1,T_2]` (whole periods, after the transient which decays
     like :math:`e^{-\lambda_1t}`), the centroid displacement :math:`\Delta\mathbf c` and the mean
-    orientation :math:`\bar\theta` (time average, trapezoid on uniform samples — spectral for
-    periodic data — of the length-weighted mean segment angle).  Returns ``mean_speed``
-    :math:`=\Delta\mathbf c\cdot\mathbf e(\bar\theta)/(T_2-T_1)` (the optimiser's definition),
-    ``speed_magnitude``, ``status``, ``wall_time_s``.
+    orientation :math:`\bar\theta` (:func:`rftbench.diagnostics.mean_speed`).  Returns
+    ``mean_speed`` :math:`=\Delta\mathbf c\cdot\mathbf e(\bar\theta)/(T_2-T_1)` (the optimiser's
+    definition), ``speed_magnitude``, ``status``, ``wall_time_s``.
     """
     from . import diagnostics as dg
     from .formulations import get_formulation
@@ -844,20 +843,11 @@ def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float =
     F = get_formulation(method)(int(n), params, forcing)
     tr = F.solve(straight(), (0.0, T2), t_eval=t_eval, rtol=rtol)
     out = {"n": int(n), "method": method, "window": [T1, T2], "rtol": rtol,
-           "status": "ok" if tr.success else "failed", "wall_time_s": time.perf_counter() - t0}
+           "status": Status.SUCCESS if tr.success else Status.FAILED, "wall_time_s": time.perf_counter() - t0}
     if not tr.success:
         out.update({"mean_speed": None, "speed_magnitude": None})
         return out
-    i1, i2 = dg.window_indices(tr.t, (T1, T2))
-    cen = dg.centroid(tr)
-    dc = cen[i2] - cen[i1]
-    seg = np.diff(tr.X, axis=1)                                  # (nt, n, 2)
-    ang = np.unwrap(np.arctan2(seg[..., 1], seg[..., 0]), axis=1)
-    ln = np.linalg.norm(seg, axis=2)
-    th = np.sum(ang * ln, axis=1) / np.sum(ln, axis=1)
-    th_w = th[i1:i2 + 1]
-    thbar = float(np.mean(th_w[:-1]))            # trapezoid on a periodic uniform grid
-    out.update({"mean_speed": float(dc @ np.array([math.cos(thbar), math.sin(thbar)]) / (T2 - T1)),
-                "speed_magnitude": float(np.linalg.norm(dc) / (T2 - T1)),
-                "mean_orientation": thbar, "displacement_window": dc.tolist()})
+    ms = dg.mean_speed(tr, (T1, T2))
+    out.update({"mean_speed": ms["mean_speed"], "speed_magnitude": ms["speed_magnitude"],
+                "mean_orientation": ms["mean_orientation"], "displacement_window": ms["displacement"]})
     return out

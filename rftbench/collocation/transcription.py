@@ -93,39 +93,15 @@ AMF (2) 31.5 s.
 """
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from .._util import Status, quiet_c_output
 from .problem import PeriodicFilamentProblem
-
-@contextlib.contextmanager
-def _quiet_stdout(enabled: bool = True):
-    """Silence C-level writes to file descriptor 1 (MUMPS prints a banner on every solve)."""
-    if not enabled:
-        yield
-        return
-    sys.stdout.flush()
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        fd = 1
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), fd)
-            yield
-    finally:
-        sys.stdout.flush()
-        os.dup2(saved, fd)
-        os.close(saved)
-
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
            "IPOPT_HESSIANS"]
@@ -216,8 +192,9 @@ class Collocation:
 class PeriodicSolution:
     r"""Result of a periodic solve.
 
-    ``status`` is ``"converged"`` only if the solver reported success *and* the scaled
-    constraint violation is below the tolerance; otherwise ``"failed"`` (numbers are still
+    ``status`` (a :class:`rftbench._util.Status` word) is ``"success"`` only if the solver
+    reported success *and* the scaled constraint violation is below the tolerance; otherwise
+    ``"failed"`` (numbers are still
     present but must not be used as results).  Quantities are defined in
     :meth:`PeriodicCollocation.outputs`.
     """
@@ -237,7 +214,7 @@ class PeriodicSolution:
 
     @property
     def converged(self) -> bool:
-        return self.status == "converged"
+        return self.status == Status.SUCCESS
 
 
 class PeriodicCollocation:
@@ -687,7 +664,7 @@ class PeriodicCollocation:
         S = self._get_solver(solver, opts)
         t0 = time.perf_counter()
         if solver == "newton":
-            with _quiet_stdout(not opts.get("verbose", False)):
+            with quiet_c_output(not opts.get("verbose", False)):
                 w = np.asarray(S(w0, p)).ravel()
             st = S.stats()
             ret = str(st.get("return_status", ""))
@@ -703,7 +680,7 @@ class PeriodicCollocation:
             it = int(st.get("iter_count", -1))
         wall = time.perf_counter() - t0
         viol = float(np.max(np.abs(self.scaled_residual(w, amplitude)))) if np.all(np.isfinite(w)) else math.inf
-        status = "converged" if (ok and viol <= tol) else "failed"
+        status = Status.SUCCESS if (ok and viol <= tol) else Status.FAILED
         return PeriodicSolution(status, solver, ret, it, viol, tol, wall, self.outputs(w, amplitude),
                                 self.orbit(w), w, amplitude)
 

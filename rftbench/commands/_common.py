@@ -1,14 +1,19 @@
-"""Helpers shared by the command modules: argument types and output."""
+"""Helpers shared by the command modules: argument types, the problem arguments, output."""
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import shutil
+import textwrap
 
-import numpy as np
+from .._util import Status, dumps
 
-__all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "jsonable", "table",
-           "add_collocation_grid"]
+__all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "table",
+           "add_collocation_grid", "add_problem_args", "problem_from_args", "fmt_value",
+           "status_line", "TABLE_WIDTH"]
+
+#: Tables are wrapped to this many columns (or the terminal's width if it is narrower).
+TABLE_WIDTH = 100
 
 
 def positive_int(minimum: int = 1, name: str = "value"):
@@ -46,6 +51,40 @@ def positive_float(name: str = "value"):
     return conv
 
 
+def _constant(text):
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"--const takes NAME=VALUE, got {text!r}")
+    return name.strip(), finite_float_arg(f"constant {name.strip()}")(value)
+
+
+def add_problem_args(p, *, amplitude: bool = True) -> None:
+    """The problem of a solving command: ``PROBLEM`` (a case name or a problem file) and the
+    overrides ``--amplitude``, ``--gamma``, ``--omega``, ``--const NAME=VALUE``."""
+    p.add_argument("problem", metavar="PROBLEM",
+                   help="a case name (see `rftbench cases`) or a problem file FILE.toml "
+                        "(schema: README, 'Problem files')")
+    if amplitude:
+        p.add_argument("--amplitude", type=finite_float_arg("amplitude"), default=None,
+                       help="scale the forcing: kappa0 -> A*kappa0 (default: the problem's, 1)")
+    p.add_argument("--gamma", type=finite_float_arg("gamma"), default=None,
+                   help="drag anisotropy gamma > -1 (default: the problem's; 1 for the cases)")
+    p.add_argument("--omega", type=positive_float("omega"), default=None,
+                   help="angular frequency of the forcing (default: the problem's; 2 pi for "
+                        "the cases)")
+    p.add_argument("--const", type=_constant, action="append", default=None, metavar="NAME=VALUE",
+                   help="override a [constants] value of a problem file (repeatable)")
+
+
+def problem_from_args(args):
+    """The :class:`rftbench.problem.Problem` named by :func:`add_problem_args` arguments."""
+    from ..api import Problem
+
+    return Problem.load(args.problem, amplitude=getattr(args, "amplitude", None),
+                        gamma=args.gamma, omega=args.omega,
+                        constants=dict(args.const) if args.const else None)
+
+
 def add_collocation_grid(p, n_default: int, intervals_default: int) -> None:
     """``--n`` (Chebyshev intervals, >= 8), ``--intervals`` (K) and ``--degree`` (d) of the
     periodic collocation, shared by ``periodic`` and ``optimize``."""
@@ -57,28 +96,10 @@ def add_collocation_grid(p, n_default: int, intervals_default: int) -> None:
                    help="collocation degree d (Radau or Legendre, default 3)")
 
 
-def jsonable(obj):
-    """Convert numpy scalars/arrays recursively; non-finite floats become ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj
-
-
 def emit(result: dict, as_json: bool, human=None) -> None:
     """Print ``result`` as one JSON object, or through ``human(result)`` (default: key table)."""
     if as_json:
-        print(json.dumps(jsonable(result), allow_nan=False))
+        print(dumps(result))
     elif human is not None:
         human(result)
     else:
@@ -86,17 +107,59 @@ def emit(result: dict, as_json: bool, human=None) -> None:
                     ["key", "value"]))
 
 
-def _fmt(v):
+def fmt_value(v) -> str:
+    """A table cell: floats to 10 significant digits (never ``-0``), ``None`` as ``-``,
+    lists of numbers joined by commas."""
+    if v is None:
+        return "-"
+    if isinstance(v, Status):
+        return v.value
+    if isinstance(v, bool):
+        return "yes" if v else "no"
     if isinstance(v, float):
-        return f"{v:.10g}"
+        if not math.isfinite(v):
+            return str(v)
+        out = f"{v:.10g}"
+        return out[1:] if out.startswith("-") and float(out) == 0.0 else out
+    if isinstance(v, (list, tuple)) and all(isinstance(x, (int, float)) for x in v):
+        return ", ".join(fmt_value(float(x)) for x in v)
     return str(v)
 
 
-def table(rows, headers) -> str:
-    """A plain-text table."""
-    cells = [[_fmt(c) for c in r] for r in rows]
+def table(rows, headers, width: int | None = None) -> str:
+    """A plain-text table, at most ``width`` columns wide (default :data:`TABLE_WIDTH`, or the
+    terminal's width if narrower): the widest columns are wrapped onto continuation lines."""
+    width = width or min(TABLE_WIDTH, shutil.get_terminal_size((TABLE_WIDTH, 24)).columns)
+    cells = [[fmt_value(c) for c in r] for r in rows]
     widths = [max([len(h)] + [len(r[i]) for r in cells]) for i, h in enumerate(headers)]
-    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths))
-    sep = "  ".join("-" * w for w in widths)
-    body = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells]
-    return "\n".join([line, sep] + body)
+    budget = width - 2 * (len(headers) - 1)
+    while sum(widths) > budget:
+        i = max(range(len(widths)), key=lambda j: widths[j])
+        floor = max(len(headers[i]), 8)
+        if widths[i] <= floor:
+            break
+        widths[i] = max(floor, widths[i] - (sum(widths) - budget))
+
+    def render(row):
+        parts = [textwrap.wrap(c, w, break_long_words=True) or [""] for c, w in zip(row, widths)]
+        lines = []
+        for k in range(max(len(p) for p in parts)):
+            lines.append("  ".join((p[k] if k < len(p) else "").ljust(w)
+                                   for p, w in zip(parts, widths)).rstrip())
+        return lines
+
+    out = render(headers) + ["  ".join("-" * w for w in widths)]
+    for r in cells:
+        out.extend(render(r))
+    return "\n".join(out)
+
+
+def status_line(r: dict) -> str:
+    """``status`` of a result for a table, with the solver's own word beside it and a warning
+    when the numbers are not results."""
+    st = r.get("status")
+    solver = r.get("solver_status")
+    text = f"{st} ({solver})" if solver not in (None, "", st) else str(st)
+    if not Status.of(st).ok:
+        text += "   <-- FAILED: the numbers below are not results"
+    return text

@@ -7,9 +7,12 @@ infeasible), and the norm-only variant (``--no-work-constraint``).  See
 """
 from __future__ import annotations
 
-from ..linear.eigen import K_MAX_SUPPORTED
+import math
+
+from ..eigen import K_MAX_SUPPORTED
 from ..linear.optimize import solve_linear_optimum
-from ._common import emit, positive_float, positive_int, table
+from .._util import Status
+from ._common import emit, finite_float_arg, positive_float, positive_int, status_line, table
 
 
 def register(sub) -> None:
@@ -29,13 +32,18 @@ def register(sub) -> None:
                    help="number of seeded random starts (default 20)")
     p.add_argument("--seed", type=positive_int(0, "seed"), default=0,
                    help="seed of numpy.random.default_rng (default 0)")
+    p.add_argument("--gamma", type=finite_float_arg("gamma"), default=1.0,
+                   help="drag anisotropy gamma > -1 (default 1)")
+    p.add_argument("--omega", type=positive_float("omega"), default=2 * math.pi,
+                   help="angular frequency (default 2 pi)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_optimize_linear)
 
 
 def optimize_linear_result(m_max: int, k_max: int, *, work_constraint: bool = True,
                            norm_constraint: bool = True, work: float = 1.0, starts: int = 20,
-                           seed: int = 0) -> dict:
+                           seed: int = 0, gamma: float = 1.0,
+                           omega: float = 2 * math.pi) -> dict:
     """Run :func:`~rftbench.linear.optimize.solve_linear_optimum`; return plain data."""
     if k_max > K_MAX_SUPPORTED:
         raise ValueError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
@@ -44,8 +52,12 @@ def optimize_linear_result(m_max: int, k_max: int, *, work_constraint: bool = Tr
                          "unbounded")
     res = solve_linear_optimum(m_max, k_max, work_constraint=work_constraint,
                                norm_constraint=norm_constraint, work=work, starts=starts,
-                               seed=seed)
-    return res.as_dict()
+                               seed=seed, gamma=gamma, omega=omega)
+    out = res.as_dict()
+    word = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
+    st = word.get(out["status"], Status.FAILED) if out["feasible"] else Status.FAILED
+    out.update(status=st.value, solver_status=out["status"], gamma=gamma, omega=omega)
+    return out
 
 
 def _human(r: dict) -> None:
@@ -56,7 +68,7 @@ def _human(r: dict) -> None:
         cons.append("sum a^2 = sum b^2 = 1")
     print(f"min U_(m_max={r['m_max']}, k_max={r['k_max']}) subject to {', '.join(cons)}  "
           f"(seed {r['seed']}, {len(r['starts'])} starts)")
-    rows = [("status (best start)", r["status"]), ("feasible", r["feasible"]),
+    rows = [("status (best start)", status_line(r)), ("feasible", r["feasible"]),
             ("mean speed U", r["mean_speed"]), ("closed-form U", r["closed_form_mean_speed"]),
             ("dual bound (both constraints)", r["dual_bound"]),
             ("work W", r["work"]), ("constraint violation", r["constraint_violation"]),
@@ -75,6 +87,7 @@ def _human(r: dict) -> None:
 def run_optimize_linear(args) -> int:
     res = optimize_linear_result(args.m_max, args.k_max, work_constraint=args.work_constraint,
                                  norm_constraint=args.norm_constraint, work=args.work,
-                                 starts=args.starts, seed=args.seed)
+                                 starts=args.starts, seed=args.seed, gamma=args.gamma,
+                                 omega=args.omega)
     emit(res, args.json, _human)
     return 0

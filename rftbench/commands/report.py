@@ -1,42 +1,77 @@
-"""``rftbench report [--quick] [--out DIR]``: the verification report."""
+"""``rftbench report [--quick] [--out DIR]``: the verification report of the paper, or with
+``--problem FILE.toml`` the verification report of one user problem."""
 from __future__ import annotations
 
 import os
 import sys
+from pathlib import Path
 
-from ._common import emit, table
+from .._util import InputError
+from ._common import emit, finite_float_arg, positive_float, positive_int, table
 
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="generate the verification report (index.md, figures, data)")
     p.add_argument("--quick", action="store_true",
-                   help="coarse but complete version (the README's main job, <= 3 min)")
-    p.add_argument("--out", default="reports", help="output folder (default: reports/)")
+                   help="coarse but complete version (the README's main job)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default: reports/, or reports/problem-NAME/ with --problem)")
+    p.add_argument("--problem", metavar="FILE.toml", default=None,
+                   help="report on this problem alone: linear theory, every formulation's "
+                        "convergence in N, the periodic orbit and its cross-check, amplitude sweep")
+    p.add_argument("--amplitude", type=finite_float_arg("amplitude"), default=None,
+                   help="with --problem: scale its forcing (default: the file's)")
+    p.add_argument("--gamma", type=finite_float_arg("gamma"), default=None,
+                   help="with --problem: override its gamma (default: the file's)")
+    p.add_argument("--omega", type=positive_float("omega"), default=None,
+                   help="with --problem: override its omega (default: the file's)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
-    p.add_argument("--jobs", type=int, default=None,
+    p.add_argument("--jobs", type=positive_int(1, "--jobs"), default=None,
                    help="worker processes for the heavy simulation sets (default: CPU count; "
                         "1 = serial; results are identical)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from pathlib import Path
+    overrides = {k: getattr(args, k) for k in ("amplitude", "gamma", "omega")
+                 if getattr(args, k) is not None}
+    if overrides and args.problem is None:
+        raise InputError("--amplitude/--gamma/--omega apply to --problem reports only")
+    progress = not args.json and sys.stderr.isatty()
+    if args.problem is not None:
+        from ..api import Problem
+        from ..report.user import build_problem_report
 
-    from ..report import build_report
+        prob = Problem.load(args.problem, **overrides)          # bad files fail before writing
+        out = Path(args.out) if args.out else Path("reports") / f"problem-{_slug(prob.name)}"
+        _check_out(out)
+        res = build_problem_report(args.problem, out, quick=args.quick, progress=progress,
+                                   overrides=overrides or None)
+    else:
+        from ..report import build_report
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out!r} exists and is not a folder")
-    if args.jobs is not None and args.jobs < 1:
-        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    res = build_report(out, quick=args.quick, progress=not args.json and sys.stderr.isatty(),
-                       jobs=jobs)
+        out = Path(args.out or "reports")
+        _check_out(out)
+        jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+        res = build_report(out, quick=args.quick, progress=progress, jobs=jobs)
 
     def human(r):
         print(f"report written to {r['out']}/index.md in {r['wall_time_s']} s "
               f"({'quick' if r['quick'] else 'full'})")
-        print(table([(k, v) for k, v in r["verdicts"].items()], ["verdict", "claims"]))
+        if "verdicts" in r:
+            print(table([(k, v) for k, v in r["verdicts"].items()], ["verdict", "claims"]))
         print(f"verification checks: {r['checks']} ({r['failed_checks']} failed)")
     emit(res, args.json, human)
     return 0
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "-" for c in name).strip("-") or "problem"
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {str(out)!r} exists and is not a folder")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not out.exists() and not os.access(parent if parent.exists() else Path("."), os.W_OK):
+        raise InputError(f"--out {str(out)!r}: cannot create the folder")

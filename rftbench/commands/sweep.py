@@ -17,13 +17,11 @@ named ``run``/``export``/``check``/``list`` needs the explicit ``run`` verb.
 from __future__ import annotations
 
 import argparse
-import json
-import os
+import io
 import sys
-import tempfile
-from pathlib import Path
 
-from ._common import emit, jsonable, positive_int, table
+from .._util import atomic_write_text, check_writable, dumps
+from ._common import emit, positive_int, table
 
 #: Points listed by the human-readable summary of `sweep run`.
 _MAX_ROWS = 40
@@ -78,7 +76,7 @@ def register(sub) -> None:
     r.add_argument("--reuse-stale", action="store_true",
                    help="accept records computed by another code version")
     r.add_argument("--retry-failed", action="store_true",
-                   help="recompute points whose stored status is not ok")
+                   help="recompute points whose stored status is failed")
     r.add_argument("--durable", action="store_true",
                    help="fsync array files before each commit (power-loss safety)")
     r.add_argument("--json", action="store_true", help="print one JSON summary")
@@ -146,30 +144,16 @@ def _open_readonly(path):
 
 
 def run_export(args) -> int:
-    out = Path(args.out) if args.out is not None else None
-    if out is not None:
-        if out.is_dir():
-            raise ValueError(f"--out {args.out!r} is a directory")
-        if not out.parent.is_dir() or not os.access(out.parent, os.W_OK):
-            raise ValueError(f"cannot write {args.out!r}: no writable folder "
-                             f"{str(out.parent)!r}")
+    if args.out is not None:
+        check_writable(args.out)
     with _open_readonly(args.store) as st:
-        if out is None:
+        if args.out is None:
             st.export(args.format, sys.stdout, command=args.command,
                       all_versions=args.all_versions)
             return 0
-        try:
-            fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-        except OSError as exc:
-            raise ValueError(f"cannot write {args.out!r}: {exc.strerror or exc}") from None
-        try:
-            with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-                n = st.export(args.format, fh, command=args.command,
-                              all_versions=args.all_versions)
-            os.replace(tmp, out)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        buf = io.StringIO(newline="")
+        n = st.export(args.format, buf, command=args.command, all_versions=args.all_versions)
+    atomic_write_text(args.out, buf.getvalue())
     print(f"wrote {n} rows to {args.out}", file=sys.stderr)
     return 0
 
@@ -198,7 +182,7 @@ def run_list(args) -> int:
         rows.append({"name": name, "command": sp.command, "points": sp.size,
                      "axes": sp.axis_names, "description": sp.description})
     if args.json:
-        print(json.dumps(jsonable({"specs": rows})))
+        print(dumps({"specs": rows}))
     else:
         print(table([(r["name"], r["command"], r["points"], ", ".join(r["axes"]),
                       r["description"][:60]) for r in rows],

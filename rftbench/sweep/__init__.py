@@ -15,11 +15,11 @@ Example
 """
 from .core import SweepResult, run_point, run_sweep
 from .executors import DaskExecutor, PoolExecutor, SerialExecutor, make_executor
-from .runners import RUNNERS, NotSupportedError, Param, Runner, get_runner, register_runner
+from .runners import RUNNERS, Param, Runner, get_runner, register_runner
 from .spec import SweepSpec, builtin_specs, load_spec
 from .store import DEFAULT_STORE, Record, ResultStore, code_version, point_key
 
 __all__ = ["run_sweep", "run_point", "SweepResult", "SweepSpec", "load_spec", "builtin_specs",
            "ResultStore", "Record", "code_version", "point_key", "DEFAULT_STORE", "RUNNERS",
-           "Runner", "Param", "register_runner", "get_runner", "NotSupportedError",
+           "Runner", "Param", "register_runner", "get_runner",
            "make_executor", "SerialExecutor", "PoolExecutor", "DaskExecutor"]

@@ -95,7 +95,7 @@ def _check_version(outcome: dict) -> dict:
     here = code_version()
     if outcome.get("code_version") != here:
         outcome = dict(outcome, arrays=None)
-        outcome["result"] = {"status": "error", "sweep_status": "error",
+        outcome["result"] = {"status": "error",
                              "wall_time": outcome["result"].get("wall_time"), "counters": {},
                              "message": f"worker ran rftbench {outcome.get('code_version')}, "
                                         f"the parent {here}: install the same version"}
@@ -170,7 +170,8 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
     reuse_stale : bool
         Accept records of another code version instead of recomputing them.
     retry_failed : bool
-        Recompute points whose stored status is not ``ok``.
+        Recompute points whose stored status is ``failed`` (a solver failure, kept as a result
+        otherwise).
     progress : bool or None
         tqdm progress bar on stderr; ``None``: only when stderr is a terminal.
     durable : bool

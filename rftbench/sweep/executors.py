@@ -8,10 +8,9 @@ process alone writes the store.  An *outcome* is a plain, picklable dict::
      "arrays": {name: ndarray} or None, "code_version": str}
 
 Failures never escape :func:`execute_point`: a runner exception becomes status ``error``
-(message ``Type: text`` and a traceback tail), a result whose ``status`` is not a success
-(``0``, ``True``, absent, or one of :data:`SUCCESS_WORDS`, e.g. ``ok``/``converged``) becomes
-status ``failed``.  The sweep's verdict is ``sweep_status`` (``ok``, ``failed``, ``error``,
-``crashed``); the runner's own ``status`` is kept as it was.  A worker process that dies
+(message ``Type: text`` and a traceback tail), a result's ``status`` is normalised to a
+:class:`rftbench._util.Status` word (absent or 0: ``success``; another integer: ``failed``); the
+solver's own word stays in ``solver_status``.  A worker process that dies
 (segfault, ``os._exit``) gives status ``crashed``: the process pool detects it
 (``BrokenProcessPool``), re-runs the points that were in flight one at a time in a fresh
 single-worker pool to find the culprit, and carries on; Dask reports it as ``KilledWorker``
@@ -31,12 +30,11 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
+from .._util import Status, jsonable
+
 __all__ = ["execute_point", "SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor",
            "crashed_outcome"]
 
-
-#: Status words meaning success (case-insensitive); any other status is a failed solve.
-SUCCESS_WORDS = ("0", "ok", "success", "succeeded", "converged", "solve_succeeded")
 
 #: Top-level result keys collected as work counters (besides a ``counters``/``stats`` dict):
 #: the fields of :class:`rftbench.formulations.WorkCounters`, solver iterations, scipy names.
@@ -44,24 +42,11 @@ COUNTER_KEYS = ("steps", "rejected_steps", "rhs_evals", "jac_evals", "lu_factori
                 "newton_iterations", "iterations", "nfev", "njev", "nlu")
 
 
-def _is_ok(status) -> bool:
-    if status is None or status is True:
-        return True
-    if isinstance(status, str):
-        return status.strip().lower() in SUCCESS_WORDS
-    if isinstance(status, (int, float)) and not isinstance(status, bool):
-        return status == 0
-    return False
-
-
 def _normalise(raw, wall: float) -> dict:
-    from ..commands._common import jsonable
-
     if not isinstance(raw, dict):
         raise TypeError(f"runner returned {type(raw).__name__}, expected a dict")
     doc = jsonable(raw)
-    raw_status = doc.get("status")
-    ok = _is_ok(raw_status)
+    status = Status.of(doc.get("status"))
     out = dict(doc)
     if "wall_time" in doc:
         out["runner_wall_time"] = doc["wall_time"]
@@ -70,9 +55,8 @@ def _normalise(raw, wall: float) -> dict:
     for name in ("stats", "work_counters", "counters"):
         if isinstance(doc.get(name), dict):
             counters.update(doc[name])
-    out.update(status=raw_status if "status" in doc else "ok",
-               sweep_status="ok" if ok else "failed",
-               message=str(doc.get("message") or ("" if ok else f"status {raw_status!r}")),
+    out.update(status=status.value,
+               message=str(doc.get("message") or ("" if status.ok else f"status {status.value}")),
                wall_time=wall, counters=counters)
     json.dumps(out, allow_nan=False)  # not storable -> TypeError -> an ``error`` point
     return out
@@ -151,7 +135,7 @@ def execute_point(func, params: dict) -> dict:
         raise
     except BaseException as exc:  # noqa: BLE001 - a failed point is a result
         text = str(exc).strip().splitlines()
-        result = {"status": "error", "sweep_status": "error",
+        result = {"status": "error",
                   "message": f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "),
                   "wall_time": time.perf_counter() - t0, "counters": {},
                   "traceback": "".join(traceback.format_exception(exc)[-8:])[-4000:]}
@@ -163,7 +147,7 @@ def crashed_outcome(message: str) -> dict:
     """Outcome of a point whose worker process died."""
     from .store import code_version
 
-    return {"result": {"status": "crashed", "sweep_status": "crashed", "message": message,
+    return {"result": {"status": "crashed", "message": message,
                        "wall_time": math.nan, "counters": {}},
             "arrays": None, "code_version": code_version()}
 

@@ -9,9 +9,8 @@ Contract of a runner callable (``func(params) -> (result, arrays)``):
 
 1. ``params`` is the canonical dict (every declared parameter present, coerced).
 2. ``result`` is a dict of JSON-able values (numpy scalars/arrays are converted).  An optional
-   ``status`` (``0``, ``"ok"``, ``"converged"``... mean success, see
-   :data:`rftbench.sweep.executors.SUCCESS_WORDS`; anything else is a failed solve), an
-   optional ``message`` and work counters (a ``counters``/``stats`` dict, or top-level
+   ``status`` (a :class:`rftbench._util.Status` word or 0 / non-zero; missing means
+   ``success``), an optional ``message`` and work counters (a ``counters``/``stats`` dict, or top-level
    ``iterations``, ``nfev``, ``steps``...) are interpreted by the sweep; every other key is
    stored as it is.
 3. ``arrays`` is ``None`` or a dict ``name -> ndarray`` (stored in an ``.npz`` beside the
@@ -21,18 +20,13 @@ Contract of a runner callable (``func(params) -> (result, arrays)``):
 
 Built-in runners
 ----------------
-``linear``
-    :func:`rftbench.commands.linear.linear_result`.
-``simulate``, ``periodic``
-    ``rftbench.commands.simulate.simulate_result`` / ``rftbench.commands.periodic.periodic_result``,
-    imported lazily inside the runner, so a missing module fails only the points that need it.
-    Their ``amplitude`` and ``gamma`` parameters are *extension parameters*: forwarded as
-    keyword arguments only when the underlying function declares them (checked with
-    :func:`inspect.signature`); a non-default value for a function that lacks them fails the
-    point with a one-line message instead of silently running the unscaled problem.
-``optimize``
-    Nonlinear optimal forcing with amplitude continuation (:mod:`rftbench.optimize`), every
-    converged step re-simulated by ``method_a``; one point is one continuation path.
+``linear``, ``simulate``, ``periodic``, ``optimize`` call the public API
+(:func:`rftbench.api.linear_theory`, :func:`~rftbench.api.simulate`,
+:func:`~rftbench.api.periodic_orbit`, :func:`~rftbench.api.optimal_forcing`) and store
+``result.to_dict()`` and its arrays.  The first three take a problem: ``case`` (a case name
+or a problem file ``*.toml``), ``amplitude``, ``gamma``, ``omega``, and -- for a problem file --
+any ``constants.NAME`` of its ``[constants]`` table (so a sweep can vary an expression's
+coefficient).  Defaults are the CLI's.
 ``_selftest``
     Deterministic numbers from its parameters, optional real CPU work, sleep, and requested
     failures (``mode``): used by the reliability tests and benchmarks of the sweep machinery.
@@ -45,7 +39,6 @@ registered runner works with every executor as long as its module is importable 
 """
 from __future__ import annotations
 
-import inspect
 import math
 import os
 import time
@@ -54,8 +47,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["Param", "Runner", "RUNNERS", "REQUIRED", "register_runner", "get_runner",
-           "NotSupportedError"]
+from .._util import InputError
+from ..api import Problem, linear_theory, optimal_forcing, periodic_orbit, simulate
+from ..formulations import get_formulation
+
+__all__ = ["Param", "Runner", "RUNNERS", "REQUIRED", "register_runner", "get_runner"]
 
 
 class _Required:
@@ -67,10 +63,6 @@ class _Required:
 REQUIRED = _Required()
 
 _KINDS = ("str", "int", "float", "bool", "pair")
-
-
-class NotSupportedError(RuntimeError):
-    """The underlying command does not support a requested parameter (yet)."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +96,7 @@ class Param:
 
     def __post_init__(self):
         if self.kind not in _KINDS:
-            raise ValueError(f"parameter {self.name!r}: unknown kind {self.kind!r}")
+            raise InputError(f"parameter {self.name!r}: unknown kind {self.kind!r}")
 
     @property
     def required(self) -> bool:
@@ -116,15 +108,15 @@ class Param:
         if value is None:
             if self.nullable:
                 return None
-            raise ValueError(f"{label} must not be null")
+            raise InputError(f"{label} must not be null")
         kind = self.kind
         if kind == "str":
             if isinstance(value, bool) or not isinstance(value, (str, int)):
-                raise ValueError(f"{label} must be a string, got {value!r}")
+                raise InputError(f"{label} must be a string, got {value!r}")
             out = str(value)
         elif kind == "bool":
             if not isinstance(value, (bool, np.bool_)):
-                raise ValueError(f"{label} must be true or false, got {value!r}")
+                raise InputError(f"{label} must be true or false, got {value!r}")
             out = bool(value)
         elif kind == "int":
             out = _as_int(value, label)
@@ -132,26 +124,34 @@ class Param:
             out = _as_float(value, label)
         else:  # pair
             if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
-                raise ValueError(f"{label} must be a pair [a, b], got {value!r}")
+                raise InputError(f"{label} must be a pair [a, b], got {value!r}")
             out = [_as_float(v, label) for v in value]
         if self.choices is not None and out not in self.choices:
-            raise ValueError(f"{label} must be one of {', '.join(map(str, self.choices))}, "
+            raise InputError(f"{label} must be one of {', '.join(map(str, self.choices))}, "
                              f"got {out!r}")
         if self.minimum is not None and kind in ("int", "float"):
             bad = out <= self.minimum if self.exclusive else out < self.minimum
             if bad:
                 op = ">" if self.exclusive else ">="
-                raise ValueError(f"{label} must be {op} {self.minimum:g}, got {out!r}")
+                raise InputError(f"{label} must be {op} {self.minimum:g}, got {out!r}")
         return out
+
+
+#: Canonical parameter added to every point of a problem runner: :meth:`Problem.fingerprint`.
+FINGERPRINT = "problem_fingerprint"
+
+
+def _is_constant(name) -> bool:
+    return isinstance(name, str) and name.startswith("constants.") and name[10:].isidentifier()
 
 
 def _as_float(value, label) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
                                                                       np.floating)):
-        raise ValueError(f"{label} must be a number, got {value!r}")
+        raise InputError(f"{label} must be a number, got {value!r}")
     f = float(value)
     if not math.isfinite(f):
-        raise ValueError(f"{label} must be finite, got {value!r}")
+        raise InputError(f"{label} must be finite, got {value!r}")
     return f
 
 
@@ -160,7 +160,7 @@ def _as_int(value, label) -> int:
     if isinstance(value, (int, np.integer)):
         return int(value)
     if abs(f - round(f)) > 1e-9 * max(1.0, abs(f)):
-        raise ValueError(f"{label} must be an integer, got {value!r}")
+        raise InputError(f"{label} must be an integer, got {value!r}")
     return int(round(f))
 
 
@@ -172,12 +172,15 @@ class Runner:
     func: Callable[[dict], tuple]
     params: tuple = ()
     description: str = ""
+    #: ``validate(params)`` raises :class:`InputError` for a canonical point that cannot run
+    #: (checked when a spec is loaded, before anything is computed)
+    validate: Callable[[dict], None] | None = field(default=None, compare=False)
     _by_name: dict = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         names = [p.name for p in self.params]
         if len(set(names)) != len(names):
-            raise ValueError(f"runner {self.name!r}: duplicate parameter names")
+            raise InputError(f"runner {self.name!r}: duplicate parameter names")
         object.__setattr__(self, "_by_name", {p.name: p for p in self.params})
 
     def param(self, name) -> Param:
@@ -186,31 +189,55 @@ class Runner:
     def has_param(self, name) -> bool:
         return name in self._by_name
 
+    @property
+    def takes_constants(self) -> bool:
+        """Runners of a problem (``case``, ``amplitude``, ``gamma``, ``omega`` parameters)
+        accept ``constants.NAME`` floats and get a ``problem_fingerprint``."""
+        return all(k in self._by_name for k in ("case", "amplitude", "gamma", "omega"))
+
     def check_name(self, name, where: str = "") -> None:
+        if self.takes_constants and (_is_constant(name) or name == FINGERPRINT):
+            return
         if name not in self._by_name:
-            raise ValueError(f"{where}unknown parameter {name!r} for command {self.name!r} "
+            raise InputError(f"{where}unknown parameter {name!r} for command {self.name!r} "
                              f"(known: {', '.join(self._by_name)})")
 
     def normalize(self, params: dict, where: str = "") -> dict:
         """Canonical parameters: unknown names rejected, defaults filled, values coerced."""
         for k in params:
             self.check_name(k, where)
+        params = {k: v for k, v in params.items() if k != FINGERPRINT}   # recomputed below
         out = {}
         for p in self.params:
             if p.name in params:
                 out[p.name] = p.coerce(params[p.name], where)
             elif p.required:
-                raise ValueError(f"{where}missing required parameter {p.name!r} for command "
+                raise InputError(f"{where}missing required parameter {p.name!r} for command "
                                  f"{self.name!r}")
             else:
                 out[p.name] = p.default
+        for k in sorted(k for k in params if _is_constant(k)):
+            out[k] = _as_float(params[k], f"{where}parameter {k!r}")
+        if self.validate is not None:
+            try:
+                self.validate(out)
+            except ValueError as exc:
+                raise InputError(f"{where}{exc}") from None
+        if self.takes_constants:
+            # the key hashes what the problem *is*, not its name or path: an edited problem
+            # file or a re-registered case never shares a record with the old one
+            try:
+                out[FINGERPRINT] = _problem(out).fingerprint()
+            except ValueError as exc:
+                raise InputError(f"{where}{exc}") from None
         return out
 
 
 RUNNERS: dict[str, Runner] = {}
 
 
-def register_runner(name: str, params=(), description: str = "", *, replace: bool = False):
+def register_runner(name: str, params=(), description: str = "", *, replace: bool = False,
+                    validate=None):
     """Decorator registering ``func(params) -> (result, arrays)`` as command ``name``.
 
     Parameters
@@ -221,11 +248,13 @@ def register_runner(name: str, params=(), description: str = "", *, replace: boo
         Declared parameters (the only ones a spec may set).
     replace : bool
         Allow replacing an existing runner (tests).
+    validate : callable, optional
+        ``validate(canonical_params)`` raising ``ValueError`` for a point that cannot run.
     """
     def deco(func):
         if name in RUNNERS and not replace:
-            raise ValueError(f"runner {name!r} already registered")
-        RUNNERS[name] = Runner(name, func, tuple(params), description)
+            raise InputError(f"runner {name!r} already registered")
+        RUNNERS[name] = Runner(name, func, tuple(params), description, validate)
         return func
     return deco
 
@@ -233,152 +262,96 @@ def register_runner(name: str, params=(), description: str = "", *, replace: boo
 def get_runner(name) -> Runner:
     """Look up a runner; unknown names raise a one-line ``ValueError``."""
     if name not in RUNNERS:
-        raise ValueError(f"unknown command {name!r}; known commands: "
+        raise InputError(f"unknown command {name!r}; known commands: "
                          f"{', '.join(k for k in RUNNERS if not k.startswith('_'))}")
     return RUNNERS[name]
 
 
-# --------------------------------------------------------------------------- helpers
+# --------------------------------------------------------------------------- built-ins
 
-def _lazy(module: str, attr: str):
-    """Import ``rftbench.<module>.<attr>`` now; a clear one-line error if it does not exist."""
-    import importlib
-
-    try:
-        mod = importlib.import_module(f"rftbench.{module}")
-    except ModuleNotFoundError as exc:
-        if exc.name and exc.name.startswith(f"rftbench.{module}"):
-            raise NotSupportedError(f"command module rftbench.{module} is not available in this "
-                                    f"version of rftbench") from None
-        raise
-    try:
-        return getattr(mod, attr)
-    except AttributeError:
-        raise NotSupportedError(f"rftbench.{module} has no function {attr}()") from None
-
-
-def _call(func, kwargs: dict, optional: dict, extensions: dict):
-    """Call ``func(**kwargs, **optional-not-None, **extensions-that-are-not-default)``.
-
-    ``extensions`` maps name -> (value, default): passed only if ``value != default``, and then
-    only if ``func`` declares the keyword; otherwise :class:`NotSupportedError`.
-    """
-    kw = dict(kwargs)
-    kw.update({k: v for k, v in optional.items() if v is not None})
-    if extensions:
-        sig = inspect.signature(func)
-        var_kw = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values())
-        for k, (value, default) in extensions.items():
-            if value == default:
-                continue
-            if k not in sig.parameters and not var_kw:
-                raise NotSupportedError(f"{func.__module__}.{func.__name__}() does not support "
-                                        f"{k!r} yet (requested {k}={value!r})")
-            kw[k] = value
-    return func(**kw)
-
-
-def _split(out):
-    """Accept ``dict`` or ``(dict, arrays)`` from a command function."""
-    if isinstance(out, tuple) and len(out) == 2:
-        return out[0], out[1]
-    return out, None
-
-
-_EXTENSIONS = (
+_PROBLEM = (
+    Param("case", "str", help="case name (rftbench cases) or a problem file *.toml"),
     Param("amplitude", "float", 1.0, minimum=0.0, exclusive=True,
-          help="forcing amplitude eps (kappa0 -> eps*kappa0); extension parameter"),
+          help="forcing amplitude eps (kappa0 -> eps*kappa0)"),
     Param("gamma", "float", None, nullable=True, minimum=-1.0, exclusive=True,
-          help="drag anisotropy overriding the case's gamma; extension parameter"),
+          help="drag anisotropy overriding the problem's gamma"),
+    Param("omega", "float", None, nullable=True, minimum=0.0, exclusive=True,
+          help="angular frequency overriding the problem's omega"),
 )
 
 
-def _extensions(p: dict) -> dict:
-    return {e.name: (p[e.name], e.default) for e in _EXTENSIONS}
+def _problem(p: dict) -> Problem:
+    """The point's problem: ``case`` with its overrides, and ``constants.NAME`` parameters of
+    a problem file (see :meth:`Runner.normalize`)."""
+    consts = {k.split(".", 1)[1]: v for k, v in p.items() if _is_constant(k)}
+    return Problem.load(p["case"], amplitude=p["amplitude"], gamma=p["gamma"], omega=p["omega"],
+                        constants=consts or None)
 
 
-# --------------------------------------------------------------------------- built-ins
+def _check_simulate(p: dict) -> None:
+    cls = get_formulation(p["method"])
+    if p["n"] < cls.min_n:
+        raise InputError(f"N must be >= {cls.min_n} for method {cls.name!r}, got {p['n']}")
+    if p["rtol"] is not None and "rtol" not in cls.step_modes:
+        raise InputError(f"method {cls.name!r} is fixed-step: give dt, not rtol")
 
-@register_runner("linear", params=(
-    Param("case", "str", help="case name"),
+
+def _check_optimize(p: dict) -> None:
+    if (p["work"] is None) == (p["constraint"] != "norm"):
+        raise InputError(f"constraint {p['constraint']!r} "
+                         f"{'needs' if p['work'] is None else 'takes no'} work")
+    if p["constraint"] == "work" and p["amplitude"] is not None:
+        raise InputError("constraint 'work' fixes the amplitude: give no amplitude")
+
+
+def _split(res) -> tuple:
+    return res.to_dict(), (dict(res.arrays) if res.arrays is not None else None)
+
+
+@register_runner("linear", params=_PROBLEM + (
     Param("k_max", "int", 12, minimum=1, help="eigenmodes in the modal sums"),
 ), description="linear-theory <U> and W (rftbench linear)")
 def _run_linear(p):
-    from ..commands.linear import linear_result
-
-    return linear_result(p["case"], p["k_max"]), None
+    return _split(linear_theory(_problem(p), p["k_max"]))
 
 
-@register_runner("simulate", params=(
-    Param("case", "str"),
-    Param("method", "str", help="formulation name"),
-    Param("n", "int", minimum=2, help="spatial resolution N"),
+@register_runner("simulate", params=_PROBLEM + (
+    Param("method", "str", "method_a", help="formulation name"),
+    Param("n", "int", 100, minimum=2, help="spatial resolution N"),
     Param("t_end", "float", None, nullable=True, minimum=0.0, exclusive=True),
     Param("window", "pair", None, nullable=True),
     Param("rtol", "float", None, nullable=True, minimum=0.0, exclusive=True),
     Param("dt", "float", None, nullable=True, minimum=0.0, exclusive=True),
-    Param("samples_per_period", "int", 50, minimum=1),
-) + _EXTENSIONS, description="time-stepping simulation (rftbench simulate)")
+    Param("samples_per_period", "int", 50, minimum=4),
+), description="time-stepping simulation (rftbench simulate)", validate=lambda p: _check_simulate(p))
 def _run_simulate(p):
-    func = _lazy("commands.simulate", "simulate_result")
-    return _split(_call(func, {"case": p["case"], "method": p["method"], "n": p["n"],
-                               "samples_per_period": p["samples_per_period"]},
-                        {k: p[k] for k in ("t_end", "window", "rtol", "dt")}
-                        | ({"window": tuple(p["window"])} if p["window"] else {}),
-                        _extensions(p)))
+    return _split(simulate(_problem(p), p["method"], p["n"], t_end=p["t_end"],
+                           window=tuple(p["window"]) if p["window"] else None, rtol=p["rtol"],
+                           dt=p["dt"], samples_per_period=p["samples_per_period"],
+                           trajectory=True))
 
 
-@register_runner("periodic", params=(
-    Param("case", "str"),
-    Param("n", "int", minimum=2),
-    Param("intervals", "int", minimum=1),
-    Param("degree", "int", minimum=1),
-    Param("scheme", "str", "radau"),
-    Param("solver", "str", None, nullable=True, help="None: the command's default"),
-    Param("max_iter", "int", None, nullable=True, minimum=1, help="None: the command's default"),
+@register_runner("periodic", params=_PROBLEM + (
+    Param("n", "int", 32, minimum=8),
+    Param("intervals", "int", 32, minimum=2),
+    Param("degree", "int", 3, minimum=1),
+    Param("scheme", "str", "radau", choices=("radau", "legendre")),
+    Param("solver", "str", "newton", choices=("newton", "ipopt")),
+    Param("max_iter", "int", 50, minimum=1),
     Param("decay_rate", "bool", False, help="also compute the decay rates of the linearised orbit"),
     Param("floquet", "bool", False, help="also compute the leading Floquet exponent of the period map"),
     Param("floquet_substeps", "int", 8, minimum=1, help="Magnus steps per interval for floquet"),
-) + _EXTENSIONS, description="CasADi collocation of the periodic orbit (rftbench periodic)")
+), description="CasADi collocation of the periodic orbit (rftbench periodic)")
 def _run_periodic(p):
-    func = _lazy("commands.periodic", "periodic_result")
-    kwargs = {k: p[k] for k in ("case", "n", "intervals", "degree", "scheme")}
-    if p["decay_rate"]:
-        kwargs["decay_rate"] = True
-    if p["floquet"]:
-        kwargs.update(floquet=True, floquet_substeps=p["floquet_substeps"])
-    return _split(_call(func, kwargs, {"solver": p["solver"], "max_iter": p["max_iter"]},
-                        _extensions(p)))
-
-
-def _continuation_steps(target: float, first: float, ratio: float) -> list[float]:
-    """``[first, first ratio, first ratio^2, ..., target]`` (``[target]`` if ``target <= first``):
-    :func:`rftbench.optimize.continuation_amplitudes` with a chosen ratio (that one is ratio 2)."""
-    if target <= first:
-        return [target]
-    out = [first]
-    while out[-1] * ratio < target * (1 - 1e-12):
-        out.append(out[-1] * ratio)
-    return out + [target]
-
-
-def _verify_step(verify, a, b, n: int, order: float) -> dict:
-    """Time-stepper speed of ``(a, b)`` at ``n`` and ``n // 2`` segments, and the Richardson
-    extrapolation with the formulation's declared space ``order``."""
-    from ..diagnostics import richardson
-
-    fine, coarse = verify(a, b, n=n), verify(a, b, n=n // 2)
-    out = {"verified_mean_speed": fine["mean_speed"], "verified_mean_speed_coarse": coarse["mean_speed"],
-           "verified_mean_speed_extrapolated": None, "verify_status": fine["status"],
-           "verify_wall_time_s": fine["wall_time_s"] + coarse["wall_time_s"]}
-    if fine["mean_speed"] is not None and coarse["mean_speed"] is not None:
-        out["verified_mean_speed_extrapolated"] = richardson(coarse["mean_speed"], fine["mean_speed"], order)
-    return out
+    return _split(periodic_orbit(_problem(p), p["n"], p["intervals"], p["degree"],
+                                 scheme=p["scheme"], solver=p["solver"], max_iter=p["max_iter"],
+                                 decay_rate=p["decay_rate"], floquet=p["floquet"],
+                                 floquet_substeps=p["floquet_substeps"], orbit=True))
 
 
 @register_runner("optimize", params=(
-    Param("n", "int", minimum=8, help="Chebyshev N of the collocation"),
-    Param("intervals", "int", minimum=2, help="collocation intervals K in time"),
+    Param("n", "int", 16, minimum=8, help="Chebyshev N of the collocation"),
+    Param("intervals", "int", 16, minimum=2, help="collocation intervals K in time"),
     Param("degree", "int", 3, minimum=1),
     Param("k_max", "int", 6, minimum=1, help="eigenmodes psi_1..psi_kmax"),
     Param("amplitude", "float", None, nullable=True, minimum=0.0, exclusive=True,
@@ -386,81 +359,23 @@ def _verify_step(verify, a, b, n: int, order: float) -> dict:
     Param("constraint", "str", "norm", choices=("norm", "work", "both")),
     Param("work", "float", None, nullable=True, minimum=0.0, exclusive=True,
           help="work per period W* (work, both)"),
+    Param("gamma", "float", 1.0, minimum=-1.0, exclusive=True),
+    Param("omega", "float", 2 * math.pi, minimum=0.0, exclusive=True),
     Param("first", "float", 0.25, minimum=0.0, exclusive=True, help="first continuation amplitude"),
     Param("ratio", "float", 2.0, minimum=1.0, exclusive=True, help="continuation ratio A_j+1/A_j"),
     Param("max_iter", "int", 300, minimum=1, help="IPOPT iterations per continuation step"),
     Param("verify", "bool", True, help="time-step every converged step (method_a, straight start)"),
     Param("verify_n", "int", 128, minimum=16, help="segments of the verification (and n/2)"),
-), description="nonlinear optimal forcing by IPOPT with amplitude continuation (rftbench optimize)")
+), description="nonlinear optimal forcing by IPOPT with amplitude continuation (rftbench optimize)",
+   validate=lambda p: _check_optimize(p))
 def _run_optimize(p):
-    r"""Continuation of the nonlinear optimum (:func:`rftbench.optimize.solve_nonlinear_optimum`)
-    from the linear optimum, each converged step re-simulated from a straight fibre.
-
-    Result: ``status`` (``converged`` when every step is an optimum, else ``failed``),
-    ``optimizer_status``, the final step's ``mean_speed``, ``work_per_period``, ``a``, ``b``,
-    ``linear_mean_speed``/``linear_work`` (:math:`U^{lin}A^2`, :math:`W^{lin}A^2` of the linear
-    optimum of the same constraints), ``linear_a``/``linear_b`` (its coefficients at the target),
-    ``coefficient_overlap`` :math:`c\cdot c^{lin}/(|c||c^{lin}|)` and
-    ``coefficient_overlap_modulo_shift`` (maximised over time shifts :math:`J_\phi c`, which
-    change neither speed nor work), ``verified_*`` (time-stepper at ``verify_n``, ``verify_n/2``,
-    Richardson-extrapolated with the declared ``space_order``) and
-    ``verified_relative_difference`` (extrapolated vs optimum), and ``steps``: the same per
-    continuation amplitude (``amplitude``, ``status``, ``iterations``, ...).  Arrays:
-    ``amplitudes``, ``a``, ``b`` (one row per step), ``linear_a``, ``linear_b``.
-    """
-    opt = _lazy("optimize", "solve_nonlinear_optimum")
-    linear_start = _lazy("optimize", "linear_start")
-    verify = _lazy("optimize", "verify_by_time_stepping")
-    from ..formulations import get_formulation
-
+    """:func:`rftbench.api.optimal_forcing` (one point is one continuation path)."""
     norm = p["constraint"] in ("norm", "both")
-    work = p["work"]
-    if (work is None) == (p["constraint"] != "norm"):
-        raise ValueError(f"constraint {p['constraint']!r} {'needs' if work is None else 'takes no'} work")
-    amplitude = (1.0 if p["amplitude"] is None else p["amplitude"]) if norm else p["amplitude"]
-    if not norm and amplitude is not None:
-        raise ValueError("constraint 'work' fixes the amplitude: give no amplitude")
-    lin = linear_start(p["k_max"], amplitude, work, norm)
-    c_lin = np.concatenate([lin["a"], lin["b"]])
-    res = opt(n=p["n"], intervals=p["intervals"], k_max=p["k_max"], degree=p["degree"],
-              amplitude=amplitude, work=work, norm_constraint=norm, max_iter=p["max_iter"],
-              amplitudes=_continuation_steps(lin["amplitude"], p["first"], p["ratio"]))
-    order = get_formulation("method_a").space_order
-    steps = []
-    for s in res.steps:
-        c = np.concatenate([s["a"], s["b"]])
-        cl = c_lin * (s["amplitude"] / lin["amplitude"])
-        nn = np.linalg.norm(c) * np.linalg.norm(cl)
-        row = {k: s[k] for k in ("amplitude", "status", "return_status", "iterations",
-                                 "constraint_violation", "collocation_violation", "mean_speed",
-                                 "work_per_period", "nonlinear_speed_of_linear_optimum",
-                                 "nonlinear_work_of_linear_optimum", "delta_modulo_time_shift",
-                                 "a", "b", "wall_time_s")}
-        row.update(linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
-                   coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl
-                   coefficient_overlap_modulo_shift=float(
-                       (c @ c + cl @ cl - s["delta_modulo_time_shift"] ** 2) / (2 * nn)),
-                   verified_mean_speed=None, verified_relative_difference=None)
-        if p["verify"] and s["status"] in ("optimal", "acceptable"):
-            row.update(_verify_step(verify, s["a"], s["b"], p["verify_n"], order))
-            ve = row["verified_mean_speed_extrapolated"]
-            if ve is not None:
-                row["verified_relative_difference"] = abs(ve - s["mean_speed"]) / abs(s["mean_speed"])
-        steps.append(row)
-    last = steps[-1]
-    out = {k: last[k] for k in last if k not in ("status", "amplitude", "wall_time_s")}
-    out.update(status="converged" if res.converged else "failed", optimizer_status=res.status,
-               iterations=res.iterations, amplitude=res.amplitude, n=p["n"], intervals=p["intervals"],
-               k_max=p["k_max"], linear_a=lin["a"], linear_b=lin["b"],
-               linear_speed_unit=lin["U_unit"], linear_source=lin["source"], steps=steps,
-               wall_time_s=res.wall_time_s,
-               verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps))
-    if not res.converged:
-        out["message"] = f"step A = {last['amplitude']:g}: {last['return_status']}"
-    arrays = {"amplitudes": np.array([r["amplitude"] for r in steps]),
-              "a": np.array([r["a"] for r in steps]), "b": np.array([r["b"] for r in steps]),
-              "linear_a": lin["a"], "linear_b": lin["b"]}
-    return out, arrays
+    return _split(optimal_forcing(p["n"], p["intervals"], p["k_max"], amplitude=p["amplitude"],
+                                  work=p["work"], norm_constraint=norm, degree=p["degree"],
+                                  gamma=p["gamma"], omega=p["omega"], first=p["first"],
+                                  ratio=p["ratio"], max_iter=p["max_iter"], verify=p["verify"],
+                                  verify_n=p["verify_n"]))
 
 
 @register_runner("_selftest", params=(

@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._util import Status, jsonable
+
 __all__ = ["ResultStore", "Record", "code_version", "canonical_json", "point_key",
            "record_key", "DEFAULT_STORE", "SCHEMA_VERSION"]
 
@@ -121,11 +123,10 @@ class Record:
     params : dict
         Canonical parameters.
     result : dict
-        The JSON document: the runner's dict as it returned it (its own ``status`` included,
-        e.g. ``0`` or ``"converged"``; ``"ok"`` if it had none, ``"error"``/``"crashed"`` if
-        it raised or its process died) plus ``sweep_status`` (the verdict: ``ok``, ``failed``,
-        ``error`` or ``crashed``), ``message``, ``wall_time`` (s, measured around the runner
-        call) and ``counters`` (work counters).
+        The JSON document: the runner's dict with ``status`` one :class:`rftbench._util.Status`
+        word (``success``, ``acceptable``, ``failed``; ``error``/``crashed`` if it raised or its
+        process died), ``message``, ``wall_time`` (s, measured around the runner call) and
+        ``counters`` (work counters).
     cached : bool
         Read from the store rather than computed in this call.
     stale : bool
@@ -148,12 +149,12 @@ class Record:
 
     @property
     def status(self) -> str:
-        """The sweep's verdict: ``ok``, ``failed``, ``error`` or ``crashed``."""
-        return self.result.get("sweep_status", "error")
+        """The point's :class:`rftbench._util.Status` word."""
+        return str(self.result.get("status", "error"))
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        return Status.of(self.status).ok
 
     @property
     def message(self) -> str:
@@ -180,15 +181,29 @@ class Record:
         for k, v in self.params.items():
             row[f"param.{k}"] = json.dumps(v) if isinstance(v, list) else v
         for k, v in (self.result.get("counters") or {}).items():
-            if _scalar(v):
+            if _scalar(v) and k not in self.result:       # else it is a result.* column
                 row[f"counter.{k}"] = v
         for k, v in self.result.items():
-            if k in ("sweep_status", "message", "wall_time", "counters", "traceback") \
-                    or not _scalar(v):
-                continue
+            if k in ("status", "message", "wall_time", "counters", "traceback") \
+                    or not _scalar(v) or (k in self.params and self.params[k] == v):
+                continue                                   # not scalar, or a param.* echo
             row[f"result.{k}"] = v
         row["arrays"] = f"{_ARRAYS}/{self.arrays_file}" if self.arrays_file else None
         return row
+
+
+def _sort_key(params: dict) -> tuple:
+    """Order points by their parameters (numbers numerically, then strings; None first)."""
+    out = []
+    for k in sorted(params):
+        v = params[k]
+        if v is None:
+            out.append((k, 0, 0.0, ""))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out.append((k, 1, float(v), ""))
+        else:
+            out.append((k, 2, 0.0, json.dumps(v, sort_keys=True)))
+    return tuple(out)
 
 
 def _fsync_dir(path: Path) -> None:
@@ -206,12 +221,6 @@ def _fsync_dir(path: Path) -> None:
 
 def _scalar(v) -> bool:
     return v is None or isinstance(v, (str, int, float, bool))
-
-
-def _jsonable(obj):
-    from ..commands._common import jsonable
-
-    return jsonable(obj)
 
 
 class ResultStore:
@@ -403,8 +412,8 @@ class ResultStore:
         Parameters
         ----------
         result : dict
-            The JSON document (must contain ``status``; ``sweep_status`` is derived from it
-            when absent); non-finite floats become null.
+            The JSON document (must contain ``status``, normalised to a
+            :class:`rftbench._util.Status` word); non-finite floats become null.
         arrays : dict or None
             ``name -> array``, written to an ``.npz``.
         durable : bool
@@ -416,11 +425,8 @@ class ResultStore:
             raise ValueError("store opened read-only")
         if "status" not in result:
             raise ValueError("a stored result needs a status")
-        doc = _jsonable(result)
-        if "sweep_status" not in doc:
-            from .executors import _is_ok
-
-            doc["sweep_status"] = "ok" if _is_ok(doc["status"]) else "failed"
+        doc = jsonable(result)
+        doc["status"] = Status.of(doc["status"]).value
         text = json.dumps(doc, sort_keys=True, allow_nan=False)
         pk = point_key(command, params)
         key = record_key(pk, self.version)
@@ -450,7 +456,7 @@ class ResultStore:
             old = conn.execute("SELECT arrays FROM results WHERE key = ?", (key,)).fetchone()
             conn.execute("INSERT OR REPLACE INTO results VALUES (?,?,?,?,?,?,?,?,?,?,?,?)",
                          (key, pk, command, canonical_json(params), self.version,
-                          doc["sweep_status"], str(doc.get("message", "")), text,
+                          doc["status"], str(doc.get("message", "")), text,
                           float(doc.get("wall_time") or 0.0), fname, sha, now))
         if old and old[0] and old[0] != fname:
             try:
@@ -480,8 +486,10 @@ class ResultStore:
                 continue
             if point_key(command, p) != pk or record_key(pk, version) != key:
                 problems.append(f"{key[:12]}: key does not match its parameters")
-            if "sweep_status" not in doc:
-                problems.append(f"{key[:12]}: result without sweep_status")
+            try:
+                Status.of(doc.get("status"))
+            except ValueError:
+                problems.append(f"{key[:12]}: result with status {doc.get('status')!r}")
             if arrays:
                 path = self.path / _ARRAYS / arrays
                 try:
@@ -512,7 +520,9 @@ class ResultStore:
 
         Returns the number of rows.
         """
-        rows = [r.flat() for r in self.records(command, all_versions)]
+        recs = sorted(self.records(command, all_versions),
+                      key=lambda r: (r.command, _sort_key(r.params), r.created))
+        rows = [r.flat() for r in recs]
         if fmt == "jsonl":
             for row in rows:
                 out.write(json.dumps(row, allow_nan=False) + "\n")

@@ -27,7 +27,8 @@ def test_json_norm_only(capsys):
                  "--starts", "3", "--seed", "4")
     assert KEYS <= set(r)
     assert (r["m_max"], r["k_max"], r["seed"]) == (1, 8, 4)
-    assert r["status"] == "Solve_Succeeded" and r["feasible"] is True
+    assert r["status"] == "success" and r["solver_status"] == "Solve_Succeeded"
+    assert r["feasible"] is True
     ref = norm_constrained_closed_form(1, 8).mean_speed
     assert r["closed_form_mean_speed"] == ref
     assert abs(r["mean_speed"] - ref) <= 1e-8 * abs(ref)
@@ -40,7 +41,7 @@ def test_json_norm_only(capsys):
 def test_json_printed_optimization2_reports_infeasible(capsys):
     r = run_json(capsys, "--starts", "2")           # defaults: m_max=1, k_max=12, W=1
     assert r["feasible"] is False and r["a_priori_feasible"] is False
-    assert r["status"] == "Infeasible_Problem_Detected"
+    assert r["status"] == "failed" and r["solver_status"] == "Infeasible_Problem_Detected"
     assert math.isclose(r["max_work_under_norms"], max_work_under_norms(1, 12), rel_tol=1e-15)
     assert r["closed_form_mean_speed"] is None
     assert r["work"] <= r["max_work_under_norms"] * (1 + 1e-9)

@@ -1,4 +1,4 @@
-"""``rftbench simulate`` / ``rftbench methods`` and :func:`simulate_result`."""
+"""``rftbench simulate`` / ``rftbench methods`` and :func:`rftbench.api.simulate`."""
 from __future__ import annotations
 
 import json
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from rftbench.cli import main
-from rftbench.commands.simulate import output_times, simulate_result
+from rftbench.api import output_times, simulate
 from rftbench.formulations import FORMULATIONS, Formulation, SolverFailure
 
 REQUIRED = ["case", "method", "n", "t_end", "status", "message", "x0_final", "end_to_end_final",
@@ -28,7 +28,8 @@ def test_simulate_json_has_required_keys(capsys):
     res = json.loads(out)
     for key in REQUIRED:
         assert key in res, key
-    assert res["status"] == 0 and res["method"] == "method_a" and res["n"] == 8
+    assert res["status"] == "success" and res["success"] is True
+    assert res["method"] == "method_a" and res["n"] == 8
     assert res["t_end"] == pytest.approx(0.17)
     assert res["inextensibility_error_max"] < 1e-12
     assert res["steps"] > 0 and res["rhs_evals"] >= res["steps"]
@@ -38,11 +39,12 @@ def test_simulate_human_output_and_window(capsys):
     rc, out, err = _run(capsys, "simulate", "6", "--n", "8", "--t-end", "1", "--window",
                         "0.5", "1", "--rtol", "1e-6")
     assert rc == 0, err
-    assert "displacement_window" in out and "predicted_displacement_window" in out
+    assert "x0(T2) - x0(T1)" in out and "eq. swim_speed1" in out and "None" not in out
 
 
 def test_simulate_result_arrays_and_window():
-    res, arr = simulate_result("6", "method_a", 8, t_end=1.0, window=(0.5, 1.0), rtol=1e-6)
+    r = simulate("6", "method_a", 8, t_end=1.0, window=(0.5, 1.0), rtol=1e-6, trajectory=True)
+    res, arr = r.to_dict(), r.arrays
     assert set(["t", "X", "kappa", "s_kappa"]) <= set(arr)
     assert arr["X"].shape == (arr["t"].size, 9, 2)
     assert arr["kappa"].shape == (arr["t"].size, arr["s_kappa"].size)
@@ -92,7 +94,7 @@ def test_save_writes_atomically(tmp_path, capsys):
 def test_save_into_missing_directory_is_usage_error(tmp_path, capsys):
     rc, out, err = _run(capsys, "simulate", "wave", "--n", "8", "--save",
                         str(tmp_path / "nodir" / "x.npz"))
-    assert rc == 2 and "does not exist" in err
+    assert rc == 2 and "does not exist" in err and err.count("\n") == 1
 
 
 def test_methods_lists_registry(capsys):
@@ -130,5 +132,12 @@ def test_solver_failure_is_data_exit_0(monkeypatch, capsys):
                         "--t-end", "1", "--json")
     assert rc == 0
     res = json.loads(out)
-    assert res["status"] == -1 and "synthetic failure" in res["message"]
+    assert res["status"] == "failed" and res["success"] is False
+    assert "synthetic failure" in res["message"] and res["solver_status"] == -1
     assert res["displacement_window"] is None and res["x0_final"] == [0.0, 0.0]
+
+
+def test_method_may_be_an_unregistered_class():
+    r = simulate("6", _Failing, 8, t_end=1.0)
+    assert r.status == "failed" and not r.success and r.method == _Failing.name
+    assert _Failing.name not in FORMULATIONS

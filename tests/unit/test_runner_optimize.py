@@ -1,5 +1,5 @@
-"""The sweep runner ``optimize`` (rftbench/sweep/runners.py) and the report section built on it
-(rftbench/report/sections_nlopt.py).  One small continuation (N = 12, K = 8, k_max = 4,
+"""The sweep runner ``optimize`` (rftbench/sweep/runners.py -> rftbench.api.optimal_forcing)
+and the report section built on it (rftbench/report/compute/nlopt.py, render/nlopt.py).  One small continuation (N = 12, K = 8, k_max = 4,
 A = 0.25, 0.5; time-stepper at N = 32, 16) shared by the tests, and one work-constrained
 continuation without verification: ~10 s."""
 from __future__ import annotations
@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rftbench.report import sections_nlopt as sn
+from rftbench.api import _continuation_steps
 from rftbench.report.build import ReportContext
+from rftbench.report.contents import section_markdown
 from rftbench.sweep import run_point
-from rftbench.sweep.runners import _continuation_steps
 
 SMALL = {"n": 12, "intervals": 8, "k_max": 4, "amplitude": 0.5, "verify_n": 32}
 
@@ -30,7 +30,8 @@ def test_continuation_steps():
 
 def test_runner_outputs_and_linear_prediction(small):
     r, arr = small.result, small.arrays
-    assert r["status"] == "converged" and r["optimizer_status"] in ("optimal", "acceptable")
+    assert r["status"] in ("success", "acceptable") and r["success"] is True
+    assert r["solver_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     assert [s["amplitude"] for s in r["steps"]] == [0.25, 0.5]
     assert r["counters"]["iterations"] == sum(s["iterations"] for s in r["steps"])
     for s in r["steps"]:
@@ -53,26 +54,26 @@ def test_runner_work_constraint_without_verification():
     the linear prediction is the work-constrained linear optimum (same work)."""
     W = 1e-3
     r = run_point("optimize", dict(SMALL, amplitude=None, constraint="work", work=W, verify=False)).result
-    assert r["status"] == "converged", r.get("message")
+    assert r["success"], r.get("message")
     assert r["work_per_period"] == pytest.approx(W, rel=1e-8)
     assert r["linear_work"] == pytest.approx(W, rel=1e-8)
-    assert r["verified_mean_speed"] is None and "verified_mean_speed_extrapolated" not in r
+    assert r["verified_mean_speed"] is None and r["verified_mean_speed_extrapolated"] is None
 
 
 @pytest.mark.parametrize("params, msg", [({"constraint": "work"}, "needs work"),
                                          ({"work": 0.01}, "takes no work"),
                                          ({"constraint": "work", "work": 0.01}, "give no amplitude")])
 def test_runner_rejects_inconsistent_constraints(params, msg):
-    rec = run_point("optimize", dict(SMALL, **params))
-    assert rec.status == "error" and msg in rec.message
+    with pytest.raises(ValueError, match=msg):
+        run_point("optimize", dict(SMALL, **params))
 
 
 def test_section_renders_table_figure_and_checks(small, tmp_path, monkeypatch):
     """The section on the runner's result (the same result stands for both resolutions)."""
     ctx = ReportContext(out=tmp_path, quick=True)
     monkeypatch.setattr(ctx, "compute", lambda command, params: (small.result, small.arrays))
-    md = sn.nonlinear_optimum(ctx)
-    assert md.count("\n| 0.25 | optimal") + md.count("\n| 0.25 | acceptable") >= 1
+    md = section_markdown("nonlinear_optimum", ctx)
+    assert md.count("\n| 0.25 | success") + md.count("\n| 0.25 | acceptable") >= 1
     assert (tmp_path / "figures" / "nonlinear_optimum.png").stat().st_size > 0
     assert (tmp_path / "data" / "nonlinear_optimum.json").exists()
     names = [m["check"] for m in ctx.matrix]

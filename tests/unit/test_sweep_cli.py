@@ -146,7 +146,7 @@ def test_run_shorthand_json_and_rerun(workdir, monkeypatch, capsys):
     monkeypatch.chdir(workdir)
     assert main(["sweep", "good.toml", "--store", "s2", "--jobs", "1", "--json"]) == 0
     first = json.loads(capsys.readouterr().out)
-    assert first["computed"] == 4 and first["status_counts"] == {"ok": 2, "failed": 2}
+    assert first["computed"] == 4 and first["status_counts"] == {"success": 2, "failed": 2}
     assert main(["sweep", "run", "good.toml", "--store", "s2", "--json"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["computed"] == 0 and again["cached"] == 4
@@ -167,7 +167,7 @@ def test_export_and_check_verbs(workdir, monkeypatch, capsys):
     before = snapshot(workdir / "store")
     assert main(["sweep", "export", "store", "--format", "csv"]) == 0
     table = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
-    assert len(table) == 4 and {r["status"] for r in table} == {"ok", "failed"}
+    assert len(table) == 4 and {r["status"] for r in table} == {"success", "failed"}
     assert main(["sweep", "export", "store", "--format", "jsonl", "--out", "out.jsonl"]) == 0
     lines = (workdir / "out.jsonl").read_text().splitlines()
     assert [json.loads(x)["key"] for x in lines] == [r["key"] for r in table]
@@ -192,7 +192,7 @@ def test_json_stdout_stays_clean_when_runners_print(tmp_path, jobs):
                       '[axes]\nx = [1.0, 2.0]\n')
     out = rftbench("sweep", "run", spec, "--store", tmp_path / "s", "--jobs", jobs, "--json")
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["status_counts"] == {"ok": 2}
+    assert json.loads(out.stdout)["status_counts"] == {"success": 2}
     assert out.stderr.count("selftest chatter") == 2
     assert out.stderr.count("selftest fd-1 chatter") == 2
 

@@ -45,7 +45,7 @@ def test_process_pool_matches_serial(tmp_path, serial_run, fixed_version):
     assert res.executor == "pool" and res.workers == 2
     same_records(res.records, serial_run.records)
     same_records(_stored(tmp_path / "s"), _stored(serial_run.store))
-    assert {r.status for r in res} == {"ok", "failed", "error"}
+    assert {r.status for r in res} == {"success", "failed", "error"}
 
 
 @pytest.mark.skipif(not HAVE_DASK, reason="dask[distributed] not installed "
@@ -61,7 +61,7 @@ def test_a_dying_worker_is_a_crashed_point_and_the_sweep_goes_on(tmp_path, fixed
     spec = {"command": "_selftest", "axes": {"x": [1.0, 2.0, 3.0], "mode": ["ok", "crash"]}}
     res = run_sweep(spec, store=tmp_path / "s", jobs=2)
     status = {(r.params["x"], r.params["mode"]): r.status for r in res}
-    assert status == {(x, m): ("ok" if m == "ok" else "crashed")
+    assert status == {(x, m): ("success" if m == "ok" else "crashed")
                       for x in (1.0, 2.0, 3.0) for m in ("ok", "crash")}
     ok = [r for r in res if r.ok]
     assert [r.result["value"] for r in ok] == [
@@ -73,12 +73,13 @@ def test_a_dying_worker_is_a_crashed_point_and_the_sweep_goes_on(tmp_path, fixed
 
 
 def test_linear_runner_stores_linear_result(tmp_path):
-    from rftbench.commands.linear import linear_result
+    from rftbench.api import linear_theory
 
     res = run_sweep({"command": "linear", "axes": {"case": ["6"], "k_max": [4, 12]}},
                     store=tmp_path / "s", jobs=1)
     for rec in res:
-        direct = linear_result("6", rec.params["k_max"])
+        direct = linear_theory("6", rec.params["k_max"]).to_dict()
+        direct.pop("wall_time_s")
         assert rec.ok and rec.arrays is None
         got = stable(rec.result)
         for k, v in direct.items():

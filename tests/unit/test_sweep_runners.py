@@ -1,13 +1,11 @@
-"""Runners wired by lazy import: a missing command module or an unsupported extension
-parameter fails only the points concerned, with a one-line message; bad runner output is a
-stored error, not a crashed sweep."""
+"""Runners call the public API; problem parameters (amplitude, gamma, omega, problem-file
+constants) reach the solver and the key hashes the problem's content; bad input is rejected
+before anything runs; bad runner output is a stored error, not a crashed sweep."""
 from __future__ import annotations
-
-import sys
-import types
 
 import pytest
 
+from rftbench.api import simulate
 from rftbench.sweep import register_runner, run_point, run_sweep
 from rftbench.sweep.runners import RUNNERS, Param
 
@@ -18,50 +16,52 @@ from test_sweep_support import fixed_version  # noqa: F401
 pytestmark = pytest.mark.usefixtures("fixed_version")
 
 
-def _fake_simulate(case, method, n, t_end=None, window=None, rtol=None, dt=None,
-                   samples_per_period=50):
-    return {"status": 0, "mean_speed": 0.01 * n, "case": case, "window": window,
-            "counters": {"steps": 3 * n}}, {"t": [0.0, 1.0]}
+def test_simulate_runner_calls_the_api_and_keeps_arrays():
+    rec = run_point("simulate", {"case": "6", "n": 8, "t_end": 1.0, "window": [0.5, 1.0],
+                                 "rtol": 1e-6})
+    direct = simulate("6", "method_a", 8, t_end=1.0, window=(0.5, 1.0), rtol=1e-6)
+    assert rec.ok and rec.status == "success"
+    assert rec.result["displacement_window"] == direct.displacement_window
+    assert rec.result["window"] == [0.5, 1.0] and rec.result["counters"]["steps"] == direct.steps
+    assert rec.arrays["X"].shape[1:] == (9, 2)
 
 
-@pytest.fixture
-def fake_simulate(monkeypatch):
-    mod = types.ModuleType("rftbench.commands.simulate")
-    mod.simulate_result = _fake_simulate
-    monkeypatch.setitem(sys.modules, "rftbench.commands.simulate", mod)
-    return mod
+def test_problem_parameters_reach_the_solver():
+    base = run_point("linear", {"case": "6"})
+    half = run_point("linear", {"case": "6", "amplitude": 0.5})
+    g2 = run_point("linear", {"case": "6", "gamma": 2.0})
+    U = base.result["mean_speed_converged"]
+    assert half.result["mean_speed_converged"] == pytest.approx(0.25 * U, rel=1e-12)
+    assert g2.result["gamma"] == 2.0 and g2.result["mean_speed_converged"] != U
+    keys = {base.point_key, half.point_key, g2.point_key}
+    assert len(keys) == 3
 
 
-def test_simulate_runner_forwards_params_and_arrays(fake_simulate):
-    rec = run_point("simulate", {"case": "6", "method": "m", "n": 8, "window": [5, 10]})
-    assert rec.ok and rec.result["mean_speed"] == 0.08
-    assert rec.result["window"] == [5.0, 10.0] and rec.result["counters"] == {"steps": 24}
-    assert list(rec.arrays["t"]) == [0.0, 1.0]
+def test_problem_file_constants_are_sweep_parameters_and_keys_hash_content(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text('[constants]\nq = 1.0\n[forcing]\nkappa0 = "q*cos(2*pi*s)*cos(omega*t) + '
+                 'sin(2*pi*s)*sin(omega*t)"\n')
+    res = run_sweep({"command": "linear", "fixed": {"case": str(f)},
+                     "axes": {"constants.q": [1.0, 2.0]}}, store=tmp_path / "s", jobs=1)
+    u1, u2 = (r.result["mean_speed_converged"] for r in res)
+    assert all(r.ok for r in res) and u1 != u2
+    assert res[0].params["constants.q"] == 1.0
+    # editing the file changes the key: the old record is never served for the new content
+    again = run_point("linear", {"case": str(f), "constants.q": 1.0}, tmp_path / "s")
+    assert again.cached and again.result["mean_speed_converged"] == u1
+    f.write_text(f.read_text().replace("sin(2*pi*s)", "0.5*sin(2*pi*s)"))
+    edited = run_point("linear", {"case": str(f), "constants.q": 1.0}, tmp_path / "s")
+    assert not edited.cached and edited.point_key != again.point_key
+    assert edited.result["mean_speed_converged"] != u1
 
 
-def test_amplitude_needs_support_from_the_command(fake_simulate):
-    spec = {"command": "simulate", "fixed": {"case": "6", "method": "m", "n": 8},
-            "axes": {"amplitude": [0.5, 1.0]}}
-    half, one = run_sweep(spec, store=None, jobs=1)
-    assert one.ok  # the default amplitude is not forwarded
-    assert half.status == "error"
-    assert "does not support 'amplitude' yet" in half.message and "\n" not in half.message
-
-    def with_amplitude(case, method, n, amplitude=1.0, **kw):
-        return {"status": 0, "mean_speed": amplitude ** 2}
-
-    fake_simulate.simulate_result = with_amplitude
-    half, one = run_sweep(spec, store=None, jobs=1)
-    assert half.ok and half.result["mean_speed"] == 0.25 and one.result["mean_speed"] == 1.0
-
-
-def test_missing_command_module_fails_only_its_points(monkeypatch, tmp_path):
-    monkeypatch.setitem(sys.modules, "rftbench.commands.periodic", None)  # import fails
-    rec = run_point("periodic", {"case": "6", "n": 8, "intervals": 4, "degree": 3},
-                    tmp_path / "s")
-    assert rec.status == "error"
-    assert "rftbench.commands.periodic is not available" in rec.message
-    assert run_point("_selftest", {"x": 1.0}, tmp_path / "s").ok  # the store works on
+def test_invalid_values_are_rejected_before_running(tmp_path):
+    with pytest.raises(ValueError, match="unknown case"):
+        run_point("linear", {"case": "nosuch"}, tmp_path / "s")
+    with pytest.raises(ValueError, match="constants apply to problem files"):
+        run_point("linear", {"case": "6", "constants.q": 1.0}, tmp_path / "s")
+    with pytest.raises(ValueError, match="must be > 0"):
+        run_point("simulate", {"case": "6", "omega": -1.0}, tmp_path / "s")
 
 
 def test_unstorable_runner_output_is_an_error_point(tmp_path):
@@ -83,23 +83,19 @@ def test_unstorable_runner_output_is_an_error_point(tmp_path):
         RUNNERS.pop("_test_bad_output")
 
 
-def test_periodic_status_words_and_counters(monkeypatch):
-    """``converged`` is success, ``failed`` a failed solve; top-level iterations are counters."""
-    mod = types.ModuleType("rftbench.commands.periodic")
+def test_runner_status_words_and_counters():
+    """A runner's status is normalised to a Status word (0 -> success, other ints -> failed);
+    an unknown word is an error point; top-level iterations are counters."""
+    @register_runner("_test_status", params=(Param("k", "int", 0),), replace=True)
+    def run(p):
+        return {"status": [0, 3, "acceptable", "converged"][p["k"]], "iterations": 7}, None
 
-    def periodic_result(case, n, intervals, degree, scheme="radau", solver="newton",
-                        amplitude=1.0, max_iter=50):
-        return {"status": "converged" if max_iter > 5 else "failed", "iterations": max_iter,
-                "amplitude": amplitude, "solver": solver}, None
-
-    mod.periodic_result = periodic_result
-    monkeypatch.setitem(sys.modules, "rftbench.commands.periodic", mod)
-    spec = {"command": "periodic", "fixed": {"case": "6", "n": 8, "intervals": 4, "degree": 3,
-                                             "amplitude": 0.5},
-            "axes": {"max_iter": [3, 30]}}
-    low, high = run_sweep(spec, store=None, jobs=1)
-    assert (low.status, high.status) == ("failed", "ok")
-    assert low.result["status"] == "failed" and low.message == "status 'failed'"
-    assert high.result["status"] == "converged"  # the runner's own status is kept
-    assert high.result["counters"] == {"iterations": 30}
-    assert high.result["amplitude"] == 0.5 and high.result["solver"] == "newton"
+    try:
+        res = run_sweep({"command": "_test_status", "axes": {"k": [0, 1, 2, 3]}}, store=None,
+                        jobs=1)
+        assert [r.status for r in res] == ["success", "failed", "acceptable", "error"]
+        assert [r.ok for r in res] == [True, False, True, False]
+        assert res[1].message == "status failed" and res[0].result["counters"] == {"iterations": 7}
+        assert "unknown status 'converged'" in res[3].message
+    finally:
+        RUNNERS.pop("_test_status")

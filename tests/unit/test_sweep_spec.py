@@ -70,7 +70,8 @@ def test_int_written_as_float_is_accepted_but_not_a_fraction():
     ({"command": "_selftest", "axes": {"x": [1.0, 1]}}, "same point"),
     ({"command": "_selftest", "fixed": {"x": 1.0}, "axes": {"x": [2.0]}},
      "both fixed and an axis"),
-    ({"command": "simulate", "axes": {"case": ["6"]}}, "missing required parameter 'method'"),
+    ({"command": "simulate", "axes": {"case": ["nosuch"]}}, "unknown case"),
+    ({"command": "simulate", "axes": {"case": ["6"], "n": [3, 25]}}, "N must be >= 4"),
     ({"command": "simulate", "fixed": {"method": "m", "n": 8, "window": [1.0]},
       "axes": {"case": ["6"]}}, "must be a pair"),
     ({"command": "linear", "axes": {"case": ["6"], "k_max": [0]}}, "must be >= 1"),
@@ -107,19 +108,3 @@ def test_builtin_studies_are_valid_specs():
     assert {p["case"] for p in load_spec("convergence_n").points()} == {"6", "7"}
 
 
-def test_extension_parameter_is_refused_by_a_function_without_it():
-    """amplitude/gamma are forwarded only to functions that declare them."""
-    from rftbench.sweep.runners import NotSupportedError, _call
-
-    def f(case, n):
-        return {"case": case, "n": n}
-
-    assert _call(f, {"case": "6", "n": 8}, {}, {"amplitude": (1.0, 1.0)}) == {"case": "6",
-                                                                              "n": 8}
-    with pytest.raises(NotSupportedError, match="does not support 'amplitude' yet"):
-        _call(f, {"case": "6", "n": 8}, {}, {"amplitude": (0.5, 1.0)})
-
-    def g(case, n, amplitude=1.0):
-        return {"eps": amplitude}
-
-    assert _call(g, {"case": "6", "n": 8}, {}, {"amplitude": (0.5, 1.0)}) == {"eps": 0.5}

@@ -29,7 +29,7 @@ SPEC = {"command": "_selftest", "fixed": {"size": 3},
 def test_put_get_roundtrip_and_keys(tmp_path):
     with ResultStore(tmp_path / "s", version="v1") as st:
         p = {"a": 1, "b": [1.0, 2.0]}
-        rec = st.put("cmd", p, {"status": "ok", "y": np.float64(2.5), "z": float("nan")},
+        rec = st.put("cmd", p, {"status": "success", "y": np.float64(2.5), "z": float("nan")},
                      {"u": np.arange(3.0)})
         assert not rec.cached and rec.code_version == "v1"
         got = st.get("cmd", {"b": [1.0, 2.0], "a": 1})  # key order does not matter
@@ -66,10 +66,9 @@ def test_failures_are_stored_results_and_retried_on_request(tmp_path):
     by_mode = {}
     for r in res:
         by_mode.setdefault(r.params["mode"], set()).add(r.status)
-    assert by_mode == {"ok": {"ok"}, "fail": {"failed"}, "raise": {"error"}}
+    assert by_mode == {"ok": {"success"}, "fail": {"failed"}, "raise": {"error"}}
     failed = [r for r in res if r.params["mode"] == "fail"][0]
-    assert failed.result["status"] == 1 and "failure requested" in failed.message
-    assert failed.result["sweep_status"] == "failed"
+    assert failed.result["status"] == "failed" and "failure requested" in failed.message
     raised = [r for r in res if r.params["mode"] == "raise"][0]
     assert raised.message.startswith("RuntimeError: selftest exception requested")
     assert "Traceback" in raised.result["traceback"]
@@ -117,7 +116,7 @@ st = ResultStore(sys.argv[1], version="w")
 rng = np.random.default_rng(0)
 i = 0
 while True:
-    st.put("w", {"i": i}, {"status": "ok", "i": i}, {"a": rng.standard_normal(20000)})
+    st.put("w", {"i": i}, {"status": "success", "i": i}, {"a": rng.standard_normal(20000)})
     i += 1
     if i == 3:
         print("ready", flush=True)
@@ -192,12 +191,12 @@ def test_export_csv_and_jsonl_one_tidy_row_per_point(tmp_path):
         assert st.export("jsonl", io.StringIO(), all_versions=True) == 12
     assert len(table) == len(lines) == 6
     assert {r["code_version"] for r in lines} == {"b"}
-    ok = [r for r in lines if r["status"] == "ok"]
+    ok = [r for r in lines if r["status"] == "success"]
     assert {r["param.x"] for r in ok} == {0.5, 1.5}
     assert all(isinstance(r["result.value"], float) and r["arrays"].endswith(".npz") for r in ok)
     assert all("traceback" not in k for r in lines for k in r)
-    assert {r["status"] for r in table} == {"ok", "failed", "error"}
-    assert float([r for r in table if r["status"] == "ok"][0]["result.value"]) == \
+    assert {r["status"] for r in table} == {"success", "failed", "error"}
+    assert float([r for r in table if r["status"] == "success"][0]["result.value"]) == \
         ok[0]["result.value"]
 
 
@@ -217,7 +216,7 @@ def test_readonly_store_does_not_create(tmp_path):
 
 def test_durable_writes_roundtrip(tmp_path):
     with ResultStore(tmp_path / "s") as st:
-        rec = st.put("c", {"i": 1}, {"status": "ok"}, {"a": np.ones(3)}, durable=True)
+        rec = st.put("c", {"i": 1}, {"status": "success"}, {"a": np.ones(3)}, durable=True)
         assert st.get("c", {"i": 1}).arrays["a"].tolist() == [1.0, 1.0, 1.0]
         assert st._conn.execute("PRAGMA synchronous").fetchone()[0] == 2  # FULL
         assert st.verify() == [] and rec.arrays_sha256

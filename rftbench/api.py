@@ -1,0 +1,496 @@
+r"""The public API: a :class:`~rftbench.problem.Problem` in, a typed result out.
+
+=====================  ===========================================================  =========================
+function               what it computes                                              result
+=====================  ===========================================================  =========================
+:func:`linear_theory`  :math:`\langle U\rangle`, :math:`W` of the linear theory       :class:`LinearTheoryResult`
+                       (eqs. ``swim_speed2``, ``work``: modal sums at ``k_max``
+                       and the converged direct solve of ``theta_eqn2_2``)
+:func:`simulate`       one time-stepped run of a formulation (``rftbench methods``)   :class:`SimulationResult`
+:func:`periodic_orbit` the T-periodic orbit by CasADi collocation (Thm.               :class:`PeriodicOrbitResult`
+                       ``thm:periodic``), optionally its Floquet exponent
+:func:`optimal_forcing`  the nonlinear optimal stroke (IPOPT on the collocation       :class:`OptimalForcingResult`
+                       NLP, continuation in the amplitude), every step verified by
+                       a time-stepper
+=====================  ===========================================================  =========================
+
+Every function takes a :class:`Problem` (or what :meth:`Problem.load` accepts: a case name or
+a ``*.toml`` problem file) and returns a frozen result in the manner of scipy's ``OdeResult``:
+``status`` (one :class:`~rftbench._util.Status` for the whole package), ``success``,
+``message``, ``solver_status`` (the solver's own word: IDAS, IPOPT's ``return_status``,
+Newton's), the scalar outputs as attributes (``r.mean_speed``), ``arrays`` on request and
+:meth:`Result.to_dict` (JSON-ready, ``allow_nan=False``).  A solver failure is a result with
+``status == "failed"``, never an exception; bad input raises :class:`~rftbench._util.InputError`
+(one line).
+
+Multiprocessing (``rftbench.sweep.run_sweep`` with a process pool) re-imports the calling
+script in each worker: put the call under ``if __name__ == "__main__":``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from . import diagnostics as dg
+from ._util import InputError, Status, finite_float, jsonable, quiet_c_output
+from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
+from .collocation.floquet import period_map_exponents
+from .collocation.transcription import SCHEMES, SOLVERS
+from .eigen import K_MAX_SUPPORTED, eigenvalues
+from .formulations import FORMULATIONS, Formulation, get_formulation
+from .linear.theory import linear_summary
+from .model import eigenmode_forcing
+from .optimize import (linear_start, solve_nonlinear_optimum, verify_by_time_stepping)
+from .problem import Problem
+
+__all__ = ["Problem", "Result", "LinearTheoryResult", "SimulationResult", "PeriodicOrbitResult",
+           "OptimalForcingResult", "linear_theory", "simulate", "periodic_orbit",
+           "optimal_forcing", "formulation_class", "methods", "output_times"]
+
+
+# --------------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Result:
+    """Common shape of every result.
+
+    Attributes
+    ----------
+    status : Status
+    message : str
+    solver_status : str or int or None
+        The solver's own return code or word, kept beside ``status``.
+    problem : dict
+        :meth:`Problem.to_dict` of what was solved (name, parameters, fingerprint, provenance).
+    values : mapping
+        The scalar (and small list) outputs; each is also an attribute (``r.mean_speed``).
+    arrays : mapping or None
+        Arrays (trajectory, orbit) when requested.
+    """
+
+    status: Status
+    message: str
+    solver_status: object
+    problem: dict
+    values: MappingProxyType = field(repr=False)
+    arrays: MappingProxyType | None = field(default=None, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """``status`` is ``success`` or ``acceptable``."""
+        return self.status.ok
+
+    def __getattr__(self, name):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        try:
+            return object.__getattribute__(self, "values")[name]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no output {name!r} "
+                                 f"(outputs: {', '.join(self.values)})") from None
+
+    def __dir__(self):
+        return sorted(set(super().__dir__()) | set(self.values))
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``status``, ``success``, ``message``, ``solver_status``, ``problem``
+        (its name), ``problem_fingerprint``, then the outputs (non-finite numbers -> ``None``)."""
+        head = {"status": self.status.value, "success": self.success, "message": self.message,
+                "solver_status": self.solver_status, "problem": self.problem.get("name"),
+                "problem_fingerprint": self.problem.get("fingerprint")}
+        return jsonable(head | dict(self.values))
+
+
+def _result(cls, status, message, solver_status, problem: Problem, values: dict, arrays=None):
+    return cls(Status.of(status), str(message), solver_status, problem.to_dict(),
+               MappingProxyType(dict(values)),
+               None if arrays is None else MappingProxyType(dict(arrays)))
+
+
+class LinearTheoryResult(Result):
+    """:func:`linear_theory`: ``mean_speed`` (modal sum at ``k_max``), ``mean_speed_converged``,
+    ``work``, ``work_converged``, ``truncation_error``, ``displacement_per_period``, ``a``, ``b``."""
+
+
+class SimulationResult(Result):
+    """:func:`simulate`: ``mean_speed``, ``displacement_window``, ``predicted_displacement_window``,
+    final-time diagnostics, work counters, declared orders; ``arrays`` with ``trajectory=True``."""
+
+
+class PeriodicOrbitResult(Result):
+    """:func:`periodic_orbit`: ``mean_speed``, ``displacement_per_period``,
+    ``rotation_per_period``, ``work_per_period``, ``iterations``, ``constraint_violation``, ...;
+    ``arrays`` (the orbit) with ``orbit=True``."""
+
+
+class OptimalForcingResult(Result):
+    """:func:`optimal_forcing`: the final step's ``mean_speed``, ``work_per_period``, ``a``, ``b``,
+    the linear comparison, ``verified_*`` and ``steps`` (one record per continuation amplitude)."""
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+def _problem(problem, amplitude=None, gamma=None, omega=None) -> Problem:
+    return Problem.load(problem, amplitude=amplitude, gamma=gamma, omega=omega)
+
+
+def _int(value, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise InputError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def formulation_class(method) -> type[Formulation]:
+    """A registered name (``rftbench methods``) or a :class:`Formulation` subclass."""
+    if isinstance(method, type) and issubclass(method, Formulation):
+        return method
+    if isinstance(method, str):
+        return get_formulation(method)
+    raise InputError(f"method must be a registered name or a Formulation class, got {method!r}")
+
+
+def methods() -> list[dict]:
+    """Declared properties of every registered formulation."""
+    return [cls.info() for cls in FORMULATIONS.values()]
+
+
+def output_times(t_end: float, period: float, samples_per_period: int, window=None) -> np.ndarray:
+    """Output grid: uniform with ``samples_per_period`` per forcing period (at least 101
+    samples); window ends that are not grid points are inserted (the grid is then non-uniform
+    and time derivatives fall back to second order)."""
+    step = period / samples_per_period
+    m = t_end / step
+    if abs(m - round(m)) <= 1e-9 * max(1.0, m) and round(m) >= 100:
+        t = np.linspace(0.0, t_end, int(round(m)) + 1)
+    else:
+        t = np.linspace(0.0, t_end, max(101, int(math.ceil(m)) + 1))
+    if window is not None:
+        for w in window:
+            if np.min(np.abs(t - w)) > 1e-9 * max(1.0, t_end):
+                t = np.sort(np.append(t, w))
+    return t
+
+
+def _rms(forcing) -> float:
+    r"""Space-time RMS of :math:`\kappa_0`:
+    :math:`\big(\tfrac1T\int_0^T\!\int_0^1\kappa_0^2\big)^{1/2}
+    =\big(\sum_m(\|A_m\|^2+\|B_m\|^2)/2\big)^{1/2}` (1 for the paper's normalised cases,
+    returned as exactly 1.0 within 1e-12)."""
+    ms = 0.0
+    for m in sorted({h.m for h in forcing.harmonics}):
+        A = sum((h.A for h in forcing.harmonics if h.m == m), start=0.0 * forcing.harmonics[0].A)
+        B = sum((h.B for h in forcing.harmonics if h.m == m), start=0.0 * forcing.harmonics[0].B)
+        ms += 0.5 * (A.l2_norm() ** 2 + B.l2_norm() ** 2)
+    sigma = math.sqrt(ms)
+    if sigma == 0.0:
+        raise InputError("the forcing is zero: the periodic orbit is trivial")
+    return 1.0 if abs(sigma - 1.0) <= 1e-12 else sigma
+
+
+def _window(window, t_end: float):
+    T1 = finite_float(window[0], "window start")
+    T2 = finite_float(window[1], "window end")
+    if not (0.0 <= T1 < T2 <= t_end * (1 + 1e-12)):
+        raise InputError(f"window ({T1:g}, {T2:g}) must satisfy 0 <= T1 < T2 <= t_end={t_end:g}")
+    return (T1, T2)
+
+
+# --------------------------------------------------------------------------------------------
+# linear theory
+# --------------------------------------------------------------------------------------------
+def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
+                  omega=None) -> LinearTheoryResult:
+    r"""Linear theory of the problem's forcing (Sec. 3, Thm. ``thm:swimming``).
+
+    ``mean_speed``/``work`` are the printed modal sums (eqs. ``swim_speed2``, ``work``)
+    truncated at ``k_max`` eigenmodes; ``mean_speed_converged``/``work_converged`` the direct
+    Chebyshev solve of the linear periodic problem (eq. ``theta_eqn2_2``), to which the sums
+    converge like :math:`k_{max}^{-2}`; ``truncation_error`` their difference.  The speed is
+    :math:`O(\varepsilon^2)`: ``amplitude`` scales it quadratically.
+    """
+    p = _problem(problem, amplitude, gamma, omega)
+    k_max = _int(k_max, "k_max", 1)
+    if k_max > K_MAX_SUPPORTED:
+        raise InputError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
+    t0 = time.perf_counter()
+    vals = linear_summary(p.forcing, p.params, k_max)
+    vals.update(case=p.name, gamma=p.gamma, omega=p.omega, wall_time_s=time.perf_counter() - t0)
+    return _result(LinearTheoryResult, Status.SUCCESS, "closed form and direct solve", None,
+                   p, vals)
+
+
+# --------------------------------------------------------------------------------------------
+# time stepping
+# --------------------------------------------------------------------------------------------
+def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=None, rtol=None,
+             dt=None, samples_per_period: int = 50, amplitude=None, gamma=None, omega=None,
+             trajectory: bool = False, progress: bool = False) -> SimulationResult:
+    r"""Time-step the problem from its initial shape with one formulation.
+
+    Parameters
+    ----------
+    problem : Problem, str
+        A :class:`Problem`, a case name or a ``*.toml`` problem file.
+    method : str or Formulation subclass
+        Registered name (:func:`methods`) or a class, like ``scipy.integrate.solve_ivp``.
+    n : int
+        Segments :math:`N` (>= the method's ``min_n``).
+    t_end : float, optional
+        Default: the problem's (:attr:`Problem.default_t_end`).
+    window : (float, float), optional
+        Averaging window; default :meth:`Problem.default_window`.
+    rtol, dt : float, optional
+        Tolerance (adaptive methods) or fixed step (fixed-step methods); see
+        :meth:`Formulation.solve`.
+    samples_per_period : int
+        Output sampling (:func:`output_times`; >= 4).
+    amplitude, gamma, omega : float, optional
+        Overrides (:meth:`Problem.load`).
+    trajectory : bool
+        Keep the arrays ``t, X, kappa, s_kappa`` (+ ``theta``, ``tension``) in ``arrays``.
+
+    Returns
+    -------
+    SimulationResult
+        ``mean_speed`` (:func:`rftbench.diagnostics.mean_speed` over the window: displacement
+        per unit time along the swimming direction; times the period = per period),
+        ``speed_magnitude``, ``displacement_window`` (:math:`x_0(T_2)-x_0(T_1)`, Table
+        ``tab:comparison``), ``predicted_displacement_window`` (:math:`\int U`, eq.
+        ``swim_speed1``), final-time ``x0_final``, ``end_to_end_final``,
+        ``elastic_energy_final``, ``centroid_displacement_final``, ``inextensibility_error_max``,
+        ``wall_time_s``, the work counters, ``space_order``/``time_order``.  Quantities that
+        cannot be evaluated (a window not reached before a failure) are ``None``.
+    """
+    p = _problem(problem, amplitude, gamma, omega)
+    cls = formulation_class(method)
+    n = _int(n, "N", 1)
+    spp = _int(samples_per_period, "samples_per_period", 4)
+    T = p.default_t_end if t_end is None else finite_float(t_end, "t_end")
+    if not T > 0:
+        raise InputError(f"t_end must be > 0, got {T:g}")
+    window = _window(window, T) if window is not None else p.default_window(T)
+    formulation = cls(n, p.params, p.forcing)        # InputError for N < min_n
+    t_eval = output_times(T, p.period, spp, window)
+    traj = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, rtol=rtol, dt=dt,
+                             progress=progress)
+    ok = traj.t.size > 0
+    vals = {"case": p.name, "method": cls.name, "n": n, "t_end": T, "gamma": p.gamma,
+            "omega": p.omega, "window": list(window) if window else None,
+            "rtol": traj.options.get("rtol"), "dt": traj.options.get("dt"),
+            "space_order": cls.space_order, "time_order": cls.time_order,
+            "n_samples": int(traj.t.size), "t_reached": float(traj.t[-1]) if ok else None,
+            "x0_final": traj.X[-1, 0, :].tolist() if ok else None,
+            "end_to_end_final": float(dg.end_to_end(traj)[-1]) if ok else None,
+            "elastic_energy_final": float(dg.elastic_energy(traj)[-1]) if ok else None,
+            "centroid_displacement_final": dg.centroid_displacement(traj)[-1].tolist() if ok else None,
+            "inextensibility_error_max": dg.inextensibility_error(traj) if ok else None}
+    reached = ok and window is not None and traj.t[-1] >= window[1] - 1e-9 * max(1.0, T)
+    ms = dg.mean_speed(traj, window) if reached else {}
+    vals.update(mean_speed=ms.get("mean_speed"), speed_magnitude=ms.get("speed_magnitude"),
+                mean_speed_per_period=ms["mean_speed"] * p.period if ms else None,
+                displacement_window=dg.observed_displacement(traj, window) if reached else None,
+                predicted_displacement_window=dg.predicted_displacement(traj, window) if reached else None,
+                wall_time_s=traj.wall_time_s)
+    vals.update(traj.counters.as_dict())
+    arrays = None
+    if trajectory:
+        arrays = {"t": traj.t, "X": traj.X, "kappa": traj.raw.kappa, "s_kappa": traj.raw.s_kappa}
+        for key in ("theta", "tension", "s_tension"):
+            val = getattr(traj.raw, key)
+            if val is not None:
+                arrays[key] = np.asarray(val)
+    status = Status.SUCCESS if traj.success else Status.FAILED
+    return _result(SimulationResult, status, traj.message, traj.status, p, vals, arrays)
+
+
+# --------------------------------------------------------------------------------------------
+# periodic orbit
+# --------------------------------------------------------------------------------------------
+def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *,
+                   scheme: str = "radau", solver: str = "newton", max_iter: int = 50,
+                   amplitude=None, gamma=None, omega=None, floquet: bool = False,
+                   floquet_substeps: int = 8, decay_rate: bool = False, orbit: bool = False,
+                   progress=None) -> PeriodicOrbitResult:
+    r"""The T-periodic orbit of the forced filament by collocation in time (Thm. ``thm:periodic``).
+
+    Chebyshev collocation with ``n`` intervals in arclength, ``intervals`` x ``degree``
+    (Radau or Legendre) collocation in time, solved by Newton (default; measured faster on the
+    square system) or IPOPT (:mod:`rftbench.collocation`).  Outputs (see
+    :meth:`PeriodicCollocation.outputs`): ``mean_speed``, ``speed_magnitude``,
+    ``displacement_per_period``, ``rotation_per_period``, ``work_per_period``,
+    ``mean_swim_speed1``, ``iterations``, ``constraint_violation``, ``wall_time_s`` (solve) and
+    ``total_time_s`` (with the symbolic build).  ``floquet``: the leading Floquet exponent of
+    the shape's period map (eq. ``per_conv``; continuous by commutator-free Magnus with
+    ``floquet_substeps`` steps per interval, and discrete), compared with :math:`-\lambda_1`.
+    ``decay_rate``: the spectral abscissa of the linearised operator along the orbit.
+    """
+    p = _problem(problem, amplitude, gamma, omega)
+    n = _int(n, "n", 8)
+    intervals = _int(intervals, "intervals", 2)
+    degree = _int(degree, "degree", 1)
+    max_iter = _int(max_iter, "max_iter", 1)
+    floquet_substeps = _int(floquet_substeps, "floquet_substeps", 1)
+    if scheme not in SCHEMES:
+        raise InputError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
+    if solver not in SOLVERS:
+        raise InputError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if p.forcing.m_max == 0:
+        raise InputError(f"problem {p.name!r} has zero forcing: its periodic orbit is trivial")
+    if "case" in p.source and p.window is None:
+        raise InputError(f"case {p.name!r} is a transient test (no periodic forcing window)")
+    # The solver works with a unit-RMS forcing times an amplitude: its acceptance threshold
+    # and its continuation are relative to that amplitude (PeriodicCollocation.solve).
+    sigma = _rms(p.forcing)
+    unit = p.forcing if sigma == 1.0 else p.forcing.scaled(1.0 / sigma)
+    t_start = time.perf_counter()
+    method = Collocation(intervals, degree, scheme)
+    prob = PeriodicFilamentProblem(unit, p.params, n)
+    with quiet_c_output():        # MUMPS prints a banner when its instance is destroyed
+        pc = PeriodicCollocation(prob, method)
+        sol = pc.solve(solver, amplitude=sigma, max_iter=max_iter, progress=progress)
+        n_unknowns = pc.nw
+        rates = pc.decay_rates(sol.w, sigma) if decay_rate else None
+        fl = (period_map_exponents(pc, sol.w, sigma, substeps=floquet_substeps, n_exponents=1)
+              if floquet else None)
+        del pc
+    vals = {"case": p.name, "n": n, "intervals": intervals, "degree": degree, "scheme": scheme,
+            "solver": solver, "gamma": p.gamma, "omega": p.omega, "forcing_rms": sigma,
+            "iterations": sol.iterations, "constraint_violation": sol.constraint_violation,
+            "tolerance": sol.tolerance, "wall_time_s": sol.wall_time_s,
+            "total_time_s": time.perf_counter() - t_start, "n_unknowns": n_unknowns}
+    vals.update(sol.outputs)
+    if rates is not None:
+        vals.update(decay_rate_mean=rates["mean"], decay_rate_min=rates["min"],
+                    decay_rate_max=rates["max"], lambda_1=float(eigenvalues(1)[0]))
+    if fl is not None:
+        vals.update({k: fl[k] for k in ("floquet_exponent", "floquet_exponent_discrete",
+                                        "floquet_log10_multiplier", "minus_lambda_1")})
+        vals["floquet_substeps"] = fl["substeps"]
+    vals["continuation"] = sol.continuation
+    arrays = {k: np.asarray(v) for k, v in sol.orbit.items()} if orbit else None
+    msg = ("converged" if sol.converged else
+           f"not converged: {sol.return_status}, scaled violation {sol.constraint_violation:.3g}"
+           f" > {sol.tolerance:.3g}")
+    return _result(PeriodicOrbitResult, sol.status, msg, sol.return_status, p, vals, arrays)
+
+
+# --------------------------------------------------------------------------------------------
+# nonlinear optimal forcing
+# --------------------------------------------------------------------------------------------
+def _continuation_steps(target: float, first: float, ratio: float) -> list[float]:
+    """``[first, first ratio, first ratio^2, ..., target]`` (``[target]`` if ``target <= first``)."""
+    if target <= first:
+        return [target]
+    out = [first]
+    while out[-1] * ratio < target * (1 - 1e-12):
+        out.append(out[-1] * ratio)
+    return out + [target]
+
+
+def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitude=None,
+                    work=None, norm_constraint: bool = True, degree: int = 3,
+                    gamma: float = 1.0, omega: float = 2 * math.pi, first: float = 0.25,
+                    ratio: float = 2.0, max_iter: int = 300, verify: bool = True,
+                    verify_n: int = 128, progress=None) -> OptimalForcingResult:
+    r"""The nonlinear optimal stroke: maximise the periodic orbit's leftward mean speed.
+
+    Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
+    subject to :math:`\sum a^2=\sum b^2=A^2` (``norm_constraint``, analogue of eq.
+    ``optimization2``) and/or the nonlinear work per period :math:`W=W^*` (``work``; without
+    the norm constraint the analogue of eq. ``optimization``), by IPOPT on the collocation NLP
+    (:func:`rftbench.optimize.solve_nonlinear_optimum`), continued in the amplitude from the
+    linear optimum (``first``, ``first*ratio``, ..., target).  With ``verify`` every converged
+    step is re-simulated from a straight fibre by ``method_a`` at ``verify_n`` and
+    ``verify_n/2`` segments and Richardson-extrapolated with its declared space order
+    (``verified_*``; ``verified_relative_difference`` against the optimum).
+
+    ``status`` is ``success`` only when every continuation step is ``success`` (IPOPT's
+    ``Solve_Succeeded`` with the constraints met), ``acceptable`` when some step stopped at
+    IPOPT's acceptable level, else ``failed`` (numbers kept, not an optimum).
+    """
+    for nm, v in (("gamma", gamma), ("omega", omega)):
+        finite_float(v, nm)
+    if norm_constraint and amplitude is None:
+        amplitude = 1.0
+    if not norm_constraint and amplitude is not None:
+        raise InputError("without the norm constraint the work fixes the amplitude: give no amplitude")
+    if not norm_constraint and work is None:
+        raise InputError("give a work target (--work) or keep the norm constraint")
+    verify_n = _int(verify_n, "verify_n", 16)
+    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
+    c_lin = np.concatenate([lin["a"], lin["b"]])
+    with quiet_c_output():
+        res = solve_nonlinear_optimum(n=n, intervals=intervals, k_max=k_max, degree=degree,
+                                      amplitude=amplitude, work=work,
+                                      norm_constraint=norm_constraint, max_iter=max_iter,
+                                      gamma=gamma, omega=omega, progress=progress,
+                                      amplitudes=_continuation_steps(lin["amplitude"], first, ratio))
+    order = get_formulation("method_a").space_order
+    steps = []
+    for s in res.steps:
+        c = np.concatenate([s["a"], s["b"]])
+        cl = c_lin * (s["amplitude"] / lin["amplitude"])
+        nn = np.linalg.norm(c) * np.linalg.norm(cl)
+        row = {k: s[k] for k in ("amplitude", "status", "return_status", "iterations",
+                                 "constraint_violation", "collocation_violation", "mean_speed",
+                                 "work_per_period", "linear_speed_of_coefficients",
+                                 "nonlinear_speed_of_linear_optimum",
+                                 "nonlinear_work_of_linear_optimum", "delta_coefficients",
+                                 "delta_modulo_time_shift", "a", "b", "wall_time_s")}
+        row.update(status=Status.of(s["status"]).value, solver_status=s["return_status"],
+                   linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
+                   coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl
+                   coefficient_overlap_modulo_shift=float(
+                       (c @ c + cl @ cl - s["delta_modulo_time_shift"] ** 2) / (2 * nn)),
+                   verified_mean_speed=None, verified_mean_speed_coarse=None,
+                   verified_mean_speed_extrapolated=None, verified_relative_difference=None)
+        if verify and Status.of(s["status"]).ok:
+            if progress:
+                progress(f"verifying A = {s['amplitude']:g} with method_a at N = {verify_n}, "
+                         f"{verify_n // 2} ...")
+            fine = verify_by_time_stepping(s["a"], s["b"], n=verify_n, gamma=gamma, omega=omega)
+            coarse = verify_by_time_stepping(s["a"], s["b"], n=verify_n // 2, gamma=gamma,
+                                             omega=omega)
+            row.update(verified_mean_speed=fine["mean_speed"],
+                       verified_mean_speed_coarse=coarse["mean_speed"],
+                       verify_status=Status.of(fine["status"]).value, verify_n=verify_n,
+                       verify_wall_time_s=fine["wall_time_s"] + coarse["wall_time_s"])
+            if fine["mean_speed"] is not None and coarse["mean_speed"] is not None:
+                ve = dg.richardson(coarse["mean_speed"], fine["mean_speed"], order)
+                row.update(verified_mean_speed_extrapolated=ve,
+                           verified_relative_difference=abs(ve - s["mean_speed"]) / abs(s["mean_speed"]))
+        steps.append(row)
+    last = steps[-1]
+    statuses = [Status.of(r["status"]) for r in steps]
+    if res.converged and all(st is Status.SUCCESS for st in statuses):
+        status = Status.SUCCESS
+    elif res.converged:
+        status = Status.ACCEPTABLE
+    else:
+        status = Status.FAILED
+    vals = {k: last[k] for k in last if k not in ("status", "amplitude", "wall_time_s",
+                                                   "solver_status")}
+    vals.update(iterations=res.iterations, amplitude=res.amplitude, n=n, intervals=intervals,
+                degree=degree, k_max=k_max, gamma=gamma, omega=omega,
+                norm_constraint=norm_constraint, work_target=work, linear_a=lin["a"],
+                linear_b=lin["b"], linear_speed_unit=lin["U_unit"], linear_source=lin["source"],
+                linear_optimum_speed=res.steps[-1]["linear_optimum_speed"], steps=steps,
+                wall_time_s=res.wall_time_s,
+                verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps))
+    msg = ("every continuation step converged" if res.converged else
+           f"step A = {last['amplitude']:g}: {last['return_status']}")
+    arrays = {"amplitudes": np.array([r["amplitude"] for r in steps]),
+              "a": np.array([r["a"] for r in steps]), "b": np.array([r["b"] for r in steps]),
+              "linear_a": lin["a"], "linear_b": lin["b"]}
+    shown = Problem(eigenmode_forcing(np.atleast_2d(last["a"]), np.atleast_2d(last["b"]), omega),
+                    gamma=gamma, name="nonlinear optimum",
+                    source={"optimal_forcing": {"n": n, "intervals": intervals, "k_max": k_max}})
+    return _result(OptimalForcingResult, status, msg, last["return_status"], shown, vals, arrays)

@@ -1,138 +1,26 @@
-"""Report assembly: sections, claims ledger, verification matrix, provenance.
+"""Report assembly: runs the sections of :data:`rftbench.report.contents.SECTIONS` in order
+(compute, then render), then writes the claims ledger, the verification matrix and the
+provenance.
 
-A section is a function ``section(ctx) -> str`` (Markdown) registered with :func:`section`;
-sections record claim verdicts with :meth:`ReportContext.claim` and verification-matrix rows
-with :meth:`ReportContext.check`.  A section whose capability has not landed returns an
-explicit "not available" paragraph, never a placeholder number.
+A section whose capability has not landed renders an explicit "not available" paragraph,
+never a placeholder number.
 """
 from __future__ import annotations
 
-import json
-import math
 import platform
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
-from ..diagnostics import richardson  # noqa: F401  (re-exported for the sections)
-from .io import atomic_write_text, write_json, write_npz
+from ..diagnostics import richardson  # noqa: F401  (re-exported: tests import it from here)
+from .context import ClaimResult, ReportContext
+from .contents import SECTIONS
+from .._util import atomic_write_text
+from .io import write_json
+from .paper import paper_claims
 
-__all__ = ["ReportContext", "section", "build_report", "SECTIONS", "paper_claims", "formulations",
-           "fmt"]
-
-SECTIONS: list[tuple[int, str, Callable]] = []
-
-
-def section(order: int, key: str):
-    """Register a report section (sorted by ``order``)."""
-    def deco(fn):
-        SECTIONS.append((order, key, fn))
-        SECTIONS.sort(key=lambda t: t[0])
-        return fn
-    return deco
-
-
-def formulations() -> dict:
-    """The formulation registry (imported lazily: sections need it only when they run)."""
-    from ..formulations import FORMULATIONS
-
-    return FORMULATIONS
-
-
-def fmt(x, p: int = 6) -> str:
-    """``x`` to ``p`` significant digits, or an em dash for a missing value."""
-    return "—" if x is None else f"{x:.{p}g}"
-
-
-def paper_claims() -> list[dict]:
-    from importlib.resources import files
-
-    return json.loads(files("rftbench").joinpath("data/paper_values.json").read_text())["claims"]
-
-
-def rounds_to(ours: float, printed: float, digits: int) -> bool:
-    """True if ``ours`` agrees with ``printed`` to the printed significant ``digits``
-    (|ours - printed| <= half a unit in the last printed place)."""
-    if printed == 0:
-        return abs(ours) < 0.5 * 10 ** (-digits)
-    e = math.floor(math.log10(abs(printed)))
-    return abs(ours - printed) <= 0.5 * 10 ** (e - digits + 1) * (1 + 1e-9)
-
-
-@dataclass
-class ClaimResult:
-    ours: object
-    method: str
-    verdict: str          # reproduced | differs | not yet checked
-    evidence: str = ""
-
-
-@dataclass
-class ReportContext:
-    out: Path
-    quick: bool
-    claims: dict = field(default_factory=dict)
-    matrix: list = field(default_factory=list)
-    timings: dict = field(default_factory=dict)
-    store: object = None
-    jobs: int | None = 1
-
-    @property
-    def figures(self) -> Path:
-        return self.out / "figures"
-
-    @property
-    def data(self) -> Path:
-        return self.out / "data"
-
-    def save_json(self, name: str, obj) -> str:
-        write_json(self.data / name, obj)
-        return f"data/{name}"
-
-    def save_npz(self, name: str, **arrays) -> str:
-        write_npz(self.data / name, **arrays)
-        return f"data/{name}"
-
-    def figure_path(self, name: str) -> Path:
-        return self.figures / name
-
-    def claim(self, cid: str, ours, method: str, verdict: str, evidence: str = "") -> None:
-        if verdict not in ("reproduced", "differs", "not yet checked"):
-            raise ValueError(f"bad verdict {verdict!r}")
-        self.claims[cid] = ClaimResult(ours, method, verdict, evidence)
-
-    def claim_number(self, cid: str, ours: float, method: str, evidence: str = "") -> None:
-        """Verdict for a printed number: reproduced iff ours rounds to the printed digits."""
-        c = next(c for c in paper_claims() if c["id"] == cid)
-        ok = rounds_to(float(ours), float(c["value"]), int(c.get("digits", 3)))
-        self.claim(cid, ours, method, "reproduced" if ok else "differs", evidence)
-
-    def check(self, subject: str, check: str, value, passed: bool, detail: str = "") -> None:
-        self.matrix.append({"subject": subject, "check": check, "value": value,
-                            "passed": bool(passed), "detail": detail})
-
-    def compute(self, command: str, params: dict):
-        """Run one parameter point through the sweep store (cached by parameters + code
-        version) when available, else directly.  Returns ``(result, arrays)``."""
-        from ..sweep import run_point  # noqa: F401  (raises ImportError until the store lands)
-
-        rec = run_point(command, params, self.store)
-        return rec.result, rec.arrays
-
-    def prefetch(self, command: str, fixed: dict, axes: dict) -> None:
-        """Compute the points of ``fixed`` x ``axes`` (a sweep spec) that the store lacks, in
-        a process pool of ``jobs`` workers; later :meth:`compute` calls of those points read
-        the store.  A no-op without a store or with ``jobs == 1`` (each point is then computed
-        by :meth:`compute` in this process, with the same result)."""
-        if self.store is None or (self.jobs or 1) == 1:
-            return
-        from ..sweep import run_sweep
-
-        run_sweep({"command": command, "fixed": fixed, "axes": axes}, store=self.store,
-                  jobs=self.jobs, progress=False)
+__all__ = ["ReportContext", "build_report", "SECTIONS"]
 
 
 def _git(*args) -> str:
@@ -202,8 +90,6 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
 
     Returns a summary dict (wall times, verdict counts, failed checks).
     """
-    from . import sections  # noqa: F401  (registers the sections)
-
     out = Path(out_dir)
     ctx = ReportContext(out=out, quick=quick, jobs=jobs)
     try:
@@ -219,12 +105,12 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
         from tqdm import tqdm
 
         bar = tqdm(total=len(SECTIONS), desc="report", unit="section", disable=None)
-    for order, key, fn in SECTIONS:
+    for sec in SECTIONS:
         t0 = time.perf_counter()
         if bar is not None:
-            bar.set_postfix_str(key)
-        parts.append(fn(ctx))
-        ctx.timings[key] = round(time.perf_counter() - t0, 3)
+            bar.set_postfix_str(sec.key)
+        parts.append(sec.render(ctx, sec.compute(ctx)))
+        ctx.timings[sec.key] = round(time.perf_counter() - t0, 3)
         if bar is not None:
             bar.update(1)
     if bar is not None:

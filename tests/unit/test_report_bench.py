@@ -1,11 +1,13 @@
-"""The Performance report section's reading of pytest-benchmark JSON files."""
+"""The Performance report section's reading of pytest-benchmark JSON files
+(rftbench/report/compute/bench.py, rendered by rftbench/report/render/bench.py)."""
 from __future__ import annotations
 
 import json
 import os
 
-from rftbench.report import sections_bench as sb
-from rftbench.report.build import ReportContext
+from rftbench.report.compute import bench as sb
+from rftbench.report.context import ReportContext
+from rftbench.report.render.bench import baseline_lines
 
 
 def _doc(names):
@@ -37,7 +39,7 @@ def test_table_lists_every_benchmark_with_machine_and_info(tmp_path, monkeypatch
     (d / "0001_baseline.json").write_text(json.dumps(_doc(["test_a", "test_b"])))
     monkeypatch.setattr(sb, "benchmark_files", lambda root=None, _f=sb.benchmark_files: _f(tmp_path))
     ctx = ReportContext(out=tmp_path / "out", quick=True)
-    text = "\n".join(sb._bench_table(ctx))
+    text = "\n".join(baseline_lines(sb.compute_baseline(ctx)))
     assert "TestCPU" in text and "abcdef123456" in text and "dirty" in text
     assert "`test_x::test_a`" in text and "`test_x::test_b`" in text
     assert "steps=10" in text and "rel_error=0.00015" in text and "rtol 1e-06" in text
@@ -48,5 +50,5 @@ def test_table_lists_every_benchmark_with_machine_and_info(tmp_path, monkeypatch
 def test_missing_baseline_is_reported_not_invented(tmp_path, monkeypatch):
     monkeypatch.setattr(sb, "benchmark_files", lambda root=None: [])
     ctx = ReportContext(out=tmp_path, quick=True)
-    text = "\n".join(sb._bench_table(ctx))
+    text = "\n".join(baseline_lines(sb.compute_baseline(ctx)))
     assert "Not available yet" in text and not ctx.matrix

@@ -324,7 +324,7 @@ def test_cli_json_and_errors(capfd):
 def test_decay_rate_tends_to_lambda1():
     """Spectral abscissa of the linearised shape operator along the orbit -> -lambda_1 as
     eps -> 0 (Thm. ``thm:periodic``, eq. ``per_conv``); at eps = 1 (case 6) it moves by ~1%."""
-    from rftbench.linear.eigen import eigenvalues
+    from rftbench.eigen import eigenvalues
 
     lam1 = float(eigenvalues(1)[0])
     pc = _build("6", 16, 8)

@@ -16,7 +16,7 @@ from rftbench.cases import get_case
 from rftbench.collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
 from rftbench.collocation import floquet as fq
 from rftbench.collocation.transcription import _quiet_stdout
-from rftbench.linear.eigen import eigenvalues
+from rftbench.eigen import eigenvalues
 
 LAMBDA_1 = float(eigenvalues(1)[0])
 U = np.finfo(float).eps

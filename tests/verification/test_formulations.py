@@ -32,7 +32,7 @@ from rftbench import diagnostics as dg
 from rftbench.cases import get_case
 from rftbench.formulations import FORMULATIONS
 from rftbench.formulations.method_a import MethodA, MethodAPrinted
-from rftbench.linear.eigen import eigenvalues
+from rftbench.eigen import eigenvalues
 from rftbench.linear.theory import LinearPeriodicSolution
 from rftbench.model import Forcing, Harmonic, Params, Poly, Shape, straight
 

@@ -1,0 +1,113 @@
+r"""Computation of the periodic-orbit section (Theorem ``thm:periodic``).
+
+The T-periodic solution as a boundary-value problem in time (collocation: Chebyshev in s,
+Radau IIA in t, Newton), per case: its mean speed :math:`\langle U\rangle` along
+:math:`e_t(0,0)` and the frame-independent :math:`|\langle V\rangle|`, the change against a
+finer N, the linear prediction, and the time-stepper's displacement over [5, 10] (on the orbit:
+transients decay like :math:`e^{-\lambda_1t}`).  The Floquet study (case 6): the leading
+exponent :math:`\mu_1=\log|\rho_1|/T` of the linearised period map against amplitude
+:math:`\varepsilon` (limit :math:`-\lambda_1` as :math:`\varepsilon\to0`, departure
+:math:`O(\varepsilon^2)`, ``per_conv``) and against the Magnus sub-steps S.
+"""
+from __future__ import annotations
+
+from ..paper import printed
+from ..status import ok
+
+#: cases with a printed observed displacement (``tab:comparison``)
+TABLE_CASES = ("6", "7", "8", "9")
+FLOQUET_AMPLITUDES = (0.05, 0.25, 0.5, 1.0)
+FLOQUET_SUBSTEPS = (4, 8, 16)
+
+
+def compute_periodic(ctx) -> dict:
+    from ...api import linear_theory
+    from ...eigen import eigenvalues
+
+    n, K = (32, 16) if ctx.quick else (48, 32)
+    n_ref = 48 if ctx.quick else 64
+    rows, data = [], {}
+    for case in [str(i) for i in range(1, 10)]:
+        res, _ = ctx.compute("periodic", {"case": case, "n": n, "intervals": K, "degree": 3,
+                                          "scheme": "radau", "solver": "newton", "floquet": True})
+        ref, _ = ctx.compute("periodic", {"case": case, "n": n_ref, "intervals": K, "degree": 3,
+                                          "scheme": "radau", "solver": "newton"})
+        lin = linear_theory(case, 12).mean_speed_converged
+        ts = ts_mag = None
+        if case in TABLE_CASES:
+            tsr, tsa = ctx.compute("simulate", {"case": case, "method": "method_a", "n": 100, "t_end": 10.0,
+                                                "window": [5.0, 10.0], "rtol": 1e-7 if ctx.quick else 1e-9})
+            ts = tsr.get("displacement_window")
+            if tsa is not None and ok(tsr):
+                i5 = int(abs(tsa["t"] - 5.0).argmin())
+                dvec = tsa["X"][-1, 0] - tsa["X"][i5, 0]
+                ts_mag = float((dvec[0] ** 2 + dvec[1] ** 2) ** 0.5)
+        good = ok(res)
+        U = res.get("mean_speed") if good else None
+        Uref = ref.get("mean_speed") if ok(ref) else None
+        data[case] = {"collocation": res, "reference_n": ref, "linear_mean_speed": lin, "time_stepper_displacement": ts}
+        rows.append({"case": case, "status": res.get("status"), "iterations": res.get("iterations"),
+                     "U5": 5 * U if U is not None else None,
+                     "V5": 5 * res["speed_magnitude"] * (1 if U >= 0 else -1) if U is not None else None,
+                     "change": abs(U - Uref) * 5 if U is not None and Uref is not None else None,
+                     "linear5": 5 * lin, "time_stepper": ts,
+                     "paper": printed(f"table_case{case}_observed") if case in TABLE_CASES else None,
+                     "mu": res.get("floquet_exponent") if good else None,
+                     "log10_multiplier": res.get("floquet_log10_multiplier") if good else None})
+        if ts_mag is not None and good:
+            mag = 5 * res.get("speed_magnitude")
+            rel = abs(mag - ts_mag) / ts_mag
+            ctx.check("collocation vs method_a", f"case {case}: 5|<V>| vs |X(0,10) - X(0,5)| (N=100)", rel,
+                      rel < 1e-3, f"relative, frame-independent; collocation N={n}, K={K}, d=3 Radau; "
+                      "method_a space error ~1e-4 at N=100")
+    for case in ("1", "2"):
+        U = data[case]["collocation"].get("mean_speed")
+        if U is not None:
+            ctx.check("collocation", f"parity non-swimmer case {case}: |<U>| / |<U>_6|", abs(U / data["6"]["collocation"]["mean_speed"]),
+                      abs(U / data["6"]["collocation"]["mean_speed"]) < 1e-6, f"N={n}, K={K}")
+    lam1 = float(eigenvalues(1)[0])
+    floquet = _floquet_study(ctx, n, K, lam1)
+    data["floquet_study"] = floquet
+    ctx.save_json("periodic_orbits.json", data)
+    return {"n": n, "intervals": K, "n_ref": n_ref, "lambda_1": lam1, "rows": rows, "floquet": floquet}
+
+
+def _floquet_study(ctx, n, K, lam1):
+    """Case 6: Floquet exponent vs amplitude (eps -> 0 limit -lambda_1, O(eps^2) departure)
+    and vs Magnus sub-steps (convergence); checks into the verification matrix."""
+    base = {"case": "6", "n": n, "intervals": K, "degree": 3, "scheme": "radau",
+            "solver": "newton", "floquet": True}
+    out = {"lambda_1": lam1, "amplitude": {}, "substeps": {}}
+    for a in FLOQUET_AMPLITUDES:
+        r, _ = ctx.compute("periodic", dict(base, amplitude=a))
+        mu = r.get("floquet_exponent") if ok(r) else None
+        out["amplitude"][a] = {"mu": mu, "discrete": r.get("floquet_exponent_discrete"), "status": r.get("status")}
+    for S in FLOQUET_SUBSTEPS:
+        r, _ = ctx.compute("periodic", dict(base, floquet_substeps=S))
+        out["substeps"][S] = r.get("floquet_exponent") if ok(r) else None
+    A = out["amplitude"]
+    e1, e2 = 0.05, 0.25
+    if A[e1]["mu"] is not None and A[e2]["mu"] is not None:
+        # eps -> 0 limit from two amplitudes, mu = mu_0 + c eps^2 + O(eps^4)
+        mu0 = (A[e1]["mu"] * e2**2 - A[e2]["mu"] * e1**2) / (e2**2 - e1**2)
+        out["mu_eps0"] = mu0
+        rel = abs(mu0 + lam1) / lam1
+        ctx.check("collocation (Floquet)", "eps -> 0 limit of mu_1 (from eps = 0.05, 0.25) vs -lambda_1 (eigenvals), relative",
+                  rel, rel < 1e-5, f"mu_0 = {mu0:.8f}; N={n}: spatial error of lambda_1^(N) spectrally small, "
+                  "O(eps^4) remainder ~ 1e-7 relative")
+    if all(A[a]["mu"] is not None for a in (0.05, 0.25, 0.5)):
+        c = [(A[a]["mu"] + lam1) / a**2 for a in (0.05, 0.25, 0.5)]
+        q = max(abs(v / c[0] - 1) for v in c[1:])
+        ctx.check("collocation (Floquet)", "mu_1 + lambda_1 = O(eps^2): spread of (mu+lambda_1)/eps^2 over eps = 0.05, 0.25, 0.5",
+                  q, q < 0.02, ", ".join(f"{v:.5g}" for v in c) + " (even in eps by the half-period "
+                  "mirror symmetry; the O(eps^4) term is ~ 0.5 % at eps = 0.5)")
+    sv = [out["substeps"][S] for S in FLOQUET_SUBSTEPS]
+    if all(v is not None for v in sv):
+        d1, d2 = abs(sv[1] - sv[0]), abs(sv[2] - sv[1])
+        ctx.check("collocation (Floquet)", "eps = 1: mu_1 converges in the Magnus steps S = 4, 8, 16",
+                  d2, d2 < d1 and d2 < 1e-5 * lam1, f"successive changes {d1:.2e}, {d2:.2e}")
+        ctx.claim("periodic_contraction", f"mu_1 = {sv[2]:.6f} (case 6, eps = 1) vs -lambda_1 = {-lam1:.6f}",
+                  f"collocation N={n}, K={K}, Magnus S=16", "reproduced",
+                  f"eps -> 0: mu_1 -> {out['mu_eps0']:.6f}; departure O(eps^2)"
+                  if "mu_eps0" in out else "")
+    return out

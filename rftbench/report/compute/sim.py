@@ -1,0 +1,329 @@
+r"""Computations of the sections built on the time-steppers.
+
+* ``swimmers`` (``subsec:swim_num``): cases 1-9 from a straight fibre over 50 time units; the
+  centroid x-displacement :math:`\bar x(50)-\bar x(5)` (:func:`centroid_dx`: both ends in the
+  periodic regime, at the same forcing phase) judged by the paper's qualitative criteria
+  (:func:`swimmer_verdicts`).
+* ``intterm`` (``fig:intterm``): the integrand :math:`g=(\kappa_0)_s(\kappa-\kappa_0)` of the
+  swimming expression (``swim_speed1``) over the last period: odd about :math:`s=1/2` (case 1),
+  period mean :math:`\approx0` (case 3), positive (case 6).
+* ``table`` (``tab:comparison``): predicted :math:`\int_5^{10}U\,dt` and observed
+  :math:`x_0(10)-x_0(5)` per formulation and N, Richardson-extrapolated in N with the declared
+  space order (:func:`extrapolate`); the verdicts compare the finest N of the default
+  formulation with the printed digits.
+* ``appendix`` (``app:num``): :math:`\|X_a-X_b\|` of Methods (a) and (b) at the final time, its
+  order in N (the paper: :math:`O(1/N)`).
+
+Every simulation goes through the sweep store (``ctx.compute("simulate", params)``), so a rerun
+recomputes only what changed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..context import formulations
+from ..paper import printed
+from ..status import ok
+from ...diagnostics import richardson
+
+#: the Table's cases, whose printed rows are claims ``table_case<c>_<kind>``
+TABLE_CASES = ("6", "7", "8", "9")
+TABLE_KINDS = (("predicted", "predicted_displacement_window"), ("observed", "displacement_window"))
+SNAPSHOTS = 60        # about this many curves per swimmer snapshot panel
+
+
+def sim(ctx, case, method, n, t_end, **kw):
+    """``ctx.compute("simulate", ...)`` of one run; ``None`` options are left out."""
+    params = {"case": case, "method": method, "n": n, "t_end": t_end}
+    params.update({k: v for k, v in kw.items() if v is not None})
+    return ctx.compute("simulate", params)
+
+
+def _step_opts(method_cls, quick):
+    """Step control per method: tolerance-driven where available, else a fixed dt."""
+    if "rtol" in method_cls.step_modes:
+        return {"rtol": 1e-7 if quick else 1e-9}
+    return {"dt": 2e-4 if quick else 5e-5}
+
+
+#: Fixed steps of the tension DAE in the long runs: BDF2 at a step whose time error is far
+#: below its space error; backward Euler at the smallest affordable step, its time error stated
+#: next to its numbers.
+FIXED_DT = {"method_b_bdf2": 1e-3, "method_b": 2.5e-4}
+#: the 50-unit runs: backward Euler at twice the Table's step
+SWIM_DT = dict(FIXED_DT, method_b=5e-4)
+
+
+def step_options(meths, m, quick, table=FIXED_DT):
+    return {"dt": table[m]} if m in table else _step_opts(meths[m], quick)
+
+
+def options_text(opts) -> str:
+    return ", ".join(f"{k} = {v:g}" for k, v in opts.items())
+
+
+def centroid_dx(arr, t1=5.0):
+    """x-displacement of the centroid int X ds (trapezoid over the nodes) from ``t1`` to the
+    last sample: both in the periodic regime (transients decay like exp(-lambda_1 t)) and, for
+    integer times, at the same forcing phase, so the shape change does not enter."""
+    X, t = arr["X"], arr["t"]
+    cen = 0.5 * (X[:, 1:, 0] + X[:, :-1, 0]).mean(axis=1)
+    i = int(np.argmin(np.abs(t - t1)))
+    return float(cen[-1] - cen[i])
+
+
+def swimmer_verdicts(d: dict) -> dict:
+    """The paper's qualitative claims of ``subsec:swim_num`` on the displacements ``d``
+    (case -> centroid x(50) - x(5)): ``{claim id: (ours, holds, evidence)}``."""
+    out = {}
+    if {"1", "2", "6"} <= d.keys():
+        worst = max(abs(d["1"]), abs(d["2"]))
+        rel = worst / abs(d["6"])
+        out["nonswimmers"] = (f"|dx| <= {worst:.1e} ({rel:.1e} of case 6)", rel < 1e-3,
+                              "non-swimmers: |dx| < 1e-3 of case 6")
+    if {"3", "4", "5", "6"} <= d.keys():
+        small = all(0 < d[c] < 0.1 * abs(d["6"]) for c in ("3", "4", "5"))
+        out["badswimmers"] = (", ".join(f"{c}: {d[c]:.3g}" for c in ("3", "4", "5")), small,
+                              "bad swimmers: rightward and < 10% of case 6")
+    if {"6", "7", "8", "9"} <= d.keys():
+        far = max(abs(d[c]) for c in ("6", "7")) < min(abs(d[c]) for c in ("8", "9"))
+        out["goodswimmers"] = (", ".join(f"{c}: {d[c]:.3g}" for c in ("6", "7", "8", "9")), far,
+                               "good swimmers: the optima 8, 9 outswim 6, 7")
+    return out
+
+
+def extrapolate(qs, p):
+    """Richardson extrapolation of the two finest of ``qs`` (refinement by 2 in N) with the
+    declared order ``p``, and the observed order from the three finest (nan if < 3)."""
+    q1, q2 = qs[-2], qs[-1]
+    ext = richardson(q1, q2, p)
+    obs = float("nan")
+    if len(qs) >= 3 and (q2 - q1) != 0 and (qs[-3] - q1) != 0:
+        obs = float(np.log2(abs((q1 - qs[-3]) / (q2 - q1))))
+    return ext, obs
+
+
+# ------------------------------------------------------------------------------ swimmers
+def compute_swimmers(ctx) -> dict:
+    from ...cases import CASES
+
+    meths = formulations()
+    default = "method_a" if "method_a" in meths else (next(iter(meths), None))
+    if default is None:
+        return {"unavailable": True}
+    n = 50 if ctx.quick else 100
+    # every formulation in the full report; the quick report runs the default one only
+    chosen = [default] if ctx.quick else [default] + [m for m in meths if m != default]
+    cases = [str(i) for i in range(1, 10)]
+    opts = {m: step_options(meths, m, ctx.quick, SWIM_DT) for m in chosen}
+    for m in chosen:
+        ctx.prefetch("simulate", {"method": m, "n": n, "t_end": 50.0, "samples_per_period": 20,
+                                  **opts[m]}, {"case": cases})
+    runs, disp = {}, {}
+    table = {c: {"group": CASES[c].group} for c in cases}
+    for m in chosen:
+        for name in cases:
+            res, arr = sim(ctx, name, m, n, 50.0, samples_per_period=20, **opts[m])
+            runs[(m, name)] = (res, arr)
+            if arr is not None and ok(res):
+                disp[(m, name)] = centroid_dx(arr)
+            table[name][m] = {"dx": disp.get((m, name)), "status": res.get("status"),
+                              "wall": res.get("wall_time_s")}
+    # the paper's qualitative claims (x-displacement over [5, 50]); the verdicts use the
+    # default formulation, every other formulation is checked against the same criteria
+    for m in chosen:
+        d = {c: disp[(m, c)] for c in cases if (m, c) in disp}
+        meth = f"{m}, N={n}, {options_text(opts[m])}, 50 time units"
+        for cid, (ours, holds, evidence) in swimmer_verdicts(d).items():
+            if m == default:
+                ctx.claim(cid, ours, meth, "reproduced" if holds else "differs", evidence)
+            ctx.check(m, f"{cid} (subsec:swim_num): {evidence}", ours, holds, meth)
+        if len(d) < len(cases):
+            ctx.check(m, "cases 1-9 over 50 time units: every run succeeded", len(d), False, meth)
+    ctx.save_json("swimmers.json", {f"{m}/case{c}": r[0] for (m, c), r in runs.items()})
+    # the trajectories of the default formulation, every 10th sample (all arrays are in the
+    # sweep store)
+    ctx.save_npz("swimmers.npz", **{f"case{c}_{k}": r[1][k][::10] for (m, c), r in runs.items()
+                                    if m == default and r[1] is not None for k in ("t", "X")})
+    s = np.linspace(0, 1, 201)
+    shapes = {}
+    for c in cases:
+        arr = runs[(default, c)][1]
+        if arr is None:
+            continue
+        h = CASES[c].forcing.harmonics[0]
+        X, t = arr["X"], arr["t"]
+        idx = np.arange(0, t.size, max(1, t.size // SNAPSHOTS))
+        shapes[c] = {"F1": h.A(s), "F2": -h.B(s), "X": X[idx], "phase": t[idx] / t[-1]}
+    return {"default": default, "chosen": chosen, "n": n, "options": opts, "table": table,
+            "s": s, "shapes": shapes}
+
+
+# ------------------------------------------------------------------------------- intterm
+def compute_intterm(ctx) -> dict:
+    """fig:intterm: (kappa0)_s (kappa - kappa0) over the last period for cases 1, 3, 6."""
+    from ...cases import get_case
+
+    if "method_a" not in formulations():
+        return {"unavailable": True}
+    n = 50 if ctx.quick else 100
+    opts = _step_opts(formulations()["method_a"], ctx.quick)
+    panels, d = {}, {}
+    for c in ("1", "3", "6"):
+        res, arr = sim(ctx, c, "method_a", n, 50.0, samples_per_period=20, **opts)
+        if arr is None or not ok(res):
+            panels[c] = {"failed": res.get("message")}
+            continue
+        f = get_case(c).forcing
+        t, s, kap = arr["t"], arr["s_kappa"], arr["kappa"]
+        sel = np.nonzero(t >= t[-1] - 1.0 + 1e-9)[0]
+        g = np.array([f.kappa0(s, t[i], 1) * (kap[i] - f.kappa0(s, t[i])) for i in sel])
+        space_int = [np.trapezoid(gi, s) for gi in g]
+        odd_defect = 0.0
+        for gi in g:
+            odd_defect = max(odd_defect, float(np.max(np.abs(gi + gi[::-1]))) / (np.max(np.abs(gi)) + 1e-300))
+        tot = float(np.mean(space_int[:-1]))          # uniform samples over one period
+        panels[c] = {"s": s, "g": g, "phase": (t[sel] - t[sel[0]]) / (t[sel[-1]] - t[sel[0]]),
+                     "mean": tot}
+        d[c] = (tot, odd_defect, np.max(np.abs(space_int)))
+    meth = f"method_a, N={n}, last period of 50"
+    if "1" in d:
+        ctx.claim("intterm_case1", f"max |g(s) + g(1-s)| / max|g| = {d['1'][1]:.1e}", meth,
+                  "reproduced" if d["1"][1] < 0.05 else "differs", "odd about s = 1/2 up to the grid")
+    if "3" in d:
+        ctx.claim("intterm_case3", f"period mean {d['3'][0]:.2e} vs max |int ds| {d['3'][2]:.2e}", meth,
+                  "reproduced" if abs(d["3"][0]) < 0.1 * d["3"][2] else "differs")
+    if "6" in d:
+        ctx.claim("intterm_case6", f"period mean {d['6'][0]:.3g}", meth, "reproduced" if d["6"][0] > 0 else "differs")
+    return {"n": n, "panels": panels}
+
+
+# --------------------------------------------------------------------------------- table
+def compute_table(ctx) -> dict:
+    meths = formulations()
+    if not meths:
+        return {"unavailable": True}
+    # Per-method resolutions: the adaptive tangent-angle methods are cheap at any N; the
+    # fixed-step tension DAE costs ~t/dt Newton solves of O(N) each (FIXED_DT).
+    if ctx.quick:
+        plan = {"method_a": [25, 50, 100], "method_a_printed": [25, 50, 100]}
+    else:
+        plan = {"method_a": [50, 100, 200, 400], "method_a_printed": [50, 100, 200, 400],
+                "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200]}
+    plan = {m: v for m, v in plan.items() if m in meths}
+    chosen = list(plan)
+    opts = {m: step_options(meths, m, ctx.quick) for m in chosen}
+    for m in chosen:
+        ctx.prefetch("simulate", {"method": m, "t_end": 10.0, "window": [5.0, 10.0],
+                                  **opts[m]}, {"case": list(TABLE_CASES), "n": plan[m]})
+    rows, results, extrap = [], {}, {}
+    for case in TABLE_CASES:
+        for m in chosen:
+            vals = []
+            for n in plan[m]:
+                res, _ = sim(ctx, case, m, n, 10.0, window=[5.0, 10.0], **opts[m])
+                results[(case, m, n)] = res
+                p, o = res.get("predicted_displacement_window"), res.get("displacement_window")
+                rows.append({"kind": "run", "case": case, "method": m, "n": n, "predicted": p,
+                             "observed": o, "status": res.get("status")})
+                if ok(res) and p is not None and o is not None:
+                    vals.append((n, p, o))
+            if len(vals) >= 2 and [v[0] for v in vals] == plan[m][-len(vals):]:
+                order = float(meths[m].space_order)
+                ns = [v[0] for v in vals]
+                ep, op = extrapolate([v[1] for v in vals], order)
+                eo, oo = extrapolate([v[2] for v in vals], order)
+                extrap[(case, m)] = {"predicted": ep, "observed": eo, "fine_predicted": vals[-1][1],
+                                     "fine_observed": vals[-1][2], "observed_order_predicted": op,
+                                     "observed_order_observed": oo, "declared_order": order,
+                                     "n": ns[-2:]}
+                rows.append({"kind": "extrapolated", "case": case, "method": m, **extrap[(case, m)]})
+        rows.append({"kind": "paper", "case": case,
+                     **{kind: printed(f"table_case{case}_{kind}") for kind, _ in TABLE_KINDS}})
+    # verdicts from the finest N of the default method, with the N-convergence as evidence
+    ref, Ns = chosen[0], plan[chosen[0]]
+    for case in TABLE_CASES:
+        r = results.get((case, ref, Ns[-1]))
+        r2 = results.get((case, ref, Ns[-2]))
+        if not ok(r) or r.get("displacement_window") is None:
+            continue
+        spread = [abs(e[k] - extrap[(case, ref)][k]) for (c, m), e in extrap.items()
+                  if c == case and m != ref and (case, ref) in extrap for k in ("predicted", "observed")]
+        for kind, key in TABLE_KINDS:
+            change = abs(r[key] - r2[key]) if r2 and r2.get(key) is not None else float("nan")
+            ev = f"change from N={Ns[-2]}: {change:.1e}"
+            if spread:
+                ev += f"; other formulations extrapolated in N agree to {max(spread):.1e}"
+            ctx.claim_number(f"table_case{case}_{kind}", float(r[key]), f"{ref}, N={Ns[-1]}", ev)
+    # every formulation converges to the same limit: extrapolation in N must remove most of
+    # the distance between its finest run and the reference limit (asymptotic convergence
+    # to a common value, not to one another's errors); not for backward Euler, whose time
+    # error at FIXED_DT is not removed by an extrapolation in N
+    for (case, m), e in extrap.items():
+        if m in (ref, "method_b") or (case, ref) not in extrap:
+            continue
+        for kind in ("predicted", "observed"):
+            lim = extrap[(case, ref)][kind]
+            before, after = abs(e["fine_" + kind] - lim), abs(e[kind] - lim)
+            ctx.check(m, f"case {case} {kind} window displacement: Richardson limit in N vs "
+                      f"{ref}'s", after, after <= 0.25 * before or after <= 1e-5,
+                      f"finest N={e['n'][-1]} differs by {before:.2e}, extrapolated by {after:.2e} "
+                      f"(pass: extrapolation removes >= 75 % of it, or <= 1e-5)")
+    ctx.save_json("table_comparison.json", {"runs": list(results.values()),
+                                            "extrapolated": {f"{c}/{m}": e for (c, m), e in extrap.items()}})
+    return {"chosen": chosen, "options": opts, "rows": rows}
+
+
+# ------------------------------------------------------------------------------ appendix
+APPENDIX_TESTS = (("semicircle", 0.004, "fig:comparison1-2", "appendix_semicircle_order"),
+                  ("wave", 0.17, "fig:comparison3-4", "appendix_wave_order"))
+#: overlay times and samples per period of the N = 100 overlays
+OVERLAY = {"semicircle": ([0.0005, 0.001, 0.002, 0.003, 0.004], 2000),
+           "wave": ([0.17, 0.30, 0.49, 0.64, 0.86, 1.00], 100)}
+N_OVERLAY = 100
+
+
+def _order(Ns, err, ok_):
+    if ok_.sum() < 3:
+        return float("nan")
+    return float(-np.polyfit(np.log(np.array(Ns)[ok_]), np.log(np.array(err)[ok_]), 1)[0])
+
+
+def compute_appendix(ctx) -> dict:
+    """fig:comparison1-4: Method (a) vs Method (b) on the Appendix tests."""
+    meths = formulations()
+    a, b = "method_a", ("method_b_bdf2" if "method_b_bdf2" in meths else "method_b")
+    if a not in meths or b not in meths:
+        return {"unavailable": True}
+    Ns = [25, 50, 100] if ctx.quick else [25, 50, 100, 200]
+    tests = []
+    for case, t_end, label, cid in APPENDIX_TESTS:
+        dt = 1e-5 if case == "semicircle" else (2e-4 if ctx.quick else 1e-4)
+        linf, l2 = [], []
+        for n in Ns:
+            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
+            rb, xb = sim(ctx, case, b, n, t_end, dt=dt)
+            if xa is None or xb is None or not ok(ra) or not ok(rb):
+                linf.append(np.nan); l2.append(np.nan)
+                continue
+            d = np.linalg.norm(xa["X"][-1] - xb["X"][-1], axis=1)
+            linf.append(float(d.max())); l2.append(float(np.sqrt(np.mean(d**2))))
+        finite = np.isfinite(linf)
+        slope, slope2 = _order(Ns, linf, finite), _order(Ns, l2, finite)
+        ctx.claim(cid, slope, f"{a} (rtol 1e-9) vs {b} (dt {dt:g}), N = {Ns}", "reproduced"
+                  if abs(slope - 1.0) < 0.2 else "differs", f"L-inf slope {slope:.2f}, L2 slope {slope2:.2f}")
+        ctx.check(f"{a} vs {b}", f"{case}: order of ||X_a - X_b|| in N", slope, abs(slope - 1.0) < 0.2,
+                  "paper: O(1/N); both are first order in space at best (method_b) ")
+        # overlays at N = 100
+        t_ov, spp = OVERLAY[case]
+        ra, xa = sim(ctx, case, a, N_OVERLAY, t_ov[-1], rtol=1e-9, samples_per_period=spp)
+        rb, xb = sim(ctx, case, b, N_OVERLAY, t_ov[-1], dt=dt, samples_per_period=spp)
+        overlay = None
+        if xa is not None and xb is not None and ok(ra) and ok(rb):
+            ia = [int(np.argmin(np.abs(xa["t"] - tt))) for tt in t_ov]
+            ib = [int(np.argmin(np.abs(xb["t"] - tt))) for tt in t_ov]
+            overlay = {"a": xa["X"][ia], "b": xb["X"][ib]}
+        tests.append({"case": case, "t_end": t_end, "label": label, "linf": linf, "l2": l2,
+                      "slope_linf": slope, "slope_l2": slope2, "overlay_times": t_ov,
+                      "overlay": overlay})
+    return {"a": a, "b": b, "Ns": Ns, "tests": tests}

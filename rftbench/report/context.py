@@ -1,0 +1,104 @@
+"""The report's state while it is built: the claims ledger, the verification matrix, the
+output folders, and the way every number is computed (through the sweep store).
+
+A section's ``compute_<key>(ctx)`` records claim verdicts with :meth:`ReportContext.claim`
+(or :meth:`ReportContext.claim_number` for a printed number) and verification-matrix rows
+with :meth:`ReportContext.check`; its ``render_<key>(ctx, data)`` only draws and writes.
+This module imports no plotting library.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .io import write_json, write_npz
+from .paper import claim_of, rounds_to
+
+__all__ = ["ReportContext", "ClaimResult", "VERDICTS", "formulations", "fmt"]
+
+VERDICTS = ("reproduced", "differs", "not yet checked")
+
+
+def formulations() -> dict:
+    """The formulation registry (imported lazily: sections need it only when they run)."""
+    from ..formulations import FORMULATIONS
+
+    return FORMULATIONS
+
+
+def fmt(x, p: int = 6) -> str:
+    """``x`` to ``p`` significant digits, or an em dash for a missing value."""
+    return "—" if x is None else f"{x:.{p}g}"
+
+
+@dataclass
+class ClaimResult:
+    ours: object
+    method: str
+    verdict: str          # reproduced | differs | not yet checked
+    evidence: str = ""
+
+
+@dataclass
+class ReportContext:
+    out: Path
+    quick: bool
+    claims: dict = field(default_factory=dict)
+    matrix: list = field(default_factory=list)
+    timings: dict = field(default_factory=dict)
+    store: object = None
+    jobs: int | None = 1
+
+    @property
+    def figures(self) -> Path:
+        return self.out / "figures"
+
+    @property
+    def data(self) -> Path:
+        return self.out / "data"
+
+    def save_json(self, name: str, obj) -> str:
+        write_json(self.data / name, obj)
+        return f"data/{name}"
+
+    def save_npz(self, name: str, **arrays) -> str:
+        write_npz(self.data / name, **arrays)
+        return f"data/{name}"
+
+    def figure_path(self, name: str) -> Path:
+        return self.figures / name
+
+    def claim(self, cid: str, ours, method: str, verdict: str, evidence: str = "") -> None:
+        if verdict not in VERDICTS:
+            raise ValueError(f"bad verdict {verdict!r}")
+        self.claims[cid] = ClaimResult(ours, method, verdict, evidence)
+
+    def claim_number(self, cid: str, ours: float, method: str, evidence: str = "") -> None:
+        """Verdict for a printed number: reproduced iff ours rounds to the printed digits."""
+        c = claim_of(cid)
+        ok = rounds_to(float(ours), float(c["value"]), int(c.get("digits", 3)))
+        self.claim(cid, ours, method, "reproduced" if ok else "differs", evidence)
+
+    def check(self, subject: str, check: str, value, passed: bool, detail: str = "") -> None:
+        self.matrix.append({"subject": subject, "check": check, "value": value,
+                            "passed": bool(passed), "detail": detail})
+
+    def compute(self, command: str, params: dict):
+        """Run one parameter point through the sweep store (cached by parameters + code
+        version) when available, else directly.  Returns ``(result, arrays)``."""
+        from ..sweep import run_point
+
+        rec = run_point(command, params, self.store)
+        return rec.result, rec.arrays
+
+    def prefetch(self, command: str, fixed: dict, axes: dict) -> None:
+        """Compute the points of ``fixed`` x ``axes`` (a sweep spec) that the store lacks, in
+        a process pool of ``jobs`` workers; later :meth:`compute` calls of those points read
+        the store.  A no-op without a store or with ``jobs == 1`` (each point is then computed
+        by :meth:`compute` in this process, with the same result)."""
+        if self.store is None or (self.jobs or 1) == 1:
+            return
+        from ..sweep import run_sweep
+
+        run_sweep({"command": command, "fixed": fixed, "axes": axes}, store=self.store,
+                  jobs=self.jobs, progress=False)

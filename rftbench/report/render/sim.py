@@ -1,0 +1,155 @@
+"""Figures and Markdown of the time-stepping sections: swimmer snapshots, the integrand
+figure, Table ``tab:comparison``, the Appendix comparison of Methods (a) and (b)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..compute.sim import options_text
+from ..context import fmt
+from ..io import pyplot, save_figure
+
+GROUPS = (("nonswimmers", ["1", "2"], "fig:nonswimmers"), ("badswimmers", ["3", "4", "5"], "fig:badswimmers"),
+          ("goodswimmers", ["6", "7", "8", "9"], "fig:goodswimmers"))
+
+
+def render_swimmers(ctx, d) -> str:
+    if d.get("unavailable"):
+        return "## Swimmer numerics\n\n**Not available yet:** no time-stepping formulation is registered."
+    chosen, default, shapes = d["chosen"], d["default"], d["shapes"]
+    lines = []
+    for name, row in d["table"].items():
+        cells = [fmt(row[m]["dx"], 5) if row[m]["dx"] is not None else f"status {row[m]['status']}"
+                 for m in chosen]
+        lines.append(f"| {name} | {row['group']} | " + " | ".join(cells) + " | "
+                     + ", ".join(fmt(row[m]["wall"], 3) for m in chosen) + " |")
+    plt = pyplot()
+    figs = []
+    s = d["s"]
+    for fname, names, label in GROUPS:
+        names = [c for c in names if c in shapes]
+        if not names:
+            continue
+        fig, axes = plt.subplots(1, len(names) + 1, figsize=(3.2 * (len(names) + 1), 3.0))
+        for c in names:
+            axes[0].plot(s, shapes[c]["F1"], label=f"F1 ({c})")
+            axes[0].plot(s, shapes[c]["F2"], "--", label=f"F2 ({c})")
+        axes[0].set_title("F1 (solid), F2 (dashed)"); axes[0].legend(fontsize=6); axes[0].set_xlabel("s")
+        cmap = plt.get_cmap("viridis")
+        for ax, c in zip(axes[1:], names):
+            for X, ph in zip(shapes[c]["X"], shapes[c]["phase"]):
+                ax.plot(X[:, 0], X[:, 1], color=cmap(ph), lw=0.6)
+            ax.set_aspect("equal", adjustable="datalim"); ax.set_title(f"case {c}, t in [0, 50]")
+            ax.set_xlabel("x")
+        sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(0, 50))
+        fig.colorbar(sm, ax=axes[1:].tolist(), label="t", shrink=0.8)
+        save_figure(fig, ctx.figure_path(f"{fname}.png"))
+        figs.append(f"![{label}](figures/{fname}.png)")
+    heads = " | ".join(f"`{m}` x(50) - x(5)" for m in chosen)
+    steps = "; ".join(f"`{m}`: {options_text(d['options'][m])}" for m in chosen)
+    return "\n".join([
+        "## Swimmer numerics over 50 time units (`subsec:swim_num`)",
+        "",
+        f"N = {d['n']}, straight initial fibre on the x-axis, gamma = 1, omega = 2 pi; step control "
+        f"{steps}. Centroid x-displacement over [5, 50] per formulation (the spread between "
+        "formulations is their space error at this N: first order for all but `method_a`, see "
+        "the Table section for the convergence in N). Snapshots (coloured by time) from "
+        f"`{default}`.",
+        "",
+        f"| case | group | {heads} | wall (s) per formulation |",
+        "|---|---|" + "---|" * len(chosen) + "---|",
+        *lines, "", *figs,
+    ])
+
+
+def render_intterm(ctx, d) -> str:
+    if d.get("unavailable"):
+        return "## Integrand of the swimming expression (`fig:intterm`)\n\n**Not available yet:** needs `method_a`."
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.0), constrained_layout=True)
+    cmap = plt.get_cmap("viridis")
+    for ax, (c, p) in zip(axes, d["panels"].items()):
+        if "failed" in p:
+            ax.set_title(f"case {c}: run failed ({p['failed']})")
+            continue
+        for g, ph in zip(p["g"], p["phase"]):
+            ax.plot(p["s"], g, color=cmap(ph), lw=0.8)
+        ax.set_title(f"case {c}: <int ds> = {p['mean']:.3g}", fontsize=8)
+        ax.set_xlabel("s")
+    save_figure(fig, ctx.figure_path("intterm.png"))
+    return "\n".join([
+        "## Integrand of the swimming expression over one period (`fig:intterm`)",
+        "",
+        f"g(s, t) = (kappa0)_s (kappa - kappa0) from `method_a` (N = {d['n']}) over the last period "
+        "of the 50-unit runs, coloured by time; the title gives its space-time mean (-gamma times "
+        "it is the mean speed, eq. `swim_speed1`).",
+        "",
+        "![integrand](figures/intterm.png)",
+    ])
+
+
+def _table_row(r) -> str:
+    c = r["case"]
+    if r["kind"] == "run":
+        return (f"| {c} | {r['method']} | {r['n']} | {fmt(r['predicted'], 5)} | {fmt(r['observed'], 5)} | "
+                f"{r['status']} |")
+    if r["kind"] == "extrapolated":
+        return (f"| {c} | {r['method']}, Richardson p = {r['declared_order']:g} (observed orders "
+                f"{fmt(r['observed_order_predicted'], 2)}, {fmt(r['observed_order_observed'], 2)}) | N -> inf | "
+                f"**{fmt(r['predicted'], 5)}** | **{fmt(r['observed'], 5)}** | extrapolated |")
+    return f"| {c} | **paper (N=100)** | 100 | {r['predicted']} | {r['observed']} | printed |"
+
+
+def render_table(ctx, d) -> str:
+    if d.get("unavailable"):
+        return "## Table `tab:comparison`\n\n**Not available yet:** no formulation registered."
+    rows = ["| case | method | N | predicted int_5^10 U dt | observed x0(10)-x0(5) | status |",
+            "|---|---|---|---|---|---|", *map(_table_row, d["rows"])]
+    steps = "; ".join(f"{m}: " + options_text(d["options"][m]) for m in d["chosen"])
+    return "\n".join([
+        "## Table `tab:comparison`: predicted vs observed displacement over t in [5, 10]",
+        "",
+        "predicted = int_5^10 U dt with U = -gamma int (kappa0)_s (kappa - kappa0) ds from the "
+        "simulated curvature (eq. `swim_speed1`; trapezoid over whole periods); observed = "
+        f"x0(10) - x0(5). Step control: {steps}. "
+        "The paper's rows are its printed values (its N = 100); ours converge in N as shown. "
+        "'Richardson' rows extrapolate the two finest N with the formulation's declared space "
+        "order; the observed orders come from the three finest. Backward Euler (`method_b`) "
+        "carries a time error ~8 dt in the predicted and ~0.4 dt per unit time in the observed "
+        "column at its dt (method_b docstring), not removed by the extrapolation in N.",
+        "",
+        *rows,
+    ])
+
+
+def render_appendix(ctx, d) -> str:
+    if d.get("unavailable"):
+        return "## Appendix: Method (a) vs Method (b)\n\n**Not available yet:** needs both methods."
+    a, b, Ns = d["a"], d["b"], d["Ns"]
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), constrained_layout=True)
+    text = []
+    for row, t in enumerate(d["tests"]):
+        case, t_end, slope, slope2 = t["case"], t["t_end"], t["slope_linf"], t["slope_l2"]
+        ax = axes[row, 0]
+        ax.loglog(Ns, t["linf"], "o-r", label=f"L-inf (slope {slope:.2f})")
+        ax.loglog(Ns, t["l2"], "s-b", label=f"L2 (slope {slope2:.2f})")
+        ax.set_xlabel("N"); ax.set_title(f"{case}: ||X_a - X_b|| at t = {t_end} ({t['label']})", fontsize=8)
+        ax.legend(fontsize=7)
+        ax = axes[row, 1]
+        if t["overlay"] is not None:
+            for Xa, Xb in zip(t["overlay"]["a"], t["overlay"]["b"]):
+                ax.plot(Xa[:, 0], Xa[:, 1], "b-", lw=1.2)
+                ax.plot(Xb[:, 0], Xb[:, 1], "r--", lw=1.0)
+            ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{case}: X_a (blue) and X_b (red dashed), N = 100, t = {t['overlay_times']}", fontsize=7)
+        text.append(f"| {case} | {t_end} | {', '.join(f'{v:.2e}' for v in t['linf'])} | {slope:.2f} | {slope2:.2f} |")
+    save_figure(fig, ctx.figure_path("appendix.png"))
+    return "\n".join([
+        "## Appendix: Method (a) vs Method (b) (`app:num`)",
+        "",
+        f"`{a}` (IDAS, rtol 1e-9) against `{b}` (fixed dt, time error far below the space error), same "
+        f"initial shape; norms over the N+1 nodes at the final time; N = {Ns}.",
+        "",
+        "| test | t | L-inf difference per N | L-inf order | L2 order |", "|---|---|---|---|---|",
+        *text, "", "![appendix](figures/appendix.png)",
+    ])

@@ -260,8 +260,10 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
     Returns
     -------
     SimulationResult
-        ``mean_speed`` (:func:`rftbench.diagnostics.mean_speed` over the window: displacement
-        per unit time along the swimming direction; times the period = per period),
+        ``mean_speed`` (:func:`rftbench.diagnostics.mean_speed` over the window: centroid
+        displacement per unit time along the mean orientation of the body; also under the
+        name ``mean_speed_body``, the name :func:`periodic_orbit` gives the same quantity),
+        ``mean_speed_per_period`` (times the period),
         ``speed_magnitude``, ``displacement_window`` (:math:`x_0(T_2)-x_0(T_1)`, Table
         ``tab:comparison``), ``predicted_displacement_window`` (:math:`\int U`, eq.
         ``swim_speed1``), final-time ``x0_final``, ``end_to_end_final``,
@@ -294,7 +296,8 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
             "inextensibility_error_max": dg.inextensibility_error(traj) if ok else None}
     reached = ok and window is not None and traj.t[-1] >= window[1] - 1e-9 * max(1.0, T)
     ms = dg.mean_speed(traj, window) if reached else {}
-    vals.update(mean_speed=ms.get("mean_speed"), speed_magnitude=ms.get("speed_magnitude"),
+    vals.update(mean_speed=ms.get("mean_speed"), mean_speed_body=ms.get("mean_speed"),
+                mean_orientation=ms.get("mean_orientation"), speed_magnitude=ms.get("speed_magnitude"),
                 mean_speed_per_period=ms["mean_speed"] * p.period if ms else None,
                 displacement_window=dg.observed_displacement(traj, window) if reached else None,
                 predicted_displacement_window=dg.predicted_displacement(traj, window) if reached else None,
@@ -324,7 +327,9 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
     Chebyshev collocation with ``n`` intervals in arclength, ``intervals`` x ``degree``
     (Radau or Legendre) collocation in time, solved by Newton (default; measured faster on the
     square system) or IPOPT (:mod:`rftbench.collocation`).  Outputs (see
-    :meth:`PeriodicCollocation.outputs`): ``mean_speed``, ``speed_magnitude``,
+    :meth:`PeriodicCollocation.outputs`): ``mean_speed`` (along the tangent at
+    :math:`s=0,t=0`, the direction of Thm. ``thm:swimming``), ``mean_speed_body`` (along the
+    mean orientation: compare it with :func:`simulate`'s ``mean_speed``), ``speed_magnitude``,
     ``displacement_per_period``, ``rotation_per_period``, ``work_per_period``,
     ``mean_swim_speed1``, ``iterations``, ``constraint_violation``, ``wall_time_s`` (solve) and
     ``total_time_s`` (with the symbolic build).  ``floquet``: the leading Floquet exponent of

@@ -128,18 +128,22 @@ class Problem:
     @classmethod
     def from_file(cls, path, *, amplitude=None, gamma=None, omega=None,
                   constants: dict | None = None) -> "Problem":
-        """A TOML problem file (schema: :mod:`rftbench.problemfile`).  ``gamma``, ``omega``,
-        ``amplitude`` and ``constants`` override the file's values *before* it is built (an
-        expression containing ``omega`` sees the new value)."""
+        """A TOML problem file (schema: :mod:`rftbench.problemfile`).  ``gamma``, ``omega`` and
+        ``constants`` replace the file's values *before* it is built (an expression containing
+        ``omega`` sees the new value); ``amplitude`` multiplies the file's forcing, as it does
+        for a case (:meth:`scaled`)."""
         from .problemfile import load_problem_file
 
-        over = {k: v for k, v in (("gamma", gamma), ("omega", omega), ("amplitude", amplitude))
-                if v is not None}
+        over = {k: v for k, v in (("gamma", gamma), ("omega", omega)) if v is not None}
         over.update({f"constants.{k}": v for k, v in (constants or {}).items()})
         d = load_problem_file(path, over or None)
+        return cls._from_definition(d, str(path)).scaled(1.0 if amplitude is None else amplitude)
+
+    @classmethod
+    def _from_definition(cls, d, path: str) -> "Problem":
         return cls(forcing=d.forcing, gamma=d.gamma, shape=d.shape, t_end=d.t_end,
                    window=d.window, name=d.name, description=d.description,
-                   source={"file": str(path), "content": d.source})
+                   source={"file": path, "content": d.source})
 
     @classmethod
     def load(cls, spec, *, amplitude=None, gamma=None, omega=None,
@@ -179,11 +183,12 @@ class Problem:
             om = finite_float(omega, "omega")
             if om <= 0:
                 raise InputError(f"omega must be > 0, got {om:g}")
-            if "file" in src:
-                amp = src.get("amplitude")
-                p = Problem.from_file(src["file"], omega=om,
-                                      gamma=self.gamma if gamma is None else gamma)
-                return p.scaled(amp) if amp else p
+            if "file" in src:                 # rebuild the file's content at the new omega
+                from .problemfile import parse_problem
+
+                d = parse_problem(src["content"], {"omega": om, "gamma": self.gamma
+                                                   if gamma is None else gamma}, src["file"])
+                return Problem._from_definition(d, src["file"]).scaled(src.get("amplitude", 1.0))
             src["omega"] = om
             new = replace(self, forcing=self.forcing.with_omega(om), source=src)
         else:

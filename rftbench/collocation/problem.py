@@ -242,6 +242,16 @@ class PeriodicFilamentProblem:
         Vy = w @ (a * np.sin(th) + b * np.cos(th))
         return -self.gamma * np.stack([Vx, Vy])
 
+    def mean_angle(self, x, p) -> np.ndarray:
+        r"""Mean tangent angle :math:`\int_0^1\theta(s,t)\,ds` at the instants of the columns of
+        ``x`` (nx, n_t) and ``p`` (np, n_t), :math:`\theta=\theta_0+\int_0^s\kappa`."""
+        sp = self.space
+        m, n1 = self.n_kappa, sp.n + 1
+        K0, _, _, Q = self._Vmats if hasattr(self, "_Vmats") else (
+            sp.kappa_matrix(0, sp.s), None, None, sp.integrate_from_zero())
+        th = x[m][None, :] + Q @ (K0 @ x[:m] + p[:n1])
+        return sp.weights @ th
+
     def shape(self, kbar, theta0, p) -> dict:
         r"""Tangent angle and positions at one instant relative to the basepoint (eq. ``Xparam``).
 

@@ -701,6 +701,10 @@ class PeriodicCollocation:
           direction of Thm. ``thm:swimming`` (the paper's simulations start straight on the
           x-axis, so their x-direction is the *initial* tangent, which differs from the
           periodic orbit's :math:`\mathbf e_t(0,0)` by an :math:`O(\varepsilon)` angle);
+          ``mean_speed_body`` :math:`\mathbf D\cdot\mathbf e(\bar\theta)/T` is the component
+          along the mean orientation :math:`\bar\theta` (``mean_orientation``: the time
+          average of :math:`\int_0^1\theta\,ds`), the definition the time-steppers
+          (:func:`rftbench.diagnostics.mean_speed`) and the optimiser use;
           ``speed_magnitude`` :math:`|\mathbf D|/T` is frame-independent (compare it with a
           time-stepper's displacement per period after the transient).  With
           :math:`\delta\ne0` the swimmer moves on a circle and :math:`\mathbf D` is the chord
@@ -725,8 +729,11 @@ class PeriodicCollocation:
         X = np.concatenate([u["x"][j] for j in range(d)], axis=1)
         Z = np.concatenate([u["z"][j] for j in range(d)], axis=1)
         Dc = self.problem.centroid_velocity(X, Z, amplitude * self._P1) @ wq
+        thbar = float(self.problem.mean_angle(X, amplitude * self._P1) @ wq / T)
         return {
             "mean_speed": float(Dc[0] / T),
+            "mean_speed_body": float((Dc[0] * math.cos(thbar) + Dc[1] * math.sin(thbar)) / T),
+            "mean_orientation": thbar,
             "speed_magnitude": float(np.hypot(*Dc) / T),
             "displacement_per_period": [float(Dc[0]), float(Dc[1])],
             "rotation_per_period": float(rigid[0]),

@@ -66,7 +66,7 @@ def add_problem_args(p, *, amplitude: bool = True) -> None:
                         "(schema: README, 'Problem files')")
     if amplitude:
         p.add_argument("--amplitude", type=finite_float_arg("amplitude"), default=None,
-                       help="scale the forcing: kappa0 -> A*kappa0 (default: the problem's, 1)")
+                       help="multiply the problem's forcing: kappa0 -> A*kappa0 (default 1)")
     p.add_argument("--gamma", type=finite_float_arg("gamma"), default=None,
                    help="drag anisotropy gamma > -1 (default: the problem's; 1 for the cases)")
     p.add_argument("--omega", type=positive_float("omega"), default=None,

@@ -6,7 +6,7 @@ intervals in arclength) x K (collocation intervals per period).  Skipped cleanly
 
 Gated on work counters and accuracy, never on wall time:
 
-* status ``converged`` and Newton iterations <= ``ITER_BUDGET`` (measured 3 at every size);
+* status ``success`` and Newton iterations <= ``ITER_BUDGET`` (measured 3 at every size);
 * the mean speed agrees with an in-run reference at a larger size (full mode N = K = 64,
   smoke N = K = 24) to ``REL_TOL`` = 1e-6 relative (measured: 5e-8 at 16 x 16, 1e-11 at
   32 x 32).
@@ -27,8 +27,7 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("rftbench.collocation")
-periodic = pytest.importorskip("rftbench.commands.periodic")
+from rftbench.api import periodic_orbit
 
 CASE = "6"
 DEGREE = 3
@@ -47,8 +46,8 @@ def _solve(n, k, solver=None):
     key = (n, k, solver)
     if key not in _CACHE:
         kw = {} if solver is None else {"solver": solver}
-        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau", **kw)
-        assert r["status"] == "converged", r
+        r = periodic_orbit(CASE, n, k, DEGREE, scheme="radau", **kw).to_dict()
+        assert r["status"] == "success", r
         _CACHE[key] = r
     return _CACHE[key]
 
@@ -65,7 +64,7 @@ def test_bench_periodic_size(benchmark, n, k):
     out = {}
 
     def run():
-        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau")
+        r = periodic_orbit(CASE, n, k, DEGREE, scheme="radau").to_dict()
         out.setdefault("walls", []).append(r["wall_time_s"])
         out["r"] = r
         return r
@@ -83,7 +82,7 @@ def test_bench_periodic_size(benchmark, n, k):
         "reference": f"N={ref['n']} K={ref['intervals']}", "rel_diff_reference": rel,
         "wall_time_s": wall, "total_time_s": r["total_time_s"],
         "wall_ratio_vs_16x16": wall / base["wall_time_s"]})
-    assert r["status"] == "converged", r["return_status"]
+    assert r["status"] == "success", r["solver_status"]
     assert r["iterations"] <= ITER_BUDGET, r["iterations"]
     assert rel <= REL_TOL, rel
 
@@ -100,7 +99,7 @@ def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
     out = {}
 
     def run():
-        r, _ = periodic.periodic_result(CASE, n, k, DEGREE, "radau", solver="ipopt")
+        r = periodic_orbit(CASE, n, k, DEGREE, scheme="radau", solver="ipopt").to_dict()
         out.setdefault("walls", []).append(r["wall_time_s"])
         out["r"] = r
         return r
@@ -113,12 +112,12 @@ def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
     wall = min(out["walls"])
     benchmark.extra_info.update({
         "n": n, "intervals": k, "degree": DEGREE, "n_unknowns": r["n_unknowns"],
-        "ipopt_iterations": r["iterations"], "ipopt_return_status": r["return_status"],
+        "ipopt_iterations": r["iterations"], "ipopt_return_status": r["solver_status"],
         "ipopt_constraint_violation": r["constraint_violation"],
         "newton_iterations": newton["iterations"],
         "ipopt_wall_s": wall, "ipopt_total_s": r["total_time_s"],
         "newton_wall_s": newton["wall_time_s"],
         "ratio_ipopt_over_newton": wall / newton["wall_time_s"], "rel_diff": rel})
-    assert r["status"] == "converged", r["return_status"]
+    assert r["status"] == "success", r["solver_status"]
     assert r["iterations"] <= IPOPT_ITER_BUDGET, r["iterations"]
     assert rel <= IPOPT_REL_TOL, rel

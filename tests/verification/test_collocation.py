@@ -310,7 +310,7 @@ def test_cli_json_and_errors(capfd):
                 "rotation_per_period", "work_per_period", "constraint_violation", "wall_time_s",
                 "case", "n", "intervals", "degree", "scheme"):
         assert key in out
-    assert out["status"] == "converged"
+    assert out["status"] == "success" and out["success"] is True
     assert main(["periodic", "6", "--n", "3"]) == 2
     assert main(["periodic", "nope"]) == 2
     assert main(["periodic", "6", "--scheme", "euler"]) == 2

@@ -15,7 +15,7 @@ import pytest
 from rftbench.cases import get_case
 from rftbench.collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
 from rftbench.collocation import floquet as fq
-from rftbench.collocation.transcription import _quiet_stdout
+from rftbench._util import quiet_c_output
 from rftbench.eigen import eigenvalues
 
 LAMBDA_1 = float(eigenvalues(1)[0])
@@ -30,7 +30,7 @@ def _pc(n, K, d=3, scheme="radau"):
 
 def _orbit(n, K, eps):
     pc = _pc(n, K)
-    with _quiet_stdout():
+    with quiet_c_output():
         sol = pc.solve("newton", eps)
     assert sol.converged, sol.return_status
     return pc, sol.w
@@ -168,7 +168,7 @@ def test_cli_floquet_json(capfd):
     assert main(["periodic", "6", "--n", "10", "--intervals", "8", "--floquet",
                  "--floquet-substeps", "2", "--json"]) == 0
     out = json.loads(capfd.readouterr().out)
-    assert out["status"] == "converged"
+    assert out["status"] == "success"
     pc, w = _orbit(10, 8, 1.0)
     ref = fq.period_map_exponents(pc, w, 1.0, substeps=2, n_exponents=1)
     for key in ("floquet_exponent", "floquet_exponent_discrete", "floquet_log10_multiplier",

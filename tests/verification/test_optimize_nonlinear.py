@@ -25,7 +25,7 @@ SMALL = dict(n=12, intervals=8, k_max=4)
 MED = dict(n=16, intervals=16, k_max=6)
 #: Work-only (eq. ``optimization`` analogue) checks.  k_max = 4: the work-only optimum puts its
 #: energy in the highest modes, and N = K = 16 must resolve them.  (Measured: with k_max = 6 at
-#: N = K = 16, W* = 1e-3, a single IPOPT step returns "optimal" at a forcing on the box
+#: N = K = 16, W* = 1e-3, a single IPOPT step returns "success" at a forcing on the box
 #: |c_k| = 1.5 A whose work at N = 32 is 0.50, not 1e-3: an artefact of under-resolution.)
 WORK = dict(n=16, intervals=16, k_max=4)
 W_STAR = 1e-3                                   # linear optimum amplitude A = 0.72
@@ -68,7 +68,7 @@ def test_optimum_satisfies_constraints(medium_optimum):
     assert abs(np.linalg.norm(res.a) ** 2 / A ** 2 - 1) <= 1e-9
     assert abs(np.linalg.norm(res.b) ** 2 / A ** 2 - 1) <= 1e-9
     for s in res.steps:
-        assert s["status"] in ("optimal", "acceptable")
+        assert s["status"] in ("success", "acceptable")
         assert s["constraint_violation"] <= 1e-9
         assert s["collocation_violation"] <= 1e-9
 
@@ -249,7 +249,7 @@ def test_work_only_optimum_verified_by_time_stepping(work_optimum):
     res = work_optimum
     order = get_formulation("method_a").space_order
     v = [verify_by_time_stepping(res.a, res.b, n=n) for n in (128, 256)]
-    assert all(x["status"] == "ok" for x in v)
+    assert all(x["status"] == "success" for x in v)
     U_ts = richardson(v[0]["mean_speed"], v[1]["mean_speed"], order)
     assert abs(U_ts / res.mean_speed - 1) <= 5e-4, (U_ts, res.mean_speed)
     W_ts = richardson(*(_time_stepped_work(res.a, res.b, n) for n in (128, 256)), order)
@@ -281,7 +281,7 @@ def test_time_stepper_reproduces_the_optimised_speed(medium_optimum):
     ~4e-4 with the N = 16, K = 16 collocation optimum; asserted 2e-3."""
     res = medium_optimum
     v = [verify_by_time_stepping(res.a, res.b, n=n) for n in (128, 256)]
-    assert all(x["status"] == "ok" for x in v)
+    assert all(x["status"] == "success" for x in v)
     rich = v[1]["mean_speed"] + (v[1]["mean_speed"] - v[0]["mean_speed"]) / 3.0
     assert abs(rich - res.mean_speed) <= 2e-3 * abs(res.mean_speed), (rich, res.mean_speed)
     assert abs(v[1]["speed_magnitude"] - abs(v[1]["mean_speed"])) <= 1e-3 * abs(v[1]["mean_speed"])
@@ -317,7 +317,7 @@ def test_cli_json_and_exit_codes(capfd):
                 "wall_time_s", "iterations", "constraint_violation", "n", "intervals", "k_max",
                 "amplitude"):
         assert key in d, key
-    assert d["status"] == "optimal" and len(d["a"]) == 4
+    assert d["status"] == "success" and d["solver_status"] == "Solve_Succeeded" and len(d["a"]) == 4
     assert abs(d["verified_mean_speed"] - d["mean_speed"]) <= 5e-3 * abs(d["mean_speed"])
     for argv in (["optimize", "--n", "4"], ["optimize", "--k-max", "0"],
                  ["optimize", "--amplitude", "nan"], ["optimize", "--amplitude", "-1"],

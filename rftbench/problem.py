@@ -215,18 +215,24 @@ class Problem:
         r"""SHA-256 of the problem's content: :math:`\gamma`, :math:`\omega`, :math:`\kappa_0`,
         :math:`\partial_s\kappa_0`, :math:`\partial_s^2\kappa_0`, :math:`\partial_t\kappa_0`
         on a fixed 17 x 8 grid in (s, t/T), the initial shape's :math:`\theta(s)` and basepoint,
-        ``t_end`` and ``window`` -- rounded to 12 significant digits, so round-off in how a
-        forcing was built does not change it."""
+        ``t_end`` and ``window`` -- each block of samples rounded to 11 digits relative to its
+        largest entry, so round-off in how a forcing was built does not change it."""
         s = np.linspace(0.0, 1.0, 17)[None, :]
         t = (np.arange(8) / 8.0)[:, None] * self.period
         f = self.forcing
-        samples = np.concatenate([f.kappa0(s, t, d).ravel() for d in range(3)]
-                                 + [f.kappa0_t(s, t).ravel(), self.shape.theta(s.ravel()),
-                                    np.asarray(self.shape.X0, dtype=float)])
+        blocks = [f.kappa0(s, t, d) for d in range(3)] + [f.kappa0_t(s, t),
+                                                          self.shape.theta(s.ravel())]
 
-        def r(x):
+        def r(x):                       # 12 significant digits
             return [float(f"{v:.12g}") + 0.0 for v in np.atleast_1d(x)]
-        doc = {"gamma": r(self.gamma), "omega": r(self.omega), "samples": r(samples),
+
+        def rel(x):                     # 11 digits relative to the block's size
+            x = np.asarray(x, dtype=float).ravel()
+            scale = float(np.max(np.abs(x))) if x.size else 0.0
+            return [r(scale)[0]] + ([float(v) + 0.0 for v in np.round(x / scale, 11)]
+                                    if scale > 0 else [])
+        doc = {"gamma": r(self.gamma), "omega": r(self.omega),
+               "samples": [rel(b) for b in blocks], "X0": r(self.shape.X0),
                "t_end": r(self.t_end) if self.t_end is not None else None,
                "window": r(self.window) if self.window else None}
         return hashlib.sha256(dumps(doc, sort_keys=True).encode()).hexdigest()

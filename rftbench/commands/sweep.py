@@ -84,7 +84,8 @@ def register(sub) -> None:
 
     e = verbs.add_parser("export", help="one tidy row per point, as CSV or JSON lines")
     e.add_argument("store", help="result store folder")
-    e.add_argument("--format", choices=("csv", "jsonl"), default="csv")
+    e.add_argument("--format", choices=("csv", "jsonl"), default="csv",
+                   help="csv (one tidy row per point) or jsonl (default csv)")
     e.add_argument("--out", default=None, help="output file (default: stdout)")
     e.add_argument("--command", default=None, help="only records of this command")
     e.add_argument("--all-versions", action="store_true",
@@ -92,12 +93,12 @@ def register(sub) -> None:
     e.set_defaults(func=run_export)
 
     c = verbs.add_parser("check", help="verify a store (SQLite integrity, keys, array hashes)")
-    c.add_argument("store")
-    c.add_argument("--json", action="store_true")
+    c.add_argument("store", help="result store folder")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=run_check)
 
     ls = verbs.add_parser("list", help="the built-in studies")
-    ls.add_argument("--json", action="store_true")
+    ls.add_argument("--json", action="store_true", help="print one JSON object")
     ls.set_defaults(func=run_list)
 
 

@@ -33,8 +33,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._util import finite_float
-from ..model import Forcing, Params, Shape
+from .._util import InputError, finite_float
+from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
            "FORMULATIONS", "register", "get_formulation", "step_grid"]
@@ -138,7 +138,7 @@ FORMULATIONS: dict[str, type["Formulation"]] = {}
 def register(cls):
     """Class decorator adding a formulation to :data:`FORMULATIONS` under ``cls.name``."""
     if cls.name in FORMULATIONS:
-        raise ValueError(f"duplicate formulation name {cls.name!r}")
+        raise InputError(f"duplicate formulation name {cls.name!r}")
     for attr in ("description", "paper_ref", "space_order", "step_modes", "min_n"):
         if not hasattr(cls, attr):
             raise TypeError(f"formulation {cls.__name__} lacks class attribute {attr!r}")
@@ -148,7 +148,7 @@ def register(cls):
 
 def get_formulation(name: str) -> type["Formulation"]:
     if name not in FORMULATIONS:
-        raise ValueError(f"unknown method {name!r}; known methods: {', '.join(FORMULATIONS)}")
+        raise InputError(f"unknown method {name!r}; known methods: {', '.join(FORMULATIONS)}")
     return FORMULATIONS[name]
 
 
@@ -175,15 +175,16 @@ class Formulation(ABC):
 
     def __init__(self, n: int, params: Params | None = None, forcing: Forcing | None = None):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
-            raise ValueError(f"N must be an integer, got {n!r}")
+            raise InputError(f"N must be an integer, got {n!r}")
         if n < self.min_n:
-            raise ValueError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
+            raise InputError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
         self.n = int(n)
         self.params = params or Params()
         if forcing is None:
-            from ..model import zero_forcing
-
             forcing = zero_forcing(self.params.omega)
+        if not math.isclose(self.params.omega, forcing.omega, rel_tol=1e-12):
+            raise InputError(f"params.omega = {self.params.omega:g} differs from the forcing's "
+                             f"omega = {forcing.omega:g} (the forcing carries the frequency)")
         self.forcing = forcing
         self.counters = WorkCounters()
 
@@ -222,41 +223,41 @@ class Formulation(ABC):
         t0 = finite_float(t_span[0], "t0")
         t1 = finite_float(t_span[1], "t_end")
         if not t1 > t0:
-            raise ValueError(f"t_end must be > t0, got t0={t0}, t_end={t1}")
+            raise InputError(f"t_end must be > t0, got t0={t0}, t_end={t1}")
         if dt is not None:
             dt = finite_float(dt, "dt")
             if dt <= 0:
-                raise ValueError(f"dt must be > 0, got {dt}")
+                raise InputError(f"dt must be > 0, got {dt}")
             if dt > t1 - t0:
-                raise ValueError(f"dt={dt} exceeds the time span {t1 - t0}")
+                raise InputError(f"dt={dt} exceeds the time span {t1 - t0}")
         for nm, v in (("rtol", rtol), ("atol", atol)):
             if v is not None:
                 v = finite_float(v, nm)
                 if v <= 0:
-                    raise ValueError(f"{nm} must be > 0, got {v}")
+                    raise InputError(f"{nm} must be > 0, got {v}")
         rtol = None if rtol is None else float(rtol)
         atol = None if atol is None else float(atol)
         modes = self.step_modes
         if rtol is not None and "rtol" not in modes:
-            raise ValueError(f"method {self.name!r} is fixed-step: give dt, not rtol")
+            raise InputError(f"method {self.name!r} is fixed-step: give dt, not rtol")
         if dt is not None and rtol is None and "dt" not in modes:
-            raise ValueError(f"method {self.name!r} is tolerance-driven: give rtol, not dt")
+            raise InputError(f"method {self.name!r} is tolerance-driven: give rtol, not dt")
         if dt is None and rtol is None:
             if self.default_mode == "rtol":
                 rtol = 1e-6
             else:
-                raise ValueError(f"method {self.name!r} needs a step size dt")
+                raise InputError(f"method {self.name!r} needs a step size dt")
         if t_eval is None:
             t_eval = np.linspace(t0, t1, 201)
         else:
             t_eval = np.asarray(t_eval, dtype=float).ravel()
             if t_eval.size == 0 or not np.all(np.isfinite(t_eval)):
-                raise ValueError("t_eval must be a non-empty array of finite times")
+                raise InputError("t_eval must be a non-empty array of finite times")
             if np.any(np.diff(t_eval) <= 0):
-                raise ValueError("t_eval must be strictly increasing")
+                raise InputError("t_eval must be strictly increasing")
             eps = 1e-12 * max(1.0, abs(t1))
             if t_eval[0] < t0 - eps or t_eval[-1] > t1 + eps:
-                raise ValueError(f"t_eval must lie within [{t0}, {t1}]")
+                raise InputError(f"t_eval must lie within [{t0}, {t1}]")
         self.counters = WorkCounters()
         start = time.perf_counter()
         status, message = 0, "success"

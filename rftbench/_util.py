@@ -28,6 +28,7 @@ import numpy as np
 
 __all__ = ["InputError", "Status", "finite_float", "jsonable", "dumps", "atomic_write_bytes",
            "atomic_write_text", "atomic_write_json", "atomic_write_npz", "quiet_c_output",
+           "redirect_fd1", "redirect_fd1_for_good",
            "check_writable"]
 
 
@@ -186,13 +187,22 @@ def atomic_write_npz(path, **arrays) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _fd1_target(target: str) -> int:
+    if target == "devnull":
+        return os.open(os.devnull, os.O_WRONLY)
+    if target == "stderr":
+        return os.dup(2)
+    raise ValueError(f"target must be 'devnull' or 'stderr', got {target!r}")
+
+
 @contextlib.contextmanager
-def quiet_c_output(enabled: bool = True):
-    """Silence C-level writes to file descriptor 1 inside the block (Python's ``sys.stdout``
-    is flushed before and after, so our own output is never lost or reordered)."""
-    if not enabled:
-        yield
-        return
+def redirect_fd1(target: str = "devnull"):
+    """Point file descriptor 1 at ``/dev/null`` or at stderr inside the block, then restore it.
+
+    C libraries (MUMPS inside CasADi) write to the C-level stdout; Python's ``sys.stdout`` is
+    flushed before and after, so our own output is never lost or reordered.  Without a real
+    fd 1 (embedded, closed) there is nothing to protect and nothing is done.
+    """
     try:
         sys.stdout.flush()
         fd = sys.stdout.fileno()
@@ -200,17 +210,40 @@ def quiet_c_output(enabled: bool = True):
         fd = 1
     try:
         saved = os.dup(fd)
-    except OSError:                      # no real fd 1 (embedded, closed): nothing to protect
+    except OSError:
         yield
         return
+    new = _fd1_target(target)
     try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), fd)
-            yield
+        os.dup2(new, fd)
+        yield
     finally:
+        os.close(new)
         try:
             sys.stdout.flush()
         except (OSError, ValueError):
             pass
         os.dup2(saved, fd)
         os.close(saved)
+
+
+def redirect_fd1_for_good(target: str = "devnull") -> None:
+    """Point file descriptor 1 at ``/dev/null`` or stderr for the rest of the process (after
+    the last output of ours: solver instances destroyed at exit print banners)."""
+    try:
+        sys.stdout.flush()
+        new = _fd1_target(target)
+        os.dup2(new, 1)
+        os.close(new)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+@contextlib.contextmanager
+def quiet_c_output(enabled: bool = True):
+    """Silence C-level writes to file descriptor 1 inside the block (:func:`redirect_fd1`)."""
+    if not enabled:
+        yield
+        return
+    with redirect_fd1("devnull"):
+        yield

@@ -12,12 +12,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import pkgutil
 import sys
 
 from . import __version__
-from ._util import InputError
+from ._util import InputError, redirect_fd1_for_good
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -91,12 +90,7 @@ def entry() -> None:  # pragma: no cover - process entry point
     output, which would corrupt ``--json`` on stdout.  Everything of ours is flushed first.
     """
     rc = main()
-    try:
-        sys.stdout.flush()
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError, AttributeError):
-        pass
+    redirect_fd1_for_good("devnull")
     sys.exit(rc)
 
 

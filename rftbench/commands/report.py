@@ -61,6 +61,8 @@ def run(args) -> int:
         if "verdicts" in r:
             print(table([(k, v) for k, v in r["verdicts"].items()], ["verdict", "claims"]))
         print(f"verification checks: {r['checks']} ({r['failed_checks']} failed)")
+        for line in r.get("failed", []):
+            print(f"  failed: {line}")
     emit(res, args.json, human)
     return 0
 

@@ -179,7 +179,9 @@ class Formulation(ABC):
         if n < self.min_n:
             raise InputError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
         self.n = int(n)
-        self.params = params or Params()
+        if params is None:          # gamma = 1 at the forcing's frequency
+            params = Params(omega=forcing.omega) if forcing is not None else Params()
+        self.params = params
         if forcing is None:
             forcing = zero_forcing(self.params.omega)
         if not math.isclose(self.params.omega, forcing.omega, rel_tol=1e-12):

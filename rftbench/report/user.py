@@ -38,8 +38,8 @@ def build_problem_report(problem: str, out_dir, *, quick: bool = True, progress=
     Returns
     -------
     dict
-        ``out`` (index.md), ``quick``, ``wall_time_s``, ``checks``, ``failed_checks``,
-        ``problem``.
+        ``out`` (the folder holding ``index.md``), ``quick``, ``wall_time_s``, ``checks``,
+        ``failed_checks`` (their number), ``failed`` (which), ``problem``.
     """
     from ..sweep import ResultStore
     from .user_compute import compute_problem_report
@@ -63,7 +63,8 @@ def build_problem_report(problem: str, out_dir, *, quick: bool = True, progress=
     atomic_write_json(out / "data" / "report.json", data)
     atomic_write_text(out / "index.md", md)
     failed = [c for c in data["checks"] if c["passed"] is False]
-    return {"out": str(out / "index.md"), "quick": bool(quick),
-            "wall_time_s": time.perf_counter() - t0, "checks": len(data["checks"]),
-            "failed_checks": [f"{c['subject']}: {c['check']}" for c in failed],
+    return {"out": str(out), "quick": bool(quick),
+            "wall_time_s": round(time.perf_counter() - t0, 2), "checks": len(data["checks"]),
+            "failed_checks": len(failed),
+            "failed": [f"{c['subject']}: {c['check']}" for c in failed],
             "problem": data["problem"]["name"]}

@@ -30,7 +30,7 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from .._util import Status, jsonable
+from .._util import Status, jsonable, redirect_fd1, redirect_fd1_for_good
 
 __all__ = ["execute_point", "SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor",
            "crashed_outcome"]
@@ -75,11 +75,7 @@ def redirect_stdout_to_stderr() -> None:
     """
     global _STDOUT_REDIRECTED
     if not _STDOUT_REDIRECTED:
-        try:
-            sys.stdout.flush()
-            os.dup2(2, 1)
-        except (OSError, ValueError):
-            pass
+        redirect_fd1_for_good("stderr")
         _STDOUT_REDIRECTED = True
 
 
@@ -89,22 +85,8 @@ def _stdout_to_stderr():
     if _STDOUT_REDIRECTED:
         yield
         return
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-        os.dup2(2, 1)
-    except (OSError, ValueError):  # no real fd 1 (embedded, closed): nothing to protect
+    with redirect_fd1("stderr"):
         yield
-        return
-    try:
-        yield
-    finally:
-        try:
-            sys.stdout.flush()
-        except (OSError, ValueError):
-            pass
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 def execute_point(func, params: dict) -> dict:

@@ -59,7 +59,9 @@ def _numbers(obj, where="$"):
 
 def test_files_and_sections(report):
     summary, out, _ = report
-    assert set(summary) == {"out", "quick", "wall_time_s", "checks", "failed_checks", "problem"}
+    assert set(summary) == {"out", "quick", "wall_time_s", "checks", "failed_checks", "failed",
+                            "problem"}
+    assert summary["failed_checks"] == len(summary["failed"])
     assert summary["problem"] == "tiny" and summary["checks"] > 0
     md = (out / "index.md").read_text()
     for heading in SECTIONS:

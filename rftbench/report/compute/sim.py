@@ -24,7 +24,7 @@ import numpy as np
 from ..context import formulations
 from ..paper import printed
 from ..status import ok
-from ...diagnostics import richardson
+from ...diagnostics import fit_order, richardson
 
 #: the Table's cases, whose printed rows are claims ``table_case<c>_<kind>``
 TABLE_CASES = ("6", "7", "8", "9")
@@ -286,7 +286,7 @@ N_OVERLAY = 100
 def _order(Ns, err, ok_):
     if ok_.sum() < 3:
         return float("nan")
-    return float(-np.polyfit(np.log(np.array(Ns)[ok_]), np.log(np.array(err)[ok_]), 1)[0])
+    return -fit_order(np.array(Ns)[ok_], np.array(err)[ok_])
 
 
 def compute_appendix(ctx) -> dict:

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from ..._util import Status
-from ...diagnostics import richardson
+from ...diagnostics import fit_order, richardson
 from ...sweep.runners import Param, register_runner
 from ..context import formulations
 from ..status import ok
@@ -73,7 +73,7 @@ def fit(h, err, floor=FLOOR):
     keep = np.isfinite(err) & (err > floor)
     if keep.sum() < 3:
         return float("nan"), int(keep.sum()), int((~keep).sum())
-    return float(np.polyfit(np.log(h[keep]), np.log(err[keep]), 1)[0]), int(keep.sum()), int((~keep).sum())
+    return fit_order(h, err, floor=floor), int(keep.sum()), int((~keep).sum())
 
 
 def g(x, p=3):

@@ -20,7 +20,7 @@ __version__ = "0.2.0"
 
 _EXPORTS = {
     "api": ("Problem", "simulate", "periodic_orbit", "linear_theory", "optimal_forcing",
-            "SimulationResult", "PeriodicOrbitResult", "LinearTheoryResult",
+            "linear_optimum", "SimulationResult", "PeriodicOrbitResult", "LinearTheoryResult",
             "OptimalForcingResult", "formulation_class", "methods"),
     "_util": ("Status", "InputError"),
     "model": ("Params", "Profile", "Cos", "Sin", "Poly", "Eigenmode", "Harmonic", "Forcing",

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["InputError", "Status", "finite_float", "jsonable", "dumps", "atomic_write_bytes",
-           "atomic_write_text", "atomic_write_json", "atomic_write_npz", "quiet_c_output",
+           "atomic_write_text", "atomic_write_json", "atomic_write_npz", "atomic_path", "quiet_c_output",
            "redirect_fd1", "redirect_fd1_for_good",
            "check_writable"]
 
@@ -150,23 +150,35 @@ def check_writable(path) -> Path:
     return p
 
 
-def atomic_write_bytes(path, data: bytes, mode: int = 0o644) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and
-    :func:`os.replace` (atomic within a file system); parents are created."""
+@contextlib.contextmanager
+def atomic_path(path, mode: int = 0o644, suffix: str = ".tmp"):
+    """Yield a temporary path in ``path``'s folder (parents created) for a writer that needs a
+    file name; on success it becomes ``path`` by :func:`os.replace` (atomic within a file
+    system), on any exception (KeyboardInterrupt included) it is removed: a killed or failed
+    run leaves the old file or none, never half of one."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        yield Path(tmp)
         os.chmod(tmp, mode)           # mkstemp creates 0600; results are for everyone to read
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_bytes(path, data: bytes, mode: int = 0o644, durable: bool = True) -> None:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_path`); ``durable`` flushes it to
+    the disk (``fsync``) before the rename."""
+    with atomic_path(path, mode) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            if durable:
+                fh.flush()
+                os.fsync(fh.fileno())
 
 
 def atomic_write_text(path, text: str) -> None:

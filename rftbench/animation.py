@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ._util import InputError, check_writable
+from ._util import InputError, atomic_path, check_writable
 
 __all__ = ["animate_swimmer"]
 
@@ -155,7 +154,6 @@ def animate_swimmer(t, X, path, *, fps=20, max_frames=200, trail=True, title=Non
     # at once) and then again in the writer's savefig; the first drawing is never seen, and it
     # would double the cost.  This figure is ours alone.
     fig.canvas.draw_idle = lambda *args, **kwargs: None
-    tmp = None
     try:
         ax.set_xlim(x0, x1)
         ax.set_ylim(y0, y1)
@@ -200,15 +198,8 @@ def animate_swimmer(t, X, path, *, fps=20, max_frames=200, trail=True, title=Non
 
         anim = FuncAnimation(fig, draw, frames=nf, init_func=lambda: draw(0), blit=False,
                              repeat=False, cache_frame_data=False)
-        fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".",
-                                   prefix=f".{out.name}.", suffix=".tmp.gif")
-        os.close(fd)
-        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=80)
-        os.chmod(tmp, 0o644)          # mkstemp creates 0600; results are for everyone to read
-        os.replace(tmp, out)
-        tmp = None
+        with atomic_path(out, suffix=".tmp.gif") as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps), dpi=80)
     finally:
         plt.close(fig)
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
     return {"path": os.fspath(out), "frames": int(nf), "bytes": int(Path(out).stat().st_size)}

@@ -42,14 +42,15 @@ from .collocation.floquet import period_map_exponents
 from .collocation.transcription import SCHEMES, SOLVERS
 from .eigen import K_MAX_SUPPORTED, eigenvalues
 from .formulations import FORMULATIONS, Formulation, get_formulation
+from .linear.optimize import solve_linear_optimum
 from .linear.theory import linear_summary
 from .model import eigenmode_forcing
 from .optimize import (linear_start, solve_nonlinear_optimum, verify_by_time_stepping)
 from .problem import Problem
 
 __all__ = ["Problem", "Result", "LinearTheoryResult", "SimulationResult", "PeriodicOrbitResult",
-           "OptimalForcingResult", "linear_theory", "simulate", "periodic_orbit",
-           "optimal_forcing", "formulation_class", "methods", "output_times"]
+           "OptimalForcingResult", "LinearOptimumResult", "linear_theory", "simulate",
+           "periodic_orbit", "optimal_forcing", "linear_optimum", "formulation_class", "methods", "output_times"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -126,6 +127,11 @@ class PeriodicOrbitResult(Result):
     """:func:`periodic_orbit`: ``mean_speed``, ``displacement_per_period``,
     ``rotation_per_period``, ``work_per_period``, ``iterations``, ``constraint_violation``, ...;
     ``arrays`` (the orbit) with ``orbit=True``."""
+
+
+class LinearOptimumResult(Result):
+    """:func:`linear_optimum`: ``mean_speed``, ``work``, ``a``, ``b``, ``feasible``,
+    ``closed_form_mean_speed``, ``dual_bound``, the multistart record ``starts``."""
 
 
 class OptimalForcingResult(Result):
@@ -390,6 +396,39 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
 # --------------------------------------------------------------------------------------------
 # nonlinear optimal forcing
 # --------------------------------------------------------------------------------------------
+def linear_optimum(m_max: int = 1, k_max: int = 12, *, work_constraint: bool = True,
+                   norm_constraint: bool = True, work: float = 1.0, starts: int = 20,
+                   seed: int = 0, gamma: float = 1.0,
+                   omega: float = 2 * math.pi) -> LinearOptimumResult:
+    r"""The paper's linear optimal forcing, eqs. ``optimization`` (work only),
+    ``optimization2`` (work and norms; with ``m_max=1, k_max=12, work=1`` the printed problem,
+    which is infeasible) and the norm-only variant, by IPOPT from ``starts`` seeded random
+    starts (:func:`rftbench.linear.optimize.solve_linear_optimum`), with closed-form checks.
+    ``status`` is ``success`` for IPOPT's ``Solve_Succeeded`` at a feasible point,
+    ``acceptable`` for ``Solved_To_Acceptable_Level``, else ``failed``."""
+    k_max = _int(k_max, "k_max", 1)
+    if k_max > K_MAX_SUPPORTED:
+        raise InputError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
+    if not (work_constraint or norm_constraint):
+        raise InputError("without the work and the norm constraint min U is unbounded")
+    for nm, v in (("gamma", gamma), ("omega", omega), ("work", work)):
+        finite_float(v, nm)
+    res = solve_linear_optimum(_int(m_max, "m_max", 1), k_max, work_constraint=work_constraint,
+                               norm_constraint=norm_constraint, work=work,
+                               starts=_int(starts, "starts", 1), seed=_int(seed, "seed", 0),
+                               gamma=gamma, omega=omega)
+    vals = res.as_dict()
+    word = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
+    solver = vals.pop("status")
+    status = word.get(solver, Status.FAILED) if vals["feasible"] else Status.FAILED
+    vals.update(gamma=gamma, omega=omega)
+    msg = vals.get("infeasibility") or ("feasible optimum" if vals["feasible"] else "infeasible")
+    shown = Problem(eigenmode_forcing(np.atleast_2d(vals["a"]), np.atleast_2d(vals["b"]), omega),
+                    gamma=gamma, name="linear optimum",
+                    source={"linear_optimum": {"m_max": m_max, "k_max": k_max}})
+    return _result(LinearOptimumResult, status, msg, solver, shown, vals)
+
+
 def _continuation_steps(target: float, first: float, ratio: float) -> list[float]:
     """``[first, first ratio, first ratio^2, ..., target]`` (``[target]`` if ``target <= first``)."""
     if target <= first:

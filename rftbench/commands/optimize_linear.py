@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import math
 
+from ..api import linear_optimum
 from ..eigen import K_MAX_SUPPORTED
-from ..linear.optimize import solve_linear_optimum
-from .._util import Status
 from ._common import emit, finite_float_arg, positive_float, positive_int, status_line, table
 
 
@@ -40,26 +39,6 @@ def register(sub) -> None:
     p.set_defaults(func=run_optimize_linear)
 
 
-def optimize_linear_result(m_max: int, k_max: int, *, work_constraint: bool = True,
-                           norm_constraint: bool = True, work: float = 1.0, starts: int = 20,
-                           seed: int = 0, gamma: float = 1.0,
-                           omega: float = 2 * math.pi) -> dict:
-    """Run :func:`~rftbench.linear.optimize.solve_linear_optimum`; return plain data."""
-    if k_max > K_MAX_SUPPORTED:
-        raise ValueError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
-    if not (work_constraint or norm_constraint):
-        raise ValueError("--no-work-constraint and --no-norm-constraint together leave min U "
-                         "unbounded")
-    res = solve_linear_optimum(m_max, k_max, work_constraint=work_constraint,
-                               norm_constraint=norm_constraint, work=work, starts=starts,
-                               seed=seed, gamma=gamma, omega=omega)
-    out = res.as_dict()
-    word = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
-    st = word.get(out["status"], Status.FAILED) if out["feasible"] else Status.FAILED
-    out.update(status=st.value, solver_status=out["status"], gamma=gamma, omega=omega)
-    return out
-
-
 def _human(r: dict) -> None:
     cons = []
     if r["work_constraint"]:
@@ -85,9 +64,9 @@ def _human(r: dict) -> None:
 
 
 def run_optimize_linear(args) -> int:
-    res = optimize_linear_result(args.m_max, args.k_max, work_constraint=args.work_constraint,
-                                 norm_constraint=args.norm_constraint, work=args.work,
-                                 starts=args.starts, seed=args.seed, gamma=args.gamma,
-                                 omega=args.omega)
+    res = linear_optimum(args.m_max, args.k_max, work_constraint=args.work_constraint,
+                         norm_constraint=args.norm_constraint, work=args.work,
+                         starts=args.starts, seed=args.seed, gamma=args.gamma,
+                         omega=args.omega).to_dict()
     emit(res, args.json, _human)
     return 0

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util import Status, jsonable
+from .._util import Status, atomic_write_bytes, jsonable
 
 __all__ = ["ResultStore", "Record", "code_version", "canonical_json", "point_key",
            "record_key", "DEFAULT_STORE", "SCHEMA_VERSION"]
@@ -439,13 +439,7 @@ class ResultStore:
             sha = hashlib.sha256(data).hexdigest()
             fname = f"{key[:24]}-{uuid.uuid4().hex[:12]}.npz"
             adir = self.path / _ARRAYS
-            tmp = adir / f".tmp-{fname}"
-            with open(tmp, "wb") as fh:
-                fh.write(data)
-                if durable:
-                    fh.flush()
-                    os.fsync(fh.fileno())
-            os.replace(tmp, adir / fname)
+            atomic_write_bytes(adir / fname, data, durable=durable)
             if durable:
                 _fsync_dir(adir)
         if durable and not self._durable:

@@ -151,3 +151,11 @@ def test_status_vocabulary():
     assert [s.ok for s in Status] == [True, True, False, False, False]
     with pytest.raises(InputError):
         Status.of("converged")
+
+
+def test_linear_optimum_status_and_closed_form():
+    r = rftbench.linear_optimum(1, 8, work_constraint=False, starts=3, seed=4)
+    assert r.status is Status.SUCCESS and r.solver_status == "Solve_Succeeded" and r.feasible
+    assert r.mean_speed == pytest.approx(r.closed_form_mean_speed, rel=1e-8)
+    printed = rftbench.linear_optimum(1, 12, work=1.0, starts=2)     # eq. optimization2 as printed
+    assert printed.status is Status.FAILED and not printed.success and not printed.feasible

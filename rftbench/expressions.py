@@ -202,6 +202,13 @@ class _Walker:
             if op is ast.Pow:
                 if b.is_Integer and abs(int(b)) > _MAX_INT_EXPONENT:
                     self.fail(f"integer exponent {int(b)} too large (|n| <= {_MAX_INT_EXPONENT})")
+                if a.is_Number and b.is_Number and a != 0:
+                    # the size of a numeric power before sympy computes it (exactly, for
+                    # integers: ((10**1000)**1000)**1000 would take all memory)
+                    mag = float(b) * math.log10(abs(float(a))) if abs(float(a)) < math.inf \
+                        else math.inf
+                    if not mag <= 308.0:
+                        self.fail("number too large (beyond double precision)")
                 return a ** b
             if op is ast.Div and b == 0:
                 self.fail("division by zero")

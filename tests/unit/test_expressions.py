@@ -277,3 +277,12 @@ def test_theta_shape():
                                atol=1e-14)
     assert sh.theta(0.3, 1) == pytest.approx(math.pi)
     _one_line_error(lambda: theta_shape("pi*s", X0=(1.0,)), "two numbers")
+
+
+@pytest.mark.parametrize("text", ["((10**1000)**1000)**1000*s", "2**1000**1000", "9^9^9",
+                                  "10**400*s"])
+def test_huge_numeric_powers_are_refused_before_they_are_computed(text):
+    """The size is estimated from logarithms before sympy computes the power exactly (the
+    first expression used to take all memory)."""
+    with pytest.raises(InputError, match="too large"):
+        parse_expression(text)

@@ -117,50 +117,119 @@ def _compatible_shape(a=20.0):
     return Shape(Poly((0.0, 0.0, 0.0, a / 3, -a / 2, a / 5)), (0.0, 0.0), "compatible")
 
 
-#: fixed-step formulations whose *positions* on the compatible problem below are measured to
-#: be pre-asymptotic at these steps (strict xfail: an improvement shows up as XPASS)
-_POSITION_LAYER = {
-    "method_a": "tangent-angle unknowns: the unresolved stiff transient (kappa_in != kappa0(., 0)"
-                " excites all modes) leaves a dt-dependent rigid offset through the nonlinear "
-                "kinematics X = X0 + int e_t; measured slopes 1.18, 1.49, 1.70, 1.82, 1.88 for "
-                "m = 10..640 (fit 1.46 on m = 10..160); curvature is second order (2.88, 2.23, "
-                "2.13, 2.07, 2.04); not the first step: a graded start (K = 6..20 geometric "
-                "sub-steps of ratio 2 filling the first step, variable-step BDF2) measured "
-                "slopes 0.98, 1.42, 1.67, 1.79 (fit 1.36); see "
-                "test_time_order_fixed_step_method_a_wave",
-    "method_a_printed": "as method_a (measured fit 1.52 on m = 10..160; curvature 2.87, 2.22, "
-                        "2.13)"}
+FIXED = [c for c in FORMS if "dt" in c.step_modes]
+FIXED_IDS = [c.name for c in FIXED]
+#: fixed-step formulations of second order (the ones whose positions show the layer below)
+FIXED_2 = [c for c in FIXED if c.time_order == 2.0]
+
+#: N of the fixed-step time-order studies.  ``method_a_printed``'s O(h) defects (readings 1-2 of
+#: its docstring) make its discrete rest state differ from kappa0 sampled by O(h), so a start
+#: with kappa_in = kappa0(., 0) still has an O(h) interior mismatch, hence a (small) initial
+#: layer.  Measured rigid part of |X_dt - X_dt/2| at dt = 0.002 from that start: 8.8e-6, 1.8e-6,
+#: 5.1e-7, 1.8e-7 at N = 16, 32, 64, 128, with local slopes over m = 10..320 of 1.12 0.87 0.68
+#: 0.60 (N = 16), 1.99 1.20 0.85 0.70 (N = 32), 2.04 1.99 2.00 1.74 (N = 128): layer-free on
+#: m = 10..160 only from N = 128 on.
+_TIME_N = {"method_a_printed": 128}
 
 
-def _fixed_step_params():
-    out = []
-    for c in FORMS:
-        if "dt" not in c.step_modes:
-            continue
-        marks = ([pytest.mark.xfail(strict=True, reason=_POSITION_LAYER[c.name])]
-                 if c.name in _POSITION_LAYER else [])
-        out.append(pytest.param(c, id=c.name, marks=marks))
-    return out
+def _rigid_split(A, B):
+    r"""Split the difference of two node sets into a rigid motion and a shape change.
+
+    The least-squares rigid motion :math:`B\approx\mathsf R_\phi(A-\bar A)+\bar B`
+    (Procrustes in 2-D: :math:`\tan\phi=\sum(a\times b)/\sum(a\cdot b)` on centred points);
+    returns ``(max|R A + c - A|, max|B - (R A + c)|)``, the rigid and the shape part."""
+    ca, cb = A.mean(axis=0), B.mean(axis=0)
+    a, b = A - ca, B - cb
+    phi = math.atan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]), np.sum(a * b))
+    fit = a @ dg.rotation_matrix(phi).T + cb
+    return float(np.max(np.abs(fit - A))), float(np.max(np.abs(B - fit)))
 
 
-@pytest.mark.parametrize("cls", _fixed_step_params())
-def test_time_order_fixed_step(cls):
-    """Time order at fixed N = 32 from successive step halvings (no reference bias): the
-    differences |X_dt - X_dt/2| decay like dt^q, q the declared time order.  Active forcing
-    vanishing at the ends with a compatible initial shape (compatible boundary values; the
-    interior mismatch kappa_in != kappa0(., 0) still excites a fast transient, which the
-    tangent-angle formulations turn into a rigid offset: ``_POSITION_LAYER``)."""
+def _step_halvings(cls, n, shape, t_end, steps):
+    """Successive differences of the end positions at dt = t_end/m, split by
+    :func:`_rigid_split`: (positions, rigid, shape) lists of len(steps) - 1."""
     f, _, _ = _end_vanishing_case()
-    params, shape, t_end, n = Params(), _compatible_shape(), 0.02, 32
-    steps = [10, 20, 40, 80, 160]
     X = []
     for m in steps:
-        tr = cls(n, params, f).solve(shape, (0.0, t_end), t_eval=[0.0, t_end], dt=t_end / m)
+        tr = cls(n, Params(), f).solve(shape, (0.0, t_end), t_eval=[0.0, t_end], dt=t_end / m)
         assert tr.success, tr.message
         X.append(tr.X[-1])
-    diffs = [np.max(np.abs(X[i] - X[i + 1])) for i in range(len(X) - 1)]
-    q = dg.fit_order([t_end / m for m in steps[:-1]], diffs)
-    assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, diffs)
+    pairs = list(zip(X[:-1], X[1:]))
+    rigid, shp = zip(*(_rigid_split(a, b) for a, b in pairs))
+    return [float(np.max(np.abs(a - b))) for a, b in pairs], list(rigid), list(shp)
+
+
+@pytest.mark.parametrize("cls", FIXED, ids=FIXED_IDS)
+def test_time_order_fixed_step(cls):
+    """Time order of the positions at fixed N = 32 (``_TIME_N``) from successive step halvings
+    (no reference bias), dt = 0.02/m, m = 10..160: the differences |X_dt - X_dt/2| decay like
+    dt^q, q the declared time order, when the start has no initial layer: the end-vanishing
+    active forcing from kappa_in = kappa0(., 0) = 30 s^2 (1-s)^2 (boundary and interior
+    compatible).  Measured fits: method_a 2.07, method_b 0.97, method_b_bdf2 2.05 (N = 32),
+    method_a_printed 2.01 (N = 128).  With an interior mismatch the positions are slower:
+    ``test_initial_layer_leaves_a_reduced_order_rigid_offset``."""
+    steps = [10, 20, 40, 80, 160]
+    t_end, n = 0.02, _TIME_N.get(cls.name, 32)
+    d, _, _ = _step_halvings(cls, n, _compatible_shape(30.0), t_end, steps)
+    q = dg.fit_order([t_end / m for m in steps[:-1]], d)
+    assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, d)
+
+
+#: step window (m = 0.02/dt) where the layer's reduced order shows, per formulation (measured
+#: local slopes of the rigid part, N = 32, kappa_in = 20 s^2 (1-s)^2, m = 10..10240: method_a
+#: 1.16 1.49 1.70 1.82 1.88 1.91 1.94 1.96 1.98; method_b_bdf2 2.09 1.89 1.62 1.50 1.47 1.52
+#: 1.59 1.64 1.67 -- both tend to 2 as lambda_1 dt -> 0, slowly)
+_LAYER_STEPS = {"method_a": [20, 40, 80, 160, 320], "method_a_printed": [20, 40, 80, 160, 320],
+                "method_b_bdf2": [80, 160, 320, 640, 1280]}
+
+
+@pytest.mark.parametrize("cls", FIXED_2, ids=[c.name for c in FIXED_2])
+def test_initial_layer_leaves_a_reduced_order_rigid_offset(cls):
+    r"""The real behaviour of the second-order fixed-step formulations' *positions* when the
+    initial curvature differs from :math:`\kappa_0(\cdot,0)` in the interior
+    (:math:`\kappa_{in}=20s^2(1-s)^2` vs :math:`30s^2(1-s)^2`; boundary values compatible).
+
+    The fast transient (rate :math:`\lambda_1\approx500` and faster) is not resolved by
+    :math:`\lambda_1\Delta t=0.25..0.016`; the shape forgets it, but its contribution to the
+    neutral rigid-body mode through the nonlinear kinematics is integrated with an error that
+    is not yet :math:`O(\Delta t^2)` and is frozen in as a rigid offset.  Asserted (N = 32,
+    ``_TIME_N``; step windows ``_LAYER_STEPS``):
+
+    1. the shape part of |X_dt - X_dt/2| (rigid motion removed, :func:`_rigid_split`) has the
+       declared order (+-0.15);
+    2. the rigid part has a fitted order below the declared one by more than the window
+       (measured 1.67 method_a at N = 32, 1.69 method_a_printed at N = 128, both on
+       m = 20..320; 1.49 method_b_bdf2 at N = 32 on m = 80..1280), while from the layer-free
+       start of :func:`test_time_order_fixed_step` the same method on the same steps is
+       within the window (2.02, 1.91, 2.08) -- the mismatch, nothing else, reduces the order;
+    3. the rigid offset is frozen, the shape error is forgotten: at T = 0.08 instead of 0.02
+       (same dt, the coarsest pair) the rigid part is >= 0.9 of its T = 0.02 value (measured
+       1.001, 1.001, 1.17) and the shape part <= 0.2 of it (0.003, 0.003, 0.14).
+
+    Causes excluded by measurement (N = 32, same problem): the start-up -- 256 backward Euler
+    sub-steps for the first step (rigid slopes 1.02 1.48 1.72 1.82 1.88 method_a, 2.43 2.27
+    2.19 0.80 1.13 method_b_bdf2) or the graded start of the earlier study (1.36) do not
+    restore order 2, since the layer lasts many steps; method_b_bdf2's frame extrapolation
+    :math:`2\mathbf X^{n-1}-\mathbf X^{n-2}` -- the implicit frame (fixed-point iteration on
+    :math:`\mathbf X^*=\mathbf X^n`) gives rigid slopes 1.51 0.98 0.70 1.03 1.22, no better;
+    stiffness in N -- method_a's rigid differences are the same at N = 16, 32, 64 (3.73e-4,
+    3.58e-4, 3.54e-4 at m = 10, slopes identical to two digits), so it is the low, nearly
+    resolved modes.  The rigid part scales with the square of the mismatch (method_a, m = 10:
+    1.4e-3, 3.5e-4, 8.9e-5 for mismatch 20, 10, 5), the signature of the quadratic
+    kinematic coupling."""
+    steps, t_end, n = _LAYER_STEPS[cls.name], 0.02, _TIME_N.get(cls.name, 32)
+    h = [t_end / m for m in steps[:-1]]
+    _, rigid, shp = _step_halvings(cls, n, _compatible_shape(20.0), t_end, steps)
+    q_shape, q_rigid = dg.fit_order(h, shp), dg.fit_order(h, rigid)
+    assert abs(q_shape - cls.time_order) <= ORDER_WINDOW, (cls.name, q_shape, shp)
+    assert q_rigid < cls.time_order - ORDER_WINDOW, (cls.name, q_rigid, rigid)
+    free, _, _ = _step_halvings(cls, n, _compatible_shape(30.0), t_end, steps)
+    q_free = dg.fit_order(h, free)
+    assert abs(q_free - cls.time_order) <= ORDER_WINDOW, (cls.name, q_free, free)
+    _, rigid4, shp4 = _step_halvings(cls, n, _compatible_shape(20.0), 4 * t_end,
+                                     [4 * m for m in steps[:2]])
+    assert min(r4 / r for r4, r in zip(rigid4, rigid)) >= 0.9, (rigid4, rigid[:1])
+    assert max(s4 / s for s4, s in zip(shp4, shp)) <= 0.2, (shp4, shp[:1])
 
 
 @pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
@@ -169,7 +238,8 @@ def test_time_order_fixed_step_method_a_wave(cls):
     are incompatible with the torque-free ends: the curvature at t = 0.17 (the shape forgets
     the initial layer at rate lambda_1; positions keep a dt-dependent rigid offset) converges at
     the declared time order.  N = 32, dt = 0.17/m, m = 100..1600 (lambda_1 dt <= 1), successive
-    differences, least squares over 4 of them.  Restricted to Method (a): the Method (b)
+    differences, least squares over 4 of them (``test_initial_layer_leaves_a_reduced_order_rigid_offset``
+    for the positions).  Restricted to Method (a): the Method (b)
     variants have the same study in ``tests/unit/test_method_b.py``."""
     c = get_case("wave")
     n, T = 32, 0.17
@@ -191,7 +261,7 @@ def test_method_a_fixed_step_agrees_with_adaptive(cls):
     a rtol = 1e-11 IDAS run, divided by the (dt, dt/2) difference, is the Richardson constant
     1/(1 - 2^-q) ~ 4/3 within 20%, at outputs off the step grid (quadratic interpolation) after
     the initial layer of the wave test (t >= 0.025, lambda_1 t >= 12; the shape, not the
-    positions: see ``_POSITION_LAYER``)."""
+    positions: ``test_initial_layer_leaves_a_reduced_order_rigid_offset``)."""
     c = get_case("wave")
     n, T = 16, 0.05
     te = np.linspace(0.0, T, 7)                    # not commensurate with dt: interpolated

@@ -30,8 +30,9 @@ The hyperbolic part is rewritten without cancellation as
     D = 1-e^{-2\xi}-2e^{-\xi}\sin\xi,
 
 every factor of which is bounded for :math:`0\le x\le\xi`.  With this normalisation
-:math:`\int_0^1\phi_k^2\,ds = 1` (checked numerically to round-off for
-:math:`k\le 100` by the tests), so :math:`\psi_k=\phi_k`.
+:math:`\int_0^1\phi_k^2\,ds = 1` (checked numerically by the tests: the
+full Gram matrix to 1e-12 for :math:`k\le 100`, measured 2.2e-14; modes up to
+``K_MAX_SUPPORTED`` = 2000 on a subset to 1e-12, measured 5.3e-13 for the full matrix), so :math:`\psi_k=\phi_k`.
 """
 from __future__ import annotations
 
@@ -42,7 +43,8 @@ import numpy as np
 __all__ = ["xi", "eigenvalues", "psi", "psi_matrix", "gauss_legendre", "derivative_matrix",
            "mass_matrix", "K_MAX_SUPPORTED"]
 
-#: Largest mode index the evaluation is tested for (orthonormality to 1e-12).
+#: Largest mode index the evaluation is tested for (orthonormality to 1e-12 of modes 1, 2, 3,
+#: 999, 1000, 1998..2000: ``tests/unit/test_linear_eigen.py``).
 K_MAX_SUPPORTED = 2000
 
 

@@ -107,18 +107,33 @@ def test_predicted_speed_against_quadrature_of_known_curvature():
 
 
 def test_window_integral_trapezoid_spectral_for_periodic():
-    """Trapezoid over whole periods of a periodic speed is exact to round-off (documented)."""
+    r"""Trapezoid over whole periods of a periodic speed is spectrally accurate (documented in
+    ``predicted_displacement``), on a speed with a non-zero mean and a known integral.
+
+    :math:`\kappa_0=\sin(2\pi s-2\pi t)` and :math:`\kappa-\kappa_0=w(t)(\kappa_0)_s` with
+    :math:`w=e^{\cos2\pi t}` give :math:`U=-\gamma w(t)\int(\kappa_0)_s^2ds=-2\pi^2\gamma w(t)`
+    (the s-trapezoid is exact for this trigonometric polynomial), so
+    :math:`\int_0^2U\,dt=-4\pi^2\gamma I_0(1)`.  With 20 samples per period the trapezoid
+    error is :math:`\approx 8\pi^2 I_{20}(1)\approx10^{-23}`: round-off (measured 2e-16
+    relative); Simpson's rule on the same samples, a combination of the trapezoid rules on
+    20 and 10 samples per period, carries the latter's :math:`I_{10}(1)` error (measured
+    1.4e-10 relative)."""
+    from scipy.integrate import simpson
+    from scipy.special import i0
+
     f = travelling_wave(1.0, 2 * math.pi, 2 * math.pi)
     n = 200
     s = np.linspace(0, 1, n + 1)
-    t = np.linspace(0, 2, 21)                          # 10 samples per period
-    # kappa = kappa0 + s cos(2 pi t): U = -gamma cos(2pi t) sin(-2 pi t) -> mean 0 over period
-    kappa = f.kappa0(s[None, :], t[:, None]) + s[None, :] * (1 + np.cos(2 * math.pi * t))[:, None]
+    t = np.linspace(0, 2, 41)                          # 20 samples per period
+    w = np.exp(np.cos(2 * math.pi * t))[:, None]
+    kappa = f.kappa0(s[None, :], t[:, None]) + w * f.kappa0(s[None, :], t[:, None], 1)
     tr = _traj(t, np.zeros((t.size, n + 1, 2)), kappa, s, forcing=f)
-    U = dg.predicted_speed(tr)
-    # int_0^2 U dt with U = sin(2 pi t)(1 + cos(2 pi t)) * trapezoid-in-s factor -> 0
+    exact = -4 * math.pi**2 * Params().gamma * i0(1.0)
+    np.testing.assert_allclose(dg.predicted_speed(tr), -2 * math.pi**2 * w[:, 0], rtol=1e-13)
     val = dg.predicted_displacement(tr, (0.0, 2.0))
-    assert abs(val) < 1e-14 * max(1.0, np.max(np.abs(U)))
+    assert abs(val / exact - 1) < 1e-14, val / exact - 1
+    simp = simpson(dg.predicted_speed(tr), x=t)
+    assert abs(simp / exact - 1) > 1e-11, simp / exact - 1
 
 
 def test_rate_of_work_is_minus_dissipation_for_relaxing_polygon():

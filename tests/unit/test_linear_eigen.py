@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from rftbench.eigen import (derivative_matrix, eigenvalues, gauss_legendre, mass_matrix,
-                                   psi, xi)
+from rftbench.eigen import (K_MAX_SUPPORTED, derivative_matrix, eigenvalues, gauss_legendre,
+                            mass_matrix, psi, xi)
 
 EPS = np.finfo(float).eps
 
@@ -54,8 +54,20 @@ def test_printed_form_loses_accuracy_but_stable_form_does_not():
 
 @pytest.mark.parametrize("k_max", [10, 100])
 def test_orthonormality(k_max):
+    """Full Gram matrices (measured max deviation from I: 1.2e-14, 2.2e-14)."""
     M = mass_matrix(k_max)
     assert np.max(np.abs(M - np.eye(k_max))) < 1e-12
+
+
+def test_orthonormality_up_to_k_max_supported():
+    """The modes at the top of the supported range, ``K_MAX_SUPPORTED`` = 2000, with low and
+    middle ones (a subset: the full 2000 x 2000 Gram matrix takes 18 s; measured max deviation
+    5.3e-13 there), on the Gauss rule that ``mass_matrix`` would use for k_max = 2000."""
+    ks = [1, 2, 3, 999, 1000, K_MAX_SUPPORTED - 2, K_MAX_SUPPORTED - 1, K_MAX_SUPPORTED]
+    s, w = gauss_legendre(4 * K_MAX_SUPPORTED + 96)
+    P = np.stack([psi(k, s) for k in ks], axis=1)
+    G = (P * w[:, None]).T @ P
+    assert np.max(np.abs(G - np.eye(len(ks)))) < 1e-12, np.max(np.abs(G - np.eye(len(ks))))
 
 
 def test_boundary_conditions_and_eigen_relation():

@@ -18,6 +18,7 @@ from rftbench.cli import main
 from rftbench.collocation import (ChebyshevSpace, Collocation, PeriodicCollocation,
                                   PeriodicFilamentProblem)
 from rftbench.linear.theory import LinearPeriodicSolution
+from rftbench.formulations.method_a import MethodA
 
 GAMMA = 1.0
 
@@ -341,17 +342,13 @@ def test_cross_check_with_time_stepper(name):
     :math:`e^{-\lambda_1 t}`), Richardson-extrapolated from N = 64, 128.  The modulus is
     frame-independent (the orbit does not rotate).  Measured agreement 1e-5 relative
     (Richardson leaves O(N^-3)); asserted 2e-4."""
-    from rftbench.formulations import FORMULATIONS
-
-    if "method_a" not in FORMULATIONS:
-        pytest.skip("time-stepper method_a not available")
     case = get_case(name)
     sol = _solve(name, 24, 32)[1]
     assert sol.converged
     D = np.hypot(*sol.outputs["displacement_per_period"])
     mags = []
     for n in (64, 128):
-        F = FORMULATIONS["method_a"](n, case.params, case.forcing)
+        F = MethodA(n, case.params, case.forcing)
         tr = F.solve(case.shape, (0.0, 3.0), t_eval=np.array([2.0, 3.0]), rtol=1e-9)
         assert tr.success
         mags.append(np.linalg.norm(tr.x0[1] - tr.x0[0]))
@@ -367,10 +364,6 @@ def test_orbit_agrees_with_time_stepper(name):
     and every distinct orbit time, Richardson-extrapolated from N = 64, 128 (order 2).
     Measured max difference relative to max |kappa|: 2e-4 (N = 128) and 3.7e-9 / 6.5e-10
     extrapolated (128/256; cases 6 / 7); asserted 1e-6 (issue 4: orbits agree to 1e-6)."""
-    from rftbench.formulations import FORMULATIONS
-
-    if "method_a" not in FORMULATIONS:
-        pytest.skip("time-stepper method_a not available")
     c = get_case(name)
     pc, sol = _solve(name, 24, 64)
     assert sol.converged
@@ -379,7 +372,7 @@ def test_orbit_agrees_with_time_stepper(name):
     tt, kb = t[keep], sol.orbit["kappa_bar"][:, keep]
     kap = {}
     for n in (64, 128):
-        tr = FORMULATIONS["method_a"](n, c.params, c.forcing).solve(
+        tr = MethodA(n, c.params, c.forcing).solve(
             c.shape, (0.0, 3.0), t_eval=np.concatenate([[0.0], 2.0 + tt]), rtol=1e-11)
         assert tr.success, tr.message
         kap[n] = (tr.raw.s_kappa, tr.raw.kappa[1:])

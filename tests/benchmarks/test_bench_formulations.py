@@ -1,8 +1,10 @@
 """Benchmarks of Method (a) (``method_a``, default IDAS path).
 
 Run: ``pytest tests/benchmarks/test_bench_formulations.py`` (timings) or with
-``--benchmark-disable`` (CI: each body once, the large-N study skipped).  Gates are on accuracy
-and work counters; wall times and ratios are recorded in ``benchmark.extra_info``.
+``--benchmark-disable`` (CI: each body once, the large-N study skipped).  CI gates are on
+accuracy and work counters only; wall times and ratios are recorded in
+``benchmark.extra_info``, and the wall-time targets (O(N) per-step slope, naive ratio >= 50)
+are gated only in recorded runs (benchmarking enabled).
 """
 from __future__ import annotations
 
@@ -66,8 +68,19 @@ def test_bench_time_per_step_scaling(benchmark):
     fitted log-log slope <= 1.2 (O(N) banded solves).  Skipped when benchmarking is
     disabled except for a small smoke run."""
     if benchmark.disabled:
-        t50, _ = _per_step(50)
-        assert t50 < 0.05
+        # smoke (CI): work counters, never wall time -- the step count does not grow with N
+        # (measured 338 steps at N = 50, 389 at N = 100) and the chord Newton refactorises
+        # rarely (35 and 42 LU factorisations), so the cost per step is that of the O(N)
+        # banded solves
+        c = get_case("wave")
+        k = {}
+        for n in (50, 100):
+            tr = MethodA(n, c.params, c.forcing).solve(c.shape, (0.0, c.t_end),
+                                                       t_eval=[0.0, c.t_end], rtol=1e-8)
+            assert tr.success, tr.message
+            k[n] = tr.counters
+            assert k[n].lu_factorizations <= k[n].steps / 4, k[n]
+        assert k[50].steps <= 700 and k[100].steps <= 1.5 * k[50].steps, k
         benchmark.pedantic(lambda: None, rounds=1, iterations=1)
         return
     ns = [50, 100, 200, 400, 800]
@@ -161,4 +174,11 @@ def test_bench_naive_dense_baseline_ratio(benchmark):
     benchmark.extra_info.update(info)
     assert all(v["err"] <= NAIVE_TARGET for r, v in naive.items() if r == FAST_RTOL)
     assert err_fast <= NAIVE_TARGET
-    assert info["ratio"] > 5.0                         # gate loosely (noisy machine); see info
+    # work counters (CI and recorded runs): the baseline's right-hand-side evaluations, each
+    # a dense O(N^2) assembly, plus N + 2 per finite-difference Jacobian, against the fast
+    # path's O(N) banded residuals -- measured 885 + 55 x 52 = 3745 vs 679 at N = 50
+    nv = naive[FAST_RTOL]
+    assert nv["nfev"] + nv["njev"] * (n + 2) >= 4 * tr.counters.rhs_evals, (nv, tr.counters)
+    assert tr.counters.lu_factorizations <= tr.counters.steps / 4, tr.counters
+    if not smoke:   # recorded runs only: the target, on the warm equal-tolerance ratio
+        assert info["ratio"] >= 50.0, info          # measured 116x (idle 2-core machine)

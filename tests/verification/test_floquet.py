@@ -74,11 +74,13 @@ def test_discrete_exponent_at_eps0_is_K_log_R(scheme, d, K):
     pc = _pc(12, K, d, scheme)
     T = pc.problem.period
     lam = fq.discrete_shape_eigenvalues(pc.problem).real
-    logR = np.log(np.abs(_pade(-pc.h * lam, *_PADE[(scheme, d)])))
+    R = _pade(-pc.h * lam, *_PADE[(scheme, d)])
+    logR = np.log(np.abs(R))
     closed = K * np.max(logR) / T
     got = fq.exponents_from_steps(fq.discrete_transition_matrices(pc, np.zeros(pc.nw), 0.0), T)
     assert abs(got["leading"] - closed) <= 1e-11 * abs(closed) + 100 * U * K / T
-    assert got["leading_sign"] == (1.0 if scheme == "radau" else got["leading_sign"])
+    # sign of the leading period-map multiplier R^K (closed form, not the computed value)
+    assert got["leading_sign"] == float(np.sign(R[int(np.argmax(logR))]) ** K)
     if scheme == "radau":
         # L-stable: the leading discrete multiplier is that of lambda_1, and contracts far
         # less than the continuum (h lambda_1 = 500/K is not small)

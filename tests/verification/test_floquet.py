@@ -143,9 +143,11 @@ def test_continuous_exponent_converges_under_substep_refinement_case6():
 def test_exponent_is_even_and_quadratic_in_eps():
     r""":math:`A(t;-\varepsilon)=A(t;\varepsilon)` (f odd, g even under
     :math:`(\bar\kappa,\kappa_0)\mapsto-(\bar\kappa,\kappa_0)`), so :math:`\mu(\varepsilon)` is even and
-    :math:`\mu(\varepsilon)-\mu(0)=O(\varepsilon^2)`.  Measured (N = 16, K = 32, S = 8):
-    (mu - mu0)/eps^2 = -5.7148, -5.7145, -5.7133, -5.7083 for eps = 0.025..0.2; asserted: fitted
-    exponent in 2 +- 0.15 over eps = 0.05..0.4 and mu(-0.2) = mu(0.2) to 1e-9 of the deviation."""
+    :math:`\mu(\varepsilon)-\mu(0)=O(\varepsilon^2)`.  Measured at the resolution used here
+    (N = 12, K = 16, S = 4): (mu - mu0)/eps^2 = -5.7138, -5.7126, -5.7077, -5.6881 for
+    eps = 0.05, 0.1, 0.2, 0.4 (fitted exponent 1.998), mu(-0.2) = mu(0.2) exactly; asserted:
+    fitted exponent in 2 +- 0.15 over those four and mu(-0.2) = mu(0.2) to 1e-9 of the
+    deviation."""
     n, K, S = 12, 16, 4
     pc0 = _pc(n, K)
     mu0 = fq.exponents_from_steps(fq.continuous_transition_matrices(pc0, np.zeros(pc0.nw), 0.0, S),

@@ -278,7 +278,7 @@ def test_time_order(name):
 
 def test_space_order():
     """Declared (first) space order: semicircle relaxation to t = 0.004 (Appendix case), BDF2
-    with dt = 1e-5 for every N (time error far below the space error), positions at the
+    with dt = 2e-5 for every N (time error far below the space error), positions at the
     coarse nodes, N = 12 .. 192."""
     c = get_case("semicircle")
     ns = [12, 24, 48, 96, 192]

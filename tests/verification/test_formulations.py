@@ -433,9 +433,28 @@ def test_linear_limit_method_a(cls):
 
 @pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
 def test_method_a_banded_matches_dense(cls):
-    """The banded DAE's consistent rates equal a dense assembly of the same system
-    (``method_a``), and the algebraic Jacobian has O(N) non-zeros (banded)."""
+    """The banded DAE's consistent algebraic state equals a dense solve of the same residual
+    (both variants: a dense central-difference Jacobian of g in z, Newton with
+    ``numpy.linalg.solve`` -- no CasADi sparsity, no sparse LU), the rates of ``method_a``
+    equal its independent dense assembly (``dense_velocity_method_a``), and the algebraic
+    Jacobian has O(N) non-zeros (banded)."""
     from rftbench.formulations.method_a import dense_velocity_method_a
+
+    def dense_newton(g, x, t, nz):
+        """Chord iteration with the dense difference Jacobian at z = 0."""
+        z = np.zeros(nz)
+        J = np.empty((nz, nz))
+        for j in range(nz):
+            e = np.zeros(nz)
+            e[j] = 1e-6
+            J[:, j] = (np.asarray(g(x, e, t)[0]).ravel()
+                       - np.asarray(g(x, -e, t)[0]).ravel()) / 2e-6
+        for _ in range(50):
+            dz = np.linalg.solve(J, -np.asarray(g(x, z, t)[0]).ravel())
+            z += dz
+            if np.max(np.abs(dz)) <= 1e-13 * max(1.0, np.max(np.abs(z))):
+                break
+        return z
 
     c = get_case("wave")
     rng = np.random.default_rng(7)
@@ -446,6 +465,9 @@ def test_method_a_banded_matches_dense(cls):
         g, J = F._build()["g"](x, z, 0.3)
         assert J.nnz() <= 20 * F._build()["nz"]
         assert np.max(np.abs(np.asarray(g))) <= 1e-9 * n**2
+        zd = dense_newton(F._build()["g"], x, 0.3, F._build()["nz"])
+        assert np.max(np.abs(zd - z)) <= 1e-9 * max(1.0, np.max(np.abs(z))), (
+            cls.name, n, np.max(np.abs(zd - z)))
         if cls is MethodA:
             dense = dense_velocity_method_a(x[2:], 0.3, c.forcing, c.params.gamma)
             assert np.max(np.abs(dense - xdot)) <= 1e-10 * np.max(np.abs(dense)) * n**2

@@ -26,7 +26,7 @@ import math
 import numpy as np
 
 from ._util import finite_float
-from .model import Combination, Poly, Shape
+from .model import Combination, Poly, Reflected, Shape
 
 __all__ = [
     "basepoint_displacement", "centroid", "centroid_displacement", "time_derivative",
@@ -34,7 +34,7 @@ __all__ = [
     "observed_displacement", "window_indices", "elastic_energy", "dissipation",
     "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
     "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order", "richardson",
-    "mean_speed",
+    "mean_speed", "TRANSFORMS", "transformed_problem",
 ]
 
 
@@ -364,3 +364,36 @@ def rigid_motion_shape(shape: Shape, angle: float = 0.0, shift=(0.0, 0.0)) -> Sh
 def apply_rigid_motion(X: np.ndarray, angle: float = 0.0, shift=(0.0, 0.0)) -> np.ndarray:
     r""":math:`R_\alpha\mathbf X+\mathbf b` for positions of shape ``(..., 2)``."""
     return np.asarray(X) @ rotation_matrix(angle).T + np.asarray(shift, float)
+
+
+#: the symmetries of the problem checked by the verification battery (:func:`transformed_problem`)
+TRANSFORMS = ("rigid", "mirror", "reverse")
+
+
+def transformed_problem(shape: Shape, forcing, transform: str, angle: float = 0.9,
+                        shift=(0.4, -1.3)):
+    r"""A symmetry of eq. ``classical`` applied to a problem: ``(shape', forcing', expect)``,
+    where ``expect(X)`` maps the node positions of the original solution to those of the
+    transformed one (which must agree up to the discretisation error, or exactly for schemes
+    that share the symmetry).
+
+    * ``rigid``: shape rotated by ``angle`` and shifted by ``shift`` (:func:`rigid_motion_shape`);
+      :math:`\mathbf X\to R\mathbf X+\mathbf b` (:math:`\kappa_0` is intrinsic).
+    * ``mirror``: reflection :math:`y\to-y`: :math:`\theta\to-\theta`,
+      :math:`\kappa_0\to-\kappa_0`; :math:`(x,y)\to(x,-y)`.
+    * ``reverse``: parametrisation :math:`s\to1-s`: :math:`\tilde\theta(s)=\theta(1-s)+\pi`,
+      :math:`\tilde\kappa_0(s,t)=-\kappa_0(1-s,t)`, basepoint :math:`\mathbf X(1)`; the nodes
+      reversed.
+    """
+    if transform == "rigid":
+        return (rigid_motion_shape(shape, angle, shift), forcing,
+                lambda X: apply_rigid_motion(X, angle, shift))
+    if transform == "mirror":
+        return (Shape(Combination(((-1.0, shape.theta),)), (shape.X0[0], -shape.X0[1]),
+                      "mirrored"), forcing.scaled(-1.0), lambda X: X * np.array([1.0, -1.0]))
+    if transform == "reverse":
+        end = shape.positions([1.0])[0]
+        return (Shape(Combination(((1.0, Reflected(shape.theta)), (1.0, Poly((math.pi,))))),
+                      (float(end[0]), float(end[1])), "reversed"),
+                forcing.reflected().scaled(-1.0), lambda X: X[..., ::-1, :])
+    raise ValueError(f"transform must be one of {', '.join(TRANSFORMS)}, got {transform!r}")

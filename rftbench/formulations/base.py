@@ -21,7 +21,14 @@ Subclass contract
    dense finite-difference Jacobians.
 
 Registration: decorate the subclass with :func:`register`; tests are parametrised over
-:data:`FORMULATIONS`, so no method escapes the verification suite.
+:data:`FORMULATIONS`, so no method escapes the verification suite.  A third-party package
+registers through the entry-point group ``rftbench.formulations`` (see
+:mod:`rftbench.formulations`).
+
+Tuning: the resolutions, step sizes and tolerances at which the verification battery
+(:func:`rftbench.testing.check_formulation`) and the report run a formulation are declared data,
+the class attribute ``tuning`` (a :class:`Tuning`); without one, :meth:`Formulation.get_tuning`
+derives it from ``step_modes`` and ``time_order``.
 """
 from __future__ import annotations
 
@@ -37,7 +44,10 @@ from .._util import InputError, finite_float
 from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
-           "FORMULATIONS", "register", "get_formulation", "step_grid"]
+           "FORMULATIONS", "register", "get_formulation", "step_grid", "Tuning", "STEP_MODES"]
+
+#: the step modes a formulation may declare: fixed step ``dt`` and tolerance-driven ``rtol``
+STEP_MODES = frozenset({"dt", "rtol"})
 
 
 class SolverFailure(RuntimeError):
@@ -132,16 +142,99 @@ class Trajectory:
         return np.linspace(0.0, 1.0, self.n + 1)
 
 
+@dataclass(frozen=True)
+class Tuning:
+    r"""Where a formulation is run by the verification battery and the report (declared data).
+
+    Every ladder refines by a factor 2 and has >= 5 levels, so a least-squares order from
+    successive differences uses >= 4 refinements.  ``None``/``()`` for a step mode the
+    formulation does not offer.
+
+    Attributes
+    ----------
+    ns, ns_quick : tuple of int
+        Space-order ladders (full and quick battery): N of the Appendix wave test.
+    dts : tuple of float
+        Time-order ladder (fixed step): steps of the battery's time study (Appendix wave test
+        to t = 0.17, N = 32; its asymptotic range needs :math:`\lambda_1\Delta t\lesssim1`).
+    rtols : tuple of float
+        Tolerance-proportionality ladder (tolerance-driven methods), against ``rtol = 1e-12``.
+    rtol_fine : float or None
+        Tolerance at which the time error is negligible against the space error.
+    dt_fine : float or None
+        Fixed step whose time error is negligible against the space error at the battery's and
+        the report Table's resolutions (N <= 128) over O(1) times.
+    dt_swim : float or None
+        Fixed step of long (many-period) swimming runs (report: swimming, linear limit and
+        periodic-orbit checks).
+    """
+
+    ns: tuple = (16, 32, 64, 128, 256)
+    ns_quick: tuple = (8, 16, 32, 64, 128)
+    dts: tuple = ()
+    rtols: tuple = ()
+    rtol_fine: float | None = None
+    dt_fine: float | None = None
+    dt_swim: float | None = None
+
+    def __post_init__(self):
+        for nm in ("ns", "ns_quick"):
+            v = tuple(getattr(self, nm))
+            if len(v) < 5 or any(int(a) < 2 or int(b) != 2 * int(a) for a, b in zip(v, v[1:])):
+                raise InputError(f"Tuning.{nm} must be >= 5 resolutions doubling, got {v}")
+            object.__setattr__(self, nm, tuple(int(a) for a in v))
+        for nm in ("dts", "rtols"):
+            v = tuple(float(a) for a in getattr(self, nm))
+            if v and (len(v) < 5 or not all(math.isfinite(a) and a > 0 for a in v)):
+                raise InputError(f"Tuning.{nm} must be empty or >= 5 positive values, got {v}")
+            object.__setattr__(self, nm, v)
+
+    @classmethod
+    def default(cls, step_modes, time_order) -> "Tuning":
+        r"""Tuning derived from the declared step modes and time order ``q``: the time ladder
+        :math:`0.17/(100\cdot2^k)`, k = 0..4; ``rtol`` ladder 1e-5..1e-9; ``dt_fine``
+        :math:`=10^{-3}\,4^{\,\bar q-2}` and ``dt_swim`` :math:`=10^{-3}\,2^{\,\bar q-2}`,
+        :math:`\bar q=\min(\max(q,1),2)` (a first-order step needs 4x smaller steps than a
+        second-order one for the same time error at these step sizes; measured for
+        ``method_b``/``method_b_bdf2``)."""
+        modes = frozenset(step_modes)
+        kw = {}
+        if "dt" in modes:
+            qb = min(max(float(time_order or 1.0), 1.0), 2.0)
+            kw.update(dts=tuple(0.17 / (100 * 2 ** k) for k in range(5)),
+                      dt_fine=1e-3 * 4.0 ** (qb - 2.0), dt_swim=1e-3 * 2.0 ** (qb - 2.0))
+        if "rtol" in modes:
+            kw.update(rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9)
+        return cls(**kw)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
 FORMULATIONS: dict[str, type["Formulation"]] = {}
 
 
 def register(cls):
-    """Class decorator adding a formulation to :data:`FORMULATIONS` under ``cls.name``."""
-    if cls.name in FORMULATIONS:
-        raise InputError(f"duplicate formulation name {cls.name!r}")
-    for attr in ("description", "paper_ref", "space_order", "step_modes", "min_n"):
+    """Class decorator adding a formulation to :data:`FORMULATIONS` under ``cls.name``.
+
+    Raises ``InputError`` for a duplicate name, an unknown step mode (not in
+    :data:`STEP_MODES`) or a ``default_mode`` outside ``step_modes``; ``TypeError`` for a class
+    that is not a :class:`Formulation` or lacks a declared attribute."""
+    if not (isinstance(cls, type) and issubclass(cls, Formulation)):
+        raise TypeError(f"{cls!r} is not a Formulation subclass")
+    for attr in ("name", "description", "paper_ref", "space_order", "step_modes", "min_n"):
         if not hasattr(cls, attr):
             raise TypeError(f"formulation {cls.__name__} lacks class attribute {attr!r}")
+    if cls.name in FORMULATIONS:
+        raise InputError(f"duplicate formulation name {cls.name!r}")
+    unknown = set(cls.step_modes) - STEP_MODES
+    if unknown or not cls.step_modes:
+        raise InputError(f"formulation {cls.name!r} declares unknown step mode(s) "
+                         f"{sorted(unknown) or '(none)'}; known: {', '.join(sorted(STEP_MODES))}")
+    if cls.default_mode not in cls.step_modes:
+        raise InputError(f"formulation {cls.name!r}: default_mode {cls.default_mode!r} is not "
+                         f"one of its step_modes {sorted(cls.step_modes)}")
+    cls.get_tuning()            # a malformed declared tuning fails here, not in the battery
     FORMULATIONS[cls.name] = cls
     return cls
 
@@ -172,6 +265,8 @@ class Formulation(ABC):
     default_mode: ClassVar[str] = "dt"
     min_n: ClassVar[int] = 4
     has_tension: ClassVar[bool] = False
+    #: declared tuning (:class:`Tuning`); None: :meth:`get_tuning` derives it
+    tuning: ClassVar[Tuning | None] = None
 
     def __init__(self, n: int, params: Params | None = None, forcing: Forcing | None = None):
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
@@ -282,6 +377,17 @@ class Formulation(ABC):
                     progress: bool) -> RawSolution:
         """Integrate and return samples at ``t_eval``; raise :class:`SolverFailure` on failure.
         To keep partial results, attach them: ``exc.partial = RawSolution(...)``."""
+
+    @classmethod
+    def get_tuning(cls) -> Tuning:
+        """The declared :attr:`tuning`, or :meth:`Tuning.default` from the declared step modes
+        and time order."""
+        t = cls.tuning
+        if t is None:
+            return Tuning.default(cls.step_modes, cls.time_order)
+        if not isinstance(t, Tuning):
+            raise TypeError(f"formulation {cls.name!r}: tuning must be a Tuning, got {t!r}")
+        return t
 
     @classmethod
     def info(cls) -> dict:

@@ -128,7 +128,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .base import Formulation, RawSolution, SolverFailure, register, step_grid
+from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
@@ -240,6 +240,14 @@ class _MethodABase(Formulation):
     max_newton = 10
     min_n = 4
     has_tension = False
+    #: battery and report ladders: N = 8..128 is asymptotic for the space order (wave-test
+    #: successive-difference slopes 2.0 from N = 8 on, measured); the BDF2 curvature is
+    #: second order from dt = 0.17/100 on (slopes 2.01, 2.00, 2.00); the report's swimming
+    #: and Table runs use the adaptive path (rtol_fine), so dt_fine/dt_swim serve the dt mode
+    tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(8, 16, 32, 64, 128),
+                    dts=(0.17 / 100, 0.17 / 200, 0.17 / 400, 0.17 / 800, 0.17 / 1600),
+                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9,
+                    dt_fine=1e-3, dt_swim=1e-3)
     #: SUNDIALS solver behind casadi.integrator (measured fastest; see the report).
     integrator_plugin = "idas"
     linear_solver = "qr"

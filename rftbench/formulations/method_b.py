@@ -172,7 +172,7 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
-from .base import Formulation, RawSolution, SolverFailure, register, step_grid
+from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
 #: this factor of the tolerance (see :meth:`MethodB._roundoff_or_fail`).
@@ -317,6 +317,13 @@ class MethodB(Formulation):
     default_mode = "dt"
     min_n = 4
     has_tension = True
+    #: battery and report ladders: space order from N = 16 (the wave-test differences from
+    #: N = 8 are pre-asymptotic: local slopes 1.34, 1.13, 1.03); backward Euler's curvature is
+    #: first order from dt = 0.17/100 (slopes 1.00); dt_fine = 2.5e-4 and dt_swim = 5e-4 are the
+    #: report's steps (Table and swimming) for this first-order step
+    tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(16, 32, 64, 128, 256),
+                    dts=(0.17 / 100, 0.17 / 200, 0.17 / 400, 0.17 / 800, 0.17 / 1600),
+                    dt_fine=2.5e-4, dt_swim=5e-4)
 
     #: BDF order used after the start (1 = backward Euler)
     _bdf = 1
@@ -788,5 +795,9 @@ class MethodBBDF2(MethodB):
                    "BE start, Newton with banded analytic Jacobian")
     paper_ref = "app:num; original_eqn_again, Qdisc, method_b (BDF2 variant, not in the paper)"
     time_order = 2.0
+    #: as method_b, with the second-order step's report steps (Table and swimming: 1e-3)
+    tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(16, 32, 64, 128, 256),
+                    dts=(0.17 / 100, 0.17 / 200, 0.17 / 400, 0.17 / 800, 0.17 / 1600),
+                    dt_fine=1e-3, dt_swim=1e-3)
     _bdf = 2
     _consistent_default = True

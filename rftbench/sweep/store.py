@@ -11,7 +11,9 @@ Keys
 compact separators, no NaN, parameters already normalised by the runner (defaults filled in,
 values coerced).  ``key = sha256(point_key + code version)`` is the primary key.  The code
 version is ``rftbench.__version__ + "+src." +`` a hash of every ``.py`` file of the installed
-package (path and bytes), computed once per process (:func:`code_version`).  A record of an
+package (path and bytes), plus, when plugin formulations are installed, ``"+plugins." +`` a hash
+of their names, distributions, versions and source hashes, computed once per process
+(:func:`code_version`).  A record of an
 older code version is *stale*: it is kept (provenance), recomputed on the next run unless
 reuse of stale records is asked for, and shadowed by the new record.
 
@@ -75,7 +77,10 @@ CREATE INDEX IF NOT EXISTS results_point ON results (point_key, created);
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """``__version__ + '+src.' + sha256(package .py files)[:16]``, computed once per process.
+    """``__version__ + '+src.' + sha256(package .py files)[:16]``, computed once per process;
+    with plugin formulations (:data:`rftbench.formulations.PLUGINS`) loaded, ``'+plugins.' +
+    sha256(name, distribution, version, source hash of each)[:16]`` is appended, so a changed
+    or upgraded plugin makes the stored records stale.
 
     The environment variable ``RFTBENCH_CODE_VERSION``, if set, replaces it (for installs
     without source files, and for tests that must not see concurrent edits of the tree).
@@ -94,7 +99,14 @@ def code_version() -> str:
         h.update(b"\0")
         h.update(path.read_bytes())
         h.update(b"\0")
-    return f"{rftbench.__version__}+src.{h.hexdigest()[:16]}"
+    version = f"{rftbench.__version__}+src.{h.hexdigest()[:16]}"
+    from ..formulations import PLUGINS
+
+    if PLUGINS:
+        hp = hashlib.sha256(canonical_json([PLUGINS[k].as_dict() for k in sorted(PLUGINS)])
+                            .encode())
+        version += f"+plugins.{hp.hexdigest()[:16]}"
+    return version
 
 
 def canonical_json(obj) -> str:

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from ..._util import Status
-from ...diagnostics import fit_order, richardson
+from ...diagnostics import TRANSFORMS, fit_order, richardson
 from ...sweep.runners import Param, register_runner
 from ..context import formulations
 from ..status import ok
@@ -50,7 +50,6 @@ STEPS_SPACE = {True: 500, False: 1000}   # fixed steps over [0, 0.17] in the spa
 REFINED = {True: (48, 16), False: (64, 32)}   # (N, K) of the collocation refinement checks
 TOL_PROP = (0.75, 1.25)  # documented window of the error-vs-rtol slope (tolerance proportionality)
 TOL_PROP_FACTOR = 50.0   # and |error| <= 50 rtol (as the unit test)
-TRANSFORMS = ("rigid", "mirror", "reverse")
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -108,19 +107,11 @@ def _max_diff(pairs):
     replace=True)
 def _run_invariance(p):
     r"""Max node deviation between the solution of a transformed problem and the transformed
-    solution, at ``t_end``:
-
-    * ``rigid``: shape rotated by 0.9 rad and shifted by (0.4, -1.3) (``rigid_motion_shape``);
-      expect :math:`R\mathbf X+\mathbf b`.
-    * ``mirror``: reflection y -> -y: :math:`\theta\to-\theta`, :math:`\kappa_0\to-\kappa_0`;
-      expect :math:`(x,-y)`.
-    * ``reverse``: parametrisation s -> 1-s: :math:`\tilde\theta(s)=\theta(1-s)+\pi`,
-      :math:`\tilde\kappa_0(s,t)=-\kappa_0(1-s,t)`, basepoint X(1); expect the nodes reversed.
+    solution, at ``t_end`` (``transform``: see :func:`rftbench.diagnostics.transformed_problem`).
     """
-    from ... import diagnostics as dg
     from ...cases import get_case
+    from ...diagnostics import transformed_problem
     from ...formulations import get_formulation
-    from ...model import Combination, Poly, Reflected, Shape
 
     c = get_case(p["case"])
     cls = get_formulation(p["method"])
@@ -128,20 +119,8 @@ def _run_invariance(p):
     kw = {"rtol": p["rtol"], "dt": p["dt"]}
     base = cls(p["n"], c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], **kw)
     X = base.X[-1]
-    if p["transform"] == "rigid":
-        angle, shift = 0.9, (0.4, -1.3)
-        shape, forcing = dg.rigid_motion_shape(c.shape, angle, shift), c.forcing
-        expect = dg.apply_rigid_motion(X, angle, shift)
-    elif p["transform"] == "mirror":
-        shape = Shape(Combination(((-1.0, c.shape.theta),)), (c.shape.X0[0], -c.shape.X0[1]), "mirrored")
-        forcing = c.forcing.scaled(-1.0)
-        expect = X * np.array([1.0, -1.0])
-    else:
-        end = c.shape.positions([1.0])[0]
-        shape = Shape(Combination(((1.0, Reflected(c.shape.theta)), (1.0, Poly((math.pi,))))),
-                      (float(end[0]), float(end[1])), "reversed")
-        forcing = c.forcing.reflected().scaled(-1.0)
-        expect = X[::-1]
+    shape, forcing, expect_of = transformed_problem(c.shape, c.forcing, p["transform"])
+    expect = expect_of(X)
     moved = cls(p["n"], c.params, forcing).solve(shape, (0.0, T), t_eval=[0.0, T], **kw)
     good = base.success and moved.success
     dev = float(np.max(np.abs(moved.X[-1] - expect))) if good else None

@@ -1,0 +1,561 @@
+r"""The verification battery of a time-stepping formulation, as a library function.
+
+:func:`check_formulation` runs every check below on a :class:`~rftbench.formulations.Formulation`
+subclass (a built-in, a plugin, or a class a plugin author is writing) and returns a
+:class:`VerificationMatrix`: one row per check, with the measured value, PASS/FAIL and the
+numbers behind it.  ``rftbench verify --method NAME`` prints it; a plugin author calls it from
+their own pytest::
+
+    from rftbench.testing import check_formulation
+
+    def test_my_formulation():
+        m = check_formulation(MyFormulation, quick=True)
+        assert m.passed, m.to_text()
+
+The checks use only the formulation's *declared* data -- ``space_order``, ``time_order``,
+``step_modes`` and its :class:`~rftbench.formulations.Tuning` (the N, dt and rtol ladders) --
+so a wrong declaration fails.  A solver failure or an exception raised inside the formulation is
+a FAIL row of the check it happened in, never a crash of the battery.
+
+Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements within
++-``ORDER_WINDOW``; tolerances in units of the tolerance or of a measured discretisation error)
+
+``space order``
+    Appendix wave test (``app:num``), :math:`\mathbf X(\cdot,0.17)`: successive differences
+    :math:`\max|\mathbf X_N-\mathbf X_{2N}|` over the ``ns`` ladder (``ns_quick`` in quick
+    mode).  The time error is held below the space error: tolerance-driven methods at
+    ``rtol_fine``; fixed-step ones couple the step to N, :math:`\Delta t\propto N^{-p/q}`, so
+    :math:`C_1N^{-p}+C_2\Delta t^q\propto N^{-p}`.
+``time order`` (fixed step)
+    Wave test, N = 32, the ``dts`` ladder: successive differences of the curvature at t = 0.17
+    (the shape forgets the initial layer at rate :math:`\lambda_1`; positions of the
+    tangent-angle schemes keep a step-dependent rigid offset from it, see
+    ``tests/verification/test_formulations.py``), as the report's time study.
+``tolerance proportionality`` (tolerance-driven)
+    Case 6, N = 32, observed displacement :math:`x_0(10)-x_0(5)` (as the report): the error
+    against ``rtol = 1e-12`` is <= 50 rtol at every ``rtols`` value and its least-squares slope
+    against rtol lies in ``TOL_PROP``.
+``passive energy decay``, ``decay rate``
+    Semicircle, :math:`\kappa_0\equiv0`, N = 16..128: :math:`G=\frac12\int\kappa^2` never
+    increases (eq. ``Theta_energy``); its decay rate on :math:`t\in[0.01,0.02]` converges at
+    >= the declared space order (observed from successive differences of the rates) and its
+    Richardson limit with that order is :math:`2\lambda_1` within 2e-3 plus the fixed-step bias
+    (:math:`\lambda_1\Delta t/2` for order 1, :math:`(\lambda_1\Delta t)^q`; dt = 1e-5, quick
+    4e-5).
+``energy identity``
+    Passive, compatible shape, N = 32, 64, 128: the residual of
+    :math:`dG/dt+D=0` (eq. ``energy``, :func:`rftbench.diagnostics.energy_identity_residual`)
+    decays at >= the declared space order.
+``rigid motion``, ``mirror``, ``reversal``
+    :func:`rftbench.diagnostics.transformed_problem` on the wave test to t = 0.05, N = 16: the
+    rigid motion and the mirror image agree to 100x the solver tolerance (relative); the reversal
+    :math:`s\to1-s` within 5x the N-vs-2N difference (a symmetric scheme gives ~0).
+``inextensibility``
+    :math:`\max|\,|\mathbf X_{i+1}-\mathbf X_i|N-1|` over the space-order runs <= ``INEXT_TOL``.
+``linear limit``
+    Case 6 with :math:`\varepsilon\kappa_0`, :math:`\varepsilon=0.2,0.1,0.05`: the mean speed over
+    :math:`t\in[0.1,1.1]` divided by :math:`\varepsilon^2` tends to the linear
+    :math:`\langle U\rangle` (Thm. ``thm:swimming``) with remainder exponent 2 +- 0.3; the
+    extrapolated value agrees within 3x the estimated discretisation error (of the amplitude-1
+    runs below: N vs N/2, and dt vs 2dt for fixed step) plus 1e-4 relative.
+``periodic orbit``, ``method_a converged``
+    Case 6: the mean swimming speed over :math:`t\in[0.1,1.1]` (after the transient), Richardson-
+    extrapolated in N with the declared order, agrees with the periodic orbit by collocation
+    (:func:`rftbench.api.periodic_orbit`, uncertainty = its difference between two grids) and
+    with ``method_a``'s converged value computed in-run (N = 64, 128 at rtol 1e-10, Richardson),
+    within 3x the combined error estimates.  N = 64 (quick: 16); fixed step ``dt_swim`` (quick:
+    2 ``dt_swim``).
+``reference solutions``
+    Hook: :func:`register_reference_check` adds checks against certified reference solutions
+    (issue 11, Sec. 1); none are registered by this module.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from . import diagnostics as dg
+from ._util import InputError, jsonable
+from .cases import get_case
+from .eigen import eigenvalues
+from .formulations import FORMULATIONS, Formulation
+from .linear.theory import LinearPeriodicSolution
+from .model import Forcing, Harmonic, Params, Poly, Shape, straight
+
+__all__ = ["Check", "VerificationMatrix", "check_formulation", "CHECKS", "ORDER_WINDOW",
+           "end_vanishing_forcing", "compatible_shape", "register_reference_check",
+           "REFERENCE_CHECKS", "resolve_formulation"]
+
+ORDER_WINDOW = 0.15
+FLOOR = 1e-12              # successive differences below this are round-off
+TOL_PROP = (0.75, 1.25)    # window of the slope of error vs rtol
+TOL_PROP_FACTOR = 50.0     # error <= 50 rtol
+RTOL_REF = 1e-12           # reference tolerance of the tolerance-proportionality check
+#: inextensibility: tangent-angle schemes are inextensible by construction (round-off); a
+#: tension DAE holds it to its Newton tolerance (method_b: steps <= 1e-10 in length, times N)
+INEXT_TOL = 1e-8
+T_WAVE = 0.17
+N_TIME = 32               # N of the time-order study (Tuning.dts: steps over [0, 0.17])
+#: case 6 swimming runs: one period after the transient (e^{-lambda_1 t} ~ e^{-50} at t = 0.1)
+SWIM_T, SWIM_WINDOW = 1.1, (0.1, 1.1)
+
+
+@dataclass(frozen=True)
+class Check:
+    """One row of the matrix: ``check`` (name), ``value`` (the measured number), ``passed`` and
+    ``detail`` (the numbers behind it and the pass criterion)."""
+
+    check: str
+    value: float
+    passed: bool
+    detail: str
+
+    def as_dict(self) -> dict:
+        return {"check": self.check, "value": self.value, "passed": bool(self.passed),
+                "detail": self.detail}
+
+
+@dataclass(frozen=True)
+class VerificationMatrix:
+    """The battery's result for one formulation; ``passed`` is True when every row passed."""
+
+    method: str
+    quick: bool
+    rows: tuple
+    wall_time_s: float
+    declared: dict
+    tuning: dict
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.rows)
+
+    @property
+    def failed(self) -> list:
+        """Names of the failed checks."""
+        return [r.check for r in self.rows if not r.passed]
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    def __len__(self):
+        return len(self.rows)
+
+    def row(self, name: str) -> Check:
+        for r in self.rows:
+            if r.check == name:
+                return r
+        raise KeyError(name)
+
+    def to_dict(self) -> dict:
+        return jsonable({"method": self.method, "quick": self.quick, "passed": self.passed,
+                         "n_checks": len(self.rows), "n_failed": len(self.failed),
+                         "failed": self.failed, "wall_time_s": self.wall_time_s,
+                         "declared": self.declared, "tuning": self.tuning,
+                         "rows": [r.as_dict() for r in self.rows]})
+
+    def to_text(self) -> str:
+        lines = [f"{self.method}: {len(self.rows) - len(self.failed)}/{len(self.rows)} passed"]
+        lines += [f"  {'PASS' if r.passed else 'FAIL'}  {r.check}: {_g(r.value)}  ({r.detail})"
+                  for r in self.rows]
+        return "\n".join(lines)
+
+    def to_markdown(self) -> str:
+        out = [f"### `{self.method}` ({'quick' if self.quick else 'full'}): "
+               f"{len(self.rows) - len(self.failed)}/{len(self.rows)} passed", "",
+               "| check | value | verdict | detail |", "|---|---|---|---|"]
+        out += [f"| {r.check} | {_g(r.value)} | {'PASS' if r.passed else '**FAIL**'} | "
+                f"{r.detail.replace('|', '/')} |" for r in self.rows]
+        return "\n".join(out) + "\n"
+
+
+def _g(x, p=4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{p}g}"
+
+
+def _gs(vals, p=2) -> str:
+    return ", ".join(str(v) if isinstance(v, (int, np.integer)) else _g(float(v), p)
+                     for v in vals)
+
+
+class _Failed(Exception):
+    """A solve of the battery failed (its message becomes the row's detail)."""
+
+
+# ------------------------------------------------------------------------- problems
+def end_vanishing_forcing() -> Forcing:
+    r"""An active forcing vanishing with its s-derivative at both ends,
+    :math:`\kappa_0=30\,s^2(1-s)^2\cos2\pi t-60\,s^2(1-s)^2(s-\tfrac12)\sin2\pi t`."""
+    p = Poly((0.0, 0.0, 1.0, -2.0, 1.0))                  # s^2 (1-s)^2
+    q = Poly((0.0, 0.0, -0.5, 2.0, -2.5, 1.0))            # s^2 (1-s)^2 (s - 1/2)
+    return Forcing((Harmonic(1, 30.0 * p, 60.0 * q),), 2 * math.pi, "end-vanishing")
+
+
+def compatible_shape(a: float = 20.0) -> Shape:
+    r""":math:`\kappa_{in}=a\,s^2(1-s)^2` (:math:`\kappa=\kappa_s=0` at the ends: compatible with
+    the torque-free boundary conditions, so no initial layer spoils time orders)."""
+    return Shape(Poly((0.0, 0.0, 0.0, a / 3, -a / 2, a / 5)), (0.0, 0.0), "compatible")
+
+
+def _solve(cls, n, params, forcing, shape, t_end, t_eval, **kw):
+    tr = cls(n, params, forcing).solve(shape, (0.0, t_end), t_eval=t_eval, **kw)
+    if not tr.success:
+        raise _Failed(f"solve failed at N={n}, {_ctrl(kw)}: {tr.message}")
+    return tr
+
+
+def _ctrl(kw) -> str:
+    return ", ".join(f"{k} {v:.3g}" for k, v in kw.items() if v is not None)
+
+
+def _fine_kw(cls, tun) -> dict:
+    """Step control of the generic checks: the adaptive path where there is one (the default
+    and the faster at equal accuracy), else ``dt_fine``."""
+    return {"rtol": tun.rtol_fine} if "rtol" in cls.step_modes else {"dt": tun.dt_fine}
+
+
+def _fit(h, err):
+    """LS slope of log err vs log h dropping round-off points; (slope, n_used)."""
+    err = np.asarray(err, float)
+    used = int(np.sum(np.isfinite(err) & (err > FLOOR)))
+    return dg.fit_order(h, err, floor=FLOOR), used
+
+
+# --------------------------------------------------------------------------- checks
+def _check_space(cls, tun, quick, state):
+    c = get_case("wave")
+    ns = tun.ns_quick if quick else tun.ns
+    p = float(cls.space_order)
+    Xs, inext = [], []
+    for n in ns:
+        if "rtol" in cls.step_modes:
+            kw = {"rtol": tun.rtol_fine}
+        else:
+            q = float(cls.time_order or 1.0)
+            kw = {"dt": T_WAVE / math.ceil(50 * (n / 16) ** (p / q))}
+        tr = _solve(cls, n, c.params, c.forcing, c.shape, T_WAVE, [0.0, T_WAVE / 2, T_WAVE], **kw)
+        Xs.append(tr.X[-1])
+        inext.append(dg.inextensibility_error(tr))
+    d = [float(np.max(np.abs(a - b[::2]))) for a, b in zip(Xs[:-1], Xs[1:])]
+    slope, used = _fit(ns[:-1], d)
+    order = -slope
+    ok = used >= 4 and abs(order - p) <= ORDER_WINDOW
+    state["inext"] = (max(inext), ns)
+    ctrl = (f"rtol {tun.rtol_fine:g}" if "rtol" in cls.step_modes
+            else "dt = 0.17/ceil(50 (N/16)^(p/q))")
+    return [Check("space order", order, ok,
+                  f"declared {p:g}; wave test X(s,0.17), LS slope of max|X_N - X_2N| over "
+                  f"N = {ns[0]}..{ns[-1]} ({used} differences >= 4 needed): {_gs(d)}; {ctrl}; "
+                  f"window +-{ORDER_WINDOW}")]
+
+
+def _check_inext(cls, tun, quick, state):
+    if "inext" not in state:
+        raise _Failed("no space-order runs to measure it on")
+    e, ns = state["inext"]
+    return [Check("inextensibility", e, bool(e <= INEXT_TOL),
+                  f"max_(t,i) ||X_i+1 - X_i| N - 1| over the space-order runs "
+                  f"(N = {ns[0]}..{ns[-1]}); required <= {INEXT_TOL:g}")]
+
+
+def _check_time(cls, tun, quick, state):
+    if "dt" not in cls.step_modes:
+        return []
+    q = cls.time_order
+    c = get_case("wave")
+    kap = []
+    for dt in tun.dts:
+        tr = _solve(cls, N_TIME, c.params, c.forcing, c.shape, T_WAVE, [0.0, T_WAVE], dt=dt)
+        kap.append(tr.raw.kappa[-1])
+    d = [float(np.max(np.abs(a - b))) for a, b in zip(kap[:-1], kap[1:])]
+    slope, used = _fit(tun.dts[:-1], d)
+    ok = q is not None and used >= 4 and abs(slope - q) <= ORDER_WINDOW
+    return [Check("time order (fixed step)", slope, ok,
+                  f"declared {q}; wave test, N = {N_TIME}: LS slope of max|kappa_dt - "
+                  f"kappa_dt/2| at t = 0.17 over dt = {_gs(tun.dts)}: {_gs(d)}; "
+                  f"window +-{ORDER_WINDOW}")]
+
+
+def _check_tolerance(cls, tun, quick, state):
+    if "rtol" not in cls.step_modes:
+        return []
+    c = get_case("6")
+    n, te = 32, np.linspace(5.0, 10.0, 2)
+    ref = _solve(cls, n, c.params, c.forcing, c.shape, 10.0, te, rtol=RTOL_REF)
+    dref = ref.X[-1, 0, 0] - ref.X[0, 0, 0]
+    errs = []
+    for rtol in tun.rtols:
+        tr = _solve(cls, n, c.params, c.forcing, c.shape, 10.0, te, rtol=rtol)
+        errs.append(abs(tr.X[-1, 0, 0] - tr.X[0, 0, 0] - dref))
+    units = [e / r for e, r in zip(errs, tun.rtols)]
+    slope, used = _fit(tun.rtols, errs)
+    ok = max(units) <= TOL_PROP_FACTOR and used >= 4 and TOL_PROP[0] <= slope <= TOL_PROP[1]
+    return [Check("tolerance proportionality", slope, bool(ok),
+                  f"case 6 x0(10) - x0(5), N = {n}: error vs rtol = {RTOL_REF:g} at rtol = "
+                  f"{_gs(tun.rtols)}: {_gs(errs)}, in units of rtol {_gs(units)} (required <= "
+                  f"{TOL_PROP_FACTOR:g}); LS slope of error vs rtol required in "
+                  f"[{TOL_PROP[0]}, {TOL_PROP[1]}]")]
+
+
+def _check_decay(cls, tun, quick, state):
+    c = get_case("semicircle")
+    lam1 = float(eigenvalues(1)[0])
+    te = np.linspace(0.0, 0.02, 81)
+    dt = 4e-5 if quick else 1e-5
+    kw = {"rtol": tun.rtol_fine} if "rtol" in cls.step_modes else {"dt": dt}
+    ns = (16, 32, 64, 128)
+    rates, worst = [], 0.0
+    for n in ns:
+        tr = _solve(cls, n, c.params, c.forcing, c.shape, te[-1], te, **kw)
+        G = dg.elastic_energy(tr)
+        worst = max(worst, float(np.max(np.diff(G)) / G[0]))
+        late = te >= 0.01
+        rates.append(float(-np.polyfit(te[late], np.log(G[late]), 1)[0]))
+    rows = [Check("passive energy decay", worst, bool(worst <= 1e-12),
+                  f"semicircle, kappa0 = 0, N = {_gs(ns)}, {_ctrl(kw)}: max_k (G_k+1 - G_k)/G_0 "
+                  f"over 81 samples on [0, 0.02]; required <= 1e-12 (non-increasing)")]
+    # observed order from the successive differences of the rates (not from their distance to
+    # the known limit, which would make the extrapolation exact by construction)
+    d = np.abs(np.diff(rates))
+    slope, used = _fit(ns[:-1], d)
+    observed = -slope
+    p = float(cls.space_order)
+    extrap = (dg.richardson(rates[-2], rates[-1], observed)
+              if math.isfinite(observed) and observed > 0 else rates[-1])
+    bias = 0.0
+    if "rtol" not in cls.step_modes:
+        q = float(cls.time_order or 1.0)
+        bias = lam1 * dt / 2 if q == 1 else (lam1 * dt) ** q
+    rel = extrap / (2 * lam1) - 1.0
+    ok = used >= 3 and observed >= p - ORDER_WINDOW and abs(rel) <= 2e-3 + bias
+    rows.append(Check("decay rate vs 2 lambda_1", rel, bool(ok),
+                      f"relative error of the Richardson limit (observed order) of the decay rate "
+                      f"of G on [0.01, 0.02]: rates {_gs(rates, 6)} at N = {_gs(ns)}, "
+                      f"2 lambda_1 = {2 * lam1:.6g}; order observed from the rates' successive "
+                      f"differences {observed:.3g} (required >= {p - ORDER_WINDOW:g}); required "
+                      f"|rel| <= 2e-3 + time bias {bias:.2g}"))
+    return rows
+
+
+def _check_energy_identity(cls, tun, quick, state):
+    params, f = Params(), Forcing((), 2 * math.pi, "0")
+    shape = compatible_shape(20.0)
+    te = np.linspace(0.0, 0.004, 161)
+    kw = ({"rtol": 1e-11} if "rtol" in cls.step_modes
+          else {"dt": (te[1] - te[0]) / (2 if quick else 8)})
+    ns = (32, 64, 128)
+    res = []
+    for n in ns:
+        tr = _solve(cls, n, params, f, shape, te[-1], te, **kw)
+        res.append(float(np.max(np.abs(dg.energy_identity_residual(tr)[2:-2]))))
+    slope, used = _fit([1.0 / n for n in ns], res)
+    p = float(cls.space_order)
+    ok = used >= 3 and slope >= p - ORDER_WINDOW
+    return [Check("energy identity", slope, bool(ok),
+                  f"passive, compatible shape, {_ctrl(kw)}: max residual of dG/dt + D = 0 "
+                  f"relative to max D, at N = {_gs(ns)}: {_gs(res)}; LS order required >= "
+                  f"{p - ORDER_WINDOW:g} (declared space order - {ORDER_WINDOW})")]
+
+
+def _check_invariances(cls, tun, quick, state):
+    c = get_case("wave")
+    T = 0.05
+    kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": T / 50}
+    tol = 1e-10
+    rows = []
+    base = {n: _solve(cls, n, c.params, c.forcing, c.shape, T, [0.0, T], **kw).X[-1]
+            for n in (16, 32)}
+    names = {"rigid": "rigid-motion invariance", "mirror": "mirror invariance",
+             "reverse": "reversal s -> 1-s"}
+    for tr_name in dg.TRANSFORMS:
+        shape, forcing, expect = dg.transformed_problem(c.shape, c.forcing, tr_name)
+        moved = _solve(cls, 16, c.params, forcing, shape, T, [0.0, T], **kw).X[-1]
+        dev = float(np.max(np.abs(moved - expect(base[16]))))
+        scale = float(np.max(np.abs(moved)))
+        if tr_name == "reverse":
+            disc = float(np.max(np.abs(base[16] - base[32][::2])))
+            rows.append(Check(names[tr_name], dev, bool(dev <= 5 * disc + 1e-8),
+                              f"wave test to t = {T}, N = 16, {_ctrl(kw)}: max node deviation "
+                              f"from the reversed solution; required <= 5 x |X_16 - X_32| = "
+                              f"{5 * disc:.2e} + 1e-8"))
+        else:
+            rows.append(Check(names[tr_name], dev / scale, bool(dev <= 100 * tol * scale),
+                              f"wave test to t = {T}, N = 16, {_ctrl(kw)}: max node deviation "
+                              f"/ max|X| = {dev:.2e} / {scale:.3g}; required <= 100 x {tol:g}"))
+    return rows
+
+
+def _swim_speed(cls, n, forcing, params, shape, kw):
+    te = np.linspace(0.0, SWIM_T, int(round(SWIM_T * 50)) + 1)
+    tr = _solve(cls, n, params, forcing, shape, SWIM_T, te, **kw)
+    return dg.mean_speed(tr, SWIM_WINDOW)["mean_speed"]
+
+
+@lru_cache(maxsize=1)
+def _orbit_speed(n1: int, n2: int) -> tuple:
+    """Case 6 mean speed on the periodic orbit (collocation, Chebyshev N and K intervals of
+    Radau degree 3) at two grids: ``(value at the finer, |difference|)``."""
+    from .api import periodic_orbit
+
+    a = periodic_orbit("6", n=n1, intervals=n1)
+    b = periodic_orbit("6", n=n2, intervals=n2)
+    if not (a.success and b.success):
+        raise _Failed(f"periodic orbit by collocation failed: {a.message}; {b.message}")
+    return float(b.mean_speed_body), abs(float(b.mean_speed_body) - float(a.mean_speed_body))
+
+
+def _case6_speed(cls, tun, n, rtol, quick):
+    r"""Case 6 mean speed after the transient at N, Richardson-extrapolated in N (declared
+    order ``p``) from N/2 and N, and its error estimate: :math:`|U_N-U_{N/2}|/(2^p-1)`, plus for
+    fixed-step methods :math:`|U_{\Delta t}-U_{2\Delta t}|/(2^q-1)`.  Step: ``rtol`` or
+    ``dt_swim`` (2 ``dt_swim`` in quick mode).  Returns ``(U_N, extrapolated, estimate, kw)``."""
+    c = get_case("6")
+    p = float(cls.space_order)
+    if "rtol" in cls.step_modes:
+        kw, kw2 = {"rtol": rtol}, None
+    else:
+        dt = tun.dt_swim * (2 if quick else 1)
+        kw, kw2 = {"dt": dt}, {"dt": 2 * dt}
+    u = _swim_speed(cls, n, c.forcing, c.params, c.shape, kw)
+    u_half = _swim_speed(cls, n // 2, c.forcing, c.params, c.shape, kw)
+    est = abs(u - u_half) / (2 ** p - 1)
+    if kw2 is not None:
+        q = float(cls.time_order or 1.0)
+        est += abs(u - _swim_speed(cls, n, c.forcing, c.params, c.shape, kw2)) / (2 ** q - 1)
+    return u, dg.richardson(u_half, u, p), est, kw
+
+
+@lru_cache(maxsize=1)
+def _method_a_converged() -> tuple:
+    cls = FORMULATIONS["method_a"]
+    _, v, est, _ = _case6_speed(cls, cls.get_tuning(), 128, 1e-10, False)
+    return v, est
+
+
+def _check_swimming(cls, tun, quick, state):
+    """Linear limit, periodic orbit and method_a agreement, from one set of case 6 runs: the
+    amplitude-1 runs at N, N/2 (and 2 dt) give the error estimate that the linear limit also
+    uses (the discretisation error of U/eps^2 is eps-independent to leading order)."""
+    c = get_case("6")
+    n = 16 if quick else 64
+    u1, v, est, kw = _case6_speed(cls, tun, n, tun.rtol_fine, quick)
+    rows = []
+    # -- linear limit
+    U_lin = LinearPeriodicSolution(c.forcing, c.params.gamma).mean_speed
+    eps = (0.2, 0.1, 0.05)
+    kw_lin = {"rtol": 1e-11} if "rtol" in kw else kw
+    R = [_swim_speed(cls, n, c.forcing.scaled(e), c.params, c.shape, kw_lin) / e ** 2
+         for e in eps]
+    q = math.log2((R[0] - R[1]) / (R[1] - R[2])) if (R[1] - R[2]) != 0 else float("nan")
+    a_n = R[2] - ((R[1] - R[2]) / (2 ** q - 1) if math.isfinite(q) else 0.0)
+    dev, tol = abs(a_n - U_lin), 3 * est + 1e-4 * abs(U_lin)
+    rows.append(Check("linear limit U/eps^2 -> <U>_lin", (a_n - U_lin) / abs(U_lin),
+                      bool(math.isfinite(q) and abs(q - 2.0) <= 0.3 and dev <= tol),
+                      f"case 6, N = {n}, {_ctrl(kw_lin)}: U/eps^2 = {_gs(R, 7)} at eps = "
+                      f"{_gs(eps)}, remainder exponent {q:.3g} (required 2 +- 0.3); eps -> 0 "
+                      f"limit {a_n:.7g} vs <U>_lin = {U_lin:.7g}: |diff| {dev:.2e}, required <= "
+                      f"3 x error estimate {est:.2e} (of the eps = 1 runs) + 1e-4 |<U>_lin|"))
+    # -- periodic orbit by collocation
+    orb, orb_unc = _orbit_speed(16, 24)
+    dev = abs(v - orb)
+    rows.append(Check("periodic orbit (collocation)", (v - orb) / abs(orb),
+                      bool(dev <= 3 * (est + orb_unc)),
+                      f"case 6 mean speed on t in {SWIM_WINDOW}, Richardson N = {n // 2}, {n} "
+                      f"({_ctrl(kw)}): {v:.8g} (error estimate {est:.1e}) vs the collocation "
+                      f"orbit {orb:.8g} (N = K = 24 vs 16: {orb_unc:.1e}); |diff| {dev:.2e}, "
+                      f"required <= 3 x (sum of estimates)"))
+    # -- method_a's converged value (in-run)
+    if cls is not FORMULATIONS.get("method_a") and "method_a" in FORMULATIONS:
+        ref, ref_est = _method_a_converged()
+        dev = abs(v - ref)
+        rows.append(Check("method_a converged (in-run)", (v - ref) / abs(ref),
+                          bool(dev <= 3 * (est + ref_est)),
+                          f"same quantity vs method_a Richardson N = 64, 128 at rtol 1e-10: "
+                          f"{ref:.8g} (estimate {ref_est:.1e}); |diff| {dev:.2e}, required <= 3 x "
+                          f"(sum of estimates)"))
+    return rows
+
+
+#: reference-solution checks (issue 11, Sec. 1): ``fn(cls, tuning, quick) -> list[Check]``
+REFERENCE_CHECKS: list = []
+
+
+def register_reference_check(fn):
+    """Hook for the certified reference solutions: register ``fn(cls, tuning, quick) ->
+    list[Check]``, run by :func:`check_formulation` after the built-in checks (e.g. each
+    reference quantity recomputed by the formulation, agreeing within the reference's bound plus
+    the formulation's own error estimate)."""
+    REFERENCE_CHECKS.append(fn)
+    return fn
+
+
+#: the battery, in order: (name of the check group, function)
+CHECKS = (("space order", _check_space), ("inextensibility", _check_inext),
+          ("time order (fixed step)", _check_time),
+          ("tolerance proportionality", _check_tolerance),
+          ("passive energy decay", _check_decay), ("energy identity", _check_energy_identity),
+          ("invariances", _check_invariances), ("swimming", _check_swimming))
+
+
+def resolve_formulation(method) -> type:
+    """A registered name or a :class:`Formulation` subclass -> the class (``InputError``
+    otherwise)."""
+    if isinstance(method, str):
+        from .formulations import get_formulation
+
+        return get_formulation(method)
+    if isinstance(method, type) and issubclass(method, Formulation):
+        return method
+    raise InputError(f"expected a formulation name or Formulation subclass, got {method!r}")
+
+
+def check_formulation(cls, quick: bool = True, only=None) -> VerificationMatrix:
+    """Run the verification battery (module docstring) on a formulation.
+
+    Parameters
+    ----------
+    cls : type or str
+        A :class:`~rftbench.formulations.Formulation` subclass (registered or not) or a
+        registered name.
+    quick : bool
+        The quick ladders (``Tuning.ns_quick``, N = 32 swimming runs): seconds per method.
+    only : iterable of str, optional
+        Names of check groups (:data:`CHECKS`) to run; default all.
+
+    Returns
+    -------
+    VerificationMatrix
+        FAIL rows are results; only bad arguments raise (``InputError``).
+    """
+    cls = resolve_formulation(cls)
+    tun = cls.get_tuning()
+    names = [nm for nm, _ in CHECKS]
+    if only is not None:
+        only = list(only)
+        bad = [o for o in only if o not in names]
+        if bad:
+            raise InputError(f"unknown check {bad[0]!r}; known: {', '.join(names)}")
+    t0 = time.perf_counter()
+    state: dict = {}
+    rows = []
+    groups = [(nm, fn) for nm, fn in CHECKS if only is None or nm in only]
+    groups += [(getattr(fn, "__name__", "reference"), fn) for fn in REFERENCE_CHECKS
+               if only is None]
+    for nm, fn in groups:
+        try:
+            rows += fn(cls, tun, quick, state) if fn in dict(CHECKS).values() \
+                else fn(cls, tun, quick)
+        except _Failed as exc:
+            rows.append(Check(nm, float("nan"), False, str(exc)))
+        except Exception as exc:  # noqa: BLE001 - a formulation that raises fails the check
+            text = str(exc).strip().splitlines()
+            rows.append(Check(nm, float("nan"), False,
+                              f"raised {type(exc).__name__}: {text[0] if text else ''}"))
+    return VerificationMatrix(cls.name, bool(quick), tuple(rows), time.perf_counter() - t0,
+                              cls.info(), tun.as_dict())

@@ -164,8 +164,14 @@ def formulation_class(method) -> type[Formulation]:
 
 
 def methods() -> list[dict]:
-    """Declared properties of every registered formulation."""
-    return [cls.info() for cls in FORMULATIONS.values()]
+    """Declared properties of every registered formulation (plugins too), with its tuning and,
+    for a plugin, its provenance (``plugin``: distribution, version, source hash; None for a
+    built-in)."""
+    from .formulations import PLUGINS
+
+    return [dict(cls.info(), tuning=cls.get_tuning().as_dict(),
+                 plugin=PLUGINS[name].as_dict() if name in PLUGINS else None)
+            for name, cls in FORMULATIONS.items()]
 
 
 def output_times(t_end: float, period: float, samples_per_period: int, window=None) -> np.ndarray:

@@ -38,8 +38,9 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
 ``passive energy decay``, ``decay rate``
     Semicircle, :math:`\kappa_0\equiv0`, N = 16..128: :math:`G=\frac12\int\kappa^2` never
     increases (eq. ``Theta_energy``); its decay rate on :math:`t\in[0.01,0.02]` converges at
-    >= the declared space order (observed from successive differences of the rates) and its
-    Richardson limit with that order is :math:`2\lambda_1` within 2e-3 plus the fixed-step bias
+    >= the declared space order (observed from successive differences of the rates, not from
+    their distance to the known limit, which would make an extrapolation with it exact by
+    construction) and its Richardson limit with the declared order is :math:`2\lambda_1` within 2e-3 plus the fixed-step bias
     (:math:`\lambda_1\Delta t/2` for order 1, :math:`(\lambda_1\Delta t)^q`; dt = 1e-5, quick
     4e-5).
 ``energy identity``
@@ -326,8 +327,7 @@ def _check_decay(cls, tun, quick, state):
     slope, used = _fit(ns[:-1], d)
     observed = -slope
     p = float(cls.space_order)
-    extrap = (dg.richardson(rates[-2], rates[-1], observed)
-              if math.isfinite(observed) and observed > 0 else rates[-1])
+    extrap = dg.richardson(rates[-2], rates[-1], p)      # with the declared order
     bias = 0.0
     if "rtol" not in cls.step_modes:
         q = float(cls.time_order or 1.0)
@@ -335,7 +335,7 @@ def _check_decay(cls, tun, quick, state):
     rel = extrap / (2 * lam1) - 1.0
     ok = used >= 3 and observed >= p - ORDER_WINDOW and abs(rel) <= 2e-3 + bias
     rows.append(Check("decay rate vs 2 lambda_1", rel, bool(ok),
-                      f"relative error of the Richardson limit (observed order) of the decay rate "
+                      f"relative error of the Richardson limit (declared order) of the decay rate "
                       f"of G on [0.01, 0.02]: rates {_gs(rates, 6)} at N = {_gs(ns)}, "
                       f"2 lambda_1 = {2 * lam1:.6g}; order observed from the rates' successive "
                       f"differences {observed:.3g} (required >= {p - ORDER_WINDOW:g}); required "

@@ -103,6 +103,8 @@ def run_methods(args) -> int:
         emit({"methods": rows}, True)
     else:
         print(table([(r["name"], r["space_order"], r["time_order"], ",".join(r["step_modes"]),
-                      r["min_n"], r["description"]) for r in rows],
+                      r["min_n"], r["description"] + (
+                          f" [plugin: {r['plugin']['distribution']} {r['plugin']['version']}]"
+                          if r["plugin"] else "")) for r in rows],
                     ["method", "space", "time", "modes", "min_n", "description"]))
     return 0

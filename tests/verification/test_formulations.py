@@ -34,7 +34,8 @@ from rftbench.formulations import FORMULATIONS
 from rftbench.formulations.method_a import MethodA, MethodAPrinted
 from rftbench.eigen import eigenvalues
 from rftbench.linear.theory import LinearPeriodicSolution
-from rftbench.model import Forcing, Harmonic, Params, Poly, Shape, straight
+from rftbench.model import Forcing, Params, Poly, Shape, straight
+from rftbench.testing import check_formulation, compatible_shape, end_vanishing_forcing
 
 FORMS = list(FORMULATIONS.values())
 IDS = [c.name for c in FORMS]
@@ -46,13 +47,9 @@ ORDER_WINDOW = 0.15
 
 
 def _end_vanishing_case():
-    r"""An active forcing vanishing with its s-derivative at both ends,
-    :math:`\kappa_0=30\,s^2(1-s)^2\cos2\pi t-60\,s^2(1-s)^2(s-\tfrac12)\sin2\pi t`, from a
-    straight fibre to t = 0.17."""
-    p = Poly((0.0, 0.0, 1.0, -2.0, 1.0))                  # s^2 (1-s)^2
-    q = Poly((0.0, 0.0, -0.5, 2.0, -2.5, 1.0))            # s^2 (1-s)^2 (s - 1/2)
-    f = Forcing((Harmonic(1, 30.0 * p, 60.0 * q),), 2 * math.pi, "end-vanishing")
-    return f, straight(), 0.17
+    """The battery's active forcing vanishing at the ends (:func:`rftbench.testing.
+    end_vanishing_forcing`), from a straight fibre to t = 0.17."""
+    return end_vanishing_forcing(), straight(), 0.17
 
 
 def _problem(name):
@@ -111,10 +108,7 @@ def test_space_order_against_fine_reference(cls, case):
         assert abs(p - cls.space_order) <= ORDER_WINDOW, msg
 
 
-def _compatible_shape(a=20.0):
-    r""":math:`\kappa_{in}=a\,s^2(1-s)^2` (:math:`\kappa=\kappa_s=0` at the ends: compatible with
-    the passive boundary conditions, so no initial layer spoils time orders)."""
-    return Shape(Poly((0.0, 0.0, 0.0, a / 3, -a / 2, a / 5)), (0.0, 0.0), "compatible")
+_compatible_shape = compatible_shape
 
 
 #: fixed-step formulations whose *positions* on the compatible problem below are measured to
@@ -235,39 +229,13 @@ def test_tolerance_proportionality(cls):
 
 @pytest.mark.parametrize("cls", FORMS, ids=IDS)
 def test_passive_relaxation_energy_and_decay_rate(cls):
-    r"""Semicircle, :math:`\kappa_0\equiv0`: :math:`G=\frac12\int\kappa^2` never increases, and
-    its late-time decay rate tends to :math:`2\lambda_1` (:math:`G` is quadratic in
-    :math:`\kappa\sim e^{-\lambda_1t}\psi_1`, so the rate is twice the eigenvalue
-    :math:`\lambda_1=\xi_1^4\approx500.56`).
-
-    The rate is fitted on :math:`t\in[0.01,0.02]` (G falls by ~e^{-10} there) at N = 16, 32, 64;
-    its error must converge at least at the declared space order, and the Richardson
-    extrapolation (observed order) must match :math:`2\lambda_1` within 2e-3 plus the
-    time-stepping bias of a fixed step (backward Euler: :math:`\lambda_1\Delta t/2`; order q:
-    :math:`(\lambda_1\Delta t)^q`).
-    """
-    c = get_case("semicircle")
-    lam1 = float(eigenvalues(1)[0])
-    te = np.linspace(0.0, 0.02, 81)
-    dt = 1e-5
-    rates = []
-    for n in [16, 32, 64]:
-        kw = {"rtol": RTOL_FINE} if "rtol" in cls.step_modes else {"dt": dt}
-        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, te[-1]), t_eval=te, **kw)
-        assert tr.success, tr.message
-        G = dg.elastic_energy(tr)
-        assert np.all(np.diff(G) <= 1e-12 * G[0]), f"{cls.name}: G increased at N={n}"
-        late = te >= 0.01
-        rates.append(-np.polyfit(te[late], np.log(G[late]), 1)[0])
-    e = np.abs(np.array(rates) / (2 * lam1) - 1.0)
-    observed = math.log2(e[1] / e[2])
-    assert observed >= cls.space_order - ORDER_WINDOW, (cls.name, rates, observed)
-    extrap = rates[2] + (rates[2] - rates[1]) / (2 ** observed - 1)
-    bias = 0.0
-    if "rtol" not in cls.step_modes:
-        q = cls.time_order or 1.0
-        bias = lam1 * dt / 2 if q == 1 else (lam1 * dt) ** q
-    assert abs(extrap / (2 * lam1) - 1) <= 2e-3 + bias, (cls.name, rates, extrap)
+    r"""Semicircle, :math:`\kappa_0\equiv0`: :math:`G` never increases and its decay rate tends
+    to :math:`2\lambda_1` -- the battery's check (:func:`rftbench.testing.check_formulation`,
+    full mode: N = 16..128, fixed step 1e-5).  It replaces a version whose Richardson
+    extrapolation used the order observed from the distance to :math:`2\lambda_1` itself, which
+    returned :math:`2\lambda_1` exactly whatever the rates (a check that could not fail)."""
+    m = check_formulation(cls, quick=False, only=["passive energy decay"])
+    assert len(m) == 2 and m.passed, m.to_text()
 
 
 @pytest.mark.parametrize("cls", FORMS, ids=IDS)

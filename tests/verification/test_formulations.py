@@ -32,10 +32,9 @@ from rftbench import diagnostics as dg
 from rftbench.cases import get_case
 from rftbench.formulations import FORMULATIONS
 from rftbench.formulations.method_a import MethodA, MethodAPrinted
-from rftbench.eigen import eigenvalues
 from rftbench.linear.theory import LinearPeriodicSolution
 from rftbench.model import Forcing, Params, Poly, Shape, straight
-from rftbench.testing import check_formulation, compatible_shape, end_vanishing_forcing
+from rftbench.testing import compatible_shape, end_vanishing_forcing
 
 FORMS = list(FORMULATIONS.values())
 IDS = [c.name for c in FORMS]
@@ -227,15 +226,11 @@ def test_tolerance_proportionality(cls):
     assert all(errs[i + 1] < errs[i] for i in range(len(errs) - 1)), errs
 
 
-@pytest.mark.parametrize("cls", FORMS, ids=IDS)
-def test_passive_relaxation_energy_and_decay_rate(cls):
-    r"""Semicircle, :math:`\kappa_0\equiv0`: :math:`G` never increases and its decay rate tends
-    to :math:`2\lambda_1` -- the battery's check (:func:`rftbench.testing.check_formulation`,
-    full mode: N = 16..128, fixed step 1e-5).  It replaces a version whose Richardson
-    extrapolation used the order observed from the distance to :math:`2\lambda_1` itself, which
-    returned :math:`2\lambda_1` exactly whatever the rates (a check that could not fail)."""
-    m = check_formulation(cls, quick=False, only=["passive energy decay"])
-    assert len(m) == 2 and m.passed, m.to_text()
+# Passive relaxation (G non-increasing, decay rate -> 2 lambda_1) is the battery's check
+# ("passive energy decay", rftbench.testing), run on every formulation by
+# tests/verification/test_verify_builtin.py.  It replaces a version here whose Richardson
+# extrapolation used the order observed from the distance to 2 lambda_1 itself, which returned
+# 2 lambda_1 exactly whatever the rates (a check that could not fail).
 
 
 @pytest.mark.parametrize("cls", FORMS, ids=IDS)

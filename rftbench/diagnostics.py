@@ -32,7 +32,8 @@ __all__ = [
     "basepoint_displacement", "centroid", "centroid_displacement", "time_derivative",
     "swimming_velocity", "curvature_with_ends", "predicted_speed", "predicted_displacement",
     "observed_displacement", "window_indices", "elastic_energy", "dissipation",
-    "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
+    "rate_of_work", "energy_identity_residual", "curvature_samples_with_ends",
+    "inextensibility_error", "end_to_end",
     "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order", "richardson",
     "mean_speed",
 ]
@@ -192,15 +193,22 @@ def end_to_end(traj) -> np.ndarray:
 def curvature_with_ends(traj) -> tuple[np.ndarray, np.ndarray]:
     r"""``(s, kappa)`` with the ends included: missing ends get :math:`\kappa=\kappa_0` (eq.
     ``BCs0``)."""
-    s = np.asarray(traj.raw.s_kappa, dtype=float)
-    k = np.asarray(traj.raw.kappa, dtype=float)
-    t = traj.t
+    return curvature_samples_with_ends(traj.raw.s_kappa, traj.raw.kappa, traj.t, traj.forcing)
+
+
+def curvature_samples_with_ends(s, kappa, t, forcing) -> tuple[np.ndarray, np.ndarray]:
+    r""":func:`curvature_with_ends` on arrays: ``s`` (``(m,)``), ``kappa`` (``(nt, m)``) at the
+    times ``t`` (``(nt,)``); an end missing from ``s`` is appended with
+    :math:`\kappa=\kappa_0` of ``forcing`` (the torque-free condition, eq. ``BCs0``)."""
+    s = np.asarray(s, dtype=float)
+    k = np.atleast_2d(np.asarray(kappa, dtype=float))
+    t = np.atleast_1d(np.asarray(t, dtype=float))
     if s[0] > 0.0:
         s = np.concatenate([[0.0], s])
-        k = np.concatenate([traj.forcing.kappa0(0.0, t)[:, None], k], axis=1)
+        k = np.concatenate([np.broadcast_to(forcing.kappa0(0.0, t), t.shape)[:, None], k], axis=1)
     if s[-1] < 1.0:
         s = np.concatenate([s, [1.0]])
-        k = np.concatenate([k, traj.forcing.kappa0(1.0, t)[:, None]], axis=1)
+        k = np.concatenate([k, np.broadcast_to(forcing.kappa0(1.0, t), t.shape)[:, None]], axis=1)
     return s, k
 
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util import InputError
+from .._util import InputError, finite_float
 from ..diagnostics import fit_order
 from .reference import get_entry, load_entries, suggest
 
@@ -62,14 +62,7 @@ MAX_DIGITS = 16.0
 def _num(text, name, where, *, positive=False, integer=False, nonnegative=False):
     if text is None or (isinstance(text, str) and text.strip() == ""):
         return None
-    if isinstance(text, bool):
-        raise InputError(f"{where}: {name} must be a number, got {text!r}")
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise InputError(f"{where}: {name} must be a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise InputError(f"{where}: {name} must be finite, got {text!r}")
+    v = finite_float(text, f"{where}: {name}")
     if positive and v <= 0:
         raise InputError(f"{where}: {name} must be > 0, got {text!r}")
     if nonnegative and v < 0:

@@ -7,7 +7,10 @@ r"""Ground-level utilities shared by every layer, each implemented once.
 * :func:`atomic_write_bytes` and friends -- write a file so that a killed run leaves either the
   old file or the new one, never half of one.
 * :func:`quiet_c_output` -- silence C-level writes to file descriptor 1 (MUMPS inside CasADi
-  prints banners on every solve and when an instance is destroyed).
+  prints banners on every solve and when an instance is destroyed); :func:`capture_fd2` --
+  collect what C code (SUNDIALS) writes to file descriptor 2, to put it into a message.
+* :func:`interruptible`, :func:`raise_if_interrupted` -- Ctrl-C that reaches the caller as a
+  ``KeyboardInterrupt`` even when CasADi swallows it.
 
 This module imports nothing of the package (it is the bottom of the layer contract in
 ``pyproject.toml``).
@@ -20,8 +23,10 @@ import io
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +34,8 @@ import numpy as np
 __all__ = ["InputError", "Status", "finite_float", "jsonable", "dumps", "atomic_write_bytes",
            "atomic_write_text", "atomic_write_json", "atomic_write_npz", "quiet_c_output",
            "redirect_fd1", "redirect_fd1_for_good",
-           "check_writable"]
+           "check_writable", "capture_fd2", "interruptible", "raise_if_interrupted",
+           "interrupt_pending"]
 
 
 class InputError(ValueError):
@@ -247,3 +253,100 @@ def quiet_c_output(enabled: bool = True):
         return
     with redirect_fd1("devnull"):
         yield
+
+
+@contextlib.contextmanager
+def capture_fd2():
+    """Collect C-level writes to file descriptor 2 inside the block (SUNDIALS prints its error
+    lines there) instead of letting them reach the terminal.
+
+    Yields a list that holds, after the block, the captured text as one string (empty when
+    nothing was written).  Python's ``sys.stderr`` is flushed before and after.  Without a
+    real fd 2 nothing is captured.
+    """
+    out: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        yield out
+        return
+    tmp = tempfile.TemporaryFile()
+    try:
+        os.dup2(tmp.fileno(), 2)
+        yield out
+    finally:
+        try:
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+        os.dup2(saved, 2)
+        os.close(saved)
+        tmp.seek(0)
+        out.append(tmp.read().decode("utf-8", "replace"))
+        tmp.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Ctrl-C
+# --------------------------------------------------------------------------------------------
+#: State of :func:`interruptible`: nesting depth, whether SIGINT arrived, the handler replaced.
+_SIGINT = {"depth": 0, "pending": False, "previous": None}
+
+
+def _on_sigint(signum, frame):
+    _SIGINT["pending"] = True
+    raise KeyboardInterrupt
+
+
+def interrupt_pending() -> bool:
+    """True when SIGINT arrived inside the current :func:`interruptible` block."""
+    return bool(_SIGINT["pending"])
+
+
+def raise_if_interrupted() -> None:
+    """Raise ``KeyboardInterrupt`` if SIGINT arrived inside the current :func:`interruptible`
+    block (call it between steps, around solver calls and where exceptions are turned into
+    results)."""
+    if _SIGINT["pending"]:
+        raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Make Ctrl-C stop the block with ``KeyboardInterrupt``, also inside CasADi.
+
+    CasADi polls for signals during its calls: the ``KeyboardInterrupt`` raised there is turned
+    into a solver failure (IDAS ``IDA_RES_FAIL``) or swallowed (its Newton and function calls
+    continue), so ``except KeyboardInterrupt`` never sees it.  Inside this block SIGINT sets a
+    flag as well as raising; :func:`raise_if_interrupted` (between steps, after every solver
+    call, wherever an exception becomes a result) re-raises it, and so does the end of the
+    block, also when another exception (CasADi's ``RuntimeError``/``SystemError``) leaves it.
+    Also usable as a decorator.  Re-entrant; only the main thread handles signals (elsewhere it does nothing); an
+    ignored SIGINT stays ignored.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if _SIGINT["depth"] == 0:
+        previous = signal.getsignal(signal.SIGINT)
+        _SIGINT["previous"] = previous
+        _SIGINT["pending"] = False
+        if previous is not signal.SIG_IGN:
+            signal.signal(signal.SIGINT, _on_sigint)
+    _SIGINT["depth"] += 1
+    try:
+        try:
+            yield
+        except Exception:
+            raise_if_interrupted()      # CasADi turned Ctrl-C into another error
+            raise
+        raise_if_interrupted()
+    finally:
+        _SIGINT["depth"] -= 1
+        if _SIGINT["depth"] == 0:
+            previous = _SIGINT["previous"]
+            if previous is not signal.SIG_IGN:
+                signal.signal(signal.SIGINT, previous if previous is not None
+                              else signal.default_int_handler)
+            _SIGINT["pending"] = False

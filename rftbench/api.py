@@ -21,7 +21,8 @@ a ``*.toml`` problem file) and returns a frozen result in the manner of scipy's 
 Newton's), the scalar outputs as attributes (``r.mean_speed``), ``arrays`` on request and
 :meth:`Result.to_dict` (JSON-ready, ``allow_nan=False``).  A solver failure is a result with
 ``status == "failed"``, never an exception; bad input raises :class:`~rftbench._util.InputError`
-(one line).
+(one line); Ctrl-C raises ``KeyboardInterrupt`` (also where CasADi would swallow it or turn
+it into a solver failure: :func:`rftbench._util.interruptible`).
 
 Multiprocessing (``rftbench.sweep.run_sweep`` with a process pool) re-imports the calling
 script in each worker: put the call under ``if __name__ == "__main__":``.
@@ -36,7 +37,7 @@ from types import MappingProxyType
 import numpy as np
 
 from . import diagnostics as dg
-from ._util import InputError, Status, finite_float, jsonable, quiet_c_output
+from ._util import InputError, Status, finite_float, interruptible, jsonable, quiet_c_output
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
 from .collocation.floquet import period_map_exponents
 from .collocation.transcription import SCHEMES, SOLVERS
@@ -206,6 +207,7 @@ def _window(window, t_end: float):
 # --------------------------------------------------------------------------------------------
 # linear theory
 # --------------------------------------------------------------------------------------------
+@interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
                   omega=None) -> LinearTheoryResult:
     r"""Linear theory of the problem's forcing (Sec. 3, Thm. ``thm:swimming``).
@@ -230,6 +232,7 @@ def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
 # --------------------------------------------------------------------------------------------
 # time stepping
 # --------------------------------------------------------------------------------------------
+@interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=None, rtol=None,
              dt=None, samples_per_period: int = 50, amplitude=None, gamma=None, omega=None,
              trajectory: bool = False, progress: bool = False) -> SimulationResult:
@@ -317,6 +320,7 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
 # --------------------------------------------------------------------------------------------
 # periodic orbit
 # --------------------------------------------------------------------------------------------
+@interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *,
                    scheme: str = "radau", solver: str = "newton", max_iter: int = 50,
                    amplitude=None, gamma=None, omega=None, floquet: bool = False,
@@ -400,6 +404,7 @@ def _continuation_steps(target: float, first: float, ratio: float) -> list[float
     return out + [target]
 
 
+@interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitude=None,
                     work=None, norm_constraint: bool = True, degree: int = 3,
                     gamma: float = 1.0, omega: float = 2 * math.pi, first: float = 0.25,

@@ -16,7 +16,7 @@ import pkgutil
 import sys
 
 from . import __version__
-from ._util import InputError, redirect_fd1_for_good
+from ._util import InputError, interruptible, redirect_fd1_for_good
 
 __all__ = ["main", "build_parser", "UsageError"]
 
@@ -71,15 +71,23 @@ def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        rc = args.func(args)
+        with interruptible():
+            rc = args.func(args)
         return int(rc or 0)
     except (UsageError, InputError, ValueError) as exc:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
         print(f"rftbench: error: {msg}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        # The traceback holds the interrupted solver objects; freed now, MUMPS would print its
+        # exit banner on stdout.  Keep it until entry() has pointed fd 1 at /dev/null.
+        _INTERRUPTED[:] = [exc]
         print("rftbench: interrupted", file=sys.stderr)
         return 130
+
+
+#: The last interrupt's exception, kept alive until the process exits (see :func:`main`).
+_INTERRUPTED: list = []
 
 
 def entry() -> None:  # pragma: no cover - process entry point
@@ -91,6 +99,7 @@ def entry() -> None:  # pragma: no cover - process entry point
     """
     rc = main()
     redirect_fd1_for_good("devnull")
+    _INTERRUPTED.clear()
     sys.exit(rc)
 
 

@@ -26,6 +26,7 @@ Registration: decorate the subclass with :func:`register`; tests are parametrise
 from __future__ import annotations
 
 import math
+import re
 import time
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
@@ -33,11 +34,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._util import InputError, finite_float
+from .._util import InputError, finite_float, interruptible
 from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
-           "FORMULATIONS", "register", "get_formulation", "step_grid"]
+           "FORMULATIONS", "register", "get_formulation", "step_grid", "idas_message"]
 
 
 class SolverFailure(RuntimeError):
@@ -264,7 +265,8 @@ class Formulation(ABC):
         start = time.perf_counter()
         status, message = 0, "success"
         try:
-            raw = self._solve_impl(shape, t0, t1, t_eval, dt, rtol, atol, progress)
+            with interruptible():       # Ctrl-C: KeyboardInterrupt, never a failed result
+                raw = self._solve_impl(shape, t0, t1, t_eval, dt, rtol, atol, progress)
         except SolverFailure as exc:
             status, message = -1, str(exc)
             raw = getattr(exc, "partial", None) or _empty_raw(self.n)
@@ -320,3 +322,31 @@ def step_grid(t0: float, t_end: float, t_eval: np.ndarray, dt: float) -> tuple[i
                 return n, span / n
     n = max(1, int(math.ceil(span / dt - 1e-9)))
     return n, span / n
+
+
+#: SUNDIALS (IDAS) error lines and what they mean, for :func:`idas_message`.
+_IDAS_MEANINGS = (
+    ("mxstep", "too many steps (the step size collapsed: the problem is too stiff or too "
+               "strongly forced at this tolerance)"),
+    ("corrector convergence failed", "Newton (corrector) convergence failed repeatedly"),
+    ("error test failed", "the local error test failed repeatedly (step size too small)"),
+    ("residual function failed", "the residual could not be evaluated"),
+    ("linear solve", "the linear solver failed"),
+    ("too much accuracy", "the tolerance is below what the arithmetic can deliver"),
+)
+
+
+def idas_message(captured: str, exc: BaseException, t_start: float) -> str:
+    """One-line message of an IDAS failure from what IDAS printed (``captured``, via
+    :func:`rftbench._util.capture_fd2`) and CasADi's exception: what went wrong, in words,
+    and the time reached (``At t = ...`` in IDAS's line, else the start ``t_start`` of the
+    call), with IDAS's return flag."""
+    text = " ".join(captured.split())
+    flag = re.search(r'"(IDA_[A-Z_]+)"', str(exc))
+    at = re.search(r"[Aa]t t\s*=\s*([-+0-9.eE]+)", text)
+    what = next((m for key, m in _IDAS_MEANINGS if key in text.lower()), None)
+    if what is None:
+        lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+        what = (text or (lines[-1] if lines else type(exc).__name__))[:160]
+    where = f"at t = {float(at.group(1)):.6g}" if at else f"after t = {t_start:.6g}"
+    return f"IDAS failed {where}: {what}" + (f" ({flag.group(1)})" if flag else "")

@@ -128,7 +128,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .base import Formulation, RawSolution, SolverFailure, register, step_grid
+from .._util import capture_fd2, raise_if_interrupted
+from .base import (Formulation, RawSolution, SolverFailure, idas_message, register,
+                   step_grid)
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
@@ -398,13 +400,15 @@ class _MethodABase(Formulation):
                     continue
                 F = self._integrator(tcur, chunk, rtol, atol, xdot, dt, cache=len(chunks) == 1)
                 try:
-                    res = F(x0=x, z0=z)
+                    with capture_fd2() as said:       # SUNDIALS' own lines: into the message
+                        res = F(x0=x, z0=z)
                 except RuntimeError as exc:
+                    raise_if_interrupted()            # Ctrl-C surfaces as IDA_RES_FAIL
                     self._add_stats(F)
-                    err = SolverFailure(f"IDAS failed after t={tcur:.6g}: "
-                                        f"{str(exc).strip().splitlines()[-1][:200]}")
+                    err = SolverFailure(idas_message(said[0] if said else "", exc, tcur))
                     err.partial = self._raw(np.asarray(times[:len(out_x)]), out_x, out_z)
                     raise err from None
+                raise_if_interrupted()
                 self._add_stats(F)
                 xs = np.asarray(res["xf"]).reshape(b["nx"], -1)
                 zs = np.asarray(res["zf"]).reshape(b["nz"], -1)
@@ -534,6 +538,7 @@ class _MethodABase(Formulation):
         every = max(1, nsteps // 100)
         try:
             for i in range(1, nsteps + 1):
+                raise_if_interrupted()        # CasADi calls swallow Ctrl-C: check every step
                 t_new = t0 + i * h
                 if y_prev is None:            # backward Euler start, constant predictor
                     hist, c = y[:nx], h       # (an explicit-Euler one overshoots: stiff)

@@ -172,6 +172,7 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
+from .._util import raise_if_interrupted
 from .base import Formulation, RawSolution, SolverFailure, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
@@ -700,6 +701,7 @@ class MethodB(Formulation):
                 bar = tqdm(total=nsteps, desc=self.name, leave=False)
         try:
             for n in range(1, nsteps + 1):
+                raise_if_interrupted()        # CasADi calls swallow Ctrl-C: check every step
                 t_new = t0 + n * dte
                 if self._bdf == 2 and Xm1 is not None:
                     Xstar = 2.0 * X - Xm1                # second-order extrapolated frame

@@ -30,7 +30,8 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from .._util import Status, jsonable, redirect_fd1, redirect_fd1_for_good
+from .._util import (Status, interruptible, jsonable, raise_if_interrupted, redirect_fd1,
+                     redirect_fd1_for_good)
 
 __all__ = ["execute_point", "SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor",
            "crashed_outcome"]
@@ -99,7 +100,7 @@ def execute_point(func, params: dict) -> dict:
     t0 = time.perf_counter()
     arrays = None
     try:
-        with _stdout_to_stderr():
+        with _stdout_to_stderr(), interruptible():
             out = func(dict(params))
         raw, arrays = (out if isinstance(out, tuple) and len(out) == 2 else (out, None))
         result = _normalise(raw, time.perf_counter() - t0)
@@ -116,6 +117,7 @@ def execute_point(func, params: dict) -> dict:
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a failed point is a result
+        raise_if_interrupted()    # Ctrl-C that CasADi turned into an error: never a result
         text = str(exc).strip().splitlines()
         result = {"status": "error",
                   "message": f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": "),

@@ -89,7 +89,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from ._util import Status, quiet_c_output
+from ._util import Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
@@ -367,6 +367,7 @@ class OptimalForcingNLP:
         p = self.params_of(c)
         with quiet_c_output():
             w = np.asarray(S(guess, p)).ravel()
+        raise_if_interrupted()              # CasADi swallows Ctrl-C: stop, not a failure
         st = S.stats()
         r = np.asarray(pc.residual(w, p)).ravel() * pc.row_scale
         viol = float(np.max(np.abs(r))) if np.all(np.isfinite(w)) else math.inf
@@ -736,6 +737,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             args["lam_x0"] = lam_x
         with quiet_c_output(not verbose):
             sol = S(**args)
+        raise_if_interrupted()              # IPOPT stops on Ctrl-C as a "failure": re-raise
         st = S.stats()
         for tk, tv in st.items():
             if tk.startswith("t_wall_"):

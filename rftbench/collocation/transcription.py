@@ -100,7 +100,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._util import Status, quiet_c_output
+from .._util import Status, quiet_c_output, raise_if_interrupted
 from .problem import PeriodicFilamentProblem
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
@@ -666,12 +666,14 @@ class PeriodicCollocation:
         if solver == "newton":
             with quiet_c_output(not opts.get("verbose", False)):
                 w = np.asarray(S(w0, p)).ravel()
+            raise_if_interrupted()          # CasADi swallows Ctrl-C: stop, not a failure
             st = S.stats()
             ret = str(st.get("return_status", ""))
             ok = bool(st.get("success", False))
             it = int(st.get("iter_count", st.get("n_iter", -1)))
         else:
             sol = S(x0=w0, p=p, lbg=0, ubg=0)
+            raise_if_interrupted()          # IPOPT stops on Ctrl-C as a "failure": re-raise
             w = np.asarray(sol["x"]).ravel()
             st = S.stats()
             ret = str(st.get("return_status", ""))

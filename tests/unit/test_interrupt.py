@@ -50,7 +50,8 @@ def interrupt(cmd, needle: str, extra_wait: float = 1.0, timeout: float = 90.0, 
 
 
 CLI = [sys.executable, "-m", "rftbench"]
-LONG = ["simulate", "6", "--n", "800", "--t-end", "500"]
+#: ~80 s uninterrupted (IDAS, 55 000 steps); interrupted: exit ~1 s after the signal
+LONG = ["simulate", "6", "--n", "300", "--t-end", "100", "--rtol", "1e-10"]
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -58,15 +59,16 @@ LONG = ["simulate", "6", "--n", "800", "--t-end", "500"]
     (["simulate", "6", "--n", "400", "--t-end", "500", "--dt", "1e-3"], "_superlu"),  # Newton
     (["simulate", "6", "--method", "method_b_bdf2", "--n", "3000", "--t-end", "500",
       "--dt", "1e-3"], "casadi"),                                                # method_b
-    (["periodic", "6", "--n", "64", "--intervals", "64"], "libcasadi_rootfinder_newton"),
-    (["periodic", "6", "--n", "64", "--intervals", "64", "--solver", "ipopt"],
-     "libcasadi_nlpsol_ipopt"),                                                  # IPOPT
+    (["periodic", "6", "--n", "24", "--intervals", "24", "--amplitude", "30"],
+     "libcasadi_rootfinder_newton"),                                # continuation, ~11 s
+    (["periodic", "6", "--n", "24", "--intervals", "24", "--amplitude", "10", "--solver",
+      "ipopt"], "libcasadi_nlpsol_ipopt"),                          # IPOPT, ~13 s
 ], ids=["idas", "fixed-step-newton", "method_b", "collocation-newton", "ipopt"])
 def test_cli_interrupt_exits_130_with_one_line(argv, needle, tmp_path):
     save = tmp_path / "run.npz"
     extra = ["--save", str(save)] if argv[0] == "simulate" else []
     rc, out, err = interrupt(CLI + argv + extra, needle, cwd=tmp_path)
-    assert rc == 130, (out, err)
+    assert rc == 130, (rc, out, err)
     lines = [ln for ln in err.splitlines() if ln.strip() and "CasADi - " not in ln]
     assert lines == ["rftbench: interrupted"], err
     assert "Traceback" not in err and "IDAS" not in err and "res failed" not in err
@@ -79,7 +81,7 @@ def test_python_api_raises_keyboard_interrupt(tmp_path):
     script.write_text(
         "import rftbench\n"
         "try:\n"
-        "    r = rftbench.simulate('6', n=800, t_end=500)\n"
+        "    r = rftbench.simulate('6', n=300, t_end=100, rtol=1e-10)\n"
         "    print('RESULT', r.status, r.message)\n"
         "except KeyboardInterrupt:\n"
         "    print('KeyboardInterrupt')\n")
@@ -92,11 +94,11 @@ def test_python_api_raises_keyboard_interrupt(tmp_path):
 def test_serial_sweep_stores_no_interrupted_point(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('name = "slow"\ncommand = "simulate"\n[fixed]\ncase = "6"\n'
-                    't_end = 500.0\nwindow = [1.0, 2.0]\n[axes]\nn = [800, 801]\n')
+                    't_end = 100.0\nrtol = 1e-10\nwindow = [1.0, 2.0]\n[axes]\nn = [300, 301]\n')
     store = tmp_path / "st"
     rc, out, err = interrupt(CLI + ["sweep", str(spec), "--jobs", "1", "--store", str(store)],
                              "libcasadi_integrator_idas")
-    assert rc == 130, (out, err)
+    assert rc == 130, (rc, out, err)
     assert err.strip().splitlines()[-1] == "rftbench: interrupted"
     db = store / "results.sqlite"
     if db.exists():

@@ -25,6 +25,8 @@ Registration: decorate the subclass with :func:`register`; tests are parametrise
 """
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
 import re
 import time
@@ -38,7 +40,7 @@ from .._util import InputError, finite_float, interruptible
 from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
-           "FORMULATIONS", "register", "get_formulation", "step_grid", "idas_message"]
+           "FORMULATIONS", "register", "get_formulation", "step_grid", "idas_message", "formulation_fingerprint"]
 
 
 class SolverFailure(RuntimeError):
@@ -350,3 +352,20 @@ def idas_message(captured: str, exc: BaseException, t_start: float) -> str:
         what = (text or (lines[-1] if lines else type(exc).__name__))[:160]
     where = f"at t = {float(at.group(1)):.6g}" if at else f"after t = {t_start:.6g}"
     return f"IDAS failed {where}: {what}" + (f" ({flag.group(1)})" if flag else "")
+
+
+def formulation_fingerprint(cls) -> str:
+    """Hash of a formulation's identity: module, class name, its optional ``version``
+    attribute and the source bytes of every formulation class it derives from (plugins
+    included: an edit of a plugin's file changes the fingerprint, and so the sweep key)."""
+    h = hashlib.sha256()
+    for c in cls.__mro__:
+        if not (isinstance(c, type) and issubclass(c, Formulation)):
+            continue
+        h.update(f"{c.__module__}.{c.__qualname__}\0{getattr(c, 'version', '')}\0".encode())
+        try:
+            path = inspect.getsourcefile(c)
+            h.update(open(path, "rb").read() if path else b"")
+        except (OSError, TypeError):
+            pass
+    return h.hexdigest()[:16]

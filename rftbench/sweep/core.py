@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .._util import Status
 from .executors import execute_point, make_executor
 from .runners import get_runner
 from .spec import SweepSpec, load_spec
@@ -82,10 +83,19 @@ def _open_store(store) -> ResultStore | None:
     return ResultStore(store)
 
 
+#: Stored statuses that are not results and are always recomputed: the computation raised
+#: (``error``: a bug, a missing ``if __name__ == "__main__":`` guard, an environment problem)
+#: or its process died (``crashed``).  Solver failures (``failed``) are results: kept unless
+#: ``retry_failed``.
+RECOMPUTED = frozenset({Status.ERROR, Status.CRASHED})
+
+
 def _needs_compute(rec: Record | None, reuse_stale: bool, retry_failed: bool) -> bool:
     if rec is None:
         return True
     if rec.stale and not reuse_stale:
+        return True
+    if Status.of(rec.status) in RECOMPUTED:
         return True
     return retry_failed and not rec.ok
 
@@ -171,7 +181,8 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
         Accept records of another code version instead of recomputing them.
     retry_failed : bool
         Recompute points whose stored status is ``failed`` (a solver failure, kept as a result
-        otherwise).
+        otherwise).  Points stored as ``error`` or ``crashed`` (:data:`RECOMPUTED`) are always
+        recomputed: they are not results.
     progress : bool or None
         tqdm progress bar on stderr; ``None``: only when stderr is a terminal.
     durable : bool

@@ -50,6 +50,7 @@ import numpy as np
 from .._util import InputError
 from ..api import Problem, linear_theory, optimal_forcing, periodic_orbit, simulate
 from ..formulations import get_formulation
+from ..formulations.base import formulation_fingerprint
 
 __all__ = ["Param", "Runner", "RUNNERS", "REQUIRED", "register_runner", "get_runner"]
 
@@ -139,6 +140,11 @@ class Param:
 
 #: Canonical parameter added to every point of a problem runner: :meth:`Problem.fingerprint`.
 FINGERPRINT = "problem_fingerprint"
+#: Canonical parameter added to a point that names a formulation (``method``):
+#: :func:`rftbench.formulations.base.formulation_fingerprint` (its identity and source, so a
+#: plugin's edit changes the key as an edit of the package changes the code version).
+METHOD_FINGERPRINT = "method_fingerprint"
+_DERIVED = (FINGERPRINT, METHOD_FINGERPRINT)
 
 
 def _is_constant(name) -> bool:
@@ -196,7 +202,7 @@ class Runner:
         return all(k in self._by_name for k in ("case", "amplitude", "gamma", "omega"))
 
     def check_name(self, name, where: str = "") -> None:
-        if self.takes_constants and (_is_constant(name) or name == FINGERPRINT):
+        if self.takes_constants and (_is_constant(name) or name in _DERIVED):
             return
         if name not in self._by_name:
             raise InputError(f"{where}unknown parameter {name!r} for command {self.name!r} "
@@ -206,7 +212,7 @@ class Runner:
         """Canonical parameters: unknown names rejected, defaults filled, values coerced."""
         for k in params:
             self.check_name(k, where)
-        params = {k: v for k, v in params.items() if k != FINGERPRINT}   # recomputed below
+        params = {k: v for k, v in params.items() if k not in _DERIVED}   # recomputed below
         out = {}
         for p in self.params:
             if p.name in params:
@@ -230,6 +236,8 @@ class Runner:
                 out[FINGERPRINT] = _problem(out).fingerprint()
             except ValueError as exc:
                 raise InputError(f"{where}{exc}") from None
+        if self.has_param("method") and isinstance(out.get("method"), str):
+            out[METHOD_FINGERPRINT] = formulation_fingerprint(get_formulation(out["method"]))
         return out
 
 

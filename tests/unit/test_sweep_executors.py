@@ -69,7 +69,11 @@ def test_a_dying_worker_is_a_crashed_point_and_the_sweep_goes_on(tmp_path, fixed
                                               "axes": {"x": [1.0, 2.0, 3.0]}},
                                              store=None, jobs=1)]
     again = run_sweep(spec, store=tmp_path / "s", jobs=2)
-    assert again.computed == 0  # crashed points are stored results, not holes
+    # crashed points are recorded (provenance) but are not results: a rerun recomputes them
+    # (and only them); the successful points come from the store
+    assert (again.computed, again.cached) == (3, 3)
+    assert {(r.params["x"], r.params["mode"]): r.cached for r in again} == {
+        (x, m): m == "ok" for x in (1.0, 2.0, 3.0) for m in ("ok", "crash")}
 
 
 def test_linear_runner_stores_linear_result(tmp_path):

@@ -48,9 +48,9 @@ def test_stale_records_are_recomputed_unless_reused(tmp_path):
     first = run_sweep(SPEC, store=ResultStore(store, version="old"), jobs=1)
     assert first.computed == 6
     again = run_sweep(SPEC, store=ResultStore(store, version="old"), jobs=1)
-    assert again.computed == 0 and again.cached == 6
+    assert again.computed == 2 and again.cached == 4        # the 2 'error' points: recomputed
     reuse = run_sweep(SPEC, store=ResultStore(store, version="new"), jobs=1, reuse_stale=True)
-    assert reuse.computed == 0 and all(r.stale for r in reuse)
+    assert reuse.computed == 2 and sum(r.stale for r in reuse) == 4
     fresh = run_sweep(SPEC, store=ResultStore(store, version="new"), jobs=1)
     assert fresh.computed == 6 and not any(r.stale for r in fresh)
     with ResultStore(store, version="new") as st:
@@ -60,7 +60,7 @@ def test_stale_records_are_recomputed_unless_reused(tmp_path):
         assert len(st.records(all_versions=True)) == 12
 
 
-def test_failures_are_stored_results_and_retried_on_request(tmp_path):
+def test_failures_are_stored_results_errors_recomputed_failures_retried_on_request(tmp_path):
     store = tmp_path / "s"
     res = run_sweep(SPEC, store=store, jobs=1)
     by_mode = {}
@@ -72,7 +72,10 @@ def test_failures_are_stored_results_and_retried_on_request(tmp_path):
     raised = [r for r in res if r.params["mode"] == "raise"][0]
     assert raised.message.startswith("RuntimeError: selftest exception requested")
     assert "Traceback" in raised.result["traceback"]
-    assert run_sweep(SPEC, store=store, jobs=1).computed == 0          # not holes
+    again = run_sweep(SPEC, store=store, jobs=1)
+    # solver failures are results (kept); a runner that raised is not: recomputed by default
+    assert {r.params["mode"] for r in again if not r.cached} == {"raise"}
+    assert again.computed == 2 and again.cached == 4
     retry = run_sweep(SPEC, store=store, jobs=1, retry_failed=True)
     assert retry.computed == 4 and retry.cached == 2
     with ResultStore(store) as st:

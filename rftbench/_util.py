@@ -151,8 +151,18 @@ def check_writable(path) -> Path:
         raise InputError(f"cannot write {str(path)!r}: it is a directory")
     if not d.is_dir():
         raise InputError(f"cannot write {str(path)!r}: directory {str(d)!r} does not exist")
-    if not os.access(d, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise InputError(f"cannot write {str(path)!r}: permission denied")
+    # os.access is not enough (root passes it for /proc files): really open the file for
+    # appending (writes nothing) or create and remove a temporary file beside it
+    try:
+        if p.exists():
+            with open(p, "ab"):
+                pass
+        else:
+            fd, tmp = tempfile.mkstemp(dir=d, prefix=f".{p.name}.", suffix=".check")
+            os.close(fd)
+            os.unlink(tmp)
+    except OSError as exc:
+        raise InputError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
     return p
 
 
@@ -198,7 +208,7 @@ def _fd1_target(target: str) -> int:
         return os.open(os.devnull, os.O_WRONLY)
     if target == "stderr":
         return os.dup(2)
-    raise ValueError(f"target must be 'devnull' or 'stderr', got {target!r}")
+    raise InputError(f"target must be 'devnull' or 'stderr', got {target!r}")
 
 
 @contextlib.contextmanager

@@ -196,6 +196,43 @@ def _rms(forcing) -> float:
     return 1.0 if abs(sigma - 1.0) <= 1e-12 else sigma
 
 
+#: Documented limits of one run (``allow_large=True`` / ``--allow-large`` lifts them):
+#: fixed steps ``t_end/dt``, stored output samples, and the estimated peak memory.
+MAX_STEPS = 10_000_000
+MAX_SAMPLES = 1_000_000
+MAX_MEMORY_BYTES = 2 * 1024**3
+#: Measured memory of method_a's symbolic build and IDAS per segment (6 GB at N = 100 000)
+#: and of one stored sample per segment (X, kappa, theta, z states: ~6 doubles).
+BUILD_BYTES_PER_SEGMENT = 60_000
+SAMPLE_BYTES_PER_SEGMENT = 48
+
+
+def _check_cost(n: int, span: float, dt, samples: int, allow_large: bool) -> dict:
+    r"""Estimate a run's cost before it starts and refuse it above the documented limits.
+
+    Steps: :math:`t_{end}/\Delta t` (fixed-step runs; adaptive ones cannot be predicted);
+    memory: ``BUILD_BYTES_PER_SEGMENT`` N + ``SAMPLE_BYTES_PER_SEGMENT`` N x samples.
+    Raises a one-line :class:`InputError` saying what it would cost and how to insist.
+    """
+    steps = math.ceil(span / dt) if dt is not None else None
+    memory = BUILD_BYTES_PER_SEGMENT * n + SAMPLE_BYTES_PER_SEGMENT * (n + 1) * samples
+    est = {"estimated_steps": steps, "estimated_memory_bytes": memory, "samples": samples}
+    if allow_large:
+        return est
+    over = []
+    if steps is not None and steps > MAX_STEPS:
+        over.append(f"{steps:.3g} fixed steps (limit {MAX_STEPS:.0e})")
+    if samples > MAX_SAMPLES:
+        over.append(f"{samples:.3g} output samples (limit {MAX_SAMPLES:.0e})")
+    if memory > MAX_MEMORY_BYTES:
+        over.append(f"~{memory / 1024**3:.3g} GiB of memory (limit "
+                    f"{MAX_MEMORY_BYTES / 1024**3:.0f} GiB)")
+    if over:
+        raise InputError("this run would take " + " and ".join(over) +
+                         "; pass allow_large=True (CLI: --allow-large) if you mean it")
+    return est
+
+
 def _window(window, t_end: float):
     T1 = finite_float(window[0], "window start")
     T2 = finite_float(window[1], "window end")
@@ -235,7 +272,8 @@ def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=None, rtol=None,
              dt=None, samples_per_period: int = 50, amplitude=None, gamma=None, omega=None,
-             trajectory: bool = False, progress: bool = False) -> SimulationResult:
+             trajectory: bool = False, progress: bool = False,
+             allow_large: bool = False) -> SimulationResult:
     r"""Time-step the problem from its initial shape with one formulation.
 
     Parameters
@@ -251,14 +289,19 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
     window : (float, float), optional
         Averaging window; default :meth:`Problem.default_window`.
     rtol, dt : float, optional
-        Tolerance (adaptive methods) or fixed step (fixed-step methods); see
-        :meth:`Formulation.solve`.
+        Tolerance (adaptive run) or fixed step (fixed-step run), not both (a method with both
+        modes, ``method_a``, runs adaptively with ``rtol`` and with fixed steps with ``dt``);
+        see :meth:`Formulation.solve`.
     samples_per_period : int
         Output sampling (:func:`output_times`; >= 4).
     amplitude, gamma, omega : float, optional
         Overrides (:meth:`Problem.load`).
     trajectory : bool
         Keep the arrays ``t, X, kappa, s_kappa`` (+ ``theta``, ``tension``) in ``arrays``.
+    allow_large : bool
+        Run even above the documented limits (:data:`MAX_STEPS` fixed steps,
+        :data:`MAX_SAMPLES` output samples, :data:`MAX_MEMORY_BYTES` estimated memory),
+        which otherwise raise :class:`InputError` before anything runs.
 
     Returns
     -------
@@ -282,7 +325,13 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
     if not T > 0:
         raise InputError(f"t_end must be > 0, got {T:g}")
     window = _window(window, T) if window is not None else p.default_window(T)
+    if rtol is not None and dt is not None:
+        raise InputError("give rtol (an adaptive run) or dt (a fixed-step run), not both")
     formulation = cls(n, p.params, p.forcing)        # InputError for N < min_n
+    if dt is not None and finite_float(dt, "dt") <= 0:
+        raise InputError(f"dt must be > 0, got {dt}")
+    m = T / (p.period / spp)
+    _check_cost(n, T, dt, int(min(m, 1e15)) + 1, allow_large)    # before allocating anything
     t_eval = output_times(T, p.period, spp, window)
     traj = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, rtol=rtol, dt=dt,
                              progress=progress)

@@ -4,14 +4,17 @@ Each command lives in a module of :mod:`rftbench.commands` exposing ``register(s
 the module list is discovered, so adding a command means adding a module.  Every command
 prints human-readable tables by default and one JSON object with ``--json``.
 
-Errors: bad input (unknown case, N too small, non-finite values, contradictory flags) prints
-one line ``rftbench: error: ...`` on stderr and exits with code 2, without a traceback.
-Solver failures are not errors: they are reported as a ``status`` in the output.
+Errors: bad input (unknown case, N too small, non-finite values, contradictory flags: an
+:class:`~rftbench._util.InputError`) prints one line ``rftbench: error: ...`` on stderr and
+exits with code 2, without a traceback; any other exception is a bug: one line pointing at
+``--debug`` (exit 1).  Solver failures are not errors: they are reported as a ``status`` in
+the output (exit 0; 1 with ``--strict``).  Ctrl-C: one line, exit 130.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -47,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rftbench", description="Verification benchmarks for the "
                      "elastohydrodynamics of a swimming filament (Mori & Ohm).")
     parser.add_argument("--version", action="version", version=f"rftbench {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an unexpected error (anywhere on the line; also "
+                             "RFTBENCH_DEBUG=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
@@ -67,16 +73,35 @@ def _all_parsers(parser):
                 yield from _all_parsers(p)
 
 
+def _one_line(exc) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else exc.__class__.__name__
+
+
+def _debug_requested(argv) -> bool:
+    args = sys.argv[1:] if argv is None else list(argv)
+    return "--debug" in args or os.environ.get("RFTBENCH_DEBUG", "") not in ("", "0")
+
+
 def main(argv=None) -> int:
+    """Run one command; return the exit code.
+
+    0: done (a solver failure included, unless ``--strict``); 1: ``--strict`` and the solver
+    failed, or an unexpected error (a bug: one line pointing at ``--debug``, which shows the
+    traceback); 2: bad input (:class:`~rftbench._util.InputError`, a usage error); 130:
+    interrupted (Ctrl-C); a closed output pipe (``| head``) ends the command quietly.
+    """
+    debug = _debug_requested(argv)
+    argv = [a for a in (sys.argv[1:] if argv is None else argv) if a != "--debug"]
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
         with interruptible():
             rc = args.func(args)
+        sys.stdout.flush()
         return int(rc or 0)
-    except (UsageError, InputError, ValueError) as exc:
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
-        print(f"rftbench: error: {msg}", file=sys.stderr)
+    except (UsageError, InputError) as exc:
+        print(f"rftbench: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
         # The traceback holds the interrupted solver objects; freed now, MUMPS would print its
@@ -84,6 +109,16 @@ def main(argv=None) -> int:
         _INTERRUPTED[:] = [exc]
         print("rftbench: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`... | head -1`): stop quietly; stdout is unusable now
+        redirect_fd1_for_good("devnull")
+        return 141
+    except Exception as exc:  # noqa: BLE001 - an internal error, not bad input
+        if debug:
+            raise
+        print(f"rftbench: internal error: {type(exc).__name__}: {_one_line(exc)} (a bug; rerun "
+              "with --debug for the traceback)", file=sys.stderr)
+        return 1
 
 
 #: The last interrupt's exception, kept alive until the process exits (see :func:`main`).
@@ -98,6 +133,10 @@ def entry() -> None:  # pragma: no cover - process entry point
     output, which would corrupt ``--json`` on stdout.  Everything of ours is flushed first.
     """
     rc = main()
+    try:
+        sys.stdout.flush()
+    except (BrokenPipeError, OSError, ValueError):
+        rc = rc or 141
     redirect_fd1_for_good("devnull")
     _INTERRUPTED.clear()
     sys.exit(rc)

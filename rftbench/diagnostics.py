@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._util import finite_float
+from ._util import InputError, finite_float
 from .model import Combination, Poly, Shape
 
 __all__ = [
@@ -63,7 +63,7 @@ def time_derivative(y: np.ndarray, t: np.ndarray) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     t = np.asarray(t, dtype=float)
     if t.size < 2:
-        raise ValueError("need at least 2 samples for a time derivative")
+        raise InputError("need at least 2 samples for a time derivative")
     if t.size < 5 or not _is_uniform(t):
         return np.gradient(y, t, axis=0, edge_order=2 if t.size >= 3 else 1)
     dt = t[1] - t[0]
@@ -99,7 +99,7 @@ def fit_order(h, err, floor: float | None = None) -> float:
             return float("nan")
         h, err = h[keep], err[keep]
     if h.size < 2 or np.any(err <= 0) or np.any(h <= 0):
-        raise ValueError("fit_order needs >= 2 positive step sizes and errors")
+        raise InputError("fit_order needs >= 2 positive step sizes and errors")
     return float(np.polyfit(np.log(h), np.log(err), 1)[0])
 
 
@@ -137,12 +137,12 @@ def window_indices(t: np.ndarray, window) -> tuple[int, int]:
     t = np.asarray(t, dtype=float)
     T1, T2 = (finite_float(window[0], "window start"), finite_float(window[1], "window end"))
     if not T2 > T1:
-        raise ValueError(f"window must have T2 > T1, got {window}")
+        raise InputError(f"window must have T2 > T1, got {window}")
     tol = 1e-9 * max(1.0, abs(T2))
     i1 = int(np.argmin(np.abs(t - T1)))
     i2 = int(np.argmin(np.abs(t - T2)))
     if abs(t[i1] - T1) > tol or abs(t[i2] - T2) > tol:
-        raise ValueError(f"window {window} ends are not output samples; include them in t_eval")
+        raise InputError(f"window {window} ends are not output samples; include them in t_eval")
     return i1, i2
 
 
@@ -326,7 +326,7 @@ def energy_identity_residual(traj, relative: bool = True, scale_window=None) -> 
             t1, t2 = (float(v) for v in scale_window)
             sel = (traj.t >= t1) & (traj.t <= t2)
             if not sel.any():
-                raise ValueError(f"scale_window {scale_window!r} holds no sample")
+                raise InputError(f"scale_window {scale_window!r} holds no sample")
         scale = float(np.max(np.abs(D[sel])))
         r = r / scale if scale > 0 else r
     return r

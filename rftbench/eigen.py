@@ -38,6 +38,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from ._util import InputError
 
 __all__ = ["xi", "eigenvalues", "psi", "psi_matrix", "gauss_legendre", "derivative_matrix",
            "mass_matrix", "K_MAX_SUPPORTED"]
@@ -82,7 +83,7 @@ def xi(k):
     """
     k_arr = np.asarray(k)
     if not np.issubdtype(k_arr.dtype, np.integer) or np.any(k_arr < 1):
-        raise ValueError(f"mode index k must be an integer >= 1, got {k!r}")
+        raise InputError(f"mode index k must be an integer >= 1, got {k!r}")
     kmax = int(k_arr.max()) if k_arr.size else 1
     out = _xi_table(kmax)[k_arr - 1]
     return float(out) if np.ndim(k) == 0 else out
@@ -96,9 +97,9 @@ def eigenvalues(k_max: int) -> np.ndarray:
 
 def _check_kmax(k_max) -> None:
     if not isinstance(k_max, (int, np.integer)) or isinstance(k_max, bool) or k_max < 1:
-        raise ValueError(f"k_max must be an integer >= 1, got {k_max!r}")
+        raise InputError(f"k_max must be an integer >= 1, got {k_max!r}")
     if k_max > K_MAX_SUPPORTED:
-        raise ValueError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
+        raise InputError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
 
 
 # derivatives of the trigonometric part -cos x + sigma sin x, cycling with period 4
@@ -125,7 +126,7 @@ def psi(k: int, s, deriv: int = 0) -> np.ndarray:
         :math:`\xi_k^n\,\phi_k^{(n)}(\xi_k s)`; see the module notes for the formula.
     """
     if deriv < 0:
-        raise ValueError("deriv must be >= 0")
+        raise InputError("deriv must be >= 0")
     z = float(xi(int(k)))
     x = z * np.asarray(s, dtype=float)
     em = np.exp(-z)

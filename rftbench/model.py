@@ -79,7 +79,7 @@ class Profile(ABC):
 
     def __call__(self, s, deriv: int = 0) -> np.ndarray:
         if int(deriv) != deriv or deriv < 0:
-            raise ValueError(f"deriv must be an integer >= 0, got {deriv!r}")
+            raise InputError(f"deriv must be an integer >= 0, got {deriv!r}")
         return self._eval(np.asarray(s, dtype=float), int(deriv))
 
     @abstractmethod

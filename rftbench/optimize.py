@@ -89,7 +89,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from ._util import Status, quiet_c_output, raise_if_interrupted
+from ._util import InputError, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
@@ -143,24 +143,24 @@ def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree)
     for name, v, lo in (("n", n, MIN_N), ("intervals", intervals, 2), ("k_max", k_max, 1),
                         ("degree", degree, 1)):
         if isinstance(v, bool) or int(v) != v or v < lo:
-            raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+            raise InputError(f"{name} must be an integer >= {lo}, got {v!r}")
     if not norm_constraint and work is None:
-        raise ValueError("no constraint: give --work and/or keep the norm constraint "
+        raise InputError("no constraint: give --work and/or keep the norm constraint "
                          "(the speed is unbounded otherwise)")
     if work is not None:
         work = float(work)
         if not (math.isfinite(work) and work > 0):
-            raise ValueError(f"work must be finite and > 0, got {work!r}")
+            raise InputError(f"work must be finite and > 0, got {work!r}")
     if norm_constraint:
         if amplitude is None:
             amplitude = 1.0
         amplitude = float(amplitude)
         if not (math.isfinite(amplitude) and amplitude > 0):
-            raise ValueError(f"amplitude must be finite and > 0, got {amplitude!r}")
+            raise InputError(f"amplitude must be finite and > 0, got {amplitude!r}")
         if k_max < 2:
-            raise ValueError("k_max must be >= 2 with the norm constraint (U = 0 for k_max = 1)")
+            raise InputError("k_max must be >= 2 with the norm constraint (U = 0 for k_max = 1)")
     elif amplitude is not None:
-        raise ValueError("without the norm constraint the amplitude is fixed by --work; "
+        raise InputError("without the norm constraint the amplitude is fixed by --work; "
                          "do not pass --amplitude")
     return int(n), int(intervals), int(k_max), amplitude, work, int(degree)
 
@@ -190,7 +190,7 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
                                   work=work / amplitude ** 2, gamma=gamma, omega=omega)
         if not lo.feasible:
             wmin, wmax = lo.work_range_under_norms
-            raise ValueError(f"work {work:g} is infeasible at amplitude {amplitude:g} for linear "
+            raise InputError(f"work {work:g} is infeasible at amplitude {amplitude:g} for linear "
                              f"theory: W must be in [{wmin * amplitude**2:.6g}, "
                              f"{wmax * amplitude**2:.6g}]")
         a, b, src = lo.a[0].copy(), lo.b[0].copy(), "solve_linear_optimum(work+norm)"
@@ -198,7 +198,7 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
         lo = solve_linear_optimum(1, k_max, work_constraint=True, norm_constraint=False,
                                   work=work, gamma=gamma, omega=omega)
         if not lo.feasible:
-            raise ValueError(f"linear work-constrained optimum failed: {lo.status}")
+            raise InputError(f"linear work-constrained optimum failed: {lo.status}")
         a, b = lo.a[0].copy(), lo.b[0].copy()
         # time shift (a, b) -> (cos phi a - sin phi b, sin phi a + cos phi b) to |a| = |b|
         A2, B2, AB = a @ a, b @ b, a @ b
@@ -674,7 +674,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     else:
         amps = [float(x) for x in amplitudes]
         if not amps or any(not (math.isfinite(x) and x > 0) for x in amps):
-            raise ValueError("continuation amplitudes must be finite and > 0")
+            raise InputError("continuation amplitudes must be finite and > 0")
         amps[-1] = A_target
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
@@ -838,7 +838,7 @@ def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float =
     T1, T2 = float(window[0]), float(window[1])
     nper = (T2 - T1) / T
     if abs(nper - round(nper)) > 1e-9 or round(nper) < 1:
-        raise ValueError(f"window {window} must span whole periods of T = {T:g}")
+        raise InputError(f"window {window} must span whole periods of T = {T:g}")
     ns = int(round(T2 / T * samples_per_period))
     t_eval = np.linspace(0.0, T2, ns + 1)
     t0 = time.perf_counter()

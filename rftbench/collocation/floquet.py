@@ -112,6 +112,7 @@ import weakref
 import casadi as ca
 import numpy as np
 import scipy.linalg as sla
+from .._util import InputError
 
 __all__ = ["shape_operator", "discrete_transition_matrices", "continuous_transition_matrices",
            "exponents_from_steps", "period_map_exponents", "stability_function",
@@ -241,7 +242,7 @@ def continuous_transition_matrices(pc, w, amplitude: float = 1.0, substeps: int 
     """
     S = int(substeps)
     if S < 1 or S != substeps:
-        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+        raise InputError(f"substeps must be a positive integer, got {substeps!r}")
     K, m, h = pc.K, pc.problem.n_kappa, pc.h
     r3 = math.sqrt(3.0) / 6.0
     c = np.array([0.5 - r3, 0.5 + r3])

@@ -62,6 +62,7 @@ import numpy as np
 
 from ..model import Forcing, Params
 from .spectral import ChebyshevSpace
+from .._util import InputError
 
 __all__ = ["PeriodicFilamentProblem"]
 
@@ -89,7 +90,7 @@ class PeriodicFilamentProblem:
     def __init__(self, forcing: Forcing, params: Params | None = None, spatial=32):
         params = Params(omega=forcing.omega) if params is None else params
         if not math.isclose(params.omega, forcing.omega, rel_tol=1e-12):
-            raise ValueError(f"params.omega={params.omega} differs from forcing.omega={forcing.omega}")
+            raise InputError(f"params.omega={params.omega} differs from forcing.omega={forcing.omega}")
         self.forcing = forcing
         self.params = params
         self.space = spatial if isinstance(spatial, ChebyshevSpace) else ChebyshevSpace(spatial)

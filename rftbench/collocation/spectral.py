@@ -31,6 +31,7 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.polynomial import chebyshev as C
+from .._util import InputError
 
 __all__ = ["ChebyshevSpace", "lobatto_nodes", "clenshaw_curtis"]
 
@@ -119,7 +120,7 @@ class ChebyshevSpace:
 
     def __post_init__(self):
         if int(self.n) != self.n or not 8 <= self.n <= 256:
-            raise ValueError(f"n (Chebyshev intervals) must be an integer in [8, 256], got {self.n!r}")
+            raise InputError(f"n (Chebyshev intervals) must be an integer in [8, 256], got {self.n!r}")
         object.__setattr__(self, "n", int(self.n))
         object.__setattr__(self, "s", lobatto_nodes(self.n))
         object.__setattr__(self, "weights", clenshaw_curtis(self.n))

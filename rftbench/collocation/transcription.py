@@ -100,7 +100,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._util import Status, quiet_c_output, raise_if_interrupted
+from .._util import InputError, Status, quiet_c_output, raise_if_interrupted
 from .problem import PeriodicFilamentProblem
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
@@ -141,11 +141,11 @@ class Collocation:
 
     def __post_init__(self):
         if int(self.intervals) != self.intervals or not 2 <= self.intervals <= 4096:
-            raise ValueError(f"intervals must be an integer in [2, 4096], got {self.intervals!r}")
+            raise InputError(f"intervals must be an integer in [2, 4096], got {self.intervals!r}")
         if int(self.degree) != self.degree or not 1 <= self.degree <= 9:
-            raise ValueError(f"degree must be an integer in [1, 9], got {self.degree!r}")
+            raise InputError(f"degree must be an integer in [1, 9], got {self.degree!r}")
         if self.scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}")
+            raise InputError(f"scheme must be one of {', '.join(SCHEMES)}, got {self.scheme!r}")
         object.__setattr__(self, "intervals", int(self.intervals))
         object.__setattr__(self, "degree", int(self.degree))
         d = self.degree
@@ -172,7 +172,7 @@ class Collocation:
             A[:, l] = I(pts) - I(0.0)
         # consistency: C reproduces derivatives of polynomials, weights integrate to 1
         if not (np.allclose(C.sum(axis=0), 0.0, atol=1e-10) and abs(b.sum() - 1.0) < 1e-12):
-            raise ValueError("inconsistent collocation coefficients")
+            raise InputError("inconsistent collocation coefficients")
         for name, v in (("tau", tau), ("C", C), ("D", D), ("A", A), ("b", b)):
             v.setflags(write=False)
             object.__setattr__(self, name, v)
@@ -554,7 +554,7 @@ class PeriodicCollocation:
             elif solver == "ipopt":
                 hessian = opts.get("hessian", "zero")
                 if hessian not in IPOPT_HESSIANS:
-                    raise ValueError(f"hessian must be one of {', '.join(IPOPT_HESSIANS)}, "
+                    raise InputError(f"hessian must be one of {', '.join(IPOPT_HESSIANS)}, "
                                      f"got {hessian!r}")
                 wv, pv = ca.MX.sym("w", self.nw), ca.MX.sym("p", self._p.numel())
                 nlp = {"x": wv, "p": pv, "f": 0, "g": g(wv, pv)}
@@ -580,7 +580,7 @@ class PeriodicCollocation:
                     o["ipopt.max_wall_time"] = float(opts["max_wall_time"])
                 self._solvers[key] = ca.nlpsol("periodic_ipopt", "ipopt", nlp, o)
             else:
-                raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+                raise InputError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         return self._solvers[key]
 
     def solve(self, solver: str = "newton", amplitude: float = 1.0, guess=None,
@@ -616,10 +616,10 @@ class PeriodicCollocation:
             ``mumps_permuting_scaling``, ``mumps_scaling``, ``mumps_mem_percent``.
         """
         if solver not in SOLVERS:
-            raise ValueError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+            raise InputError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
         amplitude = float(amplitude)
         if not math.isfinite(amplitude):
-            raise ValueError(f"amplitude must be finite, got {amplitude!r}")
+            raise InputError(f"amplitude must be finite, got {amplitude!r}")
         t0 = time.perf_counter()
         w0 = self.initial_guess(amplitude) if guess is None else np.asarray(guess, dtype=float)
         self.equilibrate(w0, self.parameters(amplitude))

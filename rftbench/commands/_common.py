@@ -10,7 +10,7 @@ from .._util import Status, dumps
 
 __all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "table",
            "add_collocation_grid", "add_problem_args", "problem_from_args", "fmt_value",
-           "status_line", "TABLE_WIDTH"]
+           "status_line", "TABLE_WIDTH", "add_run_guards", "strict_exit"]
 
 #: Tables are wrapped to this many columns (or the terminal's width if it is narrower).
 TABLE_WIDTH = 100
@@ -163,3 +163,21 @@ def status_line(r: dict) -> str:
     if not Status.of(st).ok:
         text += "   <-- FAILED: the numbers below are not results"
     return text
+
+
+def add_run_guards(p, *, large: bool = False) -> None:
+    """``--strict`` (exit 1 when the solver fails) and, with ``large``, ``--allow-large``
+    (run above the documented size limits, :func:`rftbench.api.simulate`)."""
+    p.add_argument("--strict", action="store_true",
+                   help="exit with code 1 when the solver fails (default: a failure is data, "
+                        "exit 0, status in the output)")
+    if large:
+        p.add_argument("--allow-large", action="store_true",
+                       help="run even above the size limits (1e7 fixed steps, 1e6 samples, "
+                            "~2 GiB estimated memory), which are refused otherwise")
+
+
+def strict_exit(args, result) -> int:
+    """The exit code of a solving command: 1 with ``--strict`` when ``result`` is not a
+    success, else 0."""
+    return 1 if getattr(args, "strict", False) and not result.success else 0

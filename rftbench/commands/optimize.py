@@ -13,8 +13,8 @@ import math
 import sys
 
 from ..api import optimal_forcing
-from ._common import (add_collocation_grid, emit, finite_float_arg, positive_float, positive_int,
-                      status_line, table)
+from ._common import (add_collocation_grid, add_run_guards, emit, finite_float_arg, positive_float,
+                      positive_int, status_line, strict_exit, table)
 
 __all__ = ["register", "run_optimize"]
 
@@ -45,6 +45,7 @@ def register(sub) -> None:
                    help="segments of the time-stepper verification, also run at half (default 128)")
     p.add_argument("--no-verify", dest="verify", action="store_false",
                    help="skip the time-stepper verification")
+    add_run_guards(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_optimize)
 
@@ -91,4 +92,4 @@ def run_optimize(args) -> int:
                           first=args.first, ratio=args.ratio, max_iter=args.max_iter,
                           verify=args.verify, verify_n=args.verify_n, progress=progress)
     emit(res.to_dict(), args.json, _human)
-    return 0
+    return strict_exit(args, res)

@@ -11,7 +11,7 @@ import math
 
 from ..eigen import K_MAX_SUPPORTED
 from ..linear.optimize import solve_linear_optimum
-from .._util import Status
+from .._util import InputError, Status
 from ._common import emit, finite_float_arg, positive_float, positive_int, status_line, table
 
 
@@ -46,9 +46,9 @@ def optimize_linear_result(m_max: int, k_max: int, *, work_constraint: bool = Tr
                            omega: float = 2 * math.pi) -> dict:
     """Run :func:`~rftbench.linear.optimize.solve_linear_optimum`; return plain data."""
     if k_max > K_MAX_SUPPORTED:
-        raise ValueError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
+        raise InputError(f"k_max must be <= {K_MAX_SUPPORTED}, got {k_max}")
     if not (work_constraint or norm_constraint):
-        raise ValueError("--no-work-constraint and --no-norm-constraint together leave min U "
+        raise InputError("--no-work-constraint and --no-norm-constraint together leave min U "
                          "unbounded")
     res = solve_linear_optimum(m_max, k_max, work_constraint=work_constraint,
                                norm_constraint=norm_constraint, work=work, starts=starts,

@@ -4,8 +4,8 @@ from __future__ import annotations
 import sys
 
 from ..api import periodic_orbit
-from ._common import (add_collocation_grid, add_problem_args, emit, positive_int,
-                      problem_from_args, status_line, table)
+from ._common import (add_collocation_grid, add_problem_args, add_run_guards, emit,
+                      positive_int, problem_from_args, status_line, strict_exit, table)
 
 __all__ = ["register", "run_periodic"]
 
@@ -28,6 +28,7 @@ def register(sub) -> None:
                         "(continuous Magnus and discrete transcription; vs -lambda_1)")
     p.add_argument("--floquet-substeps", type=positive_int(1, "floquet_substeps"), default=8,
                    help="Magnus steps per collocation interval for --floquet (default 8)")
+    add_run_guards(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_periodic)
 
@@ -43,7 +44,8 @@ def run_periodic(args) -> int:
     res = periodic_orbit(problem_from_args(args), args.n, args.intervals, args.degree,
                          scheme=args.scheme, solver=args.solver, max_iter=args.max_iter,
                          decay_rate=args.decay_rate, floquet=args.floquet,
-                         floquet_substeps=args.floquet_substeps, progress=progress).to_dict()
+                         floquet_substeps=args.floquet_substeps, progress=progress)
+    result, res = res, res.to_dict()
 
     def human(r):
         print(f"problem {r['problem']}  N={r['n']}  K={r['intervals']}  d={r['degree']} "
@@ -69,4 +71,4 @@ def run_periodic(args) -> int:
                 ("total_time_s (build + solve)", r["total_time_s"])]
         print(table(rows, ["quantity", "value"]))
     emit(res, args.json, human)
-    return 0
+    return strict_exit(args, result)

@@ -3,18 +3,19 @@
 
 Exit codes: 0 when the run was carried out -- *including* a solver failure, which is data
 (``status`` ``failed`` and the solver's ``message`` in the output, diagnostics of the samples
-reached); 2 for bad input (unknown problem or method, N below the method's ``min_n``,
-non-finite or non-positive times/tolerances, a window outside ``[0, t_end]``, an output path
-that cannot be written), with one line on stderr (see :mod:`rftbench.cli`).
+reached), 1 for a solver failure with ``--strict``; 2 for bad input (unknown problem or method, N below the method's ``min_n``,
+non-finite or non-positive times/tolerances, ``--rtol`` with ``--dt``, a window outside
+``[0, t_end]``, an output path that cannot be written, a run above the documented size limits
+without ``--allow-large``), with one line on stderr (see :mod:`rftbench.cli`).
 """
 from __future__ import annotations
 
 import os
 
-from .._util import atomic_write_npz, check_writable, dumps
+from .._util import InputError, atomic_write_npz, check_writable, dumps
 from ..api import methods, simulate
-from ._common import (add_problem_args, emit, finite_float_arg, positive_float, positive_int,
-                      problem_from_args, status_line, table)
+from ._common import (add_problem_args, add_run_guards, emit, finite_float_arg, positive_float,
+                      positive_int, problem_from_args, status_line, strict_exit, table)
 
 __all__ = ["register", "run_simulate", "run_methods"]
 
@@ -33,16 +34,19 @@ def register(sub) -> None:
                    default=None, help="averaging window of the displacement and mean speed "
                    "(default: the problem's when it lies in [0, t_end], else the last two "
                    "periods)")
-    p.add_argument("--rtol", type=positive_float("rtol"), default=None,
-                   help="relative tolerance (tolerance-driven methods; default 1e-6)")
-    p.add_argument("--dt", type=positive_float("dt"), default=None,
-                   help="time step (fixed-step methods; initial step for adaptive ones)")
+    steps = p.add_mutually_exclusive_group()
+    steps.add_argument("--rtol", type=positive_float("rtol"), default=None,
+                       help="relative tolerance of an adaptive run (default 1e-6 for "
+                            "tolerance-driven methods)")
+    steps.add_argument("--dt", type=positive_float("dt"), default=None,
+                       help="fixed time step (a fixed-step run; not with --rtol)")
     p.add_argument("--samples-per-period", type=positive_int(4, "samples per period"),
                    default=50, help="output samples per forcing period (default 50)")
     p.add_argument("--save", metavar="FILE.npz", default=None,
                    help="write t, X, kappa, s_kappa (+ theta, tension) and the result JSON")
     p.add_argument("--animate", metavar="FILE.gif", default=None,
                    help="write an animation of the swimmer in the lab frame (Pillow GIF)")
+    add_run_guards(p, large=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_simulate)
 
@@ -71,13 +75,13 @@ def run_simulate(args) -> int:
     for path, ext in ((args.save, ".npz"), (args.animate, ".gif")):
         if path is not None:
             if not path.endswith(ext):
-                raise ValueError(f"{path!r} must end in {ext}")
+                raise InputError(f"{path!r} must end in {ext}")
             check_writable(path)
     keep = bool(args.save or args.animate)
     res = simulate(problem_from_args(args), args.method, args.n, t_end=args.t_end,
                    window=args.window, rtol=args.rtol, dt=args.dt,
                    samples_per_period=args.samples_per_period, trajectory=keep,
-                   progress=not args.json)
+                   progress=not args.json, allow_large=args.allow_large)
     out = res.to_dict()
     if args.save:
         atomic_write_npz(args.save, result_json=dumps(out), **res.arrays)
@@ -94,7 +98,7 @@ def run_simulate(args) -> int:
         rows += [(k, r[k]) for k in ("saved", "animation") if k in r]
         print(table(rows, ["quantity", "value"]))
     emit(out, args.json, human)
-    return 0
+    return strict_exit(args, res)
 
 
 def run_methods(args) -> int:

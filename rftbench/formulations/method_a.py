@@ -128,7 +128,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .._util import capture_fd2, raise_if_interrupted
+from .._util import InputError, capture_fd2, raise_if_interrupted
 from .base import (Formulation, RawSolution, SolverFailure, idas_message, register,
                    step_grid)
 
@@ -157,7 +157,7 @@ def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
         elif t_deriv == 1:
             out = out - wm * (A * sn + B * c)
         else:
-            raise ValueError("t_deriv must be 0 or 1")
+            raise InputError("t_deriv must be 0 or 1")
     return out
 
 

@@ -172,7 +172,7 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
-from .._util import raise_if_interrupted
+from .._util import InputError, raise_if_interrupted
 from .base import Formulation, RawSolution, SolverFailure, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
@@ -333,9 +333,9 @@ class MethodB(Formulation):
         self.consistent_start = (self._consistent_default if consistent_start is None
                                  else bool(consistent_start))
         if not (newton_tol > 0 and math.isfinite(newton_tol)):
-            raise ValueError(f"newton_tol must be a positive finite number, got {newton_tol!r}")
+            raise InputError(f"newton_tol must be a positive finite number, got {newton_tol!r}")
         if int(max_newton) != max_newton or max_newton < 1:
-            raise ValueError(f"max_newton must be an integer >= 1, got {max_newton!r}")
+            raise InputError(f"max_newton must be an integer >= 1, got {max_newton!r}")
         self.newton_tol = float(newton_tol)
         self.max_newton = int(max_newton)
         N = self.n

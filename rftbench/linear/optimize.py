@@ -90,6 +90,7 @@ import scipy.linalg
 from ..model import Forcing, Params, Profile, eigen_combination, eigenmode_forcing, two_mode
 from ..eigen import _check_kmax
 from .theory import quadratic_forms
+from .._util import InputError
 
 __all__ = [
     "LinearOptimum", "LinearOptimumCase", "ClosedForm", "solve_linear_optimum",
@@ -116,7 +117,7 @@ _IPOPT_QUIET = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
 # --------------------------------------------------------------------------------------------
 def _check_int(value, name: str, minimum: int = 1) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
@@ -130,9 +131,9 @@ def _check_work(work) -> float:
     try:
         w = float(work)
     except (TypeError, ValueError):
-        raise ValueError(f"work must be a number, got {work!r}") from None
+        raise InputError(f"work must be a number, got {work!r}") from None
     if not math.isfinite(w) or w <= 0.0:
-        raise ValueError(f"work must be finite and > 0, got {work!r}")
+        raise InputError(f"work must be finite and > 0, got {work!r}")
     return w
 
 
@@ -288,7 +289,7 @@ def closed_form_mean_speed(m_max: int, k_max: int, *, work_constraint: bool = Tr
                                             omega=omega).mean_speed
     if norm_constraint:
         return norm_constrained_closed_form(m_max, k_max, gamma=gamma, omega=omega).mean_speed
-    raise ValueError("at least one of work_constraint, norm_constraint must be on "
+    raise InputError("at least one of work_constraint, norm_constraint must be on "
                      "(min U without constraints is unbounded)")
 
 
@@ -319,7 +320,7 @@ def work_and_norm_dual_bound(m_max: int, k_max: int, *, work: float, gamma: floa
     p = Params(gamma, omega)
     lo_w, hi_w = work_range_under_norms(m_max, k_max, p.omega)
     if not (lo_w < work < hi_w):
-        raise ValueError(f"work = {work:g} is not inside ({lo_w:.6g}, {hi_w:.6g}): infeasible")
+        raise InputError(f"work = {work:g} is not inside ({lo_w:.6g}, {hi_w:.6g}): infeasible")
     Q, D = quadratic_forms(m_max, k_max, p.omega, p.gamma)
 
     def g(mu):
@@ -423,7 +424,7 @@ class LinearOptimum:
         r""":math:`A_m=\sum_k a_{m,k}\psi_k`, :math:`B_m=\sum_k b_{m,k}\psi_k` as profiles."""
         m = _check_int(m, "m")
         if m > self.m_max:
-            raise ValueError(f"m must be <= m_max = {self.m_max}, got {m}")
+            raise InputError(f"m must be <= m_max = {self.m_max}, got {m}")
         return (eigen_combination(self.a[m - 1], name=f"A_{m}"),
                 eigen_combination(self.b[m - 1], name=f"B_{m}"))
 
@@ -596,18 +597,18 @@ def solve_linear_optimum(m_max: int, k_max: int, *, work_constraint: bool = True
     """
     m_max, k_max = _check_sizes(m_max, k_max)
     if m_max * k_max > MAX_NLP_MODES:
-        raise ValueError(f"m_max * k_max must be <= {MAX_NLP_MODES} for the IPOPT problem, got "
+        raise InputError(f"m_max * k_max must be <= {MAX_NLP_MODES} for the IPOPT problem, got "
                          f"{m_max * k_max} (use the closed forms for larger problems)")
     starts = _check_int(starts, "starts")
     seed = _check_int(seed, "seed", 0)
     max_iter = _check_int(max_iter, "max_iter")
     work = _check_work(work)
     if not (work_constraint or norm_constraint):
-        raise ValueError("at least one of work_constraint, norm_constraint must be on "
+        raise InputError("at least one of work_constraint, norm_constraint must be on "
                          "(min U without constraints is unbounded)")
     tol = float(tol)
     if not (math.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+        raise InputError(f"tol must be finite and > 0, got {tol!r}")
     p = Params(gamma, omega)
     gamma, omega = p.gamma, p.omega
 
@@ -691,7 +692,7 @@ def parity_phase(a, b) -> dict:
     a = np.asarray(a, dtype=float).ravel()
     b = np.asarray(b, dtype=float).ravel()
     if a.shape != b.shape or a.size == 0:
-        raise ValueError(f"a and b must be non-empty of the same length, got {a.shape}, {b.shape}")
+        raise InputError(f"a and b must be non-empty of the same length, got {a.shape}, {b.shape}")
     x = np.concatenate([a, b])
     k = np.arange(1, a.size + 1)
     wrong = np.concatenate([k % 2 == 1, k % 2 == 0]).astype(float)
@@ -827,13 +828,13 @@ def norm_constrained_optima(k_max: int = 12, gamma: float = 1.0, omega: float = 
     _check_kmax(k_max)
     k_max = int(k_max)
     if k_max < 2:
-        raise ValueError(f"k_max must be >= 2 (U vanishes identically for k_max = 1), got {k_max}")
+        raise InputError(f"k_max must be >= 2 (U vanishes identically for k_max = 1), got {k_max}")
     p = Params(gamma, omega)
     Q, D = quadratic_forms(1, k_max, p.omega, p.gamma)
     vals, vecs = np.linalg.eigh(Q)
     mult, gap = _multiplicity(vals)
     if mult != 2:
-        raise ValueError(f"the lambda_min eigenspace of Q has dimension {mult} (expected 2): "
+        raise InputError(f"the lambda_min eigenspace of Q has dimension {mult} (expected 2): "
                          "the two optima are not isolated")
     pts = [_sign_fixed(x) for x in _balanced_points(vecs[:, 0])]
 

@@ -45,6 +45,7 @@ from numpy.polynomial import Chebyshev
 
 from ..model import Forcing, Params, Profile
 from ..eigen import _check_kmax, eigenvalues, derivative_matrix, gauss_legendre, psi_matrix
+from .._util import InputError
 
 __all__ = [
     "Projection", "project", "modal_coefficients", "coeffs_cd", "mean_speed_modal",
@@ -255,7 +256,7 @@ class LinearPeriodicSolution:
 
     def __init__(self, forcing: Forcing, gamma: float = 1.0, n_cheb: int = 96):
         if n_cheb < 8:
-            raise ValueError(f"n_cheb must be >= 8, got {n_cheb}")
+            raise InputError(f"n_cheb must be >= 8, got {n_cheb}")
         self.forcing, self.gamma, self.n_cheb = forcing, float(gamma), int(n_cheb)
         s = _cheb_system(self.n_cheb)[0]
         self.modes = []

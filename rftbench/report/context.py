@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .io import write_json, write_npz
 from .paper import claim_of, rounds_to
+from .._util import InputError
 
 __all__ = ["ReportContext", "ClaimResult", "VERDICTS", "formulations", "fmt"]
 
@@ -70,7 +71,7 @@ class ReportContext:
 
     def claim(self, cid: str, ours, method: str, verdict: str, evidence: str = "") -> None:
         if verdict not in VERDICTS:
-            raise ValueError(f"bad verdict {verdict!r}")
+            raise InputError(f"bad verdict {verdict!r}")
         self.claims[cid] = ClaimResult(ours, method, verdict, evidence)
 
     def claim_number(self, cid: str, ours: float, method: str, evidence: str = "") -> None:

@@ -30,8 +30,8 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from .._util import (Status, interruptible, jsonable, raise_if_interrupted, redirect_fd1,
-                     redirect_fd1_for_good)
+from .._util import (InputError, Status, interruptible, jsonable, raise_if_interrupted,
+                     redirect_fd1, redirect_fd1_for_good)
 
 __all__ = ["execute_point", "SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor",
            "crashed_outcome"]
@@ -275,12 +275,12 @@ class DaskExecutor:
 
     def __init__(self, address: str | None = None, local: int | None = None):
         if (address is None) == (local is None):
-            raise ValueError("give exactly one of a Dask scheduler address and a local worker "
+            raise InputError("give exactly one of a Dask scheduler address and a local worker "
                              "count")
         import importlib.util
 
         if importlib.util.find_spec("distributed") is None:  # fail before any store is opened
-            raise ValueError("Dask executors need the optional dependency dask[distributed]: "
+            raise InputError("Dask executors need the optional dependency dask[distributed]: "
                              "pip install 'rftbench[dask]'")
         self.address, self.local = address, local
         self.workers = local
@@ -292,7 +292,7 @@ class DaskExecutor:
 
             from distributed import Client, LocalCluster
         except ImportError:
-            raise ValueError("Dask executors need the optional dependency dask[distributed]: "
+            raise InputError("Dask executors need the optional dependency dask[distributed]: "
                              "pip install 'rftbench[dask]'") from None
         try:
             if self.local is not None:
@@ -306,7 +306,7 @@ class DaskExecutor:
         except (OSError, TimeoutError) as exc:
             self.__exit__(None, None, None)
             where = self.address or "a local cluster"
-            raise ValueError(f"cannot start Dask client for {where}: "
+            raise InputError(f"cannot start Dask client for {where}: "
                              f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
                              ) from None
         return self
@@ -354,18 +354,18 @@ def make_executor(jobs: int | None = None, dask: str | None = None,
     process pool of ``jobs`` workers (default: the CPU count, at most ``n_tasks``).
     """
     if dask is not None and dask_local is not None:
-        raise ValueError("--dask and --dask-local are mutually exclusive")
+        raise InputError("--dask and --dask-local are mutually exclusive")
     if (dask is not None or dask_local is not None) and jobs is not None:
-        raise ValueError("--jobs applies to the local process pool; with Dask the cluster "
+        raise InputError("--jobs applies to the local process pool; with Dask the cluster "
                          "decides (do not combine --jobs with --dask/--dask-local)")
     if jobs is not None and (isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1):
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+        raise InputError(f"jobs must be a positive integer, got {jobs!r}")
     if dask_local is not None and (isinstance(dask_local, bool) or int(dask_local) != dask_local
                                    or dask_local < 1):
-        raise ValueError(f"dask_local must be a positive integer, got {dask_local!r}")
+        raise InputError(f"dask_local must be a positive integer, got {dask_local!r}")
     if dask is not None:
         if not isinstance(dask, str) or not dask.strip():
-            raise ValueError("the Dask scheduler address must be a non-empty string")
+            raise InputError("the Dask scheduler address must be a non-empty string")
         return DaskExecutor(address=dask)
     if dask_local is not None:
         return DaskExecutor(local=int(dask_local))

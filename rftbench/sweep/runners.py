@@ -302,6 +302,8 @@ def _check_simulate(p: dict) -> None:
         raise InputError(f"N must be >= {cls.min_n} for method {cls.name!r}, got {p['n']}")
     if p["rtol"] is not None and "rtol" not in cls.step_modes:
         raise InputError(f"method {cls.name!r} is fixed-step: give dt, not rtol")
+    if p["rtol"] is not None and p["dt"] is not None:
+        raise InputError("give rtol (an adaptive run) or dt (a fixed-step run), not both")
 
 
 def _check_optimize(p: dict) -> None:

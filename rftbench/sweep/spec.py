@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from .runners import get_runner
+from .._util import InputError
 
 __all__ = ["SweepSpec", "load_spec", "builtin_specs", "MAX_POINTS"]
 
@@ -91,7 +92,7 @@ class SweepSpec:
             p = runner.normalize(raw, where)
             key = repr(sorted(p.items()))
             if key in seen:
-                raise ValueError(f"{where}two axis values give the same point {p}: "
+                raise InputError(f"{where}two axis values give the same point {p}: "
                                  "remove the duplicate")
             seen[key] = True
             out.append(p)
@@ -116,23 +117,23 @@ def _expand_axis(name, value, where) -> tuple:
     elif isinstance(value, dict):
         unknown = [k for k in value if k not in _RANGE_KEYS]
         if unknown:
-            raise ValueError(f"{where}axis {name!r}: unknown range key {unknown[0]!r} "
+            raise InputError(f"{where}axis {name!r}: unknown range key {unknown[0]!r} "
                              f"(allowed: {', '.join(_RANGE_KEYS)})")
         vals = _range(name, value, where)
     else:
-        raise ValueError(f"{where}axis {name!r} must be a list of values or a range table, "
+        raise InputError(f"{where}axis {name!r} must be a list of values or a range table, "
                          f"got {value!r}")
     if len(vals) == 0:
-        raise ValueError(f"{where}axis {name!r} is empty")
+        raise InputError(f"{where}axis {name!r} is empty")
     return tuple(vals)
 
 
 def _num(d, k, name, where, integer=False):
     v = d[k]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ValueError(f"{where}axis {name!r}: {k} must be a finite number, got {v!r}")
+        raise InputError(f"{where}axis {name!r}: {k} must be a finite number, got {v!r}")
     if integer and (not isinstance(v, int) or v < 1):
-        raise ValueError(f"{where}axis {name!r}: {k} must be a positive integer, got {v!r}")
+        raise InputError(f"{where}axis {name!r}: {k} must be a positive integer, got {v!r}")
     return v
 
 
@@ -140,19 +141,19 @@ def _range(name, d, where) -> list:
     keys = set(d)
     if "values" in keys:
         if keys != {"values"}:
-            raise ValueError(f"{where}axis {name!r}: 'values' cannot be combined with other "
+            raise InputError(f"{where}axis {name!r}: 'values' cannot be combined with other "
                              "range keys")
         if not isinstance(d["values"], list):
-            raise ValueError(f"{where}axis {name!r}: values must be a list")
+            raise InputError(f"{where}axis {name!r}: values must be a list")
         return d["values"]
     if "log" in keys and not isinstance(d["log"], bool):
-        raise ValueError(f"{where}axis {name!r}: log must be true or false")
+        raise InputError(f"{where}axis {name!r}: log must be true or false")
     log = d.get("log", False)
     forms = {frozenset({"start", "stop", "num"}), frozenset({"start", "stop", "step"}),
              frozenset({"start", "factor", "num"})}
     core = frozenset(keys - {"log"})
     if core not in forms:
-        raise ValueError(f"{where}axis {name!r}: a range needs {{start, stop, num}}, "
+        raise InputError(f"{where}axis {name!r}: a range needs {{start, stop, num}}, "
                          f"{{start, stop, step}} or {{start, factor, num}}, got "
                          f"{{{', '.join(sorted(keys))}}}")
     start = _num(d, "start", name, where)
@@ -161,27 +162,27 @@ def _range(name, d, where) -> list:
         stop, num = _num(d, "stop", name, where), _num(d, "num", name, where, integer=True)
         if log:
             if start <= 0 or stop <= 0:
-                raise ValueError(f"{where}axis {name!r}: a log range needs start, stop > 0")
+                raise InputError(f"{where}axis {name!r}: a log range needs start, stop > 0")
             vals = np.geomspace(start, stop, num)
         else:
             vals = np.linspace(start, stop, num)
         ints = ints and isinstance(d["stop"], int)
     elif log:
-        raise ValueError(f"{where}axis {name!r}: log applies to {{start, stop, num}} only")
+        raise InputError(f"{where}axis {name!r}: log applies to {{start, stop, num}} only")
     elif core == {"start", "stop", "step"}:
         stop, step = _num(d, "stop", name, where), _num(d, "step", name, where)
         if step == 0 or (stop - start) * step < 0:
-            raise ValueError(f"{where}axis {name!r}: step {step!r} does not lead from "
+            raise InputError(f"{where}axis {name!r}: step {step!r} does not lead from "
                              f"{start!r} to {stop!r}")
         count = int(math.floor((stop - start) / step + 1e-9)) + 1
         if count > MAX_POINTS:
-            raise ValueError(f"{where}axis {name!r}: more than {MAX_POINTS} values")
+            raise InputError(f"{where}axis {name!r}: more than {MAX_POINTS} values")
         vals = start + step * np.arange(count)
         ints = ints and isinstance(d["step"], int)
     else:
         factor, num = _num(d, "factor", name, where), _num(d, "num", name, where, integer=True)
         if factor <= 0 or factor == 1:
-            raise ValueError(f"{where}axis {name!r}: factor must be > 0 and != 1")
+            raise InputError(f"{where}axis {name!r}: factor must be > 0 and != 1")
         vals = start * float(factor) ** np.arange(num)
         ints = ints and isinstance(d["factor"], int)
     if ints and all(abs(v - round(v)) <= 1e-9 * max(1.0, abs(v)) for v in vals):
@@ -192,37 +193,37 @@ def _range(name, d, where) -> list:
 def _from_dict(d: dict, source: str | None) -> SweepSpec:
     where = _where(source)
     if not isinstance(d, dict):
-        raise ValueError(f"{where}a spec must be a table/dict, got {type(d).__name__}")
+        raise InputError(f"{where}a spec must be a table/dict, got {type(d).__name__}")
     for k in d:
         if k not in _TOP_KEYS:
-            raise ValueError(f"{where}unknown key {k!r} (allowed: {', '.join(_TOP_KEYS)})")
+            raise InputError(f"{where}unknown key {k!r} (allowed: {', '.join(_TOP_KEYS)})")
     if "command" not in d:
-        raise ValueError(f"{where}missing key 'command'")
+        raise InputError(f"{where}missing key 'command'")
     command = d["command"]
     if not isinstance(command, str):
-        raise ValueError(f"{where}command must be a string, got {command!r}")
+        raise InputError(f"{where}command must be a string, got {command!r}")
     runner = get_runner(command)
     fixed = d.get("fixed", {})
     axes_raw = d.get("axes", {})
     for key, val in (("fixed", fixed), ("axes", axes_raw)):
         if not isinstance(val, dict):
-            raise ValueError(f"{where}{key!r} must be a table, got {val!r}")
+            raise InputError(f"{where}{key!r} must be a table, got {val!r}")
     for k in ("name", "description"):
         if k in d and not isinstance(d[k], str):
-            raise ValueError(f"{where}{k} must be a string")
+            raise InputError(f"{where}{k} must be a string")
     for k in fixed:
         runner.check_name(k, where)
     axes = []
     for k, v in axes_raw.items():
         runner.check_name(k, where)
         if k in fixed:
-            raise ValueError(f"{where}parameter {k!r} is both fixed and an axis")
+            raise InputError(f"{where}parameter {k!r} is both fixed and an axis")
         axes.append((k, _expand_axis(k, v, where)))
     spec = SweepSpec(command=command, fixed=dict(fixed), axes=tuple(axes),
                      name=d.get("name", "") or (Path(source).stem if source else ""),
                      description=d.get("description", ""), source=source)
     if spec.size > MAX_POINTS:
-        raise ValueError(f"{where}{spec.size} points exceeds the limit of {MAX_POINTS}")
+        raise InputError(f"{where}{spec.size} points exceeds the limit of {MAX_POINTS}")
     spec.points()  # validate every point now
     return spec
 
@@ -242,7 +243,7 @@ def _parse_toml(text, source) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{source}: malformed TOML: {exc}") from None
+        raise InputError(f"{source}: malformed TOML: {exc}") from None
 
 
 def load_spec(spec) -> SweepSpec:
@@ -264,23 +265,23 @@ def load_spec(spec) -> SweepSpec:
     if isinstance(spec, dict):
         return _from_dict(spec, None)
     if not isinstance(spec, (str, Path)):
-        raise ValueError(f"a spec must be a dict, a path or a built-in name, got "
+        raise InputError(f"a spec must be a dict, a path or a built-in name, got "
                          f"{type(spec).__name__}")
     text = str(spec)
     name = text[len("builtin:"):] if text.startswith("builtin:") else None
     path = Path(text)
     if name is None and path.exists():
         if path.is_dir():
-            raise ValueError(f"spec {text!r} is a directory, not a TOML file")
+            raise InputError(f"spec {text!r} is a directory, not a TOML file")
         try:
             raw = path.read_bytes().decode("utf-8")
         except (OSError, UnicodeDecodeError) as exc:
-            raise ValueError(f"cannot read spec {text!r}: {exc}") from None
+            raise InputError(f"cannot read spec {text!r}: {exc}") from None
         return _from_dict(_parse_toml(raw, text), text)
     builtins = builtin_specs()
     key = name if name is not None else (path.stem if path.suffix == ".toml" and
                                          len(path.parts) == 1 else text)
     if key in builtins:
         return _from_dict(_parse_toml(builtins[key], f"builtin:{key}"), f"builtin:{key}")
-    raise ValueError(f"spec {text!r} not found (no such file, and no built-in spec of that "
+    raise InputError(f"spec {text!r} not found (no such file, and no built-in spec of that "
                      f"name; built-ins: {', '.join(builtins) or 'none'})")

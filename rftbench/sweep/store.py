@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util import Status, jsonable
+from .._util import InputError, Status, jsonable
 
 __all__ = ["ResultStore", "Record", "code_version", "canonical_json", "point_key",
            "record_key", "DEFAULT_STORE", "SCHEMA_VERSION"]
@@ -251,33 +251,33 @@ class ResultStore:
         self._durable = False
         db = self.path / _DB
         if self.path.exists() and not self.path.is_dir():
-            raise ValueError(f"store path {str(self.path)!r} exists and is not a directory")
+            raise InputError(f"store path {str(self.path)!r} exists and is not a directory")
         if db.exists():
             if not db.is_file():
-                raise ValueError(f"store database {str(db)!r} is not a file")
+                raise InputError(f"store database {str(db)!r} is not a file")
             try:
                 with open(db, "rb") as fh:
                     head = fh.read(len(_SQLITE_MAGIC))
             except OSError as exc:
-                raise ValueError(f"cannot read store database {str(db)!r}: "
+                raise InputError(f"cannot read store database {str(db)!r}: "
                                  f"{exc.strerror or exc}") from None
             if head and head != _SQLITE_MAGIC:
-                raise ValueError(f"{str(db)!r} is not an rftbench result store (not SQLite)")
+                raise InputError(f"{str(db)!r} is not an rftbench result store (not SQLite)")
         elif readonly:
-            raise ValueError(f"no result store at {str(self.path)!r} (missing {_DB})")
+            raise InputError(f"no result store at {str(self.path)!r} (missing {_DB})")
         if not readonly:
             try:
                 (self.path / _ARRAYS).mkdir(parents=True, exist_ok=True)
             except OSError as exc:
-                raise ValueError(f"cannot create store {str(self.path)!r}: "
+                raise InputError(f"cannot create store {str(self.path)!r}: "
                                  f"{exc.strerror or exc}") from None
             if not os.access(self.path, os.W_OK) or not os.access(self.path / _ARRAYS, os.W_OK):
-                raise ValueError(f"store {str(self.path)!r} is not writable")
+                raise InputError(f"store {str(self.path)!r} is not writable")
         try:
             self._open(db)
         except sqlite3.Error as exc:
             self.close()
-            raise ValueError(f"cannot open store {str(self.path)!r}: {exc}") from None
+            raise InputError(f"cannot open store {str(self.path)!r}: {exc}") from None
         except BaseException:
             self.close()
             raise
@@ -301,12 +301,12 @@ class ResultStore:
         tables = {r[0] for r in conn.execute(
             "SELECT name FROM sqlite_master WHERE type='table'")}
         if tables and not {"meta", "results"} <= tables:
-            raise ValueError(f"{str(db)!r} is an SQLite database but not an rftbench result "
+            raise InputError(f"{str(db)!r} is an SQLite database but not an rftbench result "
                              "store")
         if tables:
             row = conn.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
             if row is None or row[0] != str(SCHEMA_VERSION):
-                raise ValueError(f"store {str(self.path)!r} has schema version "
+                raise InputError(f"store {str(self.path)!r} has schema version "
                                  f"{row[0] if row else '?'}; this rftbench reads "
                                  f"{SCHEMA_VERSION}")
         if self.readonly:
@@ -422,9 +422,9 @@ class ResultStore:
             process, for which the default is already atomic).
         """
         if self.readonly:
-            raise ValueError("store opened read-only")
+            raise InputError("store opened read-only")
         if "status" not in result:
-            raise ValueError("a stored result needs a status")
+            raise InputError("a stored result needs a status")
         doc = jsonable(result)
         doc["status"] = Status.of(doc["status"]).value
         text = json.dumps(doc, sort_keys=True, allow_nan=False)
@@ -504,7 +504,7 @@ class ResultStore:
     def gc(self) -> int:
         """Delete array files no row references (left by a killed process); return the count."""
         if self.readonly:
-            raise ValueError("store opened read-only")
+            raise InputError("store opened read-only")
         used = {r[0] for r in self._conn.execute(
             "SELECT arrays FROM results WHERE arrays IS NOT NULL")}
         n = 0
@@ -533,5 +533,5 @@ class ResultStore:
             for row in rows:
                 w.writerow({k: ("" if v is None else v) for k, v in row.items()})
         else:
-            raise ValueError(f"unknown export format {fmt!r} (csv or jsonl)")
+            raise InputError(f"unknown export format {fmt!r} (csv or jsonl)")
         return len(rows)

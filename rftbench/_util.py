@@ -267,34 +267,36 @@ def quiet_c_output(enabled: bool = True):
 
 @contextlib.contextmanager
 def capture_fd2():
-    """Collect C-level writes to file descriptor 2 inside the block (SUNDIALS prints its error
-    lines there) instead of letting them reach the terminal.
+    """Collect C-level writes to file descriptor 2 and writes to ``sys.stderr`` inside the
+    block (SUNDIALS' and CasADi's error lines) instead of letting them reach the terminal.
 
     Yields a list that holds, after the block, the captured text as one string (empty when
     nothing was written).  Python's ``sys.stderr`` is flushed before and after.  Without a
     real fd 2 nothing is captured.
     """
     out: list[str] = []
-    try:
+    py, old_stderr = io.StringIO(), sys.stderr     # CasADi routes solver messages through
+    try:                                           # Python's sys.stderr, SUNDIALS to fd 2
         sys.stderr.flush()
         saved = os.dup(2)
     except (OSError, ValueError, AttributeError):
-        yield out
-        return
-    tmp = tempfile.TemporaryFile()
+        saved = None
+    tmp = tempfile.TemporaryFile() if saved is not None else None
     try:
-        os.dup2(tmp.fileno(), 2)
+        if tmp is not None:
+            os.dup2(tmp.fileno(), 2)
+        sys.stderr = py
         yield out
     finally:
-        try:
-            sys.stderr.flush()
-        except (OSError, ValueError):
-            pass
-        os.dup2(saved, 2)
-        os.close(saved)
-        tmp.seek(0)
-        out.append(tmp.read().decode("utf-8", "replace"))
-        tmp.close()
+        sys.stderr = old_stderr
+        text = ""
+        if tmp is not None:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read().decode("utf-8", "replace")
+            tmp.close()
+        out.append(text + py.getvalue())
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,197 @@
+"""The bad-input matrix (issue 15): every bad input is one line, exit code 2, no traceback,
+nothing written -- on the command line (in process, through :func:`rftbench.cli.main`) and in
+the Python API (:class:`rftbench.InputError`, one line).  Plus the neighbouring exits:
+``--strict`` (1 on a solver failure), an internal error (1, a pointer to ``--debug``), a closed
+pipe (quiet), real subprocesses for the size guards and unwritable outputs.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import rftbench
+from rftbench import InputError
+from rftbench.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+#: (id, argv, a fragment the one-line message must contain)
+CLI_CASES = [
+    ("unknown-case", ["linear", "99"], "unknown case"),
+    ("missing-file", ["linear", "nope.toml"], "nope.toml"),
+    ("k-max-zero", ["linear", "6", "--k-max", "0"], "k_max"),
+    ("k-max-text", ["linear", "6", "--k-max", "ten"], "k_max"),
+    ("gamma-nan", ["linear", "6", "--gamma", "nan"], "finite"),
+    ("gamma-le-minus-one", ["linear", "6", "--gamma", "-1"], "gamma"),
+    ("omega-zero", ["linear", "6", "--omega", "0"], "omega"),
+    ("const-no-equals", ["linear", "6", "--const", "q"], "NAME=VALUE"),
+    ("const-on-case", ["linear", "6", "--const", "q=2"], "constants"),
+    ("amplitude-inf", ["simulate", "6", "--amplitude", "inf"], "finite"),
+    ("unknown-method", ["simulate", "6", "--method", "rk4"], "unknown method"),
+    ("n-below-min", ["simulate", "6", "--n", "3"], "N must be >= 4"),
+    ("n-text", ["simulate", "6", "--n", "many"], "integer"),
+    ("t-end-negative", ["simulate", "6", "--t-end", "-1"], "t_end"),
+    ("t-end-zero", ["simulate", "6", "--t-end", "0"], "t_end"),
+    ("window-outside", ["simulate", "6", "--t-end", "1", "--window", "0.5", "2"], "window"),
+    ("window-reversed", ["simulate", "6", "--t-end", "1", "--window", "0.8", "0.2"], "window"),
+    ("rtol-negative", ["simulate", "6", "--rtol", "-1e-6"], "rtol"),
+    ("dt-zero", ["simulate", "6", "--dt", "0"], "dt"),
+    ("dt-exceeds-span", ["simulate", "6", "--t-end", "0.1", "--dt", "1"], "dt"),
+    ("rtol-and-dt", ["simulate", "6", "--rtol", "1e-6", "--dt", "1e-3"], "not allowed"),
+    ("rtol-fixed-step-method", ["simulate", "6", "--method", "method_b_bdf2", "--rtol", "1e-6"],
+     "fixed-step"),
+    ("samples-too-few", ["simulate", "6", "--samples-per-period", "2"], "samples"),
+    ("huge-n", ["simulate", "6", "--n", "100000", "--t-end", "0.001"], "GiB of memory"),
+    ("tiny-dt", ["simulate", "6", "--dt", "1e-9", "--t-end", "1"], "1e+09 fixed steps"),
+    ("huge-samples", ["simulate", "6", "--samples-per-period", "1000000"], "output samples"),
+    ("save-not-npz", ["simulate", "6", "--save", "out.txt"], ".npz"),
+    ("save-missing-folder", ["simulate", "6", "--save", "no/such/dir/x.npz"], "does not exist"),
+    ("save-is-folder", ["simulate", "6", "--save", "adir.npz"], "directory"),
+    ("animate-not-gif", ["simulate", "6", "--animate", "x.png"], ".gif"),
+    ("periodic-n-small", ["periodic", "6", "--n", "4"], "n must be >= 8"),
+    ("periodic-intervals-one", ["periodic", "6", "--intervals", "1"], "intervals"),
+    ("periodic-solver", ["periodic", "6", "--solver", "magic"], "solver"),
+    ("periodic-no-forcing-case", ["periodic", "semicircle"], "zero forcing"),
+    ("periodic-zero-forcing", ["periodic", "1", "--amplitude", "0"], "zero"),
+    ("optimize-work-and-norm", ["optimize", "--no-norm-constraint", "--amplitude", "2"],
+     "amplitude"),
+    ("optimize-no-target", ["optimize", "--no-norm-constraint"], "work"),
+    ("unknown-command", ["teleport"], "teleport"),
+    ("unknown-option", ["linear", "6", "--colour", "red"], "colour"),
+    ("sweep-missing-spec", ["sweep", "missing.toml"], "missing.toml"),
+    ("sweep-bad-n", ["sweep", "bad_n.toml", "--store", "st"], "N must be >= 4"),
+    ("sweep-rtol-and-dt", ["sweep", "rtol_dt.toml", "--store", "st"], "not both"),
+    ("sweep-jobs-zero", ["sweep", "good.toml", "--jobs", "0"], "jobs"),
+    ("sweep-jobs-and-dask", ["sweep", "good.toml", "--jobs", "2", "--dask-local", "2"], ""),
+    ("export-not-a-store", ["sweep", "export", "plain.txt", "--format", "csv"], "plain.txt"),
+    ("export-format", ["sweep", "export", "st", "--format", "xml"], "format"),
+    ("problem-file-bad-toml", ["linear", "bad.toml"], "bad.toml"),
+    ("problem-file-dunder", ["linear", "dunder.toml"], "__import__"),
+]
+
+
+@pytest.fixture
+def workdir(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "adir.npz").mkdir()
+    (tmp_path / "plain.txt").write_text("not a store")
+    (tmp_path / "bad_n.toml").write_text('command = "simulate"\n[fixed]\ncase = "6"\n'
+                                         '[axes]\nn = [3, 25]\n')
+    (tmp_path / "rtol_dt.toml").write_text('command = "simulate"\n[fixed]\ncase = "6"\n'
+                                           'rtol = 1e-6\ndt = 1e-3\n')
+    (tmp_path / "good.toml").write_text('command = "linear"\n[axes]\ncase = ["6"]\n')
+    (tmp_path / "bad.toml").write_text("[forcing\nkappa0 = 1\n")
+    (tmp_path / "dunder.toml").write_text('[forcing]\nkappa0 = "__import__(\'os\')"\n')
+    return tmp_path
+
+
+def _listing(root):
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+@pytest.mark.parametrize("argv, fragment", [c[1:] for c in CLI_CASES],
+                         ids=[c[0] for c in CLI_CASES])
+def test_cli_bad_input_is_one_line_exit_2_nothing_written(workdir, capsys, argv, fragment):
+    before = _listing(workdir)
+    rc = main(argv)
+    out, err = capsys.readouterr()
+    assert rc == 2, (out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rftbench: error: "), err
+    assert fragment.lower() in lines[0].lower(), lines[0]
+    assert "Traceback" not in err and out == ""
+    assert _listing(workdir) == before
+
+
+API_CASES = [
+    ("simulate-n-bool", lambda: rftbench.simulate("6", n=True)),
+    ("simulate-rtol-and-dt", lambda: rftbench.simulate("6", n=8, rtol=1e-6, dt=1e-3)),
+    ("simulate-huge", lambda: rftbench.simulate("6", n=100000, t_end=1e-3)),
+    ("simulate-dt-tiny", lambda: rftbench.simulate("6", n=8, dt=1e-9, t_end=1.0)),
+    ("simulate-method-type", lambda: rftbench.simulate("6", method=42)),
+    ("linear-k-max-huge", lambda: rftbench.linear_theory("6", k_max=10**6)),
+    ("periodic-scheme", lambda: rftbench.periodic_orbit("6", scheme="euler")),
+    ("problem-gamma", lambda: rftbench.Problem.from_case("6").with_parameters(gamma=-2)),
+]
+
+
+@pytest.mark.parametrize("call", [c[1] for c in API_CASES], ids=[c[0] for c in API_CASES])
+def test_api_bad_input_raises_one_line_input_error(call):
+    with pytest.raises(InputError) as info:
+        call()
+    assert len(str(info.value).strip().splitlines()) == 1
+
+
+def test_allow_large_lifts_the_guard():
+    """The guard refuses by estimate, not by trying: with ``allow_large`` the same estimate
+    is not an error (a cheap run above the sample limit only because of the limit itself)."""
+    from rftbench.api import _check_cost
+
+    with pytest.raises(InputError, match="allow_large"):
+        _check_cost(8, 1.0, 1e-9, 101, False)
+    assert _check_cost(8, 1.0, 1e-9, 101, True)["estimated_steps"] == 10**9
+
+
+def test_strict_exits_1_on_a_solver_failure(capsys):
+    argv = ["simulate", "6", "--n", "8", "--t-end", "0.2", "--amplitude", "1e6"]
+    assert main(argv) == 0                                   # a failure is data
+    out, err = capsys.readouterr()
+    assert "failed" in out and "IDAS failed at t =" in " ".join(out.split()) and err == ""
+    assert main(argv + ["--strict"]) == 1
+    capsys.readouterr()
+    assert main(["simulate", "6", "--n", "8", "--t-end", "0.2", "--strict"]) == 0
+
+
+def test_an_internal_error_is_not_bad_input(capsys, monkeypatch):
+    import rftbench.commands.linear as lin
+
+    def boom(*a, **k):
+        raise ValueError("an internal bug")
+    monkeypatch.setattr(lin, "linear_theory", boom)
+    assert main(["linear", "6"]) == 1
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        "rftbench: internal error: ValueError: an internal bug (a bug; rerun with --debug "
+        "for the traceback)"]
+    with pytest.raises(ValueError, match="an internal bug"):
+        main(["linear", "6", "--debug"])
+
+
+def _run(args, **kw):
+    return subprocess.run([sys.executable, "-m", "rftbench", *args], capture_output=True,
+                          text=True, env=ENV, timeout=120, **kw)
+
+
+def test_unwritable_existing_file_is_refused_before_the_run(tmp_path):
+    r = _run(["simulate", "6", "--n", "8", "--t-end", "0.2", "--save", "/proc/version.npz"])
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    target = Path("/proc/version")
+    if target.exists():   # an existing file that even root cannot write
+        from rftbench._util import check_writable
+
+        with pytest.raises(InputError, match="cannot write"):
+            check_writable(target)
+
+
+def test_broken_pipe_is_quiet():
+    for cmd in ("rftbench methods --json | head -c 10",
+                "rftbench cases | head -1"):
+        r = subprocess.run(f"{sys.executable} -m {cmd}", shell=True, capture_output=True,
+                           text=True, env=ENV, timeout=120)
+        assert r.stderr == "", r.stderr
+        assert r.stdout
+
+
+def test_size_guard_in_a_real_process_is_fast_and_one_line():
+    import time
+
+    t0 = time.monotonic()
+    r = _run(["simulate", "6", "--n", "100000", "--t-end", "0.001"])
+    assert r.returncode == 2 and "GiB of memory" in r.stderr and "--allow-large" in r.stderr
+    assert r.stderr.count("\n") == 1
+    assert time.monotonic() - t0 < 60          # refused before building (85 s and 6 GB before)

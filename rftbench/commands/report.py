@@ -15,7 +15,12 @@ def register(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="coarse but complete version (the README's main job)")
     p.add_argument("--out", default=None,
-                   help="output folder (default: reports/, or reports/problem-NAME/ with --problem)")
+                   help="output folder (default: reports/ for the full report, reports/quick/ "
+                        "with --quick: the committed full report is never overwritten by a quick "
+                        "one; reports/problem-NAME/ with --problem)")
+    p.add_argument("--store", default=None, metavar="DIR",
+                   help="result store shared by every report (default: $RFTBENCH_STORE, else "
+                        "$XDG_CACHE_HOME/rftbench/store, else ~/.cache/rftbench/store)")
     p.add_argument("--problem", metavar="FILE.toml", default=None,
                    help="report on this problem alone: linear theory, every formulation's "
                         "convergence in N, the periodic orbit and its cross-check, amplitude sweep")
@@ -50,19 +55,33 @@ def run(args) -> int:
     else:
         from ..report import build_report
 
-        out = Path(args.out or "reports")
+        out = Path(args.out or ("reports/quick" if args.quick else "reports"))
         _check_out(out)
+        store = Path(args.store) if args.store else default_store()
+        _check_out(store, "--store")
         jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-        res = build_report(out, quick=args.quick, progress=progress, jobs=jobs)
+        log = None if (args.json or sys.stderr.isatty()) else (
+            lambda line: print(f"[report] {line}", file=sys.stderr, flush=True))
+        res = build_report(out, quick=args.quick, progress=progress, jobs=jobs, store=store,
+                           log=log)
 
     def human(r):
         print(f"report written to {r['out']}/index.md in {r['wall_time_s']} s "
               f"({'quick' if r['quick'] else 'full'})")
         if "verdicts" in r:
             print(table([(k, v) for k, v in r["verdicts"].items()], ["verdict", "claims"]))
-        print(f"verification checks: {r['checks']} ({r['failed_checks']} failed)")
+        exp = r.get("expected_failed_checks")
+        extra = f", {exp} of them expected" if exp is not None else ""
+        print(f"verification checks: {r['checks']} ({r['failed_checks']} failed{extra})")
+        for subject, why in r.get("expected_failures", {}).items():
+            print(f"  expected: {subject}: {why}")
+        for line in r.get("unexpected_failed", []):
+            print(f"  not expected: {line}")
         for line in r.get("failed", []):
             print(f"  failed: {line}")
+        print(f"next: open {r['out']}/index.md (the verification matrix and 'Paper vs "
+              f"reproduction' at its end); the data behind every number is in {r['out']}/data/"
+              + (f"; results are cached in {r['store']}" if r.get("store") else ""))
     emit(res, args.json, human)
     return 0
 
@@ -71,9 +90,20 @@ def _slug(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "-" for c in name).strip("-") or "problem"
 
 
-def _check_out(out: Path) -> None:
+def _check_out(out: Path, flag: str = "--out") -> None:
     if out.exists() and not out.is_dir():
-        raise InputError(f"--out {str(out)!r} exists and is not a folder")
+        raise InputError(f"{flag} {str(out)!r} exists and is not a folder")
     parent = out.parent if str(out.parent) else Path(".")
-    if not out.exists() and not os.access(parent if parent.exists() else Path("."), os.W_OK):
-        raise InputError(f"--out {str(out)!r}: cannot create the folder")
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not out.exists() and not os.access(parent, os.W_OK):
+        raise InputError(f"{flag} {str(out)!r}: cannot create the folder")
+
+
+def default_store() -> Path:
+    """The shared result store of the reports: ``$RFTBENCH_STORE``, else
+    ``$XDG_CACHE_HOME/rftbench/store``, else ``~/.cache/rftbench/store``."""
+    if os.environ.get("RFTBENCH_STORE"):
+        return Path(os.environ["RFTBENCH_STORE"])
+    cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(cache) / "rftbench" / "store"

@@ -81,21 +81,37 @@ def _matrix_table(ctx: ReportContext) -> str:
     return "\n".join(rows)
 
 
+#: Subjects whose failed checks are expected, and why: the paper's printed schemes, kept
+#: literally to document their defects (README, "Conventions and deviations").
+EXPECTED_FAILURES = {
+    "method_a_printed": "the printed Method (a) (literal discretisation of the paper): "
+                        "about first order in space where the forcing does not vanish at the "
+                        "ends, not reverse-symmetric, and over 50 time units it makes the "
+                        "non-swimmers and bad swimmers drift; its failed checks document these "
+                        "defects",
+}
+
+
 def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
-                 jobs: int | None = 1) -> dict:
+                 jobs: int | None = 1, store=None, log=None) -> dict:
     """Build the report into ``out_dir`` (``index.md``, ``figures/``, ``data/``).
 
     ``jobs`` > 1 computes the heavy simulation sets of a section in a process pool first
-    (:meth:`ReportContext.prefetch`); the numbers do not depend on it.
+    (:meth:`ReportContext.prefetch`); the numbers do not depend on it.  ``store``: the result
+    store folder (default ``out_dir/store``; the CLI passes a shared user cache, so reports
+    to several folders reuse results).  ``log(line)``: called once per finished section
+    (the CLI prints these lines when stderr is not a terminal).  Provenance (git commit and
+    whether the tree is dirty) is taken before anything is written.
 
     Returns a summary dict (wall times, verdict counts, failed checks).
     """
+    prov = provenance()          # before writing: our own output must not make the tree dirty
     out = Path(out_dir)
     ctx = ReportContext(out=out, quick=quick, jobs=jobs)
     try:
         from ..sweep import ResultStore
 
-        ctx.store = ResultStore(out / "store")
+        ctx.store = ResultStore(Path(store) if store is not None else out / "store")
     except ImportError:
         ctx.store = None
     t_start = time.perf_counter()
@@ -105,7 +121,7 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
         from tqdm import tqdm
 
         bar = tqdm(total=len(SECTIONS), desc="report", unit="section", disable=None)
-    for sec in SECTIONS:
+    for i, sec in enumerate(SECTIONS, 1):
         t0 = time.perf_counter()
         if bar is not None:
             bar.set_postfix_str(sec.key)
@@ -113,10 +129,11 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
         ctx.timings[sec.key] = round(time.perf_counter() - t0, 3)
         if bar is not None:
             bar.update(1)
+        if log is not None:
+            log(f"section {i}/{len(SECTIONS)} {sec.key}: {ctx.timings[sec.key]:.1f} s")
     if bar is not None:
         bar.close()
     summary, claims_md, counts = _claims_table(ctx)
-    prov = provenance()
     total = time.perf_counter() - t_start
     head = [
         "# rftbench verification report",
@@ -155,8 +172,15 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
     # the data files below carry them separately.
     text = "\n".join(head) + body + "\n\n" + "\n".join(tail)
     failed = [m for m in ctx.matrix if not m["passed"]]
+    expected = [m for m in failed if m.get("subject") in EXPECTED_FAILURES]
     result = {"out": str(out), "quick": quick, "wall_time_s": round(total, 2),
               "verdicts": counts, "checks": len(ctx.matrix), "failed_checks": len(failed),
+              "expected_failed_checks": len(expected),
+              "expected_failures": {k: v for k, v in EXPECTED_FAILURES.items()
+                                    if any(m.get("subject") == k for m in expected)},
+              "unexpected_failed": [f"{m['subject']}: {m['check']}" for m in failed
+                                    if m not in expected],
+              "store": str(ctx.store.path) if ctx.store is not None else None,
               "section_times_s": ctx.timings}
     write_json(out / "data" / "claims.json",
                {cid: vars(r) for cid, r in ctx.claims.items()})

@@ -57,17 +57,18 @@ LONG = ["simulate", "6", "--n", "300", "--t-end", "100", "--rtol", "1e-10"]
 @pytest.mark.parametrize("argv, needle", [
     (LONG, "libcasadi_integrator_idas"),                                         # IDAS
     (["simulate", "6", "--n", "400", "--t-end", "500", "--dt", "1e-3"], "_superlu"),  # Newton
-    (["simulate", "6", "--method", "method_b_bdf2", "--n", "3000", "--t-end", "500",
+    (["simulate", "6", "--method", "method_b_bdf2", "--n", "3000", "--t-end", "50",
       "--dt", "1e-3"], "casadi"),                                                # method_b
-    (["periodic", "6", "--n", "24", "--intervals", "24", "--amplitude", "30"],
-     "libcasadi_rootfinder_newton"),                                # continuation, ~11 s
-    (["periodic", "6", "--n", "24", "--intervals", "24", "--amplitude", "10", "--solver",
-      "ipopt"], "libcasadi_nlpsol_ipopt"),                          # IPOPT, ~13 s
+    (["periodic", "6", "--n", "32", "--intervals", "32", "--amplitude", "60"],
+     "libcasadi_rootfinder_newton"),                     # continuation, ~5 s after the load
+    (["periodic", "6", "--n", "48", "--intervals", "48", "--amplitude", "30", "--solver",
+      "ipopt"], "libcasadi_nlpsol_ipopt"),               # IPOPT, ~4 s after the load
 ], ids=["idas", "fixed-step-newton", "method_b", "collocation-newton", "ipopt"])
 def test_cli_interrupt_exits_130_with_one_line(argv, needle, tmp_path):
     save = tmp_path / "run.npz"
     extra = ["--save", str(save)] if argv[0] == "simulate" else []
-    rc, out, err = interrupt(CLI + argv + extra, needle, cwd=tmp_path)
+    rc, out, err = interrupt(CLI + argv + extra, needle, cwd=tmp_path,
+                             extra_wait=0.5 if argv[0] == "periodic" else 1.0)
     assert rc == 130, (rc, out, err)
     lines = [ln for ln in err.splitlines() if ln.strip() and "CasADi - " not in ln]
     assert lines == ["rftbench: interrupted"], err

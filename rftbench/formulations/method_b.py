@@ -172,6 +172,7 @@ import math
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
+from .._util import InputError, raise_if_interrupted
 from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
@@ -339,9 +340,9 @@ class MethodB(Formulation):
         self.consistent_start = (self._consistent_default if consistent_start is None
                                  else bool(consistent_start))
         if not (newton_tol > 0 and math.isfinite(newton_tol)):
-            raise ValueError(f"newton_tol must be a positive finite number, got {newton_tol!r}")
+            raise InputError(f"newton_tol must be a positive finite number, got {newton_tol!r}")
         if int(max_newton) != max_newton or max_newton < 1:
-            raise ValueError(f"max_newton must be an integer >= 1, got {max_newton!r}")
+            raise InputError(f"max_newton must be an integer >= 1, got {max_newton!r}")
         self.newton_tol = float(newton_tol)
         self.max_newton = int(max_newton)
         N = self.n
@@ -707,6 +708,7 @@ class MethodB(Formulation):
                 bar = tqdm(total=nsteps, desc=self.name, leave=False)
         try:
             for n in range(1, nsteps + 1):
+                raise_if_interrupted()        # CasADi calls swallow Ctrl-C: check every step
                 t_new = t0 + n * dte
                 if self._bdf == 2 and Xm1 is not None:
                     Xstar = 2.0 * X - Xm1                # second-order extrapolated frame

@@ -32,11 +32,18 @@ def _mapped(pid: int, needle: str) -> bool:
         return False
 
 
+def _default_sigint():
+    """In the child before exec: SIGINT to its default, as a terminal's Ctrl-C finds it.  A run
+    started from a background job or a non-interactive script inherits SIGINT *ignored* (and
+    Python then keeps it ignored), which is not what these tests are about."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def interrupt(cmd, needle: str, extra_wait: float = 1.0, timeout: float = 90.0, cwd=None):
     """Run ``cmd``; once ``needle`` (a shared-library name) is mapped into the process and
     ``extra_wait`` seconds more have passed, send SIGINT; return (rc, stdout, stderr)."""
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=ENV, cwd=cwd)
+                         env=ENV, cwd=cwd, preexec_fn=_default_sigint)
     start = time.monotonic()
     while not _mapped(p.pid, needle):
         assert p.poll() is None, f"ended before {needle} was loaded: {p.communicate()}"

@@ -31,13 +31,15 @@ from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 from typing import ClassVar
 
+import casadi as ca
 import numpy as np
 
 from .._util import InputError, finite_float
 from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
-           "FORMULATIONS", "register", "get_formulation", "step_grid"]
+           "FORMULATIONS", "register", "get_formulation", "step_grid", "forcing_sx",
+           "lru_get"]
 
 
 class SolverFailure(RuntimeError):
@@ -320,3 +322,44 @@ def step_grid(t0: float, t_end: float, t_eval: np.ndarray, dt: float) -> tuple[i
                 return n, span / n
     n = max(1, int(math.ceil(span / dt - 1e-9)))
     return n, span / n
+
+
+# --------------------------------------------------------------------------------------------
+# forcing as a CasADi expression in t (exact: separable harmonics, profiles sampled once)
+# --------------------------------------------------------------------------------------------
+def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
+    r""":math:`\partial_t^{q}\partial_s^n\kappa_0(s,t)` as a CasADi column in the symbol ``t``
+    (SX or MX, the type of ``t``).
+
+    Uses the harmonic form :math:`\kappa_0=\sum_m A_m(s)\cos\omega mt-B_m(s)\sin\omega mt` of
+    :class:`~rftbench.model.Forcing`: the profiles are sampled (exactly) at ``s`` once and the
+    time dependence is symbolic.  ``t_deriv`` is 0 or 1 (matches ``forcing.kappa0_t``).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    out = ca.DM.zeros(s.size, 1)                    # takes the type of t (SX or MX)
+    for h in forcing.harmonics:
+        wm = forcing.omega * h.m
+        A = ca.DM(h.A(s, deriv))
+        B = ca.DM(h.B(s, deriv))
+        c, sn = ca.cos(wm * t), ca.sin(wm * t)
+        if t_deriv == 0:
+            out = out + A * c - B * sn
+        elif t_deriv == 1:
+            out = out - wm * (A * sn + B * c)
+        else:
+            raise ValueError("t_deriv must be 0 or 1")
+    return out
+
+
+def lru_get(cache: dict, key, make, size: int = 8):
+    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
+    recently used dropped first (``dict`` keeps insertion order).  The formulations keep their
+    symbolic builds, IDAS integrators and consistent starts in such caches."""
+    try:
+        value = cache.pop(key)                      # re-inserted: the most recently used
+    except KeyError:
+        value = make()
+        if len(cache) >= size:
+            cache.pop(next(iter(cache)), None)
+    cache[key] = value
+    return value

@@ -128,54 +128,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .base import Formulation, RawSolution, SolverFailure, register, step_grid
+from .base import (Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register,
+                   step_grid)
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
 
-# --------------------------------------------------------------------------------------------
-# forcing as a CasADi expression in t (exact: separable harmonics, profiles sampled once)
-# --------------------------------------------------------------------------------------------
-def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
-    r""":math:`\partial_t^{q}\partial_s^n\kappa_0(s,t)` as a CasADi SX column in the symbol ``t``.
-
-    Uses the harmonic form :math:`\kappa_0=\sum_m A_m(s)\cos\omega mt-B_m(s)\sin\omega mt` of
-    :class:`~rftbench.model.Forcing`: the profiles are sampled (exactly) at ``s`` once and the
-    time dependence is symbolic.  ``t_deriv`` is 0 or 1 (matches ``forcing.kappa0_t``).
-    """
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    out = ca.SX.zeros(s.size, 1)
-    for h in forcing.harmonics:
-        wm = forcing.omega * h.m
-        A = ca.DM(h.A(s, deriv))
-        B = ca.DM(h.B(s, deriv))
-        c, sn = ca.cos(wm * t), ca.sin(wm * t)
-        if t_deriv == 0:
-            out = out + A * c - B * sn
-        elif t_deriv == 1:
-            out = out - wm * (A * sn + B * c)
-        else:
-            raise ValueError("t_deriv must be 0 or 1")
-    return out
-
-
 _BUILD_CACHE: dict = {}
 _BUILD_CACHE_SIZE = 16
-#: IDAS integrators (and consistent starts) kept per build, least recently used dropped first
-_PER_BUILD_CACHE_SIZE = 8
-
-
-def _lru_get(cache: dict, key, make, size: int = _PER_BUILD_CACHE_SIZE):
-    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
-    recently used dropped first (``dict`` keeps insertion order)."""
-    try:
-        value = cache.pop(key)                      # re-inserted: the most recently used
-    except KeyError:
-        value = make()
-        if len(cache) >= size:
-            cache.pop(next(iter(cache)), None)
-    cache[key] = value
-    return value
 
 
 class _AlgJacobian:
@@ -277,7 +237,7 @@ class _MethodABase(Formulation):
             if key is None:
                 self._built = self._new_build()
             else:
-                self._built = _lru_get(_BUILD_CACHE, key, self._new_build, _BUILD_CACHE_SIZE)
+                self._built = lru_get(_BUILD_CACHE, key, self._new_build, _BUILD_CACHE_SIZE)
         return self._built
 
     def _new_build(self) -> dict:
@@ -301,7 +261,7 @@ class _MethodABase(Formulation):
         """
         b = self._build()
         x0 = np.asarray(x0, dtype=float)
-        z0, xdot0 = _lru_get(b.setdefault("starts", {}), (x0.tobytes(), float(t0)),
+        z0, xdot0 = lru_get(b.setdefault("starts", {}), (x0.tobytes(), float(t0)),
                              lambda: self._consistent_z(b, x0, t0))
         return z0.copy(), xdot0.copy()
 
@@ -348,7 +308,7 @@ class _MethodABase(Formulation):
             return self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt)
         key = (float(t0), grid, float(rtol), float(atol), xdot0.tobytes(),
                None if dt is None else float(dt), self.integrator_plugin, self.linear_solver)
-        return _lru_get(b.setdefault("integrators", {}), key,
+        return lru_get(b.setdefault("integrators", {}), key,
                         lambda: self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt))
 
     def _new_integrator(self, b, t0, grid, rtol, atol, xdot0, dt):

@@ -93,7 +93,8 @@ def convergence(ns, values, declared: float, floor: float | None = None) -> dict
         Resolutions, each twice the previous.
     values : sequence of float or None
     declared : float
-        The declared order :math:`p_d` of the error in :math:`1/N`.
+        The declared order :math:`p_d` of the error in :math:`1/N` (``inf`` or ``None``: a
+        spectral method, geometric convergence; no limit, the last difference as estimate).
     floor : float, optional
         Zero level of the quantity: when the last three values are all within it (a
         non-swimmer's speed) there is nothing to converge, ``asymptotic`` is ``None``.
@@ -132,7 +133,13 @@ def convergence(ns, values, declared: float, floor: float | None = None) -> dict
         return out
     p = math.log2(abs(d1) / abs(d2))
     out["observed_order"] = p
-    if abs(p - declared) <= ORDER_BAND:
+    if declared is None or math.isinf(declared):
+        # a spectral method converges geometrically: no algebraic order, no Richardson limit;
+        # the error of the finest level is below the last difference once it converges
+        out.update(error_estimate=abs(d2),
+                   reason="spectral (geometric) convergence: no Richardson limit; the last "
+                          "difference bounds the finest level's error")
+    elif abs(p - declared) <= ORDER_BAND:
         lim = float(richardson(vals[-2], vals[-1], declared))
         out.update(asymptotic=True, limit=lim, error_estimate=abs(vals[-1] - lim))
     else:

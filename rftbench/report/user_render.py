@@ -46,6 +46,11 @@ def _mark(passed) -> str:
 # --------------------------------------------------------------------------------------------
 # figures
 # --------------------------------------------------------------------------------------------
+def _order(p, none_word: str) -> str:
+    """A declared order for the text: the number, or ``none_word`` (spectral / adaptive)."""
+    return none_word if p is None or (isinstance(p, float) and math.isinf(p)) else f"{p:g}"
+
+
 def _fig_convergence(data, path) -> bool:
     cc = {r["method"]: r for r in data.get("cross_check", [])}
     ms = data["time_stepping"].get("methods", [])
@@ -68,6 +73,8 @@ def _fig_convergence(data, path) -> bool:
         x, y = zip(*pts)
         line, = ax.loglog(x, y, "o-", label=f"{m['name']} ({m['resolution']})")
         p = m["space_order"]
+        if p is None or math.isinf(p):        # spectral: no algebraic guide line
+            continue
         xr = [x[0], x[-1]]
         ax.loglog(xr, [y[0] * (xr[0] / xx) ** p for xx in xr], ":", color=line.get_color(),
                   label=f"N^-{p:g} (declared)")
@@ -188,8 +195,8 @@ def _ts_md(d) -> list[str]:
             "2^q/(2^q - 1)) or by rtol/100 (adaptive).", ""]
     for m in ts["methods"]:
         c = m["convergence"]["mean_speed"]
-        out += [f"### {m['name']} (declared space order {m['space_order']:g}, time order "
-                f"{m['time_order']:g}; time: {m['resolution']})", "",
+        out += [f"### {m['name']} (declared space order {_order(m['space_order'], 'spectral')}, "
+                f"time order {_order(m['time_order'], 'adaptive')}; time: {m['resolution']})", "",
                 f"{m['description']}.", "",
                 "| N | status | <U> | difference | \\|D\\|/T | x0(T2) - x0(T1) | end-to-end(t_end) | max inextensibility error | wall (s) |",
                 "|---|---|---|---|---|---|---|---|---|"]

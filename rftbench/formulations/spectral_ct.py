@@ -1,0 +1,298 @@
+r"""Spectral curvature–tension time-stepper: eqs. ``theta_eqn``, ``T_eqn``, ``BCs`` by Chebyshev
+collocation in arclength and variable-order BDF (SUNDIALS IDAS) in time.
+
+Unknowns (as in Theorem ``thm:periodic``): the curvature lag :math:`\bar\kappa=\kappa-\kappa_0`
+(differential) and the shifted tension :math:`\bar\tau=\tau+\kappa_0^2` (algebraic) on the
+:math:`N-1` interior Chebyshev–Gauss–Lobatto nodes :math:`s_j=(1-\cos(j\pi/N))/2`, plus the rigid
+motion :math:`\theta_0(t)=\theta(0,t)`, :math:`\mathbf X_0(t)=\mathbf X(0,t)`.  The spatial basis is
+:class:`rftbench.chebyshev.ChebyshevSpace` (weighted interpolants that satisfy the free-end
+conditions of eq. ``BCs``, :math:`\bar\kappa=\bar\kappa_s=0`, :math:`\bar\tau=0` at
+:math:`s=0,1`, identically) -- the only thing shared with the periodic-orbit collocation.
+
+Discretisation (velocity form of eq. ``fiber_move``, not the product-rule expansion of
+:mod:`rftbench.collocation.problem`).  With :math:`\kappa=\bar\kappa+\kappa_0`,
+:math:`\tau=\bar\tau-\kappa_0^2`, the normal and tangential velocities
+
+.. math::
+
+    u_n = -\bar\kappa_{ss}+\kappa^3+\tau\kappa,\qquad
+    u_t = (1+\gamma)\,(\tau_s+2\kappa\kappa_s+\kappa\bar\kappa_s)
+
+are *sampled* on all :math:`N+1` Lobatto nodes (the derivatives of :math:`\bar\kappa,\bar\tau`
+exact from the basis, those of :math:`\kappa_0` exact from the forcing), and further
+derivatives are taken pseudo-spectrally with the Lobatto differentiation matrix :math:`D`
+(degree-:math:`N` interpolation of the sampled field, differentiated exactly):
+
+.. math::
+
+    0 &= (D u_t)_j-\kappa_j u_{n,j} \quad (j=1..N-1)
+        &&\text{inextensibility } (u_t)_s=\kappa u_n \text{ (eq. ``T_eqn``)},\\
+    \dot\theta &= D u_n+\kappa u_t \ \text{(all nodes)},\qquad
+    \dot{\bar\kappa}_j=(D\dot\theta)_j-(\dot\kappa_0)_j
+        &&\text{(eq. ``theta_eqn``: } \dot\kappa=(\dot\theta)_s),\\
+    \dot\theta_0 &= \dot\theta|_{s=0},\qquad
+    \dot{\mathbf X}_0=u_n\mathbf e_n+u_t\mathbf e_t|_{s=0}
+        &&\text{(eqs. ``thetadot``, ``fiber_move``)}.
+
+The leading linear parts are exact polynomial derivatives (:math:`-\bar\kappa_{ss}` has degree
+:math:`N`, so :math:`D^2` of it is :math:`-\bar\kappa_{ssss}`; likewise
+:math:`D(\bar\tau_s)=\bar\tau_{ss}`); only the nonlinear products are aliased, which costs
+nothing in the spectral rate.  Only :math:`\kappa_0,(\kappa_0)_s,\dot\kappa_0` enter.  The angle
+equation is the consistent one, :math:`(2+\gamma)(\kappa^3)_s` (deviation on eq. ``thetadot``
+documented in :mod:`rftbench.collocation.problem`): it is what :math:`\dot\theta=(u_n)_s+\kappa
+u_t` expands to.  The system is a semi-explicit index-1 DAE (the tension equation is the
+differentiated constraint), affine in :math:`\bar\tau`: the consistent :math:`\bar\tau(t_0)`
+and :math:`\dot x(t_0)` come from one dense linear solve, so IDAS' ``calc_ic`` is off
+(GUIDE Sec. 6).
+
+Time integration: IDAS (variable-order BDF 1-5, variable step) through ``casadi.integrator``
+with a CasADi-exact Jacobian; the error test is on :math:`(\bar\kappa,\theta_0,\mathbf X_0)`
+(the algebraic :math:`\bar\tau` is excluded, ``suppress_algebraic``).  The matrices are dense
+(a global basis): the per-step cost is that of a dense :math:`2N` system, which is the price
+of spectral accuracy and small at the useful :math:`N\le 48`.  Stiffness: the fourth-derivative
+collocation matrix has norm :math:`O(N^8)`, so :math:`N` is limited (``max_n``) by the
+conditioning of the Newton matrices, not by cost.
+
+Initial data: :math:`\bar\kappa_j=\theta_s^{in}(s_j)-\kappa_0(s_j,t_0)` at the interior nodes.
+The end values of the basis are zero, so data incompatible with eq. ``BCs`` (the semicircle,
+the wave test) are replaced by their interpolant in the constrained space: the initial layer of
+the true solution (width :math:`\sim t^{1/4}`) is started from an :math:`O(1)` perturbation
+confined to the last node intervals, which the dissipation removes at the rate of the stiffest
+modes.
+
+Output (:class:`~rftbench.formulations.base.RawSolution`): ``X`` on the uniform nodes
+:math:`s_i=i/N`: :math:`\theta=\theta_0+\int_0^s\kappa` on the Lobatto nodes (spectral
+integration), the tangent :math:`(\cos\theta,\sin\theta)` interpolated by its Chebyshev
+interpolant, integrated exactly and evaluated at :math:`s_i`; ``kappa`` exact from the basis
+at ``s_kappa`` = the uniform nodes (ends included: there :math:`\kappa=\kappa_0`); ``tension``
+:math:`\tau` on the Lobatto nodes (``s_tension``).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+from .._util import InputError
+from ..chebyshev import ChebyshevSpace
+from .base import Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register
+
+__all__ = ["SpectralCT", "lobatto_differentiation", "uniform_integration"]
+
+
+def _x(s):
+    """Chebyshev variable of the basis, :math:`x=1-2s`."""
+    return 1.0 - 2.0 * np.asarray(s, dtype=float)
+
+
+def _interpolation_coefficients(space: ChebyshevSpace) -> np.ndarray:
+    """Chebyshev coefficients (in :math:`x=1-2s`) of the degree-N interpolant, per nodal value."""
+    return np.linalg.solve(C.chebvander(_x(space.s), space.n), np.eye(space.n + 1))
+
+
+def lobatto_differentiation(space: ChebyshevSpace) -> np.ndarray:
+    r"""Lobatto differentiation matrix :math:`D` in :math:`s`: :math:`(Df)_i=p'(s_i)`, :math:`p`
+    the degree-:math:`N` interpolant of the nodal values (exact for polynomials of degree
+    :math:`\le N`)."""
+    coef = C.chebder(_interpolation_coefficients(space), 1, scl=-2.0, axis=0)
+    return np.asarray(C.chebval(_x(space.s), coef)).T
+
+
+def uniform_integration(space: ChebyshevSpace, targets) -> np.ndarray:
+    r"""Matrix :math:`Q_u` with :math:`(Q_uf)_i=\int_0^{t_i}p\,ds`, :math:`p` the degree-:math:`N`
+    Chebyshev interpolant of the values :math:`f` on the Lobatto nodes (Clenshaw–Curtis-type
+    spectral integration, evaluated at arbitrary ``targets``)."""
+    coef = C.chebint(_interpolation_coefficients(space), 1, lbnd=1.0, scl=-0.5, axis=0)
+    return np.asarray(C.chebval(_x(targets), coef)).T
+
+
+_BUILD_CACHE: dict = {}
+
+
+@register
+class SpectralCT(Formulation):
+    r"""Curvature–tension DAE (eqs. ``theta_eqn``/``T_eqn``/``BCs``), Chebyshev in s, IDAS in t.
+
+    ``n`` is the number of Chebyshev intervals :math:`N` (unknowns on the :math:`N-1` interior
+    Lobatto nodes; output on the :math:`N+1` uniform nodes).  Tolerance-driven only
+    (``rtol``; ``dt`` is at most an initial step hint given together with ``rtol``).
+
+    Declared orders: ``space_order = inf`` -- the error decays geometrically in :math:`N`
+    for analytic data (no algebraic order; the verification tests fit
+    :math:`\log e = a - bN` instead); ``time_order = None`` (adaptive, variable order 1-5).
+    """
+
+    name = "spectral_ct"
+    description = ("curvature-tension DAE (eqs. theta_eqn, T_eqn, BCs), Chebyshev collocation "
+                   "in s, IDAS variable-order BDF in t")
+    paper_ref = "theta_eqn, T_eqn, BCs, fiber_move, thetadot"
+    space_order = float("inf")
+    time_order = None
+    step_modes = frozenset({"rtol"})
+    default_mode = "rtol"
+    min_n = 8
+    #: above this, the O(N^8) fourth-derivative matrix makes the Newton matrices singular to
+    #: working precision (see the module notes)
+    max_n = 64
+    has_tension = True
+    linear_solver = "qr"
+    symbolic = ca.MX
+
+    def __init__(self, n, params=None, forcing=None):
+        super().__init__(n, params, forcing)
+        if self.n > self.max_n:
+            raise InputError(f"N must be <= {self.max_n} for method {self.name!r}, got {self.n}")
+        self.space = ChebyshevSpace(self.n)
+        self._built = None
+
+    # ---- construction -----------------------------------------------------------------------
+    def _build(self) -> dict:
+        """Symbolic DAE and its functions, cached per (N, gamma, forcing)."""
+        if self._built is None:
+            key = (self.n, self.params.gamma, self.forcing, self.symbolic.__name__)
+            try:
+                hash(key)
+            except TypeError:  # pragma: no cover - unhashable custom forcing
+                self._built = self._new_build()
+            else:
+                self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
+        return self._built
+
+    def _new_build(self) -> dict:
+        sp, n, g = self.space, self.n, self.params.gamma
+        m = n - 1
+        s = sp.s
+        K1, K2 = (ca.DM(sp.kappa_matrix(d, s)) for d in (1, 2))    # (N+1) x (N-1)
+        T1 = ca.DM(sp.tension_matrix(1, s))
+        D = ca.DM(lobatto_differentiation(sp))
+        sym = self.symbolic
+        x = sym.sym("x", m + 3)
+        z = sym.sym("z", m)
+        t = sym.sym("t")
+        kb, th0 = x[:m], x[m]
+        k0 = forcing_sx(self.forcing, s, t)
+        k0s = forcing_sx(self.forcing, s, t, deriv=1)
+        k0t = forcing_sx(self.forcing, s, t, t_deriv=1)
+        zero = ca.DM.zeros(1)
+        kb_s = ca.mtimes(K1, kb)
+        kap = ca.vertcat(zero, kb, zero) + k0            # the basis interpolates the nodal values
+        kap_s = kb_s + k0s
+        tau = ca.vertcat(zero, z, zero) - k0 ** 2
+        tau_s = ca.mtimes(T1, z) - 2 * k0 * k0s
+        u_n = -ca.mtimes(K2, kb) + kap ** 3 + tau * kap
+        u_t = (1 + g) * (tau_s + 2 * kap * kap_s + kap * kb_s)
+        Di = D[1:n, :]                                  # interior rows
+        alg = ca.mtimes(Di, u_t) - (kap * u_n)[1:n]
+        th_dot = ca.mtimes(D, u_n) + kap * u_t
+        kb_dot = ca.mtimes(Di, th_dot) - k0t[1:n]
+        c, sn = ca.cos(th0), ca.sin(th0)
+        X_dot = ca.vertcat(-u_n[0] * sn + u_t[0] * c, u_n[0] * c + u_t[0] * sn)
+        ode = ca.vertcat(kb_dot, th_dot[0], X_dot)
+        ins = {"t": t, "x": x, "z": z, "p": sym.sym("p", 0), "u": sym.sym("u", 0)}
+        outs = {"ode": ode, "alg": alg, "quad": sym(0, 1), "zero": sym(0, 1)}
+        dae = ca.Function("spectral_ct_dae", [ins[k] for k in ca.dyn_in()],
+                          [outs[k] for k in ca.dyn_out()], ca.dyn_in(), ca.dyn_out())
+        # alg is affine in z: alg = A(x, t) z + b(x, t)
+        start = ca.Function("start", [x, z, t], [alg, ca.jacobian(alg, z), ode])
+        ends = np.array([0.0, 1.0])
+        su = np.linspace(0.0, 1.0, n + 1)
+        return {"dae": dae, "start": start, "nx": m + 3, "nz": m,
+                "Q": sp.integrate_from_zero(), "Qu": uniform_integration(sp, su),
+                "Ku": sp.kappa_matrix(0, su), "T0": sp.tension_matrix(0, s),
+                "ends": ends, "su": su}
+
+    def _initial_x(self, shape, t0) -> np.ndarray:
+        s = self.space.s_interior
+        kb = shape.theta(s, 1) - self.forcing.kappa0(s, t0)
+        return np.concatenate([kb, [float(shape.theta(np.array([0.0]))[0])],
+                               np.asarray(shape.X0, dtype=float)])
+
+    def consistent_z(self, x0: np.ndarray, t0: float) -> tuple[np.ndarray, np.ndarray]:
+        r"""Shifted tension :math:`\bar\tau` and :math:`\dot x` consistent with ``x0`` at ``t0``
+        (the algebraic equations are affine in :math:`\bar\tau`: one solve, then one Newton
+        correction against round-off)."""
+        b = self._build()
+        z = np.zeros(b["nz"])
+        for _ in range(2):
+            r, J, _ = b["start"](x0, z, t0)
+            dz = np.linalg.solve(np.asarray(J), -np.asarray(r).ravel())
+            if not np.all(np.isfinite(dz)):
+                raise SolverFailure("consistent initialisation failed (singular tension system)")
+            z = z + dz
+        xdot = np.asarray(b["start"](x0, z, t0)[2]).ravel()
+        return z, xdot
+
+    def _integrator(self, t0, grid, rtol, atol, xdot0, dt):
+        """IDAS integrator, cached with the build per (t0, grid, tolerances, xdot0, dt)."""
+        b = self._build()
+        grid = tuple(float(v) for v in grid)
+        key = (float(t0), grid, rtol, atol, np.asarray(xdot0).tobytes(), dt, self.linear_solver)
+
+        def make():
+            # tbar is determined by a system of condition ~N^4: its round-off must not enter
+            # the Newton convergence test (it is excluded from the error test anyway)
+            opts = {"linear_solver": self.linear_solver, "reltol": rtol,
+                    "abstolv": [atol] * b["nx"] + [atol * float(self.n) ** 4] * b["nz"],
+                    "calc_ic": False, "init_xdot": list(xdot0), "max_num_steps": 200000,
+                    "print_stats": False, "suppress_algebraic": True}
+            if dt is not None:
+                opts["step0"] = float(dt)
+            return ca.integrator("spectral_ct", "idas", b["dae"], float(t0), list(grid), opts)
+        return lru_get(b.setdefault("integrators", {}), key, make)
+
+    # ---- solve -------------------------------------------------------------------------------
+    def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
+        b = self._build()
+        atol = rtol if atol is None else atol
+        x = self._initial_x(shape, t0)
+        z, xdot = self.consistent_z(x, t0)
+        xs, zs = [], []
+        times = np.asarray(t_eval, dtype=float)
+        if abs(times[0] - t0) <= 1e-14 * max(1.0, abs(t0)):
+            xs.append(x[:, None])
+            zs.append(z[:, None])
+            times = times[1:]
+        if times.size:
+            F = self._integrator(t0, times, rtol, atol, xdot, dt)
+            try:
+                res = F(x0=x, z0=z)
+            except RuntimeError as exc:
+                self._add_stats(F)
+                err = SolverFailure(f"IDAS failed after t={t0:.6g}: "
+                                    f"{str(exc).strip().splitlines()[-1][:200]}")
+                err.partial = self._raw(t_eval, xs, zs)
+                raise err from None
+            self._add_stats(F)
+            xs.append(np.asarray(res["xf"]).reshape(b["nx"], -1))
+            zs.append(np.asarray(res["zf"]).reshape(b["nz"], -1))
+        return self._raw(t_eval, xs, zs)
+
+    def _add_stats(self, F):
+        st = F.stats()
+        c = self.counters
+        c.steps += int(st.get("nsteps", 0))
+        c.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
+        c.rhs_evals += int(st.get("nfevals", 0))
+        c.jac_evals += int(st.get("n_call_jacF", 0))
+        c.lu_factorizations += int(st.get("nlinsetups", 0))
+        c.newton_iterations += int(st.get("nniters", 0))
+
+    def _raw(self, t_eval, xs, zs) -> RawSolution:
+        b, n = self._build(), self.n
+        su = b["su"]
+        if not xs:
+            return RawSolution(np.zeros(0), np.zeros((0, n + 1, 2)), np.zeros((0, n + 1)), su)
+        xa, za = np.hstack(xs), np.hstack(zs)
+        t = np.asarray(t_eval, dtype=float)[: xa.shape[1]]
+        kb, th0, X0 = xa[: n - 1], xa[n - 1], xa[n:n + 2]
+        s = self.space.s
+        k0 = self.forcing.kappa0(s[:, None], t[None, :])                    # (N+1, nt)
+        kb_all = np.zeros((n + 1, t.size))
+        kb_all[1:-1] = kb
+        theta = th0[None, :] + b["Q"] @ (kb_all + k0)                       # Lobatto nodes
+        X = np.empty((t.size, n + 1, 2))
+        X[:, :, 0] = (X0[0][None, :] + b["Qu"] @ np.cos(theta)).T
+        X[:, :, 1] = (X0[1][None, :] + b["Qu"] @ np.sin(theta)).T
+        kappa = (b["Ku"] @ kb + self.forcing.kappa0(su[:, None], t[None, :])).T
+        tension = (b["T0"] @ za - k0 ** 2).T
+        return RawSolution(t, X, kappa, su, None, tension, s.copy())

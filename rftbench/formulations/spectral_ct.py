@@ -136,7 +136,12 @@ class SpectralCT(Formulation):
     max_n = 64
     has_tension = True
     linear_solver = "qr"
+    #: CasADi symbol type of the DAE: MX (dense matrix-vector products as single nodes)
+    #: measured 2x faster per IDAS step than expanded SX at N = 16 (25 us of SX
+    #: instructions per residual) and ~3x cheaper to build
     symbolic = ca.MX
+    #: IDAS step budget per solve (``max_num_steps``)
+    max_steps = 200000
 
     def __init__(self, n, params=None, forcing=None):
         super().__init__(n, params, forcing)
@@ -226,14 +231,15 @@ class SpectralCT(Formulation):
         """IDAS integrator, cached with the build per (t0, grid, tolerances, xdot0, dt)."""
         b = self._build()
         grid = tuple(float(v) for v in grid)
-        key = (float(t0), grid, rtol, atol, np.asarray(xdot0).tobytes(), dt, self.linear_solver)
+        key = (float(t0), grid, rtol, atol, np.asarray(xdot0).tobytes(), dt, self.linear_solver,
+               self.max_steps)
 
         def make():
             # tbar is determined by a system of condition ~N^4: its round-off must not enter
             # the Newton convergence test (it is excluded from the error test anyway)
             opts = {"linear_solver": self.linear_solver, "reltol": rtol,
                     "abstolv": [atol] * b["nx"] + [atol * float(self.n) ** 4] * b["nz"],
-                    "calc_ic": False, "init_xdot": list(xdot0), "max_num_steps": 200000,
+                    "calc_ic": False, "init_xdot": list(xdot0), "max_num_steps": self.max_steps,
                     "print_stats": False, "suppress_algebraic": True}
             if dt is not None:
                 opts["step0"] = float(dt)
@@ -295,4 +301,19 @@ class SpectralCT(Formulation):
         X[:, :, 1] = (X0[1][None, :] + b["Qu"] @ np.sin(theta)).T
         kappa = (b["Ku"] @ kb + self.forcing.kappa0(su[:, None], t[None, :])).T
         tension = (b["T0"] @ za - k0 ** 2).T
+        self.last_theta = theta.T
         return RawSolution(t, X, kappa, su, None, tension, s.copy())
+
+    def stretch(self, k: int = -1, m: int = 1001) -> float:
+        r"""Inextensibility defect of the output curve at sample ``k`` of the last solve:
+        :math:`\max_s||\partial_s\mathbf X|-1|` on ``m`` uniform points, where
+        :math:`\partial_s\mathbf X` is the Chebyshev interpolant of
+        :math:`(\cos\theta,\sin\theta)` on the Lobatto nodes (the curve whose values
+        at the uniform nodes are ``X``).  Zero at the nodes; spectrally small between."""
+        if getattr(self, "last_theta", None) is None or not self.last_theta.shape[0]:
+            raise InputError("stretch needs a completed solve")
+        th = self.last_theta[k]
+        coef = _interpolation_coefficients(self.space)
+        xs = _x(np.linspace(0.0, 1.0, m))
+        E = np.asarray(C.chebval(xs, coef)).T
+        return float(np.max(np.abs(np.hypot(E @ np.cos(th), E @ np.sin(th)) - 1.0)))

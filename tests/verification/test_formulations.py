@@ -40,6 +40,17 @@ FORMS = list(FORMULATIONS.values())
 IDS = [c.name for c in FORMS]
 METHOD_A = [MethodA, MethodAPrinted]
 
+def _spectral(cls) -> bool:
+    """A spectral method declares ``space_order = inf``: its error decays geometrically in N
+    and is checked by a fit of log(error) against N instead of an algebraic order."""
+    return math.isinf(cls.space_order)
+
+
+#: geometric rate b of e ~ exp(-b N) a spectral method must at least show on the Appendix
+#: tests (measured for spectral_ct: 0.7 semicircle, 1.1 wave, 1.2 end-vanishing; an algebraic
+#: order p shows b ~ p ln(20/8)/12 over N = 8..20, i.e. b >= 0.5 needs p >= 6.5)
+SPECTRAL_RATE = 0.5
+
 #: tolerance of adaptive runs whose time error must be negligible against the space error
 RTOL_FINE = 1e-9
 ORDER_WINDOW = 0.15
@@ -92,6 +103,9 @@ def test_space_order_against_fine_reference(cls, case):
     decays at the declared space order (+-0.15).  An active forcing vanishing at the ends
     (from a compatible straight start) must converge at least at the declared order."""
     params, f, shape, t_end = _problem(case)
+    if _spectral(cls):
+        _check_spectral_convergence(cls, case, params, f, shape, t_end)
+        return
     ref = _reference(case)
     ns = [16, 32, 64, 128, 256] if case != "end_vanishing" else [16, 32, 64, 128]
     errs = []
@@ -109,6 +123,34 @@ def test_space_order_against_fine_reference(cls, case):
         assert p >= cls.space_order - ORDER_WINDOW, msg
     else:
         assert abs(p - cls.space_order) <= ORDER_WINDOW, msg
+
+
+def _check_spectral_convergence(cls, case, params, f, shape, t_end):
+    r"""Geometric convergence of a spectral method: max node error at s = 0, 1/4, .., 1
+    against the same method at N = 40 (rtol = 1e-11) for N = 8, 12, 16, 20 (above the
+    tolerance floor); the least-squares slope of :math:`\log e` against N is at least
+    ``SPECTRAL_RATE``, and every refinement reduces the error.  The N = 40 solution agrees with
+    the common ``method_a`` N = 1024 reference within twice that reference's own error
+    estimated from N = 512 -- the same limit as every other method."""
+    ns = [8, 12, 16, 20]
+    kw = {"t_eval": [0.0, t_end], "rtol": 1e-11}
+    fine = cls(40, params, f).solve(shape, (0.0, t_end), **kw)
+    assert fine.success, fine.message
+    ref = fine.X[-1][::10]
+    errs = []
+    for n in ns:
+        tr = cls(n, params, f).solve(shape, (0.0, t_end), **kw)
+        assert tr.success, tr.message
+        errs.append(np.max(np.abs(tr.X[-1][:: n // 4] - ref)))
+    b = -np.polyfit(ns, np.log(errs), 1)[0]
+    msg = f"{cls.name}/{case}: geometric rate {b:.3f} (>= {SPECTRAL_RATE}); errors {errs}"
+    assert b >= SPECTRAL_RATE and all(e2 < e1 for e1, e2 in zip(errs, errs[1:])), msg
+    # the reference's own error, |X_1024 - X_512| / 3 (second order); measured 2.8e-7
+    # (semicircle) and 2.8e-6 (end-vanishing): above the module's "~2.5e-7" on the latter
+    tr = MethodA(512, params, f).solve(shape, (0.0, t_end), t_eval=[0.0, t_end], rtol=1e-10)
+    est = np.max(np.abs(_reference(case)[::256] - tr.X[-1][::128])) / 3.0
+    gap = np.max(np.abs(ref - _reference(case)[::256]))
+    assert gap <= 2.0 * est, (msg, gap, est)
 
 
 def _compatible_shape(a=20.0):
@@ -260,6 +302,11 @@ def test_passive_relaxation_energy_and_decay_rate(cls):
         late = te >= 0.01
         rates.append(-np.polyfit(te[late], np.log(G[late]), 1)[0])
     e = np.abs(np.array(rates) / (2 * lam1) - 1.0)
+    if _spectral(cls):
+        # converged at every N: no extrapolation; the rate is 2 lambda_1 within the same 2e-3
+        # at every N, and refining does not make it worse beyond the tolerance floor
+        assert np.all(e <= 2e-3) and e[2] <= e[0] + 1e-6, (cls.name, rates, e)
+        return
     observed = math.log2(e[1] / e[2])
     assert observed >= cls.space_order - ORDER_WINDOW, (cls.name, rates, observed)
     extrap = rates[2] + (rates[2] - rates[1]) / (2 ** observed - 1)
@@ -324,7 +371,10 @@ def test_method_a_reflection_exact():
     assert err <= 100 * rtol, err
 
 
-@pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
+_LINEAR_LIMIT = METHOD_A + [c for c in FORMS if _spectral(c)]
+
+
+@pytest.mark.parametrize("cls", _LINEAR_LIMIT, ids=[c.name for c in _LINEAR_LIMIT])
 def test_linear_limit_method_a(cls):
     r"""Linear limit (Thm. ``thm:swimming``), Method (a) only: for :math:`\varepsilon F` of case
     6 the mean speed over a period, divided by :math:`\varepsilon^2`, tends to the linear
@@ -333,10 +383,11 @@ def test_linear_limit_method_a(cls):
     :math:`\varepsilon^{2}` (the x-speed is even in :math:`\varepsilon`: :math:`\kappa_0\mapsto
     -\kappa_0` is the mirror image y -> -y), measured from three amplitudes.
 
-    Restricted to Method (a) because a fixed-step method needs ~1e4 steps per amplitude for
-    a 1e-4 relative speed: too slow for CI.  The extrapolated :math:`\varepsilon\to0` value is
-    compared with the linear theory within 3x the spatial error estimated from N and N/2
-    (Richardson with the declared order).
+    Restricted to Method (a) and the spectral (adaptive) methods because a fixed-step method
+    needs ~1e4 steps per amplitude for a 1e-4 relative speed: too slow for CI.  The
+    extrapolated :math:`\varepsilon\to0` value is compared with the linear theory within 3x
+    the spatial error estimated from N and N/2 (Richardson with the declared order; for a
+    spectral method, N = 32, the whole difference N/2 -> N, an upper bound).
     """
     c = get_case("6")
     U_lin = LinearPeriodicSolution(c.forcing, c.params.gamma).mean_speed
@@ -350,14 +401,14 @@ def test_linear_limit_method_a(cls):
         return dg.observed_displacement(tr, window) / (window[1] - window[0]) / eps**2
 
     eps = [0.2, 0.1, 0.05]
-    n = 64
+    n = 32 if _spectral(cls) else 64
     R = [mean_speed(e, n) for e in eps]
     q = math.log2((R[0] - R[1]) / (R[1] - R[2]))
     assert abs(q - 2.0) <= 0.3, (cls.name, R, q)
     a_n = R[2] - (R[1] - R[2]) / (2**q - 1)
     a_half = mean_speed(eps[2], n // 2)
     a_half = a_half - (R[1] - R[2]) / (2**q - 1)      # same eps-extrapolation (N-independent)
-    est = abs(a_n - a_half) / (2 ** cls.space_order - 1)
+    est = abs(a_n - a_half) / (1.0 if _spectral(cls) else 2 ** cls.space_order - 1)
     assert abs(a_n - U_lin) <= 3 * est + 1e-4 * abs(U_lin), (cls.name, a_n, U_lin, est)
 
 

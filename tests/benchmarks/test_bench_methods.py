@@ -106,7 +106,10 @@ FULL_SKIP = {("method_b", 100): "62 500 backward-Euler steps at N = 100 add ~1.5
                                 "is run",
              ("method_a:dt", 100): "the fixed-step path is compared at N = 50 (measured at N = "
                                    "100: dt = 5e-3, 2.9e-4 relative, 7.9 s vs IDAS 0.45 s)",
-             ("method_a_printed:dt", 100): "as method_a:dt"}
+             ("method_a_printed:dt", 100): "as method_a:dt",
+             ("spectral_ct", 100): "N = 100 exceeds spectral_ct's max_n (64: the O(N^8) "
+                                   "fourth-derivative matrix); its converged-accuracy benchmark "
+                                   "is tests/benchmarks/test_bench_spectral_ct.py"}
 
 #: Newton iterations per step allowed for fixed-step labels (default 4: a fresh Jacobian per
 #: step); ``method_a``'s chord Newton reuses one factorisation over many steps (~100 LU in 2000

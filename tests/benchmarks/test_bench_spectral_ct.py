@@ -1,0 +1,163 @@
+r"""The spectral curvature–tension stepper (``spectral_ct``) against ``method_a`` at equal
+accuracy of the *converged* displacement, and its per-step cost in N.
+
+Problem: case 6 from a straight fibre, 10 periods, :math:`D=x_0(10)-x_0(5)` (Table
+``tab:comparison``).  Target: :math:`|D/D_\infty-1|\le10^{-6}`, where :math:`D_\infty` is
+computed in the same run by collocation of the periodic orbit (``periodic_orbit``, N x K =
+32 x 32: 5 sign(U) :math:`|\langle\mathbf V\rangle|T`; its change from 24 x 24 is 1e-9 relative;
+the time-stepper's x-displacement differs from the frame-free magnitude by ~1e-9 relative,
+the swimming direction being the x-axis to that level).  Both methods must reach the target
+against the *continuum* value, so space and time errors both count:
+
+* ``spectral_ct``: N = 18, rtol = 3e-9 (measured: N = 16 has 8e-7 space error alone;
+  N = 18: 2.2e-7 at rtol = 3e-9, 1.1e-6 at rtol = 1e-8);
+* ``method_a`` (second order in N): the cheapest configuration measured to reach 1e-6 is the
+  Richardson extrapolation of N = 50 and 100 at rtol = 1e-9 (4.5e-7; at rtol = 1e-8, 2.9e-6;
+  a single run needs N ~ 2000: N = 400 is 2.6e-5 off); its wall time is the sum of both runs.
+
+Gated: the accuracy of both against the in-run reference and ``spectral_ct``'s step budget.
+Recorded in ``extra_info``: errors, steps, wall times (fastest warm solve of ``rounds``) and
+``wall_ratio_method_a_over_spectral`` (target >= 4) -- never asserted (noisy machines).
+
+Per-step cost in N: ``spectral_ct`` over t in [0, 0.5] at N = 12, 16, 24, 32, 48, wall per
+IDAS step, least-squares slope of log(cost) against log(N), recorded (dense 2N x 2N Newton
+matrices: O(N^2) residuals and O(N^3) factorisations, against overheads at small N).
+
+``--benchmark-disable`` (CI smoke): t in [0, 2], window [1, 2], reference from 16 x 16
+collocation (1 period of D_inf), target 1e-5, spectral N = 16 at rtol 1e-8 and method_a
+Richardson N = 50/100 at rtol = 1e-8, one round; cost slope on N = 12, 16, 24.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from rftbench import diagnostics as dg
+from rftbench.api import periodic_orbit
+from rftbench.cases import get_case
+from rftbench.formulations.method_a import MethodA
+from rftbench.formulations.spectral_ct import SpectralCT
+
+CASE = "6"
+
+
+@dataclass(frozen=True)
+class Config:
+    name: str
+    t_end: float
+    window: tuple
+    target: float
+    orbit: int
+    spectral: tuple          # (N, rtol)
+    method_a: tuple          # (N coarse, N fine, rtol)
+    rounds: int
+    step_budget: int
+    cost_ns: tuple
+
+
+FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3, 6000,
+              (12, 16, 24, 32, 48))
+SMOKE = Config("smoke", 2.0, (1.0, 2.0), 1e-5, 16, (16, 1e-8), (50, 100, 1e-8), 1, 2500,
+               (12, 16, 24))
+
+
+def _reference(cfg: Config) -> float:
+    r""":math:`D_\infty` over the window from the collocated orbit (frame-free magnitude,
+    signed like the mean speed along e_t(0, 0))."""
+    o = periodic_orbit(CASE, n=cfg.orbit, intervals=cfg.orbit)
+    assert o.status == "success", o.message
+    periods = (cfg.window[1] - cfg.window[0]) / get_case(CASE).forcing.period
+    return float(np.sign(o.mean_speed) * o.speed_magnitude * get_case(CASE).forcing.period
+                 * periods)
+
+
+def _run(cls, n, rtol, cfg):
+    c = get_case(CASE)
+    te = np.linspace(0.0, cfg.t_end, int(round(cfg.t_end * 20)) + 1)
+    tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, cfg.t_end), t_eval=te, rtol=rtol)
+    assert tr.success, (cls.name, n, rtol, tr.message)
+    return tr
+
+
+def _fastest(fn, rounds):
+    """Warm-up once (CasADi build and integrator creation are cached), then the fastest of
+    ``rounds`` calls; returns (last result, fastest wall of the solves)."""
+    fn()
+    best, out = np.inf, None
+    for _ in range(rounds):
+        out, wall = fn()
+        best = min(best, wall)
+    return out, best
+
+
+def test_bench_spectral_ct_vs_method_a_converged(benchmark):
+    cfg = SMOKE if benchmark.disabled else FULL
+    d_ref = _reference(cfg)
+    n, rtol = cfg.spectral
+
+    def spectral():
+        tr = _run(SpectralCT, n, rtol, cfg)
+        return tr, tr.wall_time_s
+
+    res = {}
+
+    def bench():
+        res["tr"], res["wall"] = _fastest(spectral, cfg.rounds)
+        return res["tr"]
+
+    benchmark.pedantic(bench, rounds=1, iterations=1)
+    tr = res["tr"]
+    d = dg.observed_displacement(tr, cfg.window)
+    rel = abs(d / d_ref - 1.0)
+
+    na, nb, rtol_a = cfg.method_a
+
+    def method_a():
+        a, b = _run(MethodA, na, rtol_a, cfg), _run(MethodA, nb, rtol_a, cfg)
+        da, db = (dg.observed_displacement(x, cfg.window) for x in (a, b))
+        return dg.richardson(da, db, MethodA.space_order), a.wall_time_s + b.wall_time_s
+
+    d_a, wall_a = _fastest(method_a, cfg.rounds)
+    rel_a = abs(d_a / d_ref - 1.0)
+    c = tr.counters
+    benchmark.extra_info.update({
+        "case": CASE, "config": cfg.name, "window": list(cfg.window), "target": cfg.target,
+        "reference": d_ref, "reference_how": f"periodic_orbit {cfg.orbit} x {cfg.orbit}",
+        "spectral_n": n, "spectral_rtol": rtol, "spectral_D": d, "spectral_rel_error": rel,
+        "spectral_wall_s": res["wall"], "steps": c.steps, "rejected_steps": c.rejected_steps,
+        "newton_iterations": c.newton_iterations, "lu_factorizations": c.lu_factorizations,
+        "method_a": f"Richardson N = {na}, {nb}, rtol = {rtol_a:g}", "method_a_D": d_a,
+        "method_a_rel_error": rel_a, "method_a_wall_s": wall_a,
+        "wall_ratio_method_a_over_spectral": wall_a / res["wall"]})
+    assert rel <= cfg.target, (d, d_ref, rel)
+    assert rel_a <= cfg.target, (d_a, d_ref, rel_a)
+    assert c.steps <= cfg.step_budget, c.steps
+
+
+def test_bench_spectral_ct_cost_per_step(benchmark):
+    """Wall per IDAS step vs N (case 6, t in [0, 0.5], rtol = 1e-8): slope recorded; gated
+    only on the step counts staying N-independent within 2x (no stiffness failure as N
+    grows)."""
+    cfg = SMOKE if benchmark.disabled else FULL
+    c = get_case(CASE)
+    te = [0.0, 0.5]
+    costs, steps = [], []
+
+    def measure():
+        costs.clear()
+        steps.clear()
+        for n in cfg.cost_ns:
+            F = SpectralCT(n, c.params, c.forcing)
+            F.solve(c.shape, (0.0, 0.5), t_eval=te, rtol=1e-8)          # warm-up (build)
+            tr = F.solve(c.shape, (0.0, 0.5), t_eval=te, rtol=1e-8)
+            assert tr.success, tr.message
+            costs.append(tr.wall_time_s / tr.counters.steps)
+            steps.append(tr.counters.steps)
+
+    benchmark.pedantic(measure, rounds=1, iterations=1)
+    slope = float(np.polyfit(np.log(cfg.cost_ns), np.log(costs), 1)[0])
+    benchmark.extra_info.update({"ns": list(cfg.cost_ns), "wall_per_step_s": costs,
+                                 "steps": steps, "slope_log_cost_log_n": slope})
+    assert max(steps) <= 2 * min(steps), steps

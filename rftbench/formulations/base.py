@@ -39,7 +39,7 @@ from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
            "FORMULATIONS", "register", "get_formulation", "step_grid", "forcing_sx",
-           "lru_get"]
+           "lru_get", "run_idas"]
 
 
 class SolverFailure(RuntimeError):
@@ -63,6 +63,15 @@ class WorkCounters:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def add_idas_stats(self, st: dict) -> None:
+        """Add the counters of a SUNDIALS IDAS ``casadi.integrator`` run (its ``stats()``)."""
+        self.steps += int(st.get("nsteps", 0))
+        self.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
+        self.rhs_evals += int(st.get("nfevals", 0))
+        self.jac_evals += int(st.get("n_call_jacF", 0))
+        self.lu_factorizations += int(st.get("nlinsetups", 0))
+        self.newton_iterations += int(st.get("nniters", 0))
 
 
 @dataclass
@@ -363,3 +372,19 @@ def lru_get(cache: dict, key, make, size: int = 8):
             cache.pop(next(iter(cache)), None)
     cache[key] = value
     return value
+
+
+def run_idas(F, counters: WorkCounters, t_start: float, partial, **args):
+    """Call the CasADi IDAS integrator ``F(**args)`` and add its statistics to ``counters``;
+    an IDAS error becomes :class:`SolverFailure` (message: its last line) carrying
+    ``partial()`` (the samples reached) as ``.partial``."""
+    try:
+        res = F(**args)
+    except RuntimeError as exc:
+        counters.add_idas_stats(F.stats())
+        err = SolverFailure(f"IDAS failed after t={t_start:.6g}: "
+                            f"{str(exc).strip().splitlines()[-1][:200]}")
+        err.partial = partial()
+        raise err from None
+    counters.add_idas_stats(F.stats())
+    return res

@@ -129,7 +129,7 @@ import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
 from .base import (Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register,
-                   step_grid)
+                   run_idas, step_grid)
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
@@ -357,15 +357,9 @@ class _MethodABase(Formulation):
                 if chunk.size == 0:
                     continue
                 F = self._integrator(tcur, chunk, rtol, atol, xdot, dt, cache=len(chunks) == 1)
-                try:
-                    res = F(x0=x, z0=z)
-                except RuntimeError as exc:
-                    self._add_stats(F)
-                    err = SolverFailure(f"IDAS failed after t={tcur:.6g}: "
-                                        f"{str(exc).strip().splitlines()[-1][:200]}")
-                    err.partial = self._raw(np.asarray(times[:len(out_x)]), out_x, out_z)
-                    raise err from None
-                self._add_stats(F)
+                res = run_idas(F, self.counters, tcur,
+                               lambda: self._raw(np.asarray(times[:len(out_x)]), out_x, out_z),
+                               x0=x, z0=z)
                 xs = np.asarray(res["xf"]).reshape(b["nx"], -1)
                 zs = np.asarray(res["zf"]).reshape(b["nz"], -1)
                 for j in range(xs.shape[1]):
@@ -521,16 +515,6 @@ class _MethodABase(Formulation):
             if bar is not None:
                 bar.close()
         return self._raw(times, *_split(out, nx))
-
-    def _add_stats(self, F):
-        st = F.stats()
-        c = self.counters
-        c.steps += int(st.get("nsteps", 0))
-        c.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
-        c.rhs_evals += int(st.get("nfevals", 0))
-        c.jac_evals += int(st.get("n_call_jacF", 0))
-        c.lu_factorizations += int(st.get("nlinsetups", 0))
-        c.newton_iterations += int(st.get("nniters", 0))
 
     def _raw(self, t, xs, zs) -> RawSolution:
         n = self.n

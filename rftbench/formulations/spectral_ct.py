@@ -75,7 +75,8 @@ from numpy.polynomial import chebyshev as C
 
 from .._util import InputError
 from ..chebyshev import ChebyshevSpace
-from .base import Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register
+from .base import (Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register,
+                   run_idas)
 
 __all__ = ["SpectralCT", "lobatto_differentiation", "uniform_integration"]
 
@@ -260,28 +261,10 @@ class SpectralCT(Formulation):
             times = times[1:]
         if times.size:
             F = self._integrator(t0, times, rtol, atol, xdot, dt)
-            try:
-                res = F(x0=x, z0=z)
-            except RuntimeError as exc:
-                self._add_stats(F)
-                err = SolverFailure(f"IDAS failed after t={t0:.6g}: "
-                                    f"{str(exc).strip().splitlines()[-1][:200]}")
-                err.partial = self._raw(t_eval, xs, zs)
-                raise err from None
-            self._add_stats(F)
+            res = run_idas(F, self.counters, t0, lambda: self._raw(t_eval, xs, zs), x0=x, z0=z)
             xs.append(np.asarray(res["xf"]).reshape(b["nx"], -1))
             zs.append(np.asarray(res["zf"]).reshape(b["nz"], -1))
         return self._raw(t_eval, xs, zs)
-
-    def _add_stats(self, F):
-        st = F.stats()
-        c = self.counters
-        c.steps += int(st.get("nsteps", 0))
-        c.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
-        c.rhs_evals += int(st.get("nfevals", 0))
-        c.jac_evals += int(st.get("n_call_jacF", 0))
-        c.lu_factorizations += int(st.get("nlinsetups", 0))
-        c.newton_iterations += int(st.get("nniters", 0))
 
     def _raw(self, t_eval, xs, zs) -> RawSolution:
         b, n = self._build(), self.n

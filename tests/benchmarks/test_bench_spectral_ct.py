@@ -29,10 +29,9 @@ Richardson N = 50/100 at rtol = 1e-8, one round; cost slope on N = 12, 16, 24.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import namedtuple
 
 import numpy as np
-import pytest
 
 from rftbench import diagnostics as dg
 from rftbench.api import periodic_orbit
@@ -43,20 +42,10 @@ from rftbench.formulations.spectral_ct import SpectralCT
 CASE = "6"
 
 
-@dataclass(frozen=True)
-class Config:
-    name: str
-    t_end: float
-    window: tuple
-    target: float
-    orbit: int
-    spectral: tuple          # (N, rtol)
-    method_a: tuple          # (N coarse, N fine, rtol)
-    rounds: int
-    step_budget: int
-    cost_ns: tuple
-
-
+#: run configurations: (name, t_end, window, target, orbit N = K, spectral (N, rtol),
+#: method_a (N coarse, N fine, rtol), rounds, spectral step budget, cost-study Ns)
+Config = namedtuple("Config", "name t_end window target orbit spectral method_a rounds "
+                              "step_budget cost_ns")
 FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3, 6000,
               (12, 16, 24, 32, 48))
 SMOKE = Config("smoke", 2.0, (1.0, 2.0), 1e-5, 16, (16, 1e-8), (50, 100, 1e-8), 1, 2500,

@@ -76,8 +76,8 @@ def test_semicircle_relaxation_agrees_with_method_a():
     from N = 256, 512 and ``spectral_ct``'s change N = 40 -> 48 (the incompatible initial
     curvature, pi at the free ends, slows its geometric convergence: 2e-4, 8e-7, 3e-9 at
     N = 8, 16, 24 against N = 48), and that sum is ~1e-9 (measured 3.3e-10 + 3.1e-10).
-    (The curvature energy by the trapezoid on the samples is second order in the sample spacing for every
-    method, so it is not used to compare discretisations here.)"""
+    (The curvature energy by the trapezoid on the samples is second order in the sample
+    spacing for every method, so it is not used to compare discretisations here.)"""
     c = get_case("semicircle")
     T, te = c.t_end, [0.0, c.t_end]
 

@@ -34,6 +34,7 @@ __all__ = [
     "observed_displacement", "window_indices", "elastic_energy", "dissipation",
     "rate_of_work", "energy_identity_residual", "inextensibility_error", "end_to_end",
     "rigid_motion_shape", "apply_rigid_motion", "rotation_matrix", "fit_order", "richardson",
+    "geometric_rate",
     "mean_speed", "TRANSFORMS", "transformed_problem",
 ]
 
@@ -81,6 +82,22 @@ def richardson(v_coarse, v_fine, p: float):
     """Richardson extrapolation of two levels refined by 2 with order ``p``:
     :math:`v_f+(v_f-v_c)/(2^p-1)` (arrays or scalars)."""
     return v_fine + (v_fine - v_coarse) / (2.0 ** p - 1.0)
+
+
+def geometric_rate(n, err, floor: float = 0.0) -> tuple[float, int, bool]:
+    r"""Geometric (spectral) convergence :math:`e\approx Ce^{-bN}`: ``(b, used, monotone)``.
+
+    ``b`` is minus the least-squares slope of :math:`\log e` against :math:`N` over the points
+    above ``floor`` (the round-off/tolerance floor; ``nan`` when fewer than two remain),
+    ``used`` their number, ``monotone`` whether ``e`` decreases strictly over them."""
+    n = np.asarray(n, dtype=float)
+    e = np.abs(np.asarray(err, dtype=float))
+    keep = np.isfinite(e) & (e > floor)
+    if keep.sum() < 2:
+        return float("nan"), int(keep.sum()), False
+    n, e = n[keep], e[keep]
+    b = -float(np.polyfit(n, np.log(e), 1)[0])
+    return b, int(keep.sum()), bool(np.all(np.diff(e) < 0))
 
 
 def fit_order(h, err, floor: float | None = None) -> float:
@@ -333,7 +350,13 @@ def energy_identity_residual(traj, relative: bool = True, scale_window=None) -> 
 
 
 def inextensibility_error(traj) -> float:
-    r""":math:`\max_{t,i}\,\big|\,|\mathbf X_{i+1}-\mathbf X_i|\,N-1\big|`."""
+    r""":math:`\max_{t,i}\,\big|\,|\mathbf X_{i+1}-\mathbf X_i|\,N-1\big|` (a chain of
+    segments of length :math:`1/N`), or, for a formulation whose nodes sample a smooth curve
+    and which reports it (``raw.stretch``, e.g. ``spectral_ct``), that curve's
+    :math:`\max||\partial_s\mathbf X|-1|` -- its chords are shorter than the arc by
+    :math:`O(\kappa^2/N^2)` whatever its accuracy."""
+    if getattr(traj.raw, "stretch", None) is not None:
+        return float(traj.raw.stretch)
     X = traj.X
     if X.shape[0] == 0:
         return float("nan")

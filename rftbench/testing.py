@@ -36,7 +36,7 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
     against ``rtol = 1e-12`` is <= 50 rtol at every ``rtols`` value and its least-squares slope
     against rtol lies in ``TOL_PROP``.
 ``passive energy decay``, ``decay rate``
-    Semicircle, :math:`\kappa_0\equiv0`, N = 16..128: :math:`G=\frac12\int\kappa^2` never
+    Semicircle, :math:`\kappa_0\equiv0`, N = ``Tuning.ns_decay`` (default 16..128): :math:`G=\frac12\int\kappa^2` never
     increases (eq. ``Theta_energy``); its decay rate on :math:`t\in[0.01,0.02]` converges at
     >= the declared space order (observed from successive differences of the rates, not from
     their distance to the known limit, which would make an extrapolation with it exact by
@@ -44,7 +44,7 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
     (:math:`\lambda_1\Delta t/2` for order 1, :math:`(\lambda_1\Delta t)^q`; dt = 1e-5, quick
     4e-5).
 ``energy identity``
-    Passive, compatible shape, N = 32, 64, 128: the residual of
+    Passive, compatible shape, N = ``Tuning.ns_energy`` (default 32, 64, 128): the residual of
     :math:`dG/dt+D=0` (eq. ``energy``, :func:`rftbench.diagnostics.energy_identity_residual`)
     decays at >= the declared space order.
 ``rigid motion``, ``mirror``, ``reversal``
@@ -61,17 +61,34 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
     runs below: N vs N/2, and dt vs 2dt for fixed step) plus 1e-4 relative.
 ``periodic orbit``, ``method_a converged``
     Case 6: the mean swimming speed over :math:`t\in[0.1,1.1]` (after the transient), Richardson-
-    extrapolated in N with the declared order, agrees with the periodic orbit by collocation
+    extrapolated in N with the declared order (N/2, N = ``Tuning.n_swim``, quick
+    ``n_swim_quick``), agrees with the periodic orbit by collocation
     (:func:`rftbench.api.periodic_orbit`, uncertainty = its difference between two grids) and
     with ``method_a``'s converged value computed in-run (N = 64, 128 at rtol 1e-10, Richardson),
-    within 3x the combined error estimates.  N = 64 (quick: 16); fixed step ``dt_swim`` (quick:
+    within 3x the combined error estimates.  Default N = 64 (quick: 16); fixed step ``dt_swim`` (quick:
     2 ``dt_swim``).
+Spectral methods (``space_order = inf``, :meth:`Formulation.is_spectral`; arithmetic
+``Tuning.ladder``): no algebraic order and no Richardson extrapolation -- the finest value is
+the limit and its last difference the error estimate.  ``space order``: errors
+:math:`\max|\mathbf X_N-\mathbf X_{N_{max}}|` at the nodes common to the ladder, least-squares
+rate of :math:`\log e` vs N >= ``SPECTRAL_RATE`` over >= 4 points above the tolerance floor
+(``TOL_PROP_FACTOR`` rtol_fine), decreasing there.  ``decay rate``: the finest rate within 2e-3
+of :math:`2\lambda_1` and its last difference at the tolerance floor (<= 3x its change when
+rtol is tightened ``FLOOR_TIGHTEN``-fold, or 1e-9 relative).  ``energy identity``: the
+residual's part due to the formulation, :math:`\max_t|r_N-r^*_N|` with :math:`r^*_N` the
+residual of the finest (``ns_energy[-1]``) solution seen through the same N-node diagnostic
+(whose own quadrature and sampling error is second order in 1/N and in the sample spacing,
+:func:`rftbench.diagnostics.dissipation`), is at the tolerance floor at the second-finest N
+(<= 3x the change of :math:`r_N` under rtol/``FLOOR_TIGHTEN``, or 1e-9); swimming: estimate
+:math:`|U_N-U_{N/2}|+|U(\text{rtol})-U(10\,\text{rtol})|`.  ``inextensibility`` uses the
+formulation's own curve when it reports one (``RawSolution.stretch``).
 ``reference solutions``
     Hook: :func:`register_reference_check` adds checks against certified reference solutions
     (issue 11, Sec. 1); none are registered by this module.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -101,6 +118,14 @@ RTOL_REF = 1e-12           # reference tolerance of the tolerance-proportionalit
 INEXT_TOL = 1e-8
 T_WAVE = 0.17
 N_TIME = 32               # N of the time-order study (Tuning.dts: steps over [0, 0.17])
+#: spectral methods (``space_order = inf``): the least-squares rate b of e ~ exp(-b N) the space
+#: study must at least show.  An algebraic order p looks like b ~ p ln(N2/N1)/(N2 - N1) on a
+#: ladder N1..N2: on 8..24, b >= 0.5 needs p >= 7.3 (spectral_ct measured 1.05)
+SPECTRAL_RATE = 0.5
+#: spectral methods: errors at or below TOL_PROP_FACTOR rtol_fine are at the tolerance floor
+#: (the bound the tolerance-proportionality check verifies) and are dropped from fits
+#: tighter tolerance of the spectral floor estimates (tolerance floor = change under rtol/100)
+FLOOR_TIGHTEN = 100.0
 #: case 6 swimming runs: one period after the transient (e^{-lambda_1 t} ~ e^{-50} at t = 0.1)
 SWIM_T, SWIM_WINDOW = 1.1, (0.1, 1.1)
 
@@ -229,9 +254,20 @@ def _fit(h, err):
 
 
 # --------------------------------------------------------------------------- checks
+def _spectral_floor(tun) -> float:
+    return TOL_PROP_FACTOR * float(tun.rtol_fine or RTOL_REF)
+
+
+def _common_nodes(X, n, m):
+    """Node positions of an N-node solution at s = k/m (m divides N)."""
+    return X[:: n // m]
+
+
 def _check_space(cls, tun, quick, state):
     c = get_case("wave")
     ns = tun.ns_quick if quick else tun.ns
+    if cls.is_spectral():
+        return _check_space_spectral(cls, tun, ns, c, state)
     p = float(cls.space_order)
     Xs, inext = [], []
     for n in ns:
@@ -247,7 +283,7 @@ def _check_space(cls, tun, quick, state):
     slope, used = _fit(ns[:-1], d)
     order = -slope
     ok = used >= 4 and abs(order - p) <= ORDER_WINDOW
-    state["inext"] = (max(inext), ns)
+    state["inext"] = (inext, ns)
     ctrl = (f"rtol {tun.rtol_fine:g}" if "rtol" in cls.step_modes
             else "dt = 0.17/ceil(50 (N/16)^(p/q))")
     return [Check("space order", order, ok,
@@ -256,10 +292,40 @@ def _check_space(cls, tun, quick, state):
                   f"window +-{ORDER_WINDOW}")]
 
 
+def _check_space_spectral(cls, tun, ns, c, state):
+    """Space study of a spectral method (module docstring): errors against the finest N."""
+    kw = _fine_kw(cls, tun)
+    m = math.gcd(*ns)
+    Xs, inext = [], []
+    for n in ns:
+        tr = _solve(cls, n, c.params, c.forcing, c.shape, T_WAVE, [0.0, T_WAVE / 2, T_WAVE], **kw)
+        Xs.append(_common_nodes(tr.X[-1], n, m))
+        inext.append(dg.inextensibility_error(tr))
+    e = [float(np.max(np.abs(a - Xs[-1]))) for a in Xs[:-1]]
+    floor = _spectral_floor(tun)
+    b, used, mono = dg.geometric_rate(ns[:-1], e, floor)
+    ok = used >= 4 and b >= SPECTRAL_RATE and mono
+    state["inext"] = (inext, ns)
+    return [Check("space order", b, bool(ok),
+                  f"declared inf (spectral): wave test X(s,0.17) at s = k/{m}, errors max|X_N - "
+                  f"X_{ns[-1]}| at N = {_gs(ns[:-1])}: {_gs(e)} ({_ctrl(kw)}); LS rate b of log e "
+                  f"vs N over the {used} errors above the floor {floor:.0e} (>= 4 needed): "
+                  f"required b >= {SPECTRAL_RATE} and decreasing ({'yes' if mono else 'no'}); "
+                  f"error estimate of N = {ns[-1]}: its last difference {e[-1]:.1e}")]
+
+
 def _check_inext(cls, tun, quick, state):
     if "inext" not in state:
         raise _Failed("no space-order runs to measure it on")
     e, ns = state["inext"]
+    if cls.is_spectral():
+        e_all, e = e, e[-1]
+        return [Check("inextensibility", e, bool(e <= INEXT_TOL),
+                      f"spectral: the defect of the formulation's curve (RawSolution.stretch, else "
+                      f"the chain measure) decays with the space error: {_gs(e_all)} over the "
+                      f"space-order runs N = {_gs(ns)}; required at N = {ns[-1]} <= "
+                      f"{INEXT_TOL:g}")]
+    e = max(e)
     return [Check("inextensibility", e, bool(e <= INEXT_TOL),
                   f"max_(t,i) ||X_i+1 - X_i| N - 1| over the space-order runs "
                   f"(N = {ns[0]}..{ns[-1]}); required <= {INEXT_TOL:g}")]
@@ -310,17 +376,35 @@ def _check_decay(cls, tun, quick, state):
     te = np.linspace(0.0, 0.02, 81)
     dt = 4e-5 if quick else 1e-5
     kw = {"rtol": tun.rtol_fine} if "rtol" in cls.step_modes else {"dt": dt}
-    ns = (16, 32, 64, 128)
-    rates, worst = [], 0.0
-    for n in ns:
+    ns = tun.ns_decay
+    late = te >= 0.01
+
+    def rate(n, kw):
         tr = _solve(cls, n, c.params, c.forcing, c.shape, te[-1], te, **kw)
         G = dg.elastic_energy(tr)
+        return float(-np.polyfit(te[late], np.log(G[late]), 1)[0]), G
+
+    rates, worst = [], 0.0
+    for n in ns:
+        r, G = rate(n, kw)
         worst = max(worst, float(np.max(np.diff(G)) / G[0]))
-        late = te >= 0.01
-        rates.append(float(-np.polyfit(te[late], np.log(G[late]), 1)[0]))
+        rates.append(r)
     rows = [Check("passive energy decay", worst, bool(worst <= 1e-12),
                   f"semicircle, kappa0 = 0, N = {_gs(ns)}, {_ctrl(kw)}: max_k (G_k+1 - G_k)/G_0 "
                   f"over 81 samples on [0, 0.02]; required <= 1e-12 (non-increasing)")]
+    if cls.is_spectral():
+        tight = rate(ns[-1], {"rtol": kw["rtol"] / FLOOR_TIGHTEN})[0]
+        floor = max(3.0 * abs(tight - rates[-1]), 1e-9 * abs(rates[-1]))
+        last = abs(rates[-1] - rates[-2])
+        rel = rates[-1] / (2 * lam1) - 1.0
+        ok = abs(rel) <= 2e-3 and last <= floor
+        rows.append(Check("decay rate vs 2 lambda_1", rel, bool(ok),
+                          f"spectral: relative error of the finest rate (no extrapolation) of G on "
+                          f"[0.01, 0.02]: rates {_gs(rates, 9)} at N = {_gs(ns)}, 2 lambda_1 = "
+                          f"{2 * lam1:.9g}; required |rel| <= 2e-3 and the last difference "
+                          f"{last:.2e} at the tolerance floor <= {floor:.2e} (3 x the change "
+                          f"{abs(tight - rates[-1]):.1e} at rtol/{FLOOR_TIGHTEN:g}, or 1e-9 rel)"))
+        return rows
     # observed order from the successive differences of the rates (not from their distance to
     # the known limit, which would make the extrapolation exact by construction)
     d = np.abs(np.diff(rates))
@@ -349,7 +433,9 @@ def _check_energy_identity(cls, tun, quick, state):
     te = np.linspace(0.0, 0.004, 161)
     kw = ({"rtol": 1e-11} if "rtol" in cls.step_modes
           else {"dt": (te[1] - te[0]) / (2 if quick else 8)})
-    ns = (32, 64, 128)
+    ns = tun.ns_energy
+    if cls.is_spectral():
+        return _check_energy_spectral(cls, ns, params, f, shape, te, kw)
     res = []
     for n in ns:
         tr = _solve(cls, n, params, f, shape, te[-1], te, **kw)
@@ -361,6 +447,43 @@ def _check_energy_identity(cls, tun, quick, state):
                   f"passive, compatible shape, {_ctrl(kw)}: max residual of dG/dt + D = 0 "
                   f"relative to max D, at N = {_gs(ns)}: {_gs(res)}; LS order required >= "
                   f"{p - ORDER_WINDOW:g} (declared space order - {ORDER_WINDOW})")]
+
+
+def _subsampled(tr, n):
+    """The trajectory ``tr`` seen at the N + 1 uniform nodes of a coarser N (N divides tr.n;
+    curvature samples on the uniform nodes, ends included)."""
+    k = tr.n // n
+    raw = tr.raw
+    sub = dataclasses.replace(raw, X=raw.X[:, ::k], kappa=raw.kappa[:, ::k],
+                              s_kappa=raw.s_kappa[::k], stretch=None)
+    return dataclasses.replace(tr, n=n, raw=sub)
+
+
+def _check_energy_spectral(cls, ns, params, f, shape, te, kw):
+    """Energy identity of a spectral method (module docstring): the formulation's part of the
+    residual at the second-finest N against the tolerance floor."""
+    trs = [_solve(cls, n, params, f, shape, te[-1], te, **kw) for n in ns]
+    fine = trs[-1]
+    if not np.allclose(fine.raw.s_kappa, np.linspace(0.0, 1.0, fine.n + 1)):
+        raise _Failed("spectral energy check needs curvature samples on the uniform nodes")
+
+    def resid(tr):
+        return dg.energy_identity_residual(tr)[2:-2]
+
+    raw_res = [float(np.max(np.abs(resid(tr)))) for tr in trs]
+    own = [float(np.max(np.abs(resid(tr) - resid(_subsampled(fine, tr.n))))) for tr in trs[:-1]]
+    n2 = ns[-2]
+    tight = _solve(cls, n2, params, f, shape, te[-1], te, rtol=kw["rtol"] / FLOOR_TIGHTEN)
+    dtol = float(np.max(np.abs(resid(tight) - resid(trs[-2]))))
+    floor = max(3.0 * dtol, 1e-9)
+    ok = own[-1] <= floor
+    return [Check("energy identity", own[-1], bool(ok),
+                  f"spectral; passive, compatible shape, {_ctrl(kw)}: max residual of dG/dt + D "
+                  f"= 0 relative to max D at N = {_gs(ns)}: {_gs(raw_res)} (the diagnostic's "
+                  f"second-order quadrature/sampling error); the formulation's part max|r_N - "
+                  f"r*_N| (r*_N: the N = {ns[-1]} solution through the N-node diagnostic): "
+                  f"{_gs(own)}; required at N = {n2} <= the tolerance floor {floor:.1e} (3 x "
+                  f"the change {dtol:.1e} at rtol/{FLOOR_TIGHTEN:g}, or 1e-9)")]
 
 
 def _check_invariances(cls, tun, quick, state):
@@ -424,6 +547,14 @@ def _case6_speed(cls, tun, n, rtol, quick):
         kw, kw2 = {"dt": dt}, {"dt": 2 * dt}
     u = _swim_speed(cls, n, c.forcing, c.params, c.shape, kw)
     u_half = _swim_speed(cls, n // 2, c.forcing, c.params, c.shape, kw)
+    if cls.is_spectral():
+        # the finest value is the limit; its last difference the space estimate, plus the
+        # tolerance floor (the error of the 10x looser run: an upper bound at rtol)
+        est = abs(u - u_half)
+        if "rtol" in kw:
+            est += abs(u - _swim_speed(cls, n, c.forcing, c.params, c.shape,
+                                       {"rtol": 10 * kw["rtol"]}))
+        return u, u, est, kw
     est = abs(u - u_half) / (2 ** p - 1)
     if kw2 is not None:
         q = float(cls.time_order or 1.0)
@@ -443,7 +574,7 @@ def _check_swimming(cls, tun, quick, state):
     amplitude-1 runs at N, N/2 (and 2 dt) give the error estimate that the linear limit also
     uses (the discretisation error of U/eps^2 is eps-independent to leading order)."""
     c = get_case("6")
-    n = 16 if quick else 64
+    n = tun.n_swim_quick if quick else tun.n_swim
     u1, v, est, kw = _case6_speed(cls, tun, n, tun.rtol_fine, quick)
     rows = []
     # -- linear limit
@@ -466,7 +597,8 @@ def _check_swimming(cls, tun, quick, state):
     dev = abs(v - orb)
     rows.append(Check("periodic orbit (collocation)", (v - orb) / abs(orb),
                       bool(dev <= 3 * (est + orb_unc)),
-                      f"case 6 mean speed on t in {SWIM_WINDOW}, Richardson N = {n // 2}, {n} "
+                      f"case 6 mean speed on t in {SWIM_WINDOW}, "
+                      f"{'finest' if cls.is_spectral() else 'Richardson'} N = {n // 2}, {n} "
                       f"({_ctrl(kw)}): {v:.8g} (error estimate {est:.1e}) vs the collocation "
                       f"orbit {orb:.8g} (N = K = 24 vs 16: {orb_unc:.1e}); |diff| {dev:.2e}, "
                       f"required <= 3 x (sum of estimates)"))

@@ -101,6 +101,12 @@ class RawSolution:
     tension : ndarray (nt, L) or None
         Tension samples at ``s_tension`` (formulations that carry a tension).
     s_tension : ndarray (L,) or None
+    stretch : float or None
+        :math:`\max_{t,s}||\partial_s\mathbf X|-1|` of the formulation's own continuous curve
+        (formulations whose nodes are samples of a smooth curve, not a chain of segments of
+        length :math:`1/N`: their chords are shorter than the arc by
+        :math:`O(\kappa^2/N^2)`); None: the chain measure applies
+        (:func:`rftbench.diagnostics.inextensibility_error`).
     """
 
     t: np.ndarray
@@ -110,6 +116,7 @@ class RawSolution:
     theta: np.ndarray | None = None
     tension: np.ndarray | None = None
     s_tension: np.ndarray | None = None
+    stretch: float | None = None
 
 
 @dataclass
@@ -178,6 +185,18 @@ class Tuning:
     dt_swim : float or None
         Fixed step of long (many-period) swimming runs (report: swimming, linear limit and
         periodic-orbit checks).
+    ns_decay, ns_energy : tuple of int
+        N of the battery's passive decay-rate (>= 4 levels) and energy-identity (>= 3 levels)
+        studies.
+    n_swim, n_swim_quick : int
+        N of the battery's case-6 swimming runs (full, quick); the error estimate uses N/2 too.
+    ladder : {"doubling", "arithmetic"}
+        Spacing of the N ladders.  ``"doubling"`` (every ladder refines by 2: successive
+        differences of an algebraic order :math:`p` shrink by :math:`2^p`).  ``"arithmetic"``
+        (constant increment) is the spectral option, allowed only with ``space_order = inf``:
+        a geometric error :math:`e\sim e^{-bN}` is a straight line in :math:`(N,\log e)`,
+        and a doubling ladder of 5 levels does not fit between ``min_n`` and ``max_n`` (8..64
+        holds only 8, 16, 32, 64).  ``ns_decay``/``ns_energy`` may double in either case.
     """
 
     ns: tuple = (16, 32, 64, 128, 256)
@@ -187,13 +206,28 @@ class Tuning:
     rtol_fine: float | None = None
     dt_fine: float | None = None
     dt_swim: float | None = None
+    ns_decay: tuple = (16, 32, 64, 128)
+    ns_energy: tuple = (32, 64, 128)
+    n_swim: int = 64
+    n_swim_quick: int = 16
+    ladder: str = "doubling"
 
     def __post_init__(self):
-        for nm in ("ns", "ns_quick"):
+        if self.ladder not in ("doubling", "arithmetic"):
+            raise InputError(f"Tuning.ladder must be 'doubling' or 'arithmetic', got "
+                             f"{self.ladder!r}")
+        for nm, levels in (("ns", 5), ("ns_quick", 5), ("ns_decay", 4), ("ns_energy", 3)):
             v = tuple(getattr(self, nm))
-            if len(v) < 5 or any(int(a) < 2 or int(b) != 2 * int(a) for a, b in zip(v, v[1:])):
-                raise InputError(f"Tuning.{nm} must be >= 5 resolutions doubling, got {v}")
+            if not (len(v) >= levels and _is_ladder(v, self.ladder, nm in ("ns_decay",
+                                                                          "ns_energy"))):
+                raise InputError(f"Tuning.{nm} must be >= {levels} resolutions >= 2 "
+                                 f"{'doubling' if self.ladder == 'doubling' else 'with a constant increment'}"
+                                 f", got {v}")
             object.__setattr__(self, nm, tuple(int(a) for a in v))
+        for nm in ("n_swim", "n_swim_quick"):
+            v = getattr(self, nm)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 4 or v % 2:
+                raise InputError(f"Tuning.{nm} must be an even integer >= 4, got {v!r}")
         for nm in ("dts", "rtols"):
             v = tuple(float(a) for a in getattr(self, nm))
             if v and (len(v) < 5 or not all(math.isfinite(a) and a > 0 for a in v)):
@@ -221,6 +255,25 @@ class Tuning:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def resolutions(self) -> tuple:
+        """Every N the battery runs (ladders, swimming N and N/2), ascending."""
+        ns = set(self.ns) | set(self.ns_quick) | set(self.ns_decay) | set(self.ns_energy)
+        ns |= {self.n_swim, self.n_swim // 2, self.n_swim_quick, self.n_swim_quick // 2}
+        return tuple(sorted(ns))
+
+
+def _is_ladder(v, ladder: str, doubling_ok: bool) -> bool:
+    """``v`` ascending integers >= 2 that double (or, for ``ladder = "arithmetic"``, have a
+    constant increment; ``doubling_ok`` accepts doubling for that ladder too)."""
+    if not all(isinstance(a, (int, np.integer)) and not isinstance(a, bool) and a >= 2
+               for a in v):
+        return False
+    doubles = all(b == 2 * a for a, b in zip(v, v[1:]))
+    if ladder == "doubling":
+        return doubles
+    steps = {b - a for a, b in zip(v, v[1:])}
+    return (len(steps) == 1 and min(steps) > 0) or (doubling_ok and doubles)
+
 
 FORMULATIONS: dict[str, type["Formulation"]] = {}
 
@@ -245,9 +298,22 @@ def register(cls):
     if cls.default_mode not in cls.step_modes:
         raise InputError(f"formulation {cls.name!r}: default_mode {cls.default_mode!r} is not "
                          f"one of its step_modes {sorted(cls.step_modes)}")
-    cls.get_tuning()            # a malformed declared tuning fails here, not in the battery
+    _check_tuning_fits(cls, cls.get_tuning())   # a malformed tuning fails here, not later
     FORMULATIONS[cls.name] = cls
     return cls
+
+
+def _check_tuning_fits(cls, tun: Tuning) -> None:
+    """The declared tuning must run only where the formulation can: ``min_n <= N <=
+    max_n``; the arithmetic (spectral) ladder only with ``space_order = inf``."""
+    ns = tun.resolutions()
+    hi = cls.max_n if cls.max_n is not None else math.inf
+    if ns[0] < cls.min_n or ns[-1] > hi:
+        raise InputError(f"formulation {cls.name!r}: its tuning runs N = {ns[0]}..{ns[-1]}, "
+                         f"outside min_n = {cls.min_n}, max_n = {cls.max_n}")
+    if tun.ladder == "arithmetic" and not cls.is_spectral():
+        raise InputError(f"formulation {cls.name!r}: the arithmetic N ladder is for spectral "
+                         f"methods (space_order = inf), declared {cls.space_order}")
 
 
 def get_formulation(name: str) -> type["Formulation"]:
@@ -275,6 +341,8 @@ class Formulation(ABC):
     step_modes: ClassVar[frozenset] = frozenset({"dt"})
     default_mode: ClassVar[str] = "dt"
     min_n: ClassVar[int] = 4
+    #: largest N the formulation accepts (None: unbounded)
+    max_n: ClassVar[int | None] = None
     has_tension: ClassVar[bool] = False
     #: declared tuning (:class:`Tuning`); None: :meth:`get_tuning` derives it
     tuning: ClassVar[Tuning | None] = None
@@ -284,6 +352,8 @@ class Formulation(ABC):
             raise InputError(f"N must be an integer, got {n!r}")
         if n < self.min_n:
             raise InputError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
+        if self.max_n is not None and n > self.max_n:
+            raise InputError(f"N must be <= {self.max_n} for method {self.name!r}, got {n}")
         self.n = int(n)
         if params is None:          # gamma = 1 at the forcing's frequency
             params = Params(omega=forcing.omega) if forcing is not None else Params()
@@ -390,6 +460,12 @@ class Formulation(ABC):
         To keep partial results, attach them: ``exc.partial = RawSolution(...)``."""
 
     @classmethod
+    def is_spectral(cls) -> bool:
+        """``space_order = inf``: the error decays geometrically in N (no algebraic order,
+        no Richardson extrapolation; the battery fits :math:`\log e` against N)."""
+        return math.isinf(float(cls.space_order))
+
+    @classmethod
     def get_tuning(cls) -> Tuning:
         """The declared :attr:`tuning`, or :meth:`Tuning.default` from the declared step modes
         and time order."""
@@ -406,7 +482,7 @@ class Formulation(ABC):
         return {"name": cls.name, "description": cls.description, "paper_ref": cls.paper_ref,
                 "space_order": cls.space_order, "time_order": cls.time_order,
                 "step_modes": sorted(cls.step_modes), "default_mode": cls.default_mode,
-                "min_n": cls.min_n, "has_tension": cls.has_tension}
+                "min_n": cls.min_n, "max_n": cls.max_n, "has_tension": cls.has_tension}
 
 
 def _empty_raw(n: int) -> RawSolution:

@@ -75,8 +75,8 @@ from numpy.polynomial import chebyshev as C
 
 from .._util import InputError
 from ..chebyshev import ChebyshevSpace
-from .base import (Formulation, RawSolution, SolverFailure, forcing_sx, lru_get, register,
-                   run_idas)
+from .base import (Formulation, RawSolution, SolverFailure, Tuning, forcing_sx, lru_get,
+                   register, run_idas)
 
 __all__ = ["SpectralCT", "lobatto_differentiation", "uniform_integration"]
 
@@ -136,6 +136,17 @@ class SpectralCT(Formulation):
     #: working precision (see the module notes)
     max_n = 64
     has_tension = True
+    #: the battery's resolutions (``Tuning``): arithmetic ladders (geometric convergence is a
+    #: line in (N, log e)); wave-test errors against N = 24 at rtol 1e-11 measured 1.4e-3,
+    #: 2.4e-5, 4.4e-7, 4.5e-9 at N = 8, 12, 16, 20 (rate 1.05), above the 50 rtol floor;
+    #: rtol 1e-11 because at 1e-9 the N = 24 error is already at the 2e-8 tolerance floor.
+    #: Case 6 mean speed (rtol 1e-11): N = 8, 12, 16, 24, 32 give -0.0131299, -0.01691049,
+    #: -0.016911568, -0.0169115836, -0.0169115834, so the swimming pairs are (12, 24) and
+    #: (16, 32), not N = 8
+    tuning = Tuning(ns=(8, 12, 16, 20, 24, 28), ns_quick=(8, 12, 16, 20, 24),
+                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-11,
+                    ns_decay=(8, 16, 24, 32), ns_energy=(8, 16, 32, 64), n_swim=32,
+                    n_swim_quick=24, ladder="arithmetic")
     linear_solver = "qr"
     #: CasADi symbol type of the DAE: MX (dense matrix-vector products as single nodes)
     #: measured 2x faster per IDAS step than expanded SX at N = 16 (25 us of SX
@@ -146,8 +157,6 @@ class SpectralCT(Formulation):
 
     def __init__(self, n, params=None, forcing=None):
         super().__init__(n, params, forcing)
-        if self.n > self.max_n:
-            raise InputError(f"N must be <= {self.max_n} for method {self.name!r}, got {self.n}")
         self.space = ChebyshevSpace(self.n)
         self._built = None
 
@@ -285,18 +294,22 @@ class SpectralCT(Formulation):
         kappa = (b["Ku"] @ kb + self.forcing.kappa0(su[:, None], t[None, :])).T
         tension = (b["T0"] @ za - k0 ** 2).T
         self.last_theta = theta.T
-        return RawSolution(t, X, kappa, su, None, tension, s.copy())
+        stretch = self._stretch(theta.T) if t.size else None
+        return RawSolution(t, X, kappa, su, None, tension, s.copy(), stretch)
+
+    def _stretch(self, th: np.ndarray, m: int = 201) -> float:
+        r""":math:`\max||\partial_s\mathbf X|-1|` over the rows of ``th`` (samples of
+        :math:`\theta` on the Lobatto nodes) and ``m`` uniform points in s, where
+        :math:`\partial_s\mathbf X` is the Chebyshev interpolant of
+        :math:`(\cos\theta,\sin\theta)` on the Lobatto nodes (the curve whose values at the
+        uniform nodes are ``X``).  Zero at the nodes; spectrally small between."""
+        coef = _interpolation_coefficients(self.space)
+        E = np.asarray(C.chebval(_x(np.linspace(0.0, 1.0, m)), coef)).T
+        return float(np.max(np.abs(np.hypot(np.cos(th) @ E.T, np.sin(th) @ E.T) - 1.0)))
 
     def stretch(self, k: int = -1, m: int = 1001) -> float:
-        r"""Inextensibility defect of the output curve at sample ``k`` of the last solve:
-        :math:`\max_s||\partial_s\mathbf X|-1|` on ``m`` uniform points, where
-        :math:`\partial_s\mathbf X` is the Chebyshev interpolant of
-        :math:`(\cos\theta,\sin\theta)` on the Lobatto nodes (the curve whose values
-        at the uniform nodes are ``X``).  Zero at the nodes; spectrally small between."""
+        """Inextensibility defect (:meth:`_stretch`) of the output curve at sample ``k`` of
+        the last solve, on ``m`` uniform points."""
         if getattr(self, "last_theta", None) is None or not self.last_theta.shape[0]:
             raise InputError("stretch needs a completed solve")
-        th = self.last_theta[k]
-        coef = _interpolation_coefficients(self.space)
-        xs = _x(np.linspace(0.0, 1.0, m))
-        E = np.asarray(C.chebval(xs, coef)).T
-        return float(np.max(np.abs(np.hypot(E @ np.cos(th), E @ np.sin(th)) - 1.0)))
+        return self._stretch(self.last_theta[k][None, :], m)

@@ -461,7 +461,7 @@ class Formulation(ABC):
 
     @classmethod
     def is_spectral(cls) -> bool:
-        """``space_order = inf``: the error decays geometrically in N (no algebraic order,
+        r"""``space_order = inf``: the error decays geometrically in N (no algebraic order,
         no Richardson extrapolation; the battery fits :math:`\log e` against N)."""
         return math.isinf(float(cls.space_order))
 

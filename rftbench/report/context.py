@@ -14,7 +14,8 @@ from pathlib import Path
 from .io import write_json, write_npz
 from .paper import claim_of, rounds_to
 
-__all__ = ["ReportContext", "ClaimResult", "VERDICTS", "formulations", "fmt"]
+__all__ = ["ReportContext", "ClaimResult", "VERDICTS", "formulations", "fmt", "method_ns",
+           "cap_n"]
 
 VERDICTS = ("reproduced", "differs", "not yet checked")
 
@@ -24,6 +25,23 @@ def formulations() -> dict:
     from ..formulations import FORMULATIONS
 
     return FORMULATIONS
+
+
+def method_ns(cls, default, quick: bool) -> list:
+    """The N ladder of a report study for formulation ``cls``: a spectral method
+    (``space_order = inf``) runs its declared ``Tuning.ns_quick``/``ns`` (its own arithmetic
+    ladder, within ``max_n``); an algebraic one the section's ``default`` doubling ladder, of
+    which only the levels within ``max_n`` (if it declares one)."""
+    if cls.is_spectral():
+        tun = cls.get_tuning()
+        return list(tun.ns_quick if quick else tun.ns)
+    hi = cls.max_n if cls.max_n is not None else float("inf")
+    return [n for n in default if n <= hi]
+
+
+def cap_n(cls, n: int) -> int:
+    """``n`` limited to the formulation's ``max_n``."""
+    return int(n if cls.max_n is None else min(n, cls.max_n))
 
 
 def fmt(x, p: int = 6) -> str:

@@ -153,3 +153,52 @@ def test_failure_is_a_status_with_the_samples_reached():
     assert tr.status == -1 and "IDAS" in tr.message
     np.testing.assert_array_equal(tr.t, [0.0])
     assert tr.X.shape == (1, 17, 2)
+
+
+# ---- declared tuning: the spectral ladder option and the resolutions it may run -------------
+def test_tuning_ladders_validated():
+    """Doubling ladders stay mandatory for algebraic methods; the arithmetic ladder (constant
+    increment) is accepted only as declared, and a ladder that neither doubles nor has a
+    constant step is refused."""
+    from rftbench.formulations import Tuning
+
+    with pytest.raises(InputError, match="doubling"):
+        Tuning(ns=(8, 12, 16, 20, 24))
+    Tuning(ns=(8, 12, 16, 20, 24), ns_quick=(8, 12, 16, 20, 24), ladder="arithmetic")
+    with pytest.raises(InputError, match="constant increment"):
+        Tuning(ns=(8, 12, 16, 24, 32), ns_quick=(8, 12, 16, 20, 24), ladder="arithmetic")
+    with pytest.raises(InputError, match="ladder"):
+        Tuning(ladder="geometric")
+    with pytest.raises(InputError, match="n_swim"):
+        Tuning(n_swim=33)
+
+
+def test_tuning_must_fit_the_formulation():
+    """Registration refuses a tuning that runs N > max_n (the battery would crash there) and
+    the spectral ladder on an algebraic method."""
+    from rftbench.formulations import Tuning
+    from rftbench.formulations.base import _check_tuning_fits
+
+    with pytest.raises(InputError, match="max_n"):
+        _check_tuning_fits(SpectralCT, Tuning())              # default ladders reach N = 256
+    _check_tuning_fits(SpectralCT, SpectralCT.get_tuning())
+    from rftbench.formulations import FORMULATIONS
+
+    spec = Tuning(ns=(8, 12, 16, 20, 24), ns_quick=(8, 12, 16, 20, 24), ladder="arithmetic")
+    with pytest.raises(InputError, match="spectral"):
+        _check_tuning_fits(FORMULATIONS["method_a"], spec)
+    with pytest.raises(InputError, match=f"<= {SpectralCT.max_n}"):
+        SpectralCT(SpectralCT.max_n + 1)
+
+
+def test_geometric_rate_recovers_planted_rates():
+    """diagnostics.geometric_rate: exact on e = C exp(-bN), drops the floor, flags non-monotone."""
+    from rftbench.diagnostics import geometric_rate
+
+    n = np.array([8, 12, 16, 20, 24])
+    b, used, mono = geometric_rate(n, 3.0 * np.exp(-1.3 * n))
+    assert abs(b - 1.3) <= 1e-12 and used == 5 and mono
+    e = np.maximum(3.0 * np.exp(-1.3 * n), 1e-9)
+    b, used, mono = geometric_rate(n, e, floor=1e-9)
+    assert used == 3 and abs(b - 1.3) <= 1e-12
+    assert not geometric_rate(n, [1e-2, 1e-4, 2e-4, 1e-6, 1e-8])[2]

@@ -25,8 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from ...diagnostics import fit_order
-from ..context import formulations
+from ..context import cap_n, formulations, method_ns
 from ..status import ok
+from .verify import spectral
 
 CASE = "6"
 FLOOR = 1e-12          # relative errors are plotted and fitted no lower than this
@@ -148,11 +149,11 @@ def _wp_config(quick: bool) -> dict:
             "coll": [(16, 16), (24, 24), (32, 32), (48, 48)], "coll_ref": (64, 64)}
 
 
-def _time_reference(ctx, method, cfg):
+def _time_reference(ctx, method, cfg, n):
     """Converged D of ``method``'s semi-discretisation at the fixed N (time error only)."""
     meths = formulations()
     cls = meths[method]
-    n, T, w = cfg["n"], cfg["t_end"], cfg["window"]
+    T, w = cfg["t_end"], cfg["window"]
     if "rtol" in cls.step_modes:
         r = _sim(ctx, method, n, T, w, rtol=1e-10)
         return (r["displacement_window"], f"{method} rtol 1e-10") if ok(r) else (None, "failed")
@@ -172,10 +173,11 @@ def _time_reference(ctx, method, cfg):
 
 def _work_precision(ctx, cfg):
     meths = formulations()
-    n, T, w = cfg["n"], cfg["t_end"], cfg["window"]
+    T, w = cfg["t_end"], cfg["window"]
     time_wp, refs = {}, {}
     for m, cls in meths.items():
-        d_ref, how = _time_reference(ctx, m, cfg)
+        n = cap_n(cls, cfg["n"])             # a spectral method: its max_n
+        d_ref, how = _time_reference(ctx, m, cfg, n)
         if d_ref is None:
             continue
         refs[m] = (d_ref, how)
@@ -189,7 +191,7 @@ def _work_precision(ctx, cfg):
                             r["wall_time_s"], r["steps"], r.get("newton_iterations")))
         time_wp[m] = pts
     # total (space + time) error vs N against method_a at n_ref, rtol 1e-10
-    total, d_conv = {}, None
+    total, d_conv, values = {}, None, {}
     if "method_a" in meths:
         rr = _sim(ctx, "method_a", cfg["n_ref"], T, w, rtol=1e-10)
         d_conv = rr["displacement_window"] if ok(rr) else None
@@ -199,14 +201,29 @@ def _work_precision(ctx, cfg):
                 continue          # same space scheme as method_b_bdf2; BE time error too costly
             step = ({"rtol": cfg["total_rtol"]} if "rtol" in cls.step_modes
                     else {"dt": cfg["total_dt"]})
-            pts = []
-            for nn in cfg["ns"]:
+            if cls.is_spectral() and cls.get_tuning().rtol_fine:
+                # at total_rtol its space error is below the time floor from N = 12 on (case 6
+                # errors 3.8e-3, 1.1e-6, 6.4e-8, 2.5e-9 at N = 8..20 vs a 3e-7 time error at
+                # rtol 1e-8): no rate measurable; its declared fine tolerance instead
+                step = {"rtol": cls.get_tuning().rtol_fine}
+            pts, vals = [], []
+            ns_m = method_ns(cls, cfg["ns"], ctx.quick)
+            if cls.is_spectral():
+                # the declared ladder at half its increment: case 6's D over [1, 2] reaches the
+                # 50 rtol floor already at N = 20 (errors vs N = 24 at rtol 1e-11: 3.8e-3,
+                # 1.1e-6, 1.5e-8, 4.3e-10 at N = 8..20), leaving 3 measurable levels
+                step_n = max((ns_m[1] - ns_m[0]) // 2, 1)
+                ns_m = list(range(ns_m[0], ns_m[0] + step_n * len(ns_m), step_n))
+            for nn in ns_m:
                 r = _sim(ctx, m, nn, T, w, **step)
-                if ok(r) and r.get("displacement_window") is not None:
+                good = ok(r) and r.get("displacement_window") is not None
+                vals.append(r["displacement_window"] if good else None)
+                if good:
                     pts.append((nn, abs(r["displacement_window"] / d_conv - 1.0),
                                 r["wall_time_s"], step))
             total[m] = pts
-    return time_wp, refs, total, d_conv
+            values[m] = (ns_m, vals, step)
+    return time_wp, refs, total, d_conv, values
 
 
 def _collocation(ctx, cfg, race: bool):
@@ -292,9 +309,19 @@ def compute_performance(ctx) -> dict:
     scaling = _scaling(ctx)
     cfg = _wp_config(ctx.quick)
     w = cfg["window"]
-    time_wp, refs, total, d_conv = _work_precision(ctx, cfg)
+    time_wp, refs, total, d_conv, values = _work_precision(ctx, cfg)
     coll = _collocation_wp(ctx, cfg)
+    spectral_total = {m: total.pop(m) for m in list(total) if meths[m].is_spectral()}
     slopes = _total_slopes(cfg, total)
+    for m in spectral_total:      # no algebraic order: geometric convergence in N
+        ns_m, vals, step = values[m]
+        # floor: 3x the time error measured at this rtol in the time study (N = its cfg n)
+        rt = step.get("rtol", 1e-10)
+        te = [p[1] for p in time_wp.get(m, []) if p[0].get("rtol") == rt]
+        floor = 3.0 * te[0] * abs(refs[m][0]) if te else None
+        spectral(ctx, m, f"case 6 D over {list(w)} (work-precision total error)", ns_m, vals,
+                 rt, floor=floor)
+    total.update(spectral_total)
     # cost at a common accuracy: cheapest run reaching TARGET relative time error, per method
     cheapest = {}
     for m, pts in time_wp.items():

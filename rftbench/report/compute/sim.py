@@ -19,9 +19,11 @@ recomputes only what changed.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..context import formulations
+from ..context import cap_n, formulations
 from ..paper import printed
 from ..status import ok
 from ...diagnostics import fit_order, richardson
@@ -117,13 +119,15 @@ def compute_swimmers(ctx) -> dict:
     cases = [str(i) for i in range(1, 10)]
     opts = {m: step_options(meths, m, ctx.quick, SWIM_DT) for m in chosen}
     for m in chosen:
-        ctx.prefetch("simulate", {"method": m, "n": n, "t_end": 50.0, "samples_per_period": 20,
+        ctx.prefetch("simulate", {"method": m, "n": cap_n(meths[m], n), "t_end": 50.0,
+                                  "samples_per_period": 20,
                                   **opts[m]}, {"case": cases})
     runs, disp = {}, {}
     table = {c: {"group": CASES[c].group} for c in cases}
     for m in chosen:
         for name in cases:
-            res, arr = sim(ctx, name, m, n, 50.0, samples_per_period=20, **opts[m])
+            res, arr = sim(ctx, name, m, cap_n(meths[m], n), 50.0, samples_per_period=20,
+                           **opts[m])
             runs[(m, name)] = (res, arr)
             if arr is not None and ok(res):
                 disp[(m, name)] = centroid_dx(arr)
@@ -211,12 +215,18 @@ def compute_table(ctx) -> dict:
         plan = {"method_a": [50, 100, 200, 400], "method_a_printed": [50, 100, 200, 400],
                 "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200]}
     plan = {m: v for m, v in plan.items() if m in meths}
+    # spectral formulations: their own ladder within max_n (the finest value is the limit)
+    # (case 8's basepoint displacement at rtol 1e-8: -0.10191, -0.13967, -0.12156, -0.121510,
+    # -0.1215098 at N = 16, 24, 32, 40, 48: resolved from N = 40 on)
+    ladder = (32, 40, 48) if ctx.quick else (32, 40, 48, 56, 64)
+    plan.update({m: [n for n in ladder if n <= (c.max_n or ladder[-1])]
+                 for m, c in meths.items() if c.is_spectral() and m not in plan})
     chosen = list(plan)
     opts = {m: step_options(meths, m, ctx.quick) for m in chosen}
     for m in chosen:
         ctx.prefetch("simulate", {"method": m, "t_end": 10.0, "window": [5.0, 10.0],
                                   **opts[m]}, {"case": list(TABLE_CASES), "n": plan[m]})
-    rows, results, extrap = [], {}, {}
+    rows, results, extrap, lasts = [], {}, {}, {}
     for case in TABLE_CASES:
         for m in chosen:
             vals = []
@@ -231,8 +241,13 @@ def compute_table(ctx) -> dict:
             if len(vals) >= 2 and [v[0] for v in vals] == plan[m][-len(vals):]:
                 order = float(meths[m].space_order)
                 ns = [v[0] for v in vals]
-                ep, op = extrapolate([v[1] for v in vals], order)
-                eo, oo = extrapolate([v[2] for v in vals], order)
+                lasts[(case, m)] = {"predicted": [v[1] for v in vals],
+                                    "observed": [v[2] for v in vals]}
+                if meths[m].is_spectral():     # no Richardson: the finest value is the limit
+                    (ep, op), (eo, oo) = (vals[-1][1], math.nan), (vals[-1][2], math.nan)
+                else:
+                    ep, op = extrapolate([v[1] for v in vals], order)
+                    eo, oo = extrapolate([v[2] for v in vals], order)
                 extrap[(case, m)] = {"predicted": ep, "observed": eo, "fine_predicted": vals[-1][1],
                                      "fine_observed": vals[-1][2], "observed_order_predicted": op,
                                      "observed_order_observed": oo, "declared_order": order,
@@ -265,6 +280,17 @@ def compute_table(ctx) -> dict:
         for kind in ("predicted", "observed"):
             lim = extrap[(case, ref)][kind]
             before, after = abs(e["fine_" + kind] - lim), abs(e[kind] - lim)
+            if meths[m].is_spectral():
+                # estimates: the spectral last difference; the reference's extrapolation change
+                own = abs(lasts[(case, m)][kind][-1] - lasts[(case, m)][kind][-2])
+                est_ref = abs(extrap[(case, ref)][kind] - extrap[(case, ref)]["fine_" + kind])
+                bound = max(3.0 * (own + est_ref), 1e-5)
+                ctx.check(m, f"case {case} {kind} window displacement: finest N (spectral) vs "
+                          f"{ref}'s Richardson limit", after, after <= bound,
+                          f"N={e['n'][-1]} (no extrapolation) differs by {after:.2e}; required <= "
+                          f"max(3 (own last difference {own:.1e} + {ref}'s extrapolation change "
+                          f"{est_ref:.1e}), 1e-5) = {bound:.1e}")
+                continue
             ctx.check(m, f"case {case} {kind} window displacement: Richardson limit in N vs "
                       f"{ref}'s", after, after <= 0.25 * before or after <= 1e-5,
                       f"finest N={e['n'][-1]} differs by {before:.2e}, extrapolated by {after:.2e} "

@@ -15,6 +15,11 @@ Conventions:
   and on displacement differences x0(0.17) - x0(0.085): both are free of the rigid offset the
   initial layer leaves in the positions.  Adaptive methods get a *tolerance proportionality*
   row (slope of error vs rtol), not an order.
+* **Spectral** formulations (``space_order = inf``) run their declared arithmetic N ladder
+  (``Tuning.ns``, within ``max_n``; :func:`rftbench.report.context.method_ns`): no algebraic
+  order and no Richardson -- errors are taken against the finest N (its last difference is its
+  error estimate), the least-squares rate b of log e vs N over the points above the tolerance
+  floor (50 rtol) must be >= ``rftbench.testing.SPECTRAL_RATE``, decreasing (:func:`spectral`).
 * Cross-method checks compare values **extrapolated in N** (Richardson with the measured order),
   with the difference compared with the estimated remaining discretisation error.
 * Energy: for the passive filament :math:`G=\frac12\int\kappa^2` is non-increasing
@@ -34,9 +39,10 @@ import math
 import numpy as np
 
 from ..._util import Status
-from ...diagnostics import TRANSFORMS, fit_order, richardson
+from ...diagnostics import TRANSFORMS, fit_order, geometric_rate, richardson
 from ...sweep.runners import Param, register_runner
-from ..context import formulations
+from ...testing import SPECTRAL_RATE
+from ..context import formulations, method_ns
 from ..status import ok
 
 ORDER_WINDOW = 0.15
@@ -84,9 +90,33 @@ def errs(vals):
 
 
 def _space_kw(cls, quick):
+    if cls.is_spectral() and "rtol" in cls.step_modes:
+        return {"rtol": float(cls.get_tuning().rtol_fine or 1e-10)}
     if "rtol" in cls.step_modes:
         return {"rtol": 1e-10}
     return {"dt": T_WAVE / STEPS_SPACE[quick]}
+
+
+def spectral(ctx, name, what, ns, vals, rtol, node_m=None, floor=None) -> dict:
+    """Geometric-convergence row of a spectral method: ``vals`` at the ladder ``ns`` (arrays
+    on the uniform nodes, sampled at s = k/``node_m``, or scalars); errors against the finest;
+    pass: >= 4 errors above the floor (default 50 rtol, the bound the tolerance check verifies;
+    or a measured time error), LS rate >= SPECTRAL_RATE, decreasing."""
+    if node_m is not None:
+        vals = [None if v is None else v[:: n // node_m] for n, v in zip(ns, vals)]
+    fine = vals[-1]
+    e = [float(np.max(np.abs(np.asarray(v) - fine))) if v is not None and fine is not None
+         else float("nan") for v in vals[:-1]]
+    floor = 50.0 * rtol if floor is None else floor
+    b, used, mono = geometric_rate(ns[:-1], e, floor)
+    ctx.check(name, f"spectral convergence, {what} (declared inf: rate b of e ~ exp(-bN))", b,
+              used >= 4 and b >= SPECTRAL_RATE and mono,
+              f"errors vs N = {ns[-1]} at N = {ns[0]}..{ns[-2]}: {errs(e)}; rtol {rtol:g}; LS rate over "
+              f"the {used} errors above the floor {floor:.1e} (>= 4 needed) required >= "
+              f"{SPECTRAL_RATE}, decreasing ({'yes' if mono else 'no'}); no Richardson: the finest value "
+              f"is the limit, error estimate {e[-1]:.1e}")
+    return {"n": list(ns), "successive_differences": e, "errors_vs_finest": e, "order": float("nan"),
+            "rate": b}
 
 
 def _max_diff(pairs):
@@ -145,10 +175,15 @@ def compute_verify_orders(ctx) -> dict:
     for name, cls in meths.items():
         kw = _space_kw(cls, q)
         Xs = []
-        for n in ns_wave:
+        ns_m = method_ns(cls, ns_wave, q)
+        for n in ns_m:
             res, arr = sim(ctx, "wave", name, n, T_WAVE, **kw)
             Xs.append(arr["X"][-1] if arr is not None else None)
-        wave_X[name] = dict(zip(ns_wave, Xs))
+        wave_X[name] = dict(zip(ns_m, Xs))
+        if cls.is_spectral():
+            data["wave"][name] = spectral(ctx, name, "wave test X(s,0.17)", ns_m, Xs, kw["rtol"],
+                                          math.gcd(*ns_m))
+            continue
         d = _max_diff((a, b[::2] if b is not None else None) for a, b in zip(Xs[:-1], Xs[1:]))
         slope, used, dropped = fit(ns_wave[:-1], d)
         p = -slope
@@ -181,10 +216,16 @@ def compute_verify_orders(ctx) -> dict:
             skipped.append(name)
             continue
         D = []
-        for n in ns_c6:
-            res, _ = sim(ctx, "6", name, n, 10.0, window=[5.0, 10.0], rtol=1e-10)
+        ns_m = method_ns(cls, ns_c6, q)
+        rt = _space_kw(cls, q)["rtol"] if cls.is_spectral() else 1e-10
+        for n in ns_m:
+            res, _ = sim(ctx, "6", name, n, 10.0, window=[5.0, 10.0], rtol=rt)
             D.append(res.get("displacement_window") if ok(res) else None)
         c6[name] = D
+        if cls.is_spectral():
+            data["case6"][name] = spectral(ctx, name, "case 6 x0(10)-x0(5)", ns_m, D, rt)
+            data["case6"][name]["displacement"] = D
+            continue
         d = [abs(a - b) if a is not None and b is not None else float("nan") for a, b in zip(D[:-1], D[1:])]
         slope, used, dropped = fit(ns_c6[:-1], d)
         p = -slope
@@ -319,6 +360,45 @@ def _cross_checks(ctx, meths, wave_X, ns, data, c6, ns_c6, refined) -> dict:
 
 
 # ------------------------------------------------------------------ energy, invariance
+def _spectral_energy(ctx, name, trs, ns, traj, kw) -> list:
+    """Energy-identity row of a spectral method (as the battery, ``rftbench.testing``): the
+    residual of the N-node diagnostic is its own second-order quadrature error; the
+    formulation's part is max|r_N - r*_N| on [0.001, 0.004], r*_N the residual of the finest
+    solution subsampled to the same N + 1 nodes.  Pass: it decreases and, at the second-finest
+    N, is <= 1e-6 (the diagnostic's sampling floor is far above the formulation's tolerance)."""
+    import types
+
+    from ... import diagnostics as dg
+
+    if any(n not in trs for n in ns):
+        ctx.check(name, "energy identity (spectral): formulation's part of the residual", float("nan"),
+                  False, "a run failed")
+        return []
+    fine = trs[ns[-1]]
+
+    def sub(tr, n):
+        k = (tr.X.shape[1] - 1) // n
+        raw = types.SimpleNamespace(kappa=tr.raw.kappa[:, ::k], s_kappa=tr.raw.s_kappa[::k])
+        return types.SimpleNamespace(t=tr.t, X=tr.X[:, ::k], raw=raw, forcing=tr.forcing,
+                                     params=tr.params)
+
+    def r(tr):
+        out = dg.energy_identity_residual(tr, scale_window=(0.001, 0.004))
+        return out[tr.t >= 0.001]
+
+    own = [float(np.max(np.abs(r(trs[n]) - r(sub(fine, n))))) for n in ns[:-1]]
+    okv = own[-1] <= 1e-6 and all(b < a for a, b in zip(own, own[1:]))
+    ctx.check(name, "energy identity (spectral): formulation's part of the residual", own[-1], okv,
+              f"max_t |r_N - r*_N| on [0.001, 0.004] (r*_N: the N = {ns[-1]} solution through the N-node "
+              f"diagnostic, whose own quadrature error is O(1/N^2)) at N = {ns[:-1]}: {errs(own)}; "
+              f"{_ctrl_text(kw)}; required decreasing and <= 1e-6 at N = {ns[-2]}")
+    return own
+
+
+def _ctrl_text(kw) -> str:
+    return ", ".join(f"{k} {v:g}" for k, v in kw.items())
+
+
 def compute_verify_energy(ctx) -> dict:
     import types
 
@@ -342,13 +422,17 @@ def compute_verify_energy(ctx) -> dict:
     mono_all, worsts, data, curves = [], [], {}, {}
     for name, cls in meths.items():
         inc, res_late, Gs = [], [], None
-        for n in ns:
+        spec = cls.is_spectral()
+        ns_m = list(cls.get_tuning().ns_energy) if spec else method_ns(cls, ns, q)
+        trs = {}
+        for n in ns_m:
             kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": dt_e}
             _, arr = sim(ctx, "semicircle", name, n, 0.004, samples_per_period=50000, **kw)
             if arr is None:
                 inc.append(float("nan")); res_late.append(float("nan"))
                 continue
             tr = traj(arr)
+            trs[n] = tr
             G = dg.elastic_energy(tr)
             inc.append(float(np.max(np.diff(G)) / G[0]))
             # normalised by max D over the evaluation window: the global max is D(0), the
@@ -356,7 +440,7 @@ def compute_verify_energy(ctx) -> dict:
             r = dg.energy_identity_residual(tr, scale_window=(0.001, 0.004))
             late = tr.t >= 0.001
             res_late.append(float(np.max(np.abs(r[late]))))
-            if n == ns[-1]:
+            if n == ns_m[-1]:
                 Gs = (tr.t, G)
         worst = max(inc)
         mono = bool(np.isfinite(worst) and worst <= 1e-12)
@@ -364,16 +448,23 @@ def compute_verify_energy(ctx) -> dict:
         worsts.append(worst)
         ctrl = "rtol 1e-10" if "rtol" in cls.step_modes else f"dt = {dt_e:g}"
         ctx.check(name, "passive semicircle: G = 1/2 int kappa^2 non-increasing (Theta_energy)", worst, mono,
-                  f"max_k (G_k+1 - G_k)/G_0 over 201 samples of [0, 0.004], N = {ns}; {ctrl}; "
+                  f"max_k (G_k+1 - G_k)/G_0 over 201 samples of [0, 0.004], N = {ns_m}; {ctrl}; "
                   "required <= 1e-12")
-        slope, used, _ = fit(ns, res_late)
+        slope, used, _ = fit(ns_m, res_late)
         p = -slope
+        if spec:
+            own = _spectral_energy(ctx, name, trs, ns_m, traj, kw)
+            data[name] = {"n": ns_m, "max_relative_increase": inc, "residual_late": res_late,
+                          "order": p, "formulation_part": own}
+            curves[name] = {"slope": slope, "residual": res_late, "n": ns_m,
+                            "energy": None if Gs is None else {"t": Gs[0], "G": Gs[1]}}
+            continue
         ctx.check(name, "energy identity residual (eq. energy), order in N", p,
                   math.isfinite(p) and p >= cls.space_order - ORDER_WINDOW,
                   f"max |dG/dt + D| / max D, both on t in [0.001, 0.004], = {errs(res_late)} at N = {ns} "
                   f"({ctrl}); required: decays at >= declared space order {cls.space_order:g} - 0.15")
-        data[name] = {"n": ns, "max_relative_increase": inc, "residual_late": res_late, "order": p}
-        curves[name] = {"slope": slope, "residual": res_late, "energy": None if Gs is None else {"t": Gs[0], "G": Gs[1]}}
+        data[name] = {"n": ns_m, "max_relative_increase": inc, "residual_late": res_late, "order": p}
+        curves[name] = {"slope": slope, "residual": res_late, "n": ns_m, "energy": None if Gs is None else {"t": Gs[0], "G": Gs[1]}}
     ctx.claim("energy_monotone", f"max_k (G_k+1 - G_k)/G_0 = {max(worsts):.1e} over all formulations and N"
               if all(mono_all) else "G increased for some formulation", f"semicircle, kappa0 = 0, N = {ns}, every formulation",
               "reproduced" if all(mono_all) else "differs",
@@ -388,7 +479,9 @@ def compute_verify_energy(ctx) -> dict:
             continue        # quick mode: 2000-4000 fixed steps per N; full mode runs them
         kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": 1e-5}
         rates = []
-        for n in rate_ns:
+        spec = cls.is_spectral()
+        r_ns = list(cls.get_tuning().ns_decay) if spec else method_ns(cls, rate_ns, q)
+        for n in r_ns:
             _, arr = sim(ctx, "semicircle", name, n, te, samples_per_period=5000, **kw)
             if arr is None:
                 rates.append(float("nan"))
@@ -397,6 +490,18 @@ def compute_verify_energy(ctx) -> dict:
             late = arr["t"] >= 0.01
             rates.append(float(-np.polyfit(arr["t"][late], np.log(G[late]), 1)[0]))
         r_ = np.array(rates)
+        if spec:
+            rel = float(r_[-1] / (2 * lam1) - 1.0)
+            rates_all[name] = {"n": r_ns, "rates": rates, "observed_order": float("nan"),
+                               "extrapolated": float(r_[-1]), "relative_error": rel}
+            last = abs(r_[-1] - r_[-2])
+            ctx.check(name, "late-time decay rate of G (semicircle) vs 2 lambda_1", rel,
+                      abs(rel) <= 2e-3,
+                      f"spectral (no extrapolation: the finest value, its last difference {last:.1e} the "
+                      f"error estimate); fit of log G on t in [0.01, 0.02], N = {r_ns}: "
+                      f"{', '.join(f'{v:.5f}' for v in rates)} vs 2 lambda_1 = {2 * lam1:.5f}; rtol 1e-10; "
+                      "required |rel| <= 2e-3")
+            continue
         dr = np.abs(np.diff(r_))
         # observed order from the last three levels (successive differences, not the answer)
         po = math.log2(dr[-2] / dr[-1]) if dr.size >= 2 and np.all(np.isfinite(dr[-2:])) and dr[-1] > 0 else float("nan")

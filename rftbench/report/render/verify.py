@@ -40,16 +40,20 @@ def render_verify_orders(ctx, d) -> str:
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.0), constrained_layout=True)
     for name, w in data["wave"].items():
-        axes[0].loglog(ns_wave[:-1], w["successive_differences"], marker=markers[name],
-                       label=f"{name}: slope {-w['order']:.2f} (declared -{d['declared'][name][0]:g})")
+        lab = (f"{name}: vs finest N, rate {w['rate']:.2f} (spectral)" if "rate" in w else
+               f"{name}: slope {-w['order']:.2f} (declared -{d['declared'][name][0]:g})")
+        axes[0].loglog(w.get("n", ns_wave)[:-1], w["successive_differences"], marker=markers[name],
+                       label=lab)
     axes[0].set_xlabel("N (coarser of the pair)")
     axes[0].set_ylabel("max |X_N - X_2N| at t = 0.17")
     axes[0].set_title("Appendix wave test: successive differences in N\n(method_b and method_b_bdf2 share "
                       "the spatial scheme: their curves overlap)", fontsize=9)
     axes[0].legend(fontsize=7)
     for name, c in data["case6"].items():
-        axes[1].loglog(ns_c6[:-1], c["successive_differences"], marker=markers[name],
-                       label=f"{name}: slope {-c['order']:.2f}")
+        lab = (f"{name}: vs finest N, rate {c['rate']:.2f} (spectral)" if "rate" in c else
+               f"{name}: slope {-c['order']:.2f}")
+        axes[1].loglog(c.get("n", ns_c6)[:-1], c["successive_differences"], marker=markers[name],
+                       label=lab)
     axes[1].set_xlabel("N (coarser of the pair)")
     axes[1].set_ylabel("|D_N - D_2N|,  D = x0(10) - x0(5)")
     axes[1].set_title("Case 6 observed displacement (tab:comparison window), adaptive methods\n"
@@ -121,9 +125,9 @@ def render_verify_energy(ctx, d) -> str:
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), constrained_layout=True)
     for name, c in d["curves"].items():
-        axes[1].loglog(ns, c["residual"], marker=markers[name], label=f"{name}: slope {c['slope']:.2f}")
+        axes[1].loglog(c.get("n", ns), c["residual"], marker=markers[name], label=f"{name}: slope {c['slope']:.2f}")
         if c["energy"] is not None:
-            axes[0].semilogy(c["energy"]["t"], c["energy"]["G"], label=f"{name} (N = {ns[-1]})")
+            axes[0].semilogy(c["energy"]["t"], c["energy"]["G"], label=f"{name} (N = {c.get('n', ns)[-1]})")
     axes[0].set_xlabel("t"); axes[0].set_ylabel("G(t)")
     axes[0].set_title("Passive semicircle: elastic energy (Theta_energy)", fontsize=9)
     axes[0].legend(fontsize=7)

@@ -122,9 +122,10 @@ N_TIME = 32               # N of the time-order study (Tuning.dts: steps over [0
 #: study must at least show.  An algebraic order p looks like b ~ p ln(N2/N1)/(N2 - N1) on a
 #: ladder N1..N2: on 8..24, b >= 0.5 needs p >= 7.3 (spectral_ct measured 1.05)
 SPECTRAL_RATE = 0.5
-#: spectral methods: errors at or below TOL_PROP_FACTOR rtol_fine are at the tolerance floor
-#: (the bound the tolerance-proportionality check verifies) and are dropped from fits
-#: tighter tolerance of the spectral floor estimates (tolerance floor = change under rtol/100)
+#: spectral methods: errors at or below TOL_PROP_FACTOR rtol_fine (the bound the tolerance-
+#: proportionality check verifies) are at the tolerance floor and are dropped from fits
+#: (:func:`_spectral_floor`); the floors of the decay rate and the energy identity are 3x the
+#: change of the quantity when rtol is divided by FLOOR_TIGHTEN
 FLOOR_TIGHTEN = 100.0
 #: case 6 swimming runs: one period after the transient (e^{-lambda_1 t} ~ e^{-50} at t = 0.1)
 SWIM_T, SWIM_WINDOW = 1.1, (0.1, 1.1)

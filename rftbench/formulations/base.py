@@ -41,14 +41,16 @@ from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass, field
 from typing import ClassVar
 
+import casadi as ca
 import numpy as np
 
-from .._util import InputError, finite_float, interruptible
+from .._util import (InputError, capture_fd2, finite_float, interruptible,
+                     raise_if_interrupted)
 from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
            "FORMULATIONS", "register", "get_formulation", "step_grid", "Tuning", "STEP_MODES",
-           "idas_message", "formulation_fingerprint"]
+           "idas_message", "formulation_fingerprint", "forcing_sx", "lru_get", "run_idas"]
 
 #: the step modes a formulation may declare: fixed step ``dt`` and tolerance-driven ``rtol``
 STEP_MODES = frozenset({"dt", "rtol"})
@@ -76,6 +78,15 @@ class WorkCounters:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def add_idas_stats(self, st: dict) -> None:
+        """Add the counters of a SUNDIALS IDAS ``casadi.integrator`` run (its ``stats()``)."""
+        self.steps += int(st.get("nsteps", 0))
+        self.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
+        self.rhs_evals += int(st.get("nfevals", 0))
+        self.jac_evals += int(st.get("n_call_jacF", 0))
+        self.lu_factorizations += int(st.get("nlinsetups", 0))
+        self.newton_iterations += int(st.get("nniters", 0))
+
 
 @dataclass
 class RawSolution:
@@ -94,6 +105,12 @@ class RawSolution:
     tension : ndarray (nt, L) or None
         Tension samples at ``s_tension`` (formulations that carry a tension).
     s_tension : ndarray (L,) or None
+    stretch : float or None
+        :math:`\max_{t,s}||\partial_s\mathbf X|-1|` of the formulation's own continuous curve
+        (formulations whose nodes are samples of a smooth curve, not a chain of segments of
+        length :math:`1/N`: their chords are shorter than the arc by
+        :math:`O(\kappa^2/N^2)`); None: the chain measure applies
+        (:func:`rftbench.diagnostics.inextensibility_error`).
     """
 
     t: np.ndarray
@@ -103,6 +120,7 @@ class RawSolution:
     theta: np.ndarray | None = None
     tension: np.ndarray | None = None
     s_tension: np.ndarray | None = None
+    stretch: float | None = None
 
 
 @dataclass
@@ -171,6 +189,18 @@ class Tuning:
     dt_swim : float or None
         Fixed step of long (many-period) swimming runs (report: swimming, linear limit and
         periodic-orbit checks).
+    ns_decay, ns_energy : tuple of int
+        N of the battery's passive decay-rate (>= 4 levels) and energy-identity (>= 3 levels)
+        studies.
+    n_swim, n_swim_quick : int
+        N of the battery's case-6 swimming runs (full, quick); the error estimate uses N/2 too.
+    ladder : {"doubling", "arithmetic"}
+        Spacing of the N ladders.  ``"doubling"`` (every ladder refines by 2: successive
+        differences of an algebraic order :math:`p` shrink by :math:`2^p`).  ``"arithmetic"``
+        (constant increment) is the spectral option, allowed only with ``space_order = inf``:
+        a geometric error :math:`e\sim e^{-bN}` is a straight line in :math:`(N,\log e)`,
+        and a doubling ladder of 5 levels does not fit between ``min_n`` and ``max_n`` (8..64
+        holds only 8, 16, 32, 64).  ``ns_decay``/``ns_energy`` may double in either case.
     """
 
     ns: tuple = (16, 32, 64, 128, 256)
@@ -180,13 +210,28 @@ class Tuning:
     rtol_fine: float | None = None
     dt_fine: float | None = None
     dt_swim: float | None = None
+    ns_decay: tuple = (16, 32, 64, 128)
+    ns_energy: tuple = (32, 64, 128)
+    n_swim: int = 64
+    n_swim_quick: int = 16
+    ladder: str = "doubling"
 
     def __post_init__(self):
-        for nm in ("ns", "ns_quick"):
+        if self.ladder not in ("doubling", "arithmetic"):
+            raise InputError(f"Tuning.ladder must be 'doubling' or 'arithmetic', got "
+                             f"{self.ladder!r}")
+        for nm, levels in (("ns", 5), ("ns_quick", 5), ("ns_decay", 4), ("ns_energy", 3)):
             v = tuple(getattr(self, nm))
-            if len(v) < 5 or any(int(a) < 2 or int(b) != 2 * int(a) for a, b in zip(v, v[1:])):
-                raise InputError(f"Tuning.{nm} must be >= 5 resolutions doubling, got {v}")
+            if not (len(v) >= levels and _is_ladder(v, self.ladder, nm in ("ns_decay",
+                                                                          "ns_energy"))):
+                raise InputError(f"Tuning.{nm} must be >= {levels} resolutions >= 2 "
+                                 f"{'doubling' if self.ladder == 'doubling' else 'with a constant increment'}"
+                                 f", got {v}")
             object.__setattr__(self, nm, tuple(int(a) for a in v))
+        for nm in ("n_swim", "n_swim_quick"):
+            v = getattr(self, nm)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 4 or v % 2:
+                raise InputError(f"Tuning.{nm} must be an even integer >= 4, got {v!r}")
         for nm in ("dts", "rtols"):
             v = tuple(float(a) for a in getattr(self, nm))
             if v and (len(v) < 5 or not all(math.isfinite(a) and a > 0 for a in v)):
@@ -214,6 +259,25 @@ class Tuning:
     def as_dict(self) -> dict:
         return asdict(self)
 
+    def resolutions(self) -> tuple:
+        """Every N the battery runs (ladders, swimming N and N/2), ascending."""
+        ns = set(self.ns) | set(self.ns_quick) | set(self.ns_decay) | set(self.ns_energy)
+        ns |= {self.n_swim, self.n_swim // 2, self.n_swim_quick, self.n_swim_quick // 2}
+        return tuple(sorted(ns))
+
+
+def _is_ladder(v, ladder: str, doubling_ok: bool) -> bool:
+    """``v`` ascending integers >= 2 that double (or, for ``ladder = "arithmetic"``, have a
+    constant increment; ``doubling_ok`` accepts doubling for that ladder too)."""
+    if not all(isinstance(a, (int, np.integer)) and not isinstance(a, bool) and a >= 2
+               for a in v):
+        return False
+    doubles = all(b == 2 * a for a, b in zip(v, v[1:]))
+    if ladder == "doubling":
+        return doubles
+    steps = {b - a for a, b in zip(v, v[1:])}
+    return (len(steps) == 1 and min(steps) > 0) or (doubling_ok and doubles)
+
 
 FORMULATIONS: dict[str, type["Formulation"]] = {}
 
@@ -238,9 +302,22 @@ def register(cls):
     if cls.default_mode not in cls.step_modes:
         raise InputError(f"formulation {cls.name!r}: default_mode {cls.default_mode!r} is not "
                          f"one of its step_modes {sorted(cls.step_modes)}")
-    cls.get_tuning()            # a malformed declared tuning fails here, not in the battery
+    _check_tuning_fits(cls, cls.get_tuning())   # a malformed tuning fails here, not later
     FORMULATIONS[cls.name] = cls
     return cls
+
+
+def _check_tuning_fits(cls, tun: Tuning) -> None:
+    """The declared tuning must run only where the formulation can: ``min_n <= N <=
+    max_n``; the arithmetic (spectral) ladder only with ``space_order = inf``."""
+    ns = tun.resolutions()
+    hi = cls.max_n if cls.max_n is not None else math.inf
+    if ns[0] < cls.min_n or ns[-1] > hi:
+        raise InputError(f"formulation {cls.name!r}: its tuning runs N = {ns[0]}..{ns[-1]}, "
+                         f"outside min_n = {cls.min_n}, max_n = {cls.max_n}")
+    if tun.ladder == "arithmetic" and not cls.is_spectral():
+        raise InputError(f"formulation {cls.name!r}: the arithmetic N ladder is for spectral "
+                         f"methods (space_order = inf), declared {cls.space_order}")
 
 
 def get_formulation(name: str) -> type["Formulation"]:
@@ -268,6 +345,8 @@ class Formulation(ABC):
     step_modes: ClassVar[frozenset] = frozenset({"dt"})
     default_mode: ClassVar[str] = "dt"
     min_n: ClassVar[int] = 4
+    #: largest N the formulation accepts (None: unbounded)
+    max_n: ClassVar[int | None] = None
     has_tension: ClassVar[bool] = False
     #: declared tuning (:class:`Tuning`); None: :meth:`get_tuning` derives it
     tuning: ClassVar[Tuning | None] = None
@@ -277,6 +356,8 @@ class Formulation(ABC):
             raise InputError(f"N must be an integer, got {n!r}")
         if n < self.min_n:
             raise InputError(f"N must be >= {self.min_n} for method {self.name!r}, got {n}")
+        if self.max_n is not None and n > self.max_n:
+            raise InputError(f"N must be <= {self.max_n} for method {self.name!r}, got {n}")
         self.n = int(n)
         if params is None:          # gamma = 1 at the forcing's frequency
             params = Params(omega=forcing.omega) if forcing is not None else Params()
@@ -384,6 +465,12 @@ class Formulation(ABC):
         To keep partial results, attach them: ``exc.partial = RawSolution(...)``."""
 
     @classmethod
+    def is_spectral(cls) -> bool:
+        r"""``space_order = inf``: the error decays geometrically in N (no algebraic order,
+        no Richardson extrapolation; the battery fits :math:`\log e` against N)."""
+        return math.isinf(float(cls.space_order))
+
+    @classmethod
     def get_tuning(cls) -> Tuning:
         """The declared :attr:`tuning`, or :meth:`Tuning.default` from the declared step modes
         and time order."""
@@ -400,7 +487,7 @@ class Formulation(ABC):
         return {"name": cls.name, "description": cls.description, "paper_ref": cls.paper_ref,
                 "space_order": cls.space_order, "time_order": cls.time_order,
                 "step_modes": sorted(cls.step_modes), "default_mode": cls.default_mode,
-                "min_n": cls.min_n, "has_tension": cls.has_tension}
+                "min_n": cls.min_n, "max_n": cls.max_n, "has_tension": cls.has_tension}
 
 
 def _empty_raw(n: int) -> RawSolution:
@@ -476,3 +563,63 @@ def formulation_fingerprint(cls) -> str:
         except (OSError, TypeError):
             pass
     return h.hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------------------------
+# forcing as a CasADi expression in t (exact: separable harmonics, profiles sampled once)
+# --------------------------------------------------------------------------------------------
+def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
+    r""":math:`\partial_t^{q}\partial_s^n\kappa_0(s,t)` as a CasADi column in the symbol ``t``
+    (SX or MX, the type of ``t``).
+
+    Uses the harmonic form :math:`\kappa_0=\sum_m A_m(s)\cos\omega mt-B_m(s)\sin\omega mt` of
+    :class:`~rftbench.model.Forcing`: the profiles are sampled (exactly) at ``s`` once and the
+    time dependence is symbolic.  ``t_deriv`` is 0 or 1 (matches ``forcing.kappa0_t``).
+    """
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    out = ca.DM.zeros(s.size, 1)                    # takes the type of t (SX or MX)
+    for h in forcing.harmonics:
+        wm = forcing.omega * h.m
+        A = ca.DM(h.A(s, deriv))
+        B = ca.DM(h.B(s, deriv))
+        c, sn = ca.cos(wm * t), ca.sin(wm * t)
+        if t_deriv == 0:
+            out = out + A * c - B * sn
+        elif t_deriv == 1:
+            out = out - wm * (A * sn + B * c)
+        else:
+            raise InputError("t_deriv must be 0 or 1")
+    return out
+
+
+def lru_get(cache: dict, key, make, size: int = 8):
+    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
+    recently used dropped first (``dict`` keeps insertion order).  The formulations keep their
+    symbolic builds, IDAS integrators and consistent starts in such caches."""
+    try:
+        value = cache.pop(key)                      # re-inserted: the most recently used
+    except KeyError:
+        value = make()
+        if len(cache) >= size:
+            cache.pop(next(iter(cache)), None)
+    cache[key] = value
+    return value
+
+
+def run_idas(F, counters: WorkCounters, t_start: float, partial, **args):
+    """Call the CasADi IDAS integrator ``F(**args)`` and add its statistics to ``counters``;
+    an IDAS error becomes :class:`SolverFailure` (message: :func:`idas_message`, from what
+    IDAS printed) carrying ``partial()`` (the samples reached) as ``.partial``; a Ctrl-C that
+    CasADi turned into a failure is re-raised as ``KeyboardInterrupt``."""
+    try:
+        with capture_fd2() as said:           # SUNDIALS' own lines: into the message
+            res = F(**args)
+    except RuntimeError as exc:
+        raise_if_interrupted()                # Ctrl-C surfaces as IDA_RES_FAIL
+        counters.add_idas_stats(F.stats())
+        err = SolverFailure(idas_message(said[0] if said else "", exc, t_start))
+        err.partial = partial()
+        raise err from None
+    raise_if_interrupted()
+    counters.add_idas_stats(F.stats())
+    return res

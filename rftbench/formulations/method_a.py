@@ -128,56 +128,15 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .._util import InputError, capture_fd2, raise_if_interrupted
-from .base import (Formulation, RawSolution, SolverFailure, Tuning, idas_message, register,
-                   step_grid)
+from .._util import InputError, raise_if_interrupted
+from .base import (Formulation, RawSolution, SolverFailure, Tuning, forcing_sx, lru_get,
+                   register, run_idas, step_grid)
 
 __all__ = ["MethodA", "MethodAPrinted", "forcing_sx", "dense_velocity_method_a"]
 
 
-# --------------------------------------------------------------------------------------------
-# forcing as a CasADi expression in t (exact: separable harmonics, profiles sampled once)
-# --------------------------------------------------------------------------------------------
-def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
-    r""":math:`\partial_t^{q}\partial_s^n\kappa_0(s,t)` as a CasADi SX column in the symbol ``t``.
-
-    Uses the harmonic form :math:`\kappa_0=\sum_m A_m(s)\cos\omega mt-B_m(s)\sin\omega mt` of
-    :class:`~rftbench.model.Forcing`: the profiles are sampled (exactly) at ``s`` once and the
-    time dependence is symbolic.  ``t_deriv`` is 0 or 1 (matches ``forcing.kappa0_t``).
-    """
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    out = ca.SX.zeros(s.size, 1)
-    for h in forcing.harmonics:
-        wm = forcing.omega * h.m
-        A = ca.DM(h.A(s, deriv))
-        B = ca.DM(h.B(s, deriv))
-        c, sn = ca.cos(wm * t), ca.sin(wm * t)
-        if t_deriv == 0:
-            out = out + A * c - B * sn
-        elif t_deriv == 1:
-            out = out - wm * (A * sn + B * c)
-        else:
-            raise InputError("t_deriv must be 0 or 1")
-    return out
-
-
 _BUILD_CACHE: dict = {}
 _BUILD_CACHE_SIZE = 16
-#: IDAS integrators (and consistent starts) kept per build, least recently used dropped first
-_PER_BUILD_CACHE_SIZE = 8
-
-
-def _lru_get(cache: dict, key, make, size: int = _PER_BUILD_CACHE_SIZE):
-    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
-    recently used dropped first (``dict`` keeps insertion order)."""
-    try:
-        value = cache.pop(key)                      # re-inserted: the most recently used
-    except KeyError:
-        value = make()
-        if len(cache) >= size:
-            cache.pop(next(iter(cache)), None)
-    cache[key] = value
-    return value
 
 
 class _AlgJacobian:
@@ -287,7 +246,7 @@ class _MethodABase(Formulation):
             if key is None:
                 self._built = self._new_build()
             else:
-                self._built = _lru_get(_BUILD_CACHE, key, self._new_build, _BUILD_CACHE_SIZE)
+                self._built = lru_get(_BUILD_CACHE, key, self._new_build, _BUILD_CACHE_SIZE)
         return self._built
 
     def _new_build(self) -> dict:
@@ -311,7 +270,7 @@ class _MethodABase(Formulation):
         """
         b = self._build()
         x0 = np.asarray(x0, dtype=float)
-        z0, xdot0 = _lru_get(b.setdefault("starts", {}), (x0.tobytes(), float(t0)),
+        z0, xdot0 = lru_get(b.setdefault("starts", {}), (x0.tobytes(), float(t0)),
                              lambda: self._consistent_z(b, x0, t0))
         return z0.copy(), xdot0.copy()
 
@@ -358,7 +317,7 @@ class _MethodABase(Formulation):
             return self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt)
         key = (float(t0), grid, float(rtol), float(atol), xdot0.tobytes(),
                None if dt is None else float(dt), self.integrator_plugin, self.linear_solver)
-        return _lru_get(b.setdefault("integrators", {}), key,
+        return lru_get(b.setdefault("integrators", {}), key,
                         lambda: self._new_integrator(b, t0, grid, rtol, atol, xdot0, dt))
 
     def _new_integrator(self, b, t0, grid, rtol, atol, xdot0, dt):
@@ -407,17 +366,9 @@ class _MethodABase(Formulation):
                 if chunk.size == 0:
                     continue
                 F = self._integrator(tcur, chunk, rtol, atol, xdot, dt, cache=len(chunks) == 1)
-                try:
-                    with capture_fd2() as said:       # SUNDIALS' own lines: into the message
-                        res = F(x0=x, z0=z)
-                except RuntimeError as exc:
-                    raise_if_interrupted()            # Ctrl-C surfaces as IDA_RES_FAIL
-                    self._add_stats(F)
-                    err = SolverFailure(idas_message(said[0] if said else "", exc, tcur))
-                    err.partial = self._raw(np.asarray(times[:len(out_x)]), out_x, out_z)
-                    raise err from None
-                raise_if_interrupted()
-                self._add_stats(F)
+                res = run_idas(F, self.counters, tcur,
+                               lambda: self._raw(np.asarray(times[:len(out_x)]), out_x, out_z),
+                               x0=x, z0=z)
                 xs = np.asarray(res["xf"]).reshape(b["nx"], -1)
                 zs = np.asarray(res["zf"]).reshape(b["nz"], -1)
                 for j in range(xs.shape[1]):
@@ -574,16 +525,6 @@ class _MethodABase(Formulation):
             if bar is not None:
                 bar.close()
         return self._raw(times, *_split(out, nx))
-
-    def _add_stats(self, F):
-        st = F.stats()
-        c = self.counters
-        c.steps += int(st.get("nsteps", 0))
-        c.rejected_steps += int(st.get("netfails", 0)) + int(st.get("nncfails", 0))
-        c.rhs_evals += int(st.get("nfevals", 0))
-        c.jac_evals += int(st.get("n_call_jacF", 0))
-        c.lu_factorizations += int(st.get("nlinsetups", 0))
-        c.newton_iterations += int(st.get("nniters", 0))
 
     def _raw(self, t, xs, zs) -> RawSolution:
         n = self.n

@@ -78,12 +78,14 @@ and the node velocities the forward one above.  Carrying :math:`\mathbf V_k,\mat
 T_{k-1}` as auxiliary unknowns beside :math:`\omega_k` (block :math:`k` =
 :math:`(\omega_k,\mathbf V_k,\mathbf S_{k-1},T_{k-1})`) turns the dense
 :math:`(N+2)\times(N+2)` velocity system (every torque row couples all rates through the
-cumulative sums) into a *banded* one of size :math:`6N+2` with half-bandwidths 9 and 8, solved by
-LAPACK ``gbsv`` (``scipy.linalg.solve_banded``): O(N) work and memory per step.  The
+cumulative sums) into a *banded* one of size :math:`6N+2` with half-bandwidths independent of
+:math:`N` (10/6 for the joint rows, 10/11 for the midpoint rows), assembled into LAPACK band
+storage through an index pattern built once and solved by ``dgbsv``: O(N) work and memory per
+step (``tests/benchmarks/test_bench_moreau.py`` fits the slope of the time per step in N).  The
 recurrences are exact, so the banded solve gives the same rates as the dense system (test).
 
-Time stepping (``dt`` only)
----------------------------
+Time stepping
+-------------
 The elastic side is *linear* in the angles (:math:`\kappa_j=N(\theta_{j+1}-\theta_j)`); the
 geometry enters only the matrix, :math:`A(\theta)\,\mathbf u=K\theta-\mathbf k_0(t)`.  We use
 the semi-implicit BDF2 (SBDF2): with :math:`y=(\mathbf X_0,\theta)`,
@@ -96,9 +98,21 @@ the semi-implicit BDF2 (SBDF2): with :math:`y=(\mathbf X_0,\theta)`,
 backward Euler with :math:`\theta^*=\theta^n` for the first step: one banded *linear* solve per
 step, no Newton iteration.  Second order (the extrapolation error
 :math:`A(\theta^*)-A(\theta^{n+1})=O(\Delta t^2)`), and for the stiff linear part
-:math:`K` it is BDF2 (A-stable, damping as :math:`\lambda\Delta t\to\infty`).  ``rtol`` is
-not offered: ``solve(..., rtol=...)`` is a one-line ``InputError``.  Outputs off the step grid
-are interpolated linearly in :math:`(\mathbf X_0,\theta)` (:func:`~.base.step_grid`).
+:math:`K` it is BDF2 (A-stable, damping as :math:`\lambda\Delta t\to\infty`).
+
+Two step modes.  ``dt=``: uniform steps; outputs off the step grid interpolated linearly
+(:func:`~.base.step_grid`).  ``rtol=`` (default): the same scheme with variable steps
+(:meth:`_MoreauBase._step`), local error by Milne's device against the quadratic extrapolant
+(:meth:`_MoreauBase._error_estimate`), weights relative to the basepoint and to the size of
+the shape (:meth:`_MoreauBase._error_scale`), step ratio at most 2 (VSBDF2 zero-stability),
+first step :math:`10^{-8}` of the span, steps landing on every output time.  Why: a uniform
+step does not resolve the initial layer of incompatible data (the semicircle's
+:math:`\kappa\ne\kappa_0` at the ends), whose error survives as a rigid offset (measured,
+semicircle N = 32 at t = 0.004: node error 4.6e-3 -> 7.1e-4 for dt = 4e-5 -> 2.5e-6, order
+0.7 in dt, against a spatial error of 1.4e-4); the adaptive mode starts with tiny steps and
+reached 1.4e-4 (the spatial error) with 121 steps at rtol = 1e-5.  Global error against a
+rtol = 1e-12 run (wave, N = 32): 1.1, 2.2, 4.4, 9.2 in units of rtol for rtol = 1e-5..1e-8
+(local error per step control: the global error grows like :math:`\mathrm{rtol}^{2/3}`).
 
 Registered variants
 -------------------
@@ -133,6 +147,9 @@ class _MoreauBase(Formulation):
     time_order = 2.0
     #: first step of the adaptive mode, as a fraction of the span (grown by the controller)
     initial_step = 1e-8
+    #: default ``atol`` as a multiple of ``rtol``: the shape of a nearly straight fibre is
+    #: small, and the error control is absolute there (:meth:`_error_scale`)
+    atol_factor = 1e-3
     #: largest step ratio of the adaptive mode (VSBDF2 is zero-stable for ratios < 1 + sqrt 2)
     max_step_ratio = 2.0
     space_order = 2.0
@@ -330,6 +347,19 @@ class _MoreauBase(Formulation):
         return X_new, th_new
 
     @staticmethod
+    def _error_scale(y_old, y_new, rtol, atol):
+        r"""Error weights: :math:`a+r\max(|\mathbf X_0^n|,|\mathbf X_0^{n+1}|)` for the
+        basepoint and, for every angle, :math:`a+r\max_k|\theta_k-\bar\theta|` (the size of
+        the shape, :math:`\bar\theta` the mean angle).  Relative to the shape, not to
+        :math:`|\theta_k|`: the weights do not change under a rotation, and a nearly straight
+        fibre is controlled relative to its small deviation (the semicircle relaxes to a line
+        at :math:`\theta\approx\pi/2`: weights :math:`r|\theta_k|` gave its late decay rate
+        a time error of 1.5e-4 at rtol = 1e-9, against 5e-6 with these weights; measured)."""
+        sx = atol + rtol * np.maximum(np.abs(y_old[0]), np.abs(y_new[0]))
+        amp = max(np.max(np.abs(y[1] - np.mean(y[1]))) for y in (y_old, y_new))
+        return np.concatenate([sx, np.full(y_new[1].size, atol + rtol * amp)])
+
+    @staticmethod
     def _error_estimate(t_new, y_new, hist, scale):
         r"""Weighted RMS local error of a VSBDF2 step (Milne's device).
 
@@ -359,7 +389,7 @@ class _MoreauBase(Formulation):
         hist = [(t0, np.asarray(shape.X0, dtype=float).copy(), self._initial_theta(shape))]
         adaptive = rtol is not None
         if adaptive:
-            atol = rtol if atol is None else atol
+            atol = self.atol_factor * rtol if atol is None else atol
             h = dt if dt is not None else self.initial_step * (t_end - t0)
         else:
             n_steps, h_fixed = step_grid(t0, t_end, t_eval, dt)
@@ -396,8 +426,7 @@ class _MoreauBase(Formulation):
                     y = self._step(t_new, h, hist)
                     h_next = h            # the first two steps: too few points to estimate
                     if len(hist) >= 3:
-                        scale = atol + rtol * np.concatenate(
-                            [np.maximum(np.abs(hist[-1][q + 1]), np.abs(y[q])) for q in range(2)])
+                        scale = self._error_scale(hist[-1][1:], y, rtol, atol)
                         err = self._error_estimate(t_new, y, hist, scale)
                         fac = 0.9 * max(err, 1e-10) ** (-1.0 / 3.0)
                         if err > 1.0:
@@ -461,10 +490,19 @@ class MoreauPrinted(_MoreauBase):
     interior the central difference :math:`(\theta_{k+1}-\theta_{k-1})/2h`).  The integral of
     eq. ``moreau`` is exact on the polygon.
 
-    What the closure does (measured, ``tests/unit/test_moreau.py``): the total torque about
-    :math:`\mathbf X_0` is not an equation of the printed system; the end values
-    :math:`\kappa_0(0,t)` in the first row are the only place where the torque-free condition at
-    :math:`s=0` enters.  See the module notes of the tests for the measured orders.
+    What the closure does: the total torque about :math:`\mathbf X_0` (eq. ``moreau`` at
+    :math:`s=0`) is not an equation of the printed system; the end value :math:`\kappa_0(0,t)`
+    in the first row is the only place where the torque-free condition at :math:`s=0` enters,
+    and it enters half a link inside the filament.  The closure is nevertheless *consistent*:
+    it converges at second order in space (``tests/verification/test_formulations.py``:
+    semicircle, wave, end-vanishing forcing against ``method_a`` at N = 1024), its
+    linearisation has no spurious mode (the interior central difference has a checkerboard
+    null vector, but the end rows remove it: the slowest non-rigid rate converges to
+    :math:`\lambda_1`), at a constant 20-500 times larger than ``moreau_links``'s (relative
+    error of :math:`\lambda_1` 6.1e-3 vs 1.1e-5 at N = 16; semicircle
+    :math:`\int\kappa^2(0.004)` 6.3e-2 vs 1.6e-2 at N = 10).  Hence no separate
+    "consistent" variant: the consistent enforcement of the torque-free end is the joint form,
+    ``moreau_links``.
     """
 
     name = "moreau"

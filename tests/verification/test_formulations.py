@@ -129,7 +129,22 @@ _POSITION_LAYER = {
                 "slopes 0.98, 1.42, 1.67, 1.79 (fit 1.36); see "
                 "test_time_order_fixed_step_method_a_wave",
     "method_a_printed": "as method_a (measured fit 1.52 on m = 10..160; curvature 2.87, 2.22, "
-                        "2.13)"}
+                        "2.13)",
+    "moreau": "as method_a (tangent-angle unknowns, SBDF2): measured position slopes 1.19, "
+              "1.51, 1.72, 1.84, 1.90 for m = 10..640 (fit 1.47 on m = 10..160); curvature "
+              "2.85, 2.22, 2.13, 2.07, 2.04; tests/unit/test_moreau.py checks the shape",
+    "moreau_links": "as moreau: position slopes 1.18, 1.50, 1.71, 1.83, 1.88 (fit 1.47); "
+                    "curvature 2.85, 2.22, 2.13, 2.07, 2.04"}
+
+#: formulations whose spatial error in the decay rate at N = 64 is below the time error of
+#: their adaptive integrator at ``RTOL_FINE`` (strict xfail: an improvement shows up as XPASS)
+_RATE_TIME_FLOOR = {
+    "moreau_links": "rate errors vs 2 lambda_1 at rtol = 1e-9: 1.2e-5, 1.0e-6, 3.9e-7 for "
+                    "N = 16, 32, 64; the linearised lambda_1 of the scheme is 1.1e-5, 6.5e-7, "
+                    "~1.6e-7 off (second order), so N = 64 sits on the VSBDF2 time floor "
+                    "(~3e-7); at rtol = 1e-11 N = 16 gives 1001.1228 against 2 lambda_1 = "
+                    "1001.1278 (tests/unit/test_moreau.py::"
+                    "test_linearised_lambda1_converges_at_second_order)"}
 
 
 def _fixed_step_params():
@@ -233,7 +248,10 @@ def test_tolerance_proportionality(cls):
     assert all(errs[i + 1] < errs[i] for i in range(len(errs) - 1)), errs
 
 
-@pytest.mark.parametrize("cls", FORMS, ids=IDS)
+@pytest.mark.parametrize("cls", [
+    pytest.param(c, id=c.name, marks=[pytest.mark.xfail(strict=True,
+                                                        reason=_RATE_TIME_FLOOR[c.name])]
+                 if c.name in _RATE_TIME_FLOOR else []) for c in FORMS])
 def test_passive_relaxation_energy_and_decay_rate(cls):
     r"""Semicircle, :math:`\kappa_0\equiv0`: :math:`G=\frac12\int\kappa^2` never increases, and
     its late-time decay rate tends to :math:`2\lambda_1` (:math:`G` is quadratic in

@@ -4,8 +4,9 @@ r"""The Moreau formulations (``moreau``: eq. ``moreau`` at the midpoints as prin
 The generic battery (``tests/verification/test_formulations.py``) checks the declared orders;
 here: the banded step system against a dense assembly, the correspondence with the peer
 model's equations in its own units, convergence to ``method_a``'s converged values on the
-Appendix semicircle and on case 6 after the transient, the fixed-step time order on the shape,
-bad input and a failure mid-run.
+Appendix semicircle and on case 6 after the transient, the linearised decay rate, bad input
+and a failure mid-run.  (The fixed-step time order on the shape is
+``tests/verification/test_formulations.py::test_time_order_fixed_step_method_a_wave``.)
 """
 from __future__ import annotations
 
@@ -189,27 +190,6 @@ def test_case6_after_transient_converges_to_method_a(cls):
         errs.append(abs(dg.observed_displacement(tr, (1.0, 2.0)) / d_ref - 1.0))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(np.abs(orders - 2.0) <= 0.35), (cls.name, errs, orders)
-
-
-@pytest.mark.parametrize("cls", VARIANTS, ids=IDS)
-def test_fixed_step_time_order_on_the_shape(cls):
-    r"""``dt`` mode (SBDF2): the curvature at t = 0.17 on the Appendix wave test (N = 32,
-    dt = 0.17/m, m = 100..1600, successive differences, least squares over 4) converges at
-    the declared time order.  The positions at these steps are pre-asymptotic (the unresolved
-    initial layer leaves a rigid offset, as for ``method_a``:
-    ``tests/verification/test_formulations.py::_POSITION_LAYER``)."""
-    c = get_case("wave")
-    n, T = 32, 0.17
-    ms = [100, 200, 400, 800, 1600]
-    kap = []
-    for m in ms:
-        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], dt=T / m)
-        assert tr.success, tr.message
-        assert tr.counters.steps == m == tr.counters.lu_factorizations
-        kap.append(tr.raw.kappa[-1])
-    diffs = [np.max(np.abs(a - b)) for a, b in zip(kap[:-1], kap[1:])]
-    q = dg.fit_order([T / m for m in ms[:-1]], diffs)
-    assert abs(q - cls.time_order) <= 0.15, (cls.name, q, diffs)
 
 
 @pytest.mark.parametrize("cls", VARIANTS, ids=IDS)

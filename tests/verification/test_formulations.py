@@ -32,6 +32,7 @@ from rftbench import diagnostics as dg
 from rftbench.cases import get_case
 from rftbench.formulations import FORMULATIONS
 from rftbench.formulations.method_a import MethodA, MethodAPrinted
+from rftbench.formulations.moreau import MoreauLinks, MoreauPrinted
 from rftbench.eigen import eigenvalues
 from rftbench.linear.theory import LinearPeriodicSolution
 from rftbench.model import Forcing, Harmonic, Params, Poly, Shape, straight
@@ -132,7 +133,7 @@ _POSITION_LAYER = {
                         "2.13)",
     "moreau": "as method_a (tangent-angle unknowns, SBDF2): measured position slopes 1.19, "
               "1.51, 1.72, 1.84, 1.90 for m = 10..640 (fit 1.47 on m = 10..160); curvature "
-              "2.85, 2.22, 2.13, 2.07, 2.04; tests/unit/test_moreau.py checks the shape",
+              "2.85, 2.22, 2.13, 2.07, 2.04; test_time_order_fixed_step_method_a_wave checks the shape",
     "moreau_links": "as moreau: position slopes 1.18, 1.50, 1.71, 1.83, 1.88 (fit 1.47); "
                     "curvature 2.85, 2.22, 2.13, 2.07, 2.04"}
 
@@ -178,9 +179,15 @@ def test_time_order_fixed_step(cls):
     assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, diffs)
 
 
-@pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
+#: tangent-angle formulations with a fixed-step mode whose shape is checked on the wave test
+SHAPE_TIME_ORDER = METHOD_A + [MoreauPrinted, MoreauLinks]
+
+
+@pytest.mark.parametrize("cls", SHAPE_TIME_ORDER, ids=[c.name for c in SHAPE_TIME_ORDER])
 def test_time_order_fixed_step_method_a_wave(cls):
-    """Method (a) in its ``dt`` mode (BDF2) on the Appendix wave test, where the initial data
+    """Method (a) in its ``dt`` mode (BDF2), and the Moreau variants in theirs (SBDF2;
+    measured curvature slopes 2.85, 2.22, 2.13, 2.07, 2.04 on the compatible problem), on the
+    Appendix wave test, where the initial data
     are incompatible with the torque-free ends: the curvature at t = 0.17 (the shape forgets
     the initial layer at rate lambda_1; positions keep a dt-dependent rigid offset) converges at
     the declared time order.  N = 32, dt = 0.17/m, m = 100..1600 (lambda_1 dt <= 1), successive

@@ -32,6 +32,7 @@ from rftbench import diagnostics as dg
 from rftbench.cases import get_case
 from rftbench.formulations import FORMULATIONS
 from rftbench.formulations.method_a import MethodA, MethodAPrinted
+from rftbench.formulations.moreau import MoreauLinks, MoreauPrinted
 from rftbench.linear.theory import LinearPeriodicSolution
 from rftbench.model import Forcing, Params, Poly, Shape, straight
 from rftbench.testing import compatible_shape, end_vanishing_forcing
@@ -225,9 +226,15 @@ def test_initial_layer_leaves_a_reduced_order_rigid_offset(cls):
     assert max(s4 / s for s4, s in zip(shp4, shp)) <= 0.2, (shp4, shp[:1])
 
 
-@pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
+#: tangent-angle formulations with a fixed-step mode whose shape is checked on the wave test
+SHAPE_TIME_ORDER = METHOD_A + [MoreauPrinted, MoreauLinks]
+
+
+@pytest.mark.parametrize("cls", SHAPE_TIME_ORDER, ids=[c.name for c in SHAPE_TIME_ORDER])
 def test_time_order_fixed_step_method_a_wave(cls):
-    """Method (a) in its ``dt`` mode (BDF2) on the Appendix wave test, where the initial data
+    """Method (a) in its ``dt`` mode (BDF2), and the Moreau variants in theirs (SBDF2;
+    measured curvature slopes 2.85, 2.22, 2.13, 2.07, 2.04 on the compatible problem), on the
+    Appendix wave test, where the initial data
     are incompatible with the torque-free ends: the curvature at t = 0.17 (the shape forgets
     the initial layer at rate lambda_1; positions keep a dt-dependent rigid offset) converges at
     the declared time order.  N = 32, dt = 0.17/m, m = 100..1600 (lambda_1 dt <= 1), successive

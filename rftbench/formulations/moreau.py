@@ -133,8 +133,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
+from .._util import InputError, raise_if_interrupted
 from ..model import Shape
-from .base import Formulation, RawSolution, SolverFailure, register, step_grid
+from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 __all__ = ["MoreauPrinted", "MoreauLinks", "dense_rates"]
 
@@ -411,6 +412,7 @@ class _MoreauBase(Formulation):
         tcur, step = t0, 0
         try:
             while step < n_steps if not adaptive else tcur < t_end - 1e-12 * max(1.0, abs(t_end)):
+                raise_if_interrupted()        # Ctrl-C inside an interruptible block: stop here
                 if not adaptive:
                     step += 1
                     t_new = t0 + step * h_fixed if step < n_steps else t_end
@@ -663,6 +665,6 @@ def dense_rates(theta, t: float, forcing, gamma: float, where: str = "joints"):
             A[1 + k] = half + (tail_torque(P, k) if k < n else 0.0)
             rhs[1 + k] = 0.5 * (kap[k - 1] + kap[k]) - forcing.kappa0((k - 0.5) * h, t)
     else:
-        raise ValueError(f"where must be 'joints' or 'midpoints', got {where!r}")
+        raise InputError(f"where must be 'joints' or 'midpoints', got {where!r}")
     u = np.linalg.solve(A, rhs)
     return u[:2], u[2:]

@@ -156,6 +156,17 @@ class _MoreauBase(Formulation):
     space_order = 2.0
     min_n = 4
     has_tension = False
+    #: battery ladders, measured with ``check_formulation(cls, quick=True)`` (N = 8..128 wave
+    #: differences 9.8e-4, 2.4e-4, 6.1e-5, 1.5e-5 for moreau_links at rtol 1e-9: slope 2.01;
+    #: SBDF2 curvature slopes 2.00 on dt = 0.17/100..0.17/1600; decay-rate orders from
+    #: successive differences 2.01 (moreau), 4.15 (moreau_links) at rtol 1e-9, Richardson
+    #: limits within 3.4e-7 of 2 lambda_1: rtol_fine = 1e-9 resolves the decay rate, no
+    #: tighter tolerance is needed).  dt_fine/dt_swim: the fixed-step mode's steps (SBDF2,
+    #: second order, as method_a's BDF2)
+    tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(8, 16, 32, 64, 128),
+                    dts=(0.17 / 100, 0.17 / 200, 0.17 / 400, 0.17 / 800, 0.17 / 1600),
+                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9,
+                    dt_fine=1e-3, dt_swim=1e-3)
 
     # ---- block layout --------------------------------------------------------------------
     def _col(self, what: str, k, c=0):

@@ -123,7 +123,21 @@ FIXED_2 = [c for c in FIXED if c.time_order == 2.0]
 #: 5.1e-7, 1.8e-7 at N = 16, 32, 64, 128, with local slopes over m = 10..320 of 1.12 0.87 0.68
 #: 0.60 (N = 16), 1.99 1.20 0.85 0.70 (N = 32), 2.04 1.99 2.00 1.74 (N = 128): layer-free on
 #: m = 10..160 only from N = 128 on.
-_TIME_N = {"method_a_printed": 128}
+_TIME_N = {"method_a_printed": 128,
+           # moreau's midpoint closure: the discrete rest state differs from kappa0 sampled by
+           # a small amount, so N = 32 shows a layer floor (position local slopes over
+           # m = 10..640: 2.06 2.02 2.03 1.06 0.38 at N = 32; 2.07 2.00 2.00 2.01 1.24 at
+           # N = 64, fit 2.02 on m = 10..160)
+           "moreau": 64}
+
+#: fixed-step formulations whose positions from the layer-free start are measured to be
+#: pre-asymptotic on m = 10..160 (strict xfail: an improvement shows up as XPASS)
+_POSITION_PREASYMPTOTIC = {
+    "moreau_links": "positions converge faster than dt^2 at these steps, independently of N: "
+                    "local slopes 2.41 2.53 2.43 (N = 32, then a floor ~4e-10), 2.34 2.48 2.71 "
+                    "2.72 (N = 64), 2.32 2.45 2.67 2.86 (N = 128 and 256; fit 2.47-2.51); the "
+                    "shape part (rigid motion removed) is second order: 3.03 2.15 2.05 2.02 2.01 "
+                    "(N = 32); the SBDF2 curvature on the wave test: 2.00"}
 
 
 def _rigid_split(A, B):
@@ -153,14 +167,18 @@ def _step_halvings(cls, n, shape, t_end, steps):
     return [float(np.max(np.abs(a - b))) for a, b in pairs], list(rigid), list(shp)
 
 
-@pytest.mark.parametrize("cls", FIXED, ids=FIXED_IDS)
+@pytest.mark.parametrize("cls", [
+    pytest.param(c, id=c.name, marks=[pytest.mark.xfail(
+        strict=True, reason=_POSITION_PREASYMPTOTIC[c.name])]
+        if c.name in _POSITION_PREASYMPTOTIC else []) for c in FIXED])
 def test_time_order_fixed_step(cls):
     """Time order of the positions at fixed N = 32 (``_TIME_N``) from successive step halvings
     (no reference bias), dt = 0.02/m, m = 10..160: the differences |X_dt - X_dt/2| decay like
     dt^q, q the declared time order, when the start has no initial layer: the end-vanishing
     active forcing from kappa_in = kappa0(., 0) = 30 s^2 (1-s)^2 (boundary and interior
     compatible).  Measured fits: method_a 2.07, method_b 0.97, method_b_bdf2 2.05 (N = 32),
-    method_a_printed 2.01 (N = 128).  With an interior mismatch the positions are slower:
+    method_a_printed 2.01 (N = 128), moreau 2.02 (N = 64); moreau_links 2.47 (strict xfail,
+    ``_POSITION_PREASYMPTOTIC``).  With an interior mismatch the positions are slower:
     ``test_initial_layer_leaves_a_reduced_order_rigid_offset``."""
     steps = [10, 20, 40, 80, 160]
     t_end, n = 0.02, _TIME_N.get(cls.name, 32)
@@ -174,7 +192,9 @@ def test_time_order_fixed_step(cls):
 #: 1.16 1.49 1.70 1.82 1.88 1.91 1.94 1.96 1.98; method_b_bdf2 2.09 1.89 1.62 1.50 1.47 1.52
 #: 1.59 1.64 1.67 -- both tend to 2 as lambda_1 dt -> 0, slowly)
 _LAYER_STEPS = {"method_a": [20, 40, 80, 160, 320], "method_a_printed": [20, 40, 80, 160, 320],
-                "method_b_bdf2": [80, 160, 320, 640, 1280]}
+                "method_b_bdf2": [80, 160, 320, 640, 1280],
+                # tangent-angle unknowns with SBDF2: the same layer as method_a
+                "moreau": [20, 40, 80, 160, 320], "moreau_links": [20, 40, 80, 160, 320]}
 
 
 @pytest.mark.parametrize("cls", FIXED_2, ids=[c.name for c in FIXED_2])

@@ -76,6 +76,8 @@ class Config:
     step: dict
     ref_dt: dict
     rounds: int
+    #: reference tolerance of tolerance-driven methods (default ``REF_RTOL``)
+    ref_rtol: dict = None
 
 
 FULL = Config(
@@ -94,7 +96,16 @@ SMOKE = Config(
           "method_a:dt": {"dt": 2e-2}, "method_a_printed:dt": {"dt": 2e-2},
           "method_b_bdf2": {"dt": 1e-2}, "method_b": {"dt": 1e-3}},
     ref_dt={"method_b_bdf2": 5e-3},
-    rounds=1)
+    rounds=1,
+    # the Moreau variants' VSBDF2 (second order, local error control) needs ~20x the steps of
+    # rtol = 1e-8 at rtol = 1e-10 (measured smoke cost 60 s and 46 s); at rtol = 1e-8 its global
+    # error is ~1e-7 absolute (tests/unit/test_moreau.py: 9.2 rtol at rtol = 1e-8 on the wave
+    # test), i.e. < 1e-4 of the smoke target 1e-2 on D ~ 1e-2..1e-1
+    ref_rtol={"moreau": 1e-8, "moreau_links": 1e-8})
+
+#: reference tolerance of the tolerance-driven methods (measured at N = 50 for method_a: D at
+#: rtol = 1e-10 differs from rtol = 1e-8 by 1e-9 relative)
+REF_RTOL = 1e-10
 
 #: fixed-step methods whose in-run reference is another method's extrapolation (same space
 #: discretisation, same semi-discrete limit)
@@ -153,9 +164,10 @@ def reference(method: str, n: int, cfg: Config) -> tuple[float, str]:
     if key not in _REF_CACHE:
         cls = FORMULATIONS[ref_m]
         if "rtol" in cls.step_modes:
-            tr = _solve(ref_m, n, cfg, rtol=1e-10)
+            rt = (cfg.ref_rtol or {}).get(ref_m, REF_RTOL)
+            tr = _solve(ref_m, n, cfg, rtol=rt)
             _REF_CACHE[key] = (dg.observed_displacement(tr, cfg.window),
-                               f"{ref_m} rtol=1e-10")
+                               f"{ref_m} rtol={rt:g}")
         else:
             p = cls.time_order
             assert p, f"{ref_m}: fixed-step reference needs a declared time_order"

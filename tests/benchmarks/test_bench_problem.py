@@ -24,6 +24,10 @@ from rftbench.api import Problem, methods, simulate
 FILE = str(Path(__file__).resolve().parents[2] / "examples/problems/case6.toml")
 ROUNDS = 5
 
+#: step control per method in smoke mode (``--benchmark-disable``) where the default rtol 1e-8
+#: is costly: the Moreau variants' VSBDF2 (second order, ~15 s each at rtol 1e-8 over t = 0.5)
+SMOKE_STEP = {"moreau": {"rtol": 1e-6}, "moreau_links": {"rtol": 1e-6}}
+
 
 def _best(problem, method, step, t_end):
     best, res = np.inf, None
@@ -38,6 +42,8 @@ def _best(problem, method, step, t_end):
 def test_bench_user_problem_costs_the_registry_case(benchmark, method):
     info = next(m for m in methods() if m["name"] == method)
     step = {"rtol": 1e-8} if "rtol" in info["step_modes"] else {"dt": 1e-3}
+    if benchmark.disabled:
+        step = SMOKE_STEP.get(method, step)
     t_end = 0.5 if benchmark.disabled else 2.0
     user, case = Problem.from_file(FILE), Problem.from_case("6")
     simulate(user, method, 32, t_end=0.05, **step)            # warm caches (CasADi builds)

@@ -161,12 +161,12 @@ class _MoreauBase(Formulation):
     #: SBDF2 curvature slopes 2.00 on dt = 0.17/100..0.17/1600; decay-rate orders from
     #: successive differences 2.01 (moreau), 4.15 (moreau_links) at rtol 1e-9, Richardson
     #: limits within 3.4e-7 of 2 lambda_1: rtol_fine = 1e-9 resolves the decay rate, no
-    #: tighter tolerance is needed).  dt_fine/dt_swim: the fixed-step mode's steps (SBDF2,
-    #: second order, as method_a's BDF2)
-    tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(8, 16, 32, 64, 128),
-                    dts=(0.17 / 100, 0.17 / 200, 0.17 / 400, 0.17 / 800, 0.17 / 1600),
-                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9,
-                    dt_fine=1e-3, dt_swim=1e-3)
+    #: tighter tolerance is needed).  These are the ladders Tuning.default derives for a
+    #: second-order method with both step modes; declared so the measurements stand here.
+    #: Measured failure (a property of the controller, not of the ladder): tolerance
+    #: proportionality of moreau_links, case 6 N = 32, errors 16..300 rtol over rtol = 1e-5..1e-9,
+    #: slope 0.68 (local error per step: global error ~ rtol^(2/3))
+    tuning = Tuning.default(step_modes, time_order)
 
     # ---- block layout --------------------------------------------------------------------
     def _col(self, what: str, k, c=0):

@@ -180,3 +180,21 @@ def test_energy_identity_residual_detects_a_non_solution():
     D > 0, with G = 0 constant): the relative residual is exactly 1."""
     tr = _translating()
     assert np.allclose(dg.energy_identity_residual(tr), 1.0)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.7, -2.0])
+def test_mean_speed_is_the_displacement_along_the_mean_orientation(phi):
+    """A rigid straight fibre at angle phi translating with velocity (v_t, v_n) in its own
+    frame: mean_speed = v_t (along the body), speed_magnitude = |v|, orientation phi.  A sign
+    or a component swapped in the projection changes the numbers (exact data)."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0.0, 2.0, 41)
+    s = np.linspace(0.0, 1.0, 9)
+    et, en = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
+    vt, vn = -0.03, 0.011
+    X = (s[None, :, None] * et + (vt * t)[:, None, None] * et + (vn * t)[:, None, None] * en)
+    ms = dg.mean_speed(SimpleNamespace(t=t, X=X), (1.0, 2.0))
+    assert ms["mean_speed"] == pytest.approx(vt, rel=1e-12)
+    assert ms["speed_magnitude"] == pytest.approx(np.hypot(vt, vn), rel=1e-12)
+    assert ms["mean_orientation"] == pytest.approx(phi, abs=1e-12)

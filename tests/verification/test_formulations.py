@@ -165,7 +165,21 @@ FIXED_2 = [c for c in FIXED if c.time_order == 2.0]
 #: 5.1e-7, 1.8e-7 at N = 16, 32, 64, 128, with local slopes over m = 10..320 of 1.12 0.87 0.68
 #: 0.60 (N = 16), 1.99 1.20 0.85 0.70 (N = 32), 2.04 1.99 2.00 1.74 (N = 128): layer-free on
 #: m = 10..160 only from N = 128 on.
-_TIME_N = {"method_a_printed": 128}
+_TIME_N = {"method_a_printed": 128,
+           # moreau's midpoint closure: the discrete rest state differs from kappa0 sampled by
+           # a small amount, so N = 32 shows a floor (position local slopes over m = 10..640:
+           # 2.06 2.02 2.03 1.06 0.38 at N = 32; 2.07 2.00 2.00 2.01 1.24 at N = 64; shape
+           # part of the initial-layer test at N = 32: 3.2e-7, 7.9e-8, 1.9e-8, 9.3e-9, fit 1.74)
+           "moreau": 64}
+
+#: fixed-step formulations whose positions from the layer-free start are measured to be
+#: pre-asymptotic on m = 10..160 (strict xfail: an improvement shows up as XPASS)
+_POSITION_PREASYMPTOTIC = {
+    "moreau_links": "positions converge faster than dt^2 at these steps, independently of N: "
+                    "differences 1.7e-7, 3.2e-8, 5.6e-9, 1.0e-9 (N = 32, fit 2.47); local "
+                    "slopes 2.32 2.45 2.67 2.86 at N = 128 and 256; the shape part (rigid motion "
+                    "removed) is second order (3.03 2.15 2.05 2.02 2.01, N = 32) and so is the "
+                    "SBDF2 curvature on the wave test (battery 'time order': 2.005)"}
 
 
 def _rigid_split(A, B):
@@ -195,7 +209,10 @@ def _step_halvings(cls, n, shape, t_end, steps):
     return [float(np.max(np.abs(a - b))) for a, b in pairs], list(rigid), list(shp)
 
 
-@pytest.mark.parametrize("cls", FIXED, ids=FIXED_IDS)
+@pytest.mark.parametrize("cls", [
+    pytest.param(c, id=c.name, marks=[pytest.mark.xfail(
+        strict=True, reason=_POSITION_PREASYMPTOTIC[c.name])]
+        if c.name in _POSITION_PREASYMPTOTIC else []) for c in FIXED])
 def test_time_order_fixed_step(cls):
     """Time order of the positions at fixed N = 32 (``_TIME_N``) from successive step halvings
     (no reference bias), dt = 0.02/m, m = 10..160: the differences |X_dt - X_dt/2| decay like
@@ -216,7 +233,9 @@ def test_time_order_fixed_step(cls):
 #: 1.16 1.49 1.70 1.82 1.88 1.91 1.94 1.96 1.98; method_b_bdf2 2.09 1.89 1.62 1.50 1.47 1.52
 #: 1.59 1.64 1.67 -- both tend to 2 as lambda_1 dt -> 0, slowly)
 _LAYER_STEPS = {"method_a": [20, 40, 80, 160, 320], "method_a_printed": [20, 40, 80, 160, 320],
-                "method_b_bdf2": [80, 160, 320, 640, 1280]}
+                "method_b_bdf2": [80, 160, 320, 640, 1280],
+                # tangent-angle unknowns with SBDF2: the same layer as method_a
+                "moreau": [20, 40, 80, 160, 320], "moreau_links": [20, 40, 80, 160, 320]}
 
 
 @pytest.mark.parametrize("cls", FIXED_2, ids=[c.name for c in FIXED_2])
@@ -336,7 +355,17 @@ def test_tolerance_proportionality(cls):
         e = np.max(np.abs(tr.X[-1] - ref.X[-1]) / (rtol + rtol * np.abs(ref.X[-1])))
         errs.append(e * rtol)
         assert e < 50.0, (cls.name, rtol, e)
-    assert all(errs[i + 1] < errs[i] for i in range(len(errs) - 1)), errs
+    # every tenfold tightening lowers the error, or (``_TOL_TWO_DECADES``) every hundredfold
+    gap = 2 if cls.name in _TOL_TWO_DECADES else 1
+    assert all(errs[i + gap] < errs[i] for i in range(len(errs) - gap)), errs
+
+
+#: adaptive formulations whose error on the wave test lies so far below the tolerance that
+#: a tenfold tightening need not lower it (measured): ``moreau`` (IDAS) 5.6e-8, 6.9e-8, 5.4e-9,
+#: 1.1e-9 at rtol = 1e-5..1e-8, i.e. 0.006, 0.07, 0.05, 0.1 rtol; with atol = 1e-2 or 1 x rtol
+#: the order of two other neighbours flips instead.  The battery's case-6 tolerance
+#: proportionality is the criterion (moreau: slope 1.06, errors 0.24-0.6 rtol)
+_TOL_TWO_DECADES = {"moreau"}
 
 
 # Passive relaxation (G non-increasing, decay rate -> 2 lambda_1) is the battery's check

@@ -46,7 +46,11 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
 ``energy identity``
     Passive, compatible shape, N = ``Tuning.ns_energy`` (default 32, 64, 128): the residual of
     :math:`dG/dt+D=0` (eq. ``energy``, :func:`rftbench.diagnostics.energy_identity_residual`)
-    decays at >= the declared space order.
+    decays at >= the declared space order.  A formulation declaring ``energy_identity_exact``
+    (its discrete identity holds to round-off for the energy the diagnostic evaluates) is held
+    to the opposite: the residual is the diagnostic's time-sampling floor, independent of N
+    (max/min <= ``EXACT_FLAT``) and falling to <= ``EXACT_FALL`` of itself with
+    ``EXACT_DENSER``-fold denser samples.
 ``rigid motion``, ``mirror``, ``reversal``
     :func:`rftbench.diagnostics.transformed_problem` on the wave test to t = 0.05, N = 16: the
     rigid motion and the mirror image agree to 100x the solver tolerance (relative); the reversal
@@ -129,6 +133,9 @@ SPECTRAL_RATE = 0.5
 FLOOR_TIGHTEN = 100.0
 #: case 6 swimming runs: one period after the transient (e^{-lambda_1 t} ~ e^{-50} at t = 0.1)
 SWIM_T, SWIM_WINDOW = 1.1, (0.1, 1.1)
+#: energy identity of a formulation that declares it exact: the residual's spread over N
+#: (max/min) and its fall when the samples are EXACT_DENSER times denser
+EXACT_FLAT, EXACT_DENSER, EXACT_FALL = 2.0, 4, 0.5
 
 
 @dataclass(frozen=True)
@@ -441,6 +448,8 @@ def _check_energy_identity(cls, tun, quick, state):
     for n in ns:
         tr = _solve(cls, n, params, f, shape, te[-1], te, **kw)
         res.append(float(np.max(np.abs(dg.energy_identity_residual(tr)[2:-2]))))
+    if cls.energy_identity_exact:
+        return [_check_energy_exact(cls, ns, res, params, f, shape, te, kw)]
     slope, used = _fit([1.0 / n for n in ns], res)
     p = float(cls.space_order)
     ok = used >= 3 and slope >= p - ORDER_WINDOW
@@ -448,6 +457,27 @@ def _check_energy_identity(cls, tun, quick, state):
                   f"passive, compatible shape, {_ctrl(kw)}: max residual of dG/dt + D = 0 "
                   f"relative to max D, at N = {_gs(ns)}: {_gs(res)}; LS order required >= "
                   f"{p - ORDER_WINDOW:g} (declared space order - {ORDER_WINDOW})")]
+
+
+def _check_energy_exact(cls, ns, res, params, f, shape, te, kw):
+    """Energy identity of a formulation that declares its discrete identity exact
+    (``energy_identity_exact``): what is left of the diagnostic's residual is its own time-
+    sampling floor, so it must not depend on N (max/min over ``ns`` <= ``EXACT_FLAT``) and must
+    fall when the samples are ``EXACT_DENSER`` times denser (to <= ``EXACT_FALL`` of the
+    coarse value at N = ``ns[0]``).  A discretisation error shows as a residual that decays in
+    N and does not fall with the sampling: it fails both."""
+    te2 = np.linspace(te[0], te[-1], EXACT_DENSER * (te.size - 1) + 1)
+    tr = _solve(cls, ns[0], params, f, shape, te2[-1], te2, **kw)
+    dense = float(np.max(np.abs(dg.energy_identity_residual(tr)[2:-2])))
+    flat, fall = max(res) / min(res), dense / res[0]
+    ok = flat <= EXACT_FLAT and fall <= EXACT_FALL
+    return Check("energy identity", max(res), bool(ok),
+                 f"declared exact (energy_identity_exact); passive, compatible shape, "
+                 f"{_ctrl(kw)}: max residual of dG/dt + D = 0 relative to max D at N = "
+                 f"{_gs(ns)}: {_gs(res)}, max/min {flat:.2f} (required <= {EXACT_FLAT:g}: no "
+                 f"N-dependence); at N = {ns[0]} with {EXACT_DENSER}x denser samples "
+                 f"{dense:.2g}, {fall:.2f} of the coarse value (required <= {EXACT_FALL:g}: "
+                 f"the sampling floor)")
 
 
 def _subsampled(tr, n):

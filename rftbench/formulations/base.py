@@ -10,6 +10,10 @@ Subclass contract
    labels), ``space_order`` and ``time_order`` (declared convergence orders; ``time_order`` of an
    adaptive method is the order of its error control, or ``None``), ``step_modes`` (a subset of
    ``{"dt", "rtol"}``: fixed step and/or tolerance-driven), ``min_n`` and ``has_tension``.
+   Optionally ``energy_identity_exact = True`` for a discretisation whose own discrete energy
+   identity holds exactly (the battery then checks that the residual of the continuum
+   diagnostic is its sampling floor instead of an order in N; see
+   :mod:`rftbench.testing`, ``energy identity``).
 2. Implement ``_solve_impl(shape, t0, t_end, t_eval, dt, rtol, atol, progress)``.  It must
    return a :class:`RawSolution` sampled at exactly ``t_eval`` (or at the prefix reached before a
    failure), increment ``self.counters`` as it works, and signal failure by raising
@@ -348,6 +352,9 @@ class Formulation(ABC):
     #: largest N the formulation accepts (None: unbounded)
     max_n: ClassVar[int | None] = None
     has_tension: ClassVar[bool] = False
+    #: the semi-discrete energy identity holds exactly (to round-off) for the discrete energy
+    #: that the diagnostics evaluate (contract item 1)
+    energy_identity_exact: ClassVar[bool] = False
     #: declared tuning (:class:`Tuning`); None: :meth:`get_tuning` derives it
     tuning: ClassVar[Tuning | None] = None
 

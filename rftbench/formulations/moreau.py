@@ -431,7 +431,7 @@ class _MoreauBase(Formulation):
         return {"dae": dae, "nx": n + 2, "nz": size, "integrators": {}}
 
     def _integrator(self, t0, grid, rtol, atol, xdot0, dt):
-        """IDAS ``casadi.integrator`` to the output times ``grid``, cached with the build per
+        r"""IDAS ``casadi.integrator`` to the output times ``grid``, cached with the build per
         (t0, grid, tolerances, :math:`\dot x(t_0)`, initial step)."""
         b = self._build()
         grid = tuple(float(g) for g in grid)
@@ -656,7 +656,30 @@ class MoreauLinks(_MoreauBase):
 
     Orders: second order in space (node curvature and the polygon are :math:`O(h^2)`; measured
     in ``tests/verification/test_formulations.py``), second order in time.
+
+    Exact discrete energy identity (``energy_identity_exact``).  The hydrodynamic power of the
+    chain, with the link force and torque :math:`\mathbf F_k,\tau_k` about the link start and
+    :math:`\mathbf V_{k-1}=\mathbf V_0+h\sum_{i<k}\omega_i\mathbf e_{n,i}`, is
+    :math:`P=\sum_k\mathbf F_k\cdot\mathbf V_{k-1}+\tau_k\omega_k
+    =\mathbf V_0\cdot\mathbf S_0+\sum_i\omega_i(\tau_i+h\,\mathbf e_{t,i}\times
+    \mathbf S_i)=\sum_i\omega_i(T_{i-1}-T_i)` (the tail recurrence), and with
+    :math:`\mathbf S_0=0`, :math:`T_0=T_N=0` and the joint rows
+    :math:`T_j=\kappa_j-\kappa_0(s_j)`,
+    :math:`P=\sum_{j=1}^{N-1}(\kappa_j-\kappa_{0,j})(\omega_{j+1}-\omega_j)
+    =\frac{d}{dt}E+h\sum_j(\kappa_j-\kappa_{0,j})\partial_t\kappa_{0,j}`,
+    :math:`E=\frac h2\sum_{j=1}^{N-1}(\kappa_j-\kappa_{0,j})^2`.  :math:`E` is exactly the
+    diagnostic's :math:`G` (trapezoid on the nodes, the end values are :math:`\kappa_0`), the
+    forced term its trapezoid, and :math:`D=-P` its link integral of the linear velocity
+    (exact for rigid links): the identity holds to round-off (measured from the rates on a
+    smooth shape: 5.6e-16, 1.0e-15, 5.4e-15 relative at N = 16, 64, 256, ``moreau``:
+    6.7e-2..0.96 on the same incompatible shape).  The residual the battery sees is therefore
+    the diagnostic's own time-sampling floor (passive, compatible shape, 161 samples on
+    [0, 0.004], rtol 1e-11): 3.7e-5, 3.2e-5, 3.1e-5 at N = 32, 64, 128, and 1.2e-5, 5.5e-6,
+    4.5e-6 with 641 samples -- flat in N, falling with the sampling; an order in N cannot be
+    observed and the battery checks exactly these two properties instead.
     """
+
+    energy_identity_exact = True
 
     name = "moreau_links"
     description = ("Moreau-Giraldi-Gadelha N-link model (eq. moreau at the joints + torque-"

@@ -4,8 +4,9 @@ r"""The Moreau formulations (``moreau``: eq. ``moreau`` at the midpoints as prin
 The generic battery (``tests/verification/test_formulations.py``) checks the declared orders;
 here: the banded step system against a dense assembly, the correspondence with the peer
 model's equations in its own units, convergence to ``method_a``'s converged values on the
-Appendix semicircle and on case 6 after the transient, the linearised decay rate, bad input
-and a failure mid-run.  (The fixed-step time order on the shape is
+Appendix semicircle, the linearised decay rate, ``moreau_links``' exact discrete energy
+identity, bad input and a failure mid-run.  (Case 6 against ``method_a`` and the periodic
+orbit: the battery's swimming checks, ``tests/verification/test_verify_builtin.py``.)  (The fixed-step time order on the shape is
 ``tests/verification/test_formulations.py::test_time_order_fixed_step_method_a_wave``.)
 """
 from __future__ import annotations
@@ -114,13 +115,14 @@ def _semicircle_quantities(tr):
 
 @pytest.fixture(scope="module")
 def semicircle_reference():
-    """``method_a`` at N = 256 and 512 (rtol = 1e-10), Richardson-extrapolated at its second
-    order (measured: within 2e-5 relative of N = 1024)."""
+    """``method_a`` at N = 128 and 256 (rtol = 1e-9), Richardson-extrapolated at its second
+    order (measured: int kappa^2(0.004) 0.2129720 from N = 128, 256 and from 256, 512 at
+    rtol 1e-10, within 1e-7 relative; the errors asserted below are >= 8e-4)."""
     c = get_case("semicircle")
     v = []
-    for n in (256, 512):
+    for n in (128, 256):
         tr = MethodA(n, c.params, c.forcing).solve(c.shape, (0.0, SEMI_T[-1]),
-                                                   t_eval=(0.0,) + SEMI_T, rtol=1e-10)
+                                                   t_eval=(0.0,) + SEMI_T, rtol=1e-9)
         assert tr.success, tr.message
         v.append(_semicircle_quantities(tr))
     return v[1] + (v[1] - v[0]) / 3.0
@@ -174,22 +176,51 @@ def test_linearised_lambda1_converges_at_second_order(cls):
     assert np.all(orders >= 1.8) and abs(orders[-1] - 2.0) <= 0.2, (cls.name, errs, orders)
 
 
-@pytest.mark.parametrize("cls", VARIANTS, ids=IDS)
-def test_case6_after_transient_converges_to_method_a(cls):
-    r"""Case 6 from straight: the displacement over [1, 2] (after the start-up transient) at
-    N = 16, 32, 64 converges to ``method_a``'s converged value (N = 256, rtol = 1e-9) at
-    second order (2 +- 0.35 between successive levels)."""
-    c = get_case("6")
-    te = np.linspace(0.0, 2.0, 21)
-    ref = MethodA(256, c.params, c.forcing).solve(c.shape, (0.0, 2.0), t_eval=te, rtol=1e-9)
-    d_ref = dg.observed_displacement(ref, (1.0, 2.0))
-    errs = []
-    for n in (16, 32, 64):
-        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, 2.0), t_eval=te, rtol=1e-8)
-        assert tr.success, tr.message
-        errs.append(abs(dg.observed_displacement(tr, (1.0, 2.0)) / d_ref - 1.0))
-    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all(np.abs(orders - 2.0) <= 0.35), (cls.name, errs, orders)
+def _energy_rates_residual(cls, n):
+    r""":math:`(dE/dt+D)/D` of the semi-discrete system from its own rates (no time
+    differences), passive, on the smooth shape :math:`\theta=3\sin2s+s^2/2` (incompatible ends:
+    large rates): :math:`E=\frac h2\sum_j\kappa_j^2`, :math:`dE/dt=\sum_j\kappa_j
+    (\omega_{j+1}-\omega_j)`, :math:`D` the exact link integral of the linear velocity."""
+    F = cls(n, Params(), zero_forcing(2 * math.pi))
+    h = 1.0 / n
+    s = (np.arange(n) + 0.5) * h
+    th = 3 * np.sin(2 * s) + 0.5 * s ** 2
+    V0, om = F.rates(th, 0.0)
+    et = np.stack([np.cos(th), np.sin(th)], axis=1)
+    en = np.stack([-et[:, 1], et[:, 0]], axis=1)
+    V = np.concatenate([V0[None], V0[None] + h * np.cumsum(om[:, None] * en, axis=0)])
+    g = 0.5                                                     # gamma / (1 + gamma), gamma = 1
+
+    def q(u, v):
+        return np.sum(u * v, axis=1) - g * np.sum(u * et, axis=1) * np.sum(v * et, axis=1)
+
+    a, b = V[:-1], V[1:]
+    D = h * np.sum((q(a, a) + q(a, b) + q(b, b)) / 3.0)
+    dE = float(np.sum(n * np.diff(th) * np.diff(om)))
+    return (dE + D) / D
+
+
+def test_links_discrete_energy_identity_is_exact_printed_is_not():
+    """``moreau_links`` declares ``energy_identity_exact`` (derivation in its docstring): from
+    its rates the identity holds to round-off (measured 5.6e-16, 1.0e-15 at N = 16, 64);
+    ``moreau``'s does not (6.7e-2, 0.82 on the same shape), so the measure discriminates."""
+    assert MoreauLinks.energy_identity_exact and not MoreauPrinted.energy_identity_exact
+    for n in (16, 64):
+        assert abs(_energy_rates_residual(MoreauLinks, n)) <= 1e-13
+        assert abs(_energy_rates_residual(MoreauPrinted, n)) >= 1e-2
+
+
+def test_battery_rejects_a_false_exactness_declaration():
+    """The battery's check for a declared exact identity can fail: ``moreau`` declared exact
+    (an unregistered subclass) FAILs it (residual decays in N: max/min 16.6; denser samples do
+    not lower it: 1.22), while its own declaration (an order in N) passes."""
+    from rftbench.testing import check_formulation
+
+    class Claimed(MoreauPrinted):
+        energy_identity_exact = True
+
+    row = check_formulation(Claimed, quick=True, only=["energy identity"]).row("energy identity")
+    assert not row.passed and "declared exact" in row.detail, row
 
 
 @pytest.mark.parametrize("cls", VARIANTS, ids=IDS)

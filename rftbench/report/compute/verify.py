@@ -399,6 +399,13 @@ def _ctrl_text(kw) -> str:
     return ", ".join(f"{k} {v:g}" for k, v in kw.items())
 
 
+#: energy-identity residual allowed of a formulation declaring its discrete identity exact
+#: (``energy_identity_exact``): its residual here is the samples' and the tolerance's floor
+#: (measured moreau_links, semicircle, rtol 1e-10: 1.8e-9, 1.8e-9, 1.8e-9, 2.0e-8 at N = 16..128;
+#: the second-order moreau: 4.1e-3, 9.5e-4, 2.3e-4, 5.8e-5)
+EXACT_BOUND = 1e-6
+
+
 def compute_verify_energy(ctx) -> dict:
     import types
 
@@ -459,10 +466,19 @@ def compute_verify_energy(ctx) -> dict:
             curves[name] = {"slope": slope, "residual": res_late, "n": ns_m,
                             "energy": None if Gs is None else {"t": Gs[0], "G": Gs[1]}}
             continue
-        ctx.check(name, "energy identity residual (eq. energy), order in N", p,
-                  math.isfinite(p) and p >= cls.space_order - ORDER_WINDOW,
-                  f"max |dG/dt + D| / max D, both on t in [0.001, 0.004], = {errs(res_late)} at N = {ns} "
-                  f"({ctrl}); required: decays at >= declared space order {cls.space_order:g} - 0.15")
+        if cls.energy_identity_exact:     # no discretisation part (rftbench.testing)
+            worst_r = max(res_late)
+            ctx.check(name, "energy identity residual (eq. energy), declared exact", worst_r,
+                      bool(math.isfinite(worst_r) and worst_r <= EXACT_BOUND),
+                      f"max |dG/dt + D| / max D, both on t in [0.001, 0.004], = {errs(res_late)} at N = "
+                      f"{ns_m} ({ctrl}); required <= {EXACT_BOUND:g} at every N: sampling and "
+                      f"tolerance level, no discretisation part (the battery checks that it is flat in "
+                      f"N and falls with the sampling)")
+        else:
+            ctx.check(name, "energy identity residual (eq. energy), order in N", p,
+                      math.isfinite(p) and p >= cls.space_order - ORDER_WINDOW,
+                      f"max |dG/dt + D| / max D, both on t in [0.001, 0.004], = {errs(res_late)} at N = {ns} "
+                      f"({ctrl}); required: decays at >= declared space order {cls.space_order:g} - 0.15")
         data[name] = {"n": ns_m, "max_relative_increase": inc, "residual_late": res_late, "order": p}
         curves[name] = {"slope": slope, "residual": res_late, "n": ns_m, "energy": None if Gs is None else {"t": Gs[0], "G": Gs[1]}}
     ctx.claim("energy_monotone", f"max_k (G_k+1 - G_k)/G_0 = {max(worsts):.1e} over all formulations and N"

@@ -213,7 +213,9 @@ def compute_table(ctx) -> dict:
         plan = {"method_a": [25, 50, 100], "method_a_printed": [25, 50, 100]}
     else:
         plan = {"method_a": [50, 100, 200, 400], "method_a_printed": [50, 100, 200, 400],
-                "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200]}
+                "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200],
+                # IDAS at rtol 1e-9: 1.2-26 s per run at N = 50..400 (measured)
+                "moreau": [50, 100, 200, 400], "moreau_links": [50, 100, 200, 400]}
     plan = {m: v for m, v in plan.items() if m in meths}
     # spectral formulations: their own ladder within max_n (the finest value is the limit)
     # (case 8's basepoint displacement at rtol 1e-8: -0.10191, -0.13967, -0.12156, -0.121510,

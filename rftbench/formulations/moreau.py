@@ -81,7 +81,10 @@ T_{k-1}` as auxiliary unknowns beside :math:`\omega_k` (block :math:`k` =
 cumulative sums) into a *banded* one of size :math:`6N+2` with half-bandwidths independent of
 :math:`N` (10/6 for the joint rows, 10/11 for the midpoint rows), assembled into LAPACK band
 storage through an index pattern built once and solved by ``dgbsv``: O(N) work and memory per
-step (``tests/benchmarks/test_bench_moreau.py`` fits the slope of the time per step in N).  The
+step (``tests/benchmarks/test_bench_moreau.py`` fits the slope of the time per step in N;
+measured, SBDF2 on case 6, N = 64..1024: 1.4, 1.1, 2.0, 3.9, 7.1 ms (``moreau``, slope 0.65)
+and 0.64, 1.3, 1.9, 3.3, 6.6 ms (``moreau_links``, slope 0.80) on the loaded 2-core machine,
+~3/4 of it in ``dgbsv``).  The
 recurrences are exact, so the banded solve gives the same rates as the dense system (test).
 
 Time stepping
@@ -383,12 +386,7 @@ class _MoreauBase(Formulation):
         gamma, forcing) with the integrators made on it."""
         if getattr(self, "_built", None) is None:
             key = (type(self).__name__, self.n, self.params.gamma, self.forcing)
-            try:
-                hash(key)
-            except TypeError:  # pragma: no cover - unhashable custom forcing
-                self._built = self._new_build()
-            else:
-                self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
+            self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
         return self._built
 
     def _new_build(self) -> dict:

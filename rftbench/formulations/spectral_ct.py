@@ -165,12 +165,7 @@ class SpectralCT(Formulation):
         """Symbolic DAE and its functions, cached per (N, gamma, forcing)."""
         if self._built is None:
             key = (self.n, self.params.gamma, self.forcing, self.symbolic.__name__)
-            try:
-                hash(key)
-            except TypeError:  # pragma: no cover - unhashable custom forcing
-                self._built = self._new_build()
-            else:
-                self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
+            self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
         return self._built
 
     def _new_build(self) -> dict:

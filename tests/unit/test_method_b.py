@@ -317,7 +317,7 @@ def test_discrete_energy_identity_and_end_half_cells(name):
 
     1. The scheme's own identity :math:`dE_h/dt + D_h = 0` (:func:`discrete_energy`,
        :func:`discrete_dissipation`; exact for the semi-discrete scheme) holds up to the time
-       error: its residual decays at the declared time order when dt halves.
+       error: its residual decays at the declared time order (+-0.15) when dt halves.
     2. The shared diagnostic (:func:`rftbench.diagnostics.energy_identity_residual`, trapezoid
        over all nodes) differs from it by the end half-cells' dissipation
        :math:`\frac{\Delta s}2(q_0+q_N)`, which the printed scheme's algebraic end nodes do not
@@ -350,8 +350,13 @@ def test_discrete_energy_identity_and_end_half_cells(name):
         rmax = np.abs(r[late]).max()
         assert np.abs(r - ends)[late].max() <= 0.1 * rmax, (rmax, np.abs(r - ends)[late].max())
         assert rmax >= 100 * own[-1], (rmax, own[-1])
+    # Two halvings, not a fit over four: the residual is formed from the samples (spacing
+    # 2e-5) by dg.time_derivative, whose own error enters below dt = 1e-6.  Measured local
+    # slopes over dt = 8e-6 .. 5e-7 (t_end 0.004 / 0.002): method_b 0.74 1.00 1.00 1.00,
+    # method_b_bdf2 1.48 1.98 1.91 1.67 (with spacing 5e-6: 1.17 1.48 2.00 -- the diagnostic,
+    # not the scheme, sets the fit).  At dt = 4e-6 -> 2e-6: 1.00 and 1.98, asserted +-0.15.
     p = math.log2(own[0] / own[1])
-    assert p >= cls.time_order - ORDER_WINDOW, own
+    assert abs(p - cls.time_order) <= ORDER_WINDOW, own
 
 
 # ------------------------------------------------------------------------------ failure

@@ -55,6 +55,9 @@ SPECTRAL_RATE = 0.5
 #: tolerance of adaptive runs whose time error must be negligible against the space error
 RTOL_FINE = 1e-9
 ORDER_WINDOW = 0.15
+#: global error bound of adaptive runs in units of the tolerance (the battery's
+#: ``rftbench.testing.TOL_PROP_FACTOR``)
+TOL_UNITS = 50.0
 
 
 def _end_vanishing_case():
@@ -294,21 +297,26 @@ def test_time_order_fixed_step_method_a_wave(cls):
 @pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
 def test_method_a_fixed_step_agrees_with_adaptive(cls):
     """Both step modes integrate the same semi-discrete DAE: the BDF2 curvature error against
-    a rtol = 1e-11 IDAS run, divided by the (dt, dt/2) difference, is the Richardson constant
-    1/(1 - 2^-q) ~ 4/3 within 20%, at outputs off the step grid (quadratic interpolation) after
-    the initial layer of the wave test (t >= 0.025, lambda_1 t >= 12; the shape, not the
-    positions: ``test_initial_layer_leaves_a_reduced_order_rigid_offset``)."""
+    a rtol = 1e-11 IDAS run tends to zero at the declared time order -- least-squares slope over
+    dt = 0.05/m, m = 100..800, within +-0.15 (a different DAE would leave an error floor) --
+    at outputs off the step grid (quadratic interpolation) after the initial layer of the wave
+    test (t >= 0.025, lambda_1 t >= 12; the shape, not the positions:
+    ``test_initial_layer_leaves_a_reduced_order_rigid_offset``).  Measured (N = 16): errors
+    3.2e-8 .. 5.4e-10, fits 1.93 (method_a) and 1.98 (method_a_printed); at m = 1600 the
+    reference's own error shows (local slopes 1.69, 1.81)."""
     c = get_case("wave")
-    n, T = 16, 0.05
+    n, T, ms = 16, 0.05, [100, 200, 400, 800]
     te = np.linspace(0.0, T, 7)                    # not commensurate with dt: interpolated
-    ref = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, rtol=1e-11)
-    a, b = (cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, dt=dt)
-            for dt in (T / 200, T / 400))
-    assert ref.success and a.success and b.success
     late = te >= 0.025
-    err = np.max(np.abs(a.raw.kappa[late] - ref.raw.kappa[late]))
-    diff = np.max(np.abs(a.raw.kappa[late] - b.raw.kappa[late]))
-    assert abs(err / diff - 1.0 / (1.0 - 2.0 ** -cls.time_order)) <= 0.2 * 4 / 3, (err, diff)
+    ref = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, rtol=1e-11)
+    assert ref.success, ref.message
+    errs = []
+    for m in ms:
+        tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=te, dt=T / m)
+        assert tr.success, tr.message
+        errs.append(np.max(np.abs(tr.raw.kappa[late] - ref.raw.kappa[late])))
+    q = dg.fit_order([T / m for m in ms], errs)
+    assert abs(q - cls.time_order) <= ORDER_WINDOW, (cls.name, q, errs)
 
 
 def test_method_a_fixed_step_failure_keeps_samples():
@@ -325,17 +333,26 @@ def test_method_a_fixed_step_failure_keeps_samples():
 @pytest.mark.parametrize("cls", [c for c in FORMS if "rtol" in c.step_modes],
                          ids=[c.name for c in FORMS if "rtol" in c.step_modes])
 def test_tolerance_proportionality(cls):
-    """Adaptive methods: the global error against a tight-tolerance run (same N) is within a
-    fixed multiple of the requested tolerance and decreases as the tolerance decreases."""
+    """Adaptive methods, wave test, N = 32: every run succeeds, the global error against a
+    rtol = 1e-12 run (same N) is within ``TOL_UNITS`` tolerance units
+    ``|dX| / (rtol + rtol |X|)`` at rtol = 1e-5 .. 1e-8, and decreases as the tolerance does.
+
+    Measured units (rtol = 1e-5 .. 1e-8): method_a 0.07 0.25 0.45 0.93, method_a_printed 1.0
+    2.5 1.8 0.74, spectral_ct 22 5.6 4.9 9.2 (the bound is 2.3x the worst).  The slope of
+    the error against rtol is the battery's check on case 6 (``rftbench.testing``,
+    window [0.75, 1.25]); on this test with its initial layer it is 0.63 for method_a (1.06,
+    1.12 for the others), so it is not asserted here."""
     c = get_case("wave")
     n, T = 32, c.t_end
     ref = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], rtol=1e-12)
+    assert ref.success, ref.message
     errs = []
     for rtol in [1e-5, 1e-6, 1e-7, 1e-8]:
         tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], rtol=rtol)
+        assert tr.success, (cls.name, rtol, tr.message)
         e = np.max(np.abs(tr.X[-1] - ref.X[-1]) / (rtol + rtol * np.abs(ref.X[-1])))
         errs.append(e * rtol)
-        assert e < 50.0, (cls.name, rtol, e)
+        assert e <= TOL_UNITS, (cls.name, rtol, e)
     assert all(errs[i + 1] < errs[i] for i in range(len(errs) - 1)), errs
 
 
@@ -371,22 +388,57 @@ def _reflected_problem():
     return c, f_ref, shape_ref
 
 
-@pytest.mark.parametrize("cls", FORMS, ids=IDS)
-def test_reflection_converges(cls):
-    """Reflection s -> 1-s: X'(s,t) = X(1-s,t) up to the discretisation error, bounded here by
-    5x the difference between N and 2N of the same method (a symmetric scheme gives ~0)."""
+#: formulations whose discretisation commutes with s -> 1-s: their reflection defect is at the
+#: solver's tolerance (measured at N = 16..128, T = 0.05: method_a 0.8-1.8e-9 at rtol = 1e-10;
+#: method_b and method_b_bdf2 1.1-3.4e-16, round-off).  Every other formulation must show a
+#: defect converging to zero (a formulation registered later lands there by default).
+_REFLECTION_EXACT = {"method_a", "method_b", "method_b_bdf2"}
+
+
+def _reflection_defects(cls, ns, T=0.05):
+    """``(defects, X)``: max |X(s) - X'(1-s)| at t = T for each N of ``ns``, and the
+    unreflected end positions (rtol = 1e-10 adaptive, dt = T/50 fixed step)."""
     c, f_ref, shape_ref = _reflected_problem()
-    T = 0.05
-    out = {}
-    for n in (16, 32):
-        kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": T / 50}
+    kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": T / 50}
+    errs, X = [], []
+    for n in ns:
         a = cls(n, c.params, c.forcing).solve(c.shape, (0.0, T), t_eval=[0.0, T], **kw)
         b = cls(n, c.params, f_ref).solve(shape_ref, (0.0, T), t_eval=[0.0, T], **kw)
-        assert a.success and b.success
-        out[n] = (a.X[-1], b.X[-1][::-1])
-    err = np.max(np.abs(out[16][0] - out[16][1]))
-    disc = np.max(np.abs(out[16][0] - out[32][0][::2]))
-    assert err <= 5 * disc + 1e-8, (cls.name, err, disc)
+        assert a.success and b.success, (a.message, b.message)
+        errs.append(float(np.max(np.abs(a.X[-1] - b.X[-1][::-1]))))
+        X.append(a.X[-1])
+    return errs, X
+
+
+@pytest.mark.parametrize("cls", FORMS, ids=IDS)
+def test_reflection_converges(cls):
+    """Reflection s -> 1-s: X'(s,t) = X(1-s,t) up to the discretisation error.
+
+    * ``_REFLECTION_EXACT`` schemes, N = 16: defect <= 100 rtol (adaptive) or 100 u (fixed
+      step, Newton to round-off), relative to max|X|.
+    * algebraic orders, N = 16..128: the defect converges at the declared space order
+      (least-squares, +-0.15) and is at most the N-vs-2N difference of the same method
+      (measured method_a_printed: 1.8e-2 .. 2.0e-3, fit 1.06, defect / difference 0.47-0.54);
+    * spectral, N = 8..20: geometric decay, rate >= ``SPECTRAL_RATE`` and decreasing at every
+      step (measured spectral_ct 2.4e-4, 1.7e-6, 4.8e-8, 1.5e-9: rate 1.0).
+    """
+    if cls.name in _REFLECTION_EXACT:
+        (err,), (X,) = _reflection_defects(cls, (16,))
+        unit = 1e-10 if "rtol" in cls.step_modes else np.finfo(float).eps
+        assert err <= 100 * unit * np.max(np.abs(X)), (cls.name, err)
+        return
+    if _spectral(cls):
+        ns = [8, 12, 16, 20]
+        errs, _ = _reflection_defects(cls, ns)
+        b = -np.polyfit(ns, np.log(errs), 1)[0]
+        assert b >= SPECTRAL_RATE and all(e2 < e1 for e1, e2 in zip(errs, errs[1:])), (b, errs)
+        return
+    ns = [16, 32, 64, 128]
+    errs, X = _reflection_defects(cls, ns)
+    p = -dg.fit_order(ns, errs)
+    assert abs(p - cls.space_order) <= ORDER_WINDOW, (cls.name, p, errs)
+    disc = [np.max(np.abs(a - b[::2])) for a, b in zip(X[:-1], X[1:])]
+    assert all(e <= d for e, d in zip(errs, disc)), (cls.name, errs, disc)
 
 
 def test_method_a_reflection_exact():
@@ -410,13 +462,19 @@ def test_linear_limit_method_a(cls):
     :math:`\langle U\rangle` (``LinearPeriodicSolution.mean_speed``); the remainder
     :math:`R(\varepsilon)=\bar U/\varepsilon^2-\langle U\rangle` behaves like
     :math:`\varepsilon^{2}` (the x-speed is even in :math:`\varepsilon`: :math:`\kappa_0\mapsto
-    -\kappa_0` is the mirror image y -> -y), measured from three amplitudes.
+    -\kappa_0` is the mirror image y -> -y).
 
     Restricted to Method (a) and the spectral (adaptive) methods because a fixed-step method
-    needs ~1e4 steps per amplitude for a 1e-4 relative speed: too slow for CI.  The
-    extrapolated :math:`\varepsilon\to0` value is compared with the linear theory within 3x
+    needs ~1e4 steps per amplitude for a 1e-4 relative speed: too slow for CI.
+
+    The exponent is the least-squares slope of the successive differences
+    :math:`|R(\varepsilon_i)-R(\varepsilon_{i+1})|` against :math:`\varepsilon_i`,
+    :math:`\varepsilon=0.4,0.2,..,0.025` (four differences, no knowledge of the limit), within
+    +-0.15 of 2 (measured 1.99-2.00 for all three; ratios of successive differences 3.98-4.00).
+    The extrapolated :math:`\varepsilon\to0` value is compared with the linear theory within 3x
     the spatial error estimated from N and N/2 (Richardson with the declared order; for a
-    spectral method, N = 32, the whole difference N/2 -> N, an upper bound).
+    spectral method, N = 32, the whole difference N/2 -> N, an upper bound).  One solve costs
+    ~0.2 s (N = 64).
     """
     c = get_case("6")
     U_lin = LinearPeriodicSolution(c.forcing, c.params.gamma).mean_speed
@@ -429,14 +487,16 @@ def test_linear_limit_method_a(cls):
         assert tr.success, tr.message
         return dg.observed_displacement(tr, window) / (window[1] - window[0]) / eps**2
 
-    eps = [0.2, 0.1, 0.05]
+    eps = [0.4, 0.2, 0.1, 0.05, 0.025]
     n = 32 if _spectral(cls) else 64
     R = [mean_speed(e, n) for e in eps]
-    q = math.log2((R[0] - R[1]) / (R[1] - R[2]))
-    assert abs(q - 2.0) <= 0.3, (cls.name, R, q)
-    a_n = R[2] - (R[1] - R[2]) / (2**q - 1)
-    a_half = mean_speed(eps[2], n // 2)
-    a_half = a_half - (R[1] - R[2]) / (2**q - 1)      # same eps-extrapolation (N-independent)
+    dR = np.diff(R)
+    assert np.all(dR * dR[0] > 0), (cls.name, R)           # one sign: a monotone remainder
+    q = dg.fit_order(eps[:-1], np.abs(dR))
+    assert abs(q - 2.0) <= ORDER_WINDOW, (cls.name, R, q)
+    a_n = R[-1] - dR[-1] / (2**q - 1)
+    a_half = mean_speed(eps[-1], n // 2)
+    a_half = a_half - dR[-1] / (2**q - 1)               # same eps-extrapolation (N-independent)
     est = abs(a_n - a_half) / (1.0 if _spectral(cls) else 2 ** cls.space_order - 1)
     assert abs(a_n - U_lin) <= 3 * est + 1e-4 * abs(U_lin), (cls.name, a_n, U_lin, est)
 

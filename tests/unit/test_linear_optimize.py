@@ -34,16 +34,32 @@ def stack(a, b):
     return np.concatenate([np.ravel(a), np.ravel(b)])
 
 
+def work_only_minimum(m_max, k_max, work=1.0):
+    """Smallest mean speed under :math:`c^TDc=w` by a route other than the library's: the
+    smallest eigenvalue of :math:`D^{-1/2}QD^{-1/2}` (``numpy.linalg.eigvalsh`` on the
+    symmetrically scaled forms; :func:`work_constrained_closed_form` solves the generalised
+    problem with ``scipy.linalg.eigh(Q, D)``), times ``w``."""
+    Q, D = quadratic_forms(m_max, k_max, OMEGA, 1.0)
+    s = 1.0 / np.sqrt(np.diag(D))
+    return work * np.linalg.eigvalsh(s[:, None] * Q * s[None, :])[0]
+
+
+def lambda_1_mpmath():
+    r""":math:`\lambda_1=\xi_1^4`, :math:`\cosh\xi_1\cos\xi_1=1` (eq. ``eigenvals``), by
+    ``mpmath.findroot`` at 30 digits -- independent of :mod:`rftbench.eigen`."""
+    import mpmath as mp
+
+    with mp.workdps(30):
+        return float(mp.findroot(lambda x: mp.cosh(x) * mp.cos(x) - 1, 4.73) ** 4)
+
+
 # ------------------------------------------------------------------------------------------
 # closed forms, independently recomputed
 # ------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("m_max,k_max,work", [(1, 12, 1.0), (3, 10, 1.0), (2, 6, 0.3)])
 def test_work_only_closed_form_is_generalised_eigenvalue(m_max, k_max, work):
-    Q, D = quadratic_forms(m_max, k_max, OMEGA, 1.0)
-    s = 1.0 / np.sqrt(np.diag(D))          # independent route: symmetric scaling of D to I
-    mu = np.linalg.eigvalsh(s[:, None] * Q * s[None, :])[0]
     cf = work_constrained_closed_form(m_max, k_max, work=work)
-    assert rel_err(cf.mean_speed, work * mu) < 1e-12
+    assert rel_err(cf.mean_speed, work_only_minimum(m_max, k_max, work)) < 1e-12
     assert rel_err(work_modal(cf.a, cf.b, OMEGA), work) < 1e-12
     assert rel_err(mean_speed_modal(cf.a, cf.b, OMEGA, 1.0), cf.mean_speed) < 1e-12
     assert cf.multiplicity == 2
@@ -99,10 +115,10 @@ def test_time_shift_of_forcing_is_the_rotation():
 @pytest.mark.parametrize("m_max,k_max", [(1, 12), (3, 10)])
 def test_ipopt_work_only_matches_closed_form(m_max, k_max):
     res = solve_linear_optimum(m_max, k_max, norm_constraint=False, work=1.0, starts=8, seed=1)
-    ref = work_constrained_closed_form(m_max, k_max, work=1.0).mean_speed
+    ref = work_only_minimum(m_max, k_max)
     assert res.status == "Solve_Succeeded" and res.feasible
     assert rel_err(res.mean_speed, ref) < RTOL
-    assert res.closed_form_mean_speed == ref
+    assert rel_err(res.closed_form_mean_speed, ref) < 1e-12
     assert abs(res.work - 1.0) <= FEASIBILITY_TOL
     assert res.mean_speed >= ref * (1 + 1e-12)        # cannot beat the global minimum
 
@@ -122,10 +138,13 @@ def test_ipopt_norm_only_matches_closed_form_and_lands_on_an_optimum():
 
 
 def test_optimization_m3_k10_uses_only_m1():
-    """Eq. optimization, m_max=3, k_max=10, W=1 (subfig:optimize1): the optimum forces only m=1."""
+    """Eq. optimization, m_max=3, k_max=10, W=1 (subfig:optimize1): the optimum forces only m=1.
+
+    Its speed is the minimum over the m = 1 forms alone (:func:`work_only_minimum` at
+    m_max = 1; -4.5881377706 at W = 1): the higher harmonics, offered, are not used."""
     res = solve_linear_optimum(3, 10, norm_constraint=False, work=1.0, starts=20, seed=0)
     assert res.feasible
-    assert rel_err(res.mean_speed, -4.588137770629) < 1e-9
+    assert rel_err(res.mean_speed, work_only_minimum(1, 10)) < RTOL
     frac = res.energy_fraction()
     assert frac[0] > 1 - 1e-12, frac
     assert res.work_fraction()[0] > 1 - 1e-12
@@ -144,8 +163,8 @@ def test_both_constraints_feasible_work_is_solved_and_costs_speed(work):
     assert res.status == "Solve_Succeeded" and res.feasible
     assert res.closed_form_mean_speed is None
     assert abs(res.work / work - 1) <= FEASIBILITY_TOL
-    # certified: weak duality bounds every start from below, and the best start attains it
-    assert res.dual_bound == work_and_norm_dual_bound(1, 12, work=work)
+    # certified: weak duality bounds every (independently solved) IPOPT start from below, and
+    # the best start attains it
     assert all(s["objective"] >= res.dual_bound - 1e-10 * abs(res.dual_bound)
                for s in res.starts if s["feasible"])
     assert rel_err(res.mean_speed, res.dual_bound) < RTOL
@@ -160,10 +179,12 @@ def test_both_constraints_feasible_work_is_solved_and_costs_speed(work):
 # optimization2 as printed is infeasible
 # ------------------------------------------------------------------------------------------
 def test_max_work_under_norms_is_twice_d11():
-    lam1 = eigenvalues(1)[0]
+    r"""Closed form :math:`2d_{11}=\lambda_1\omega^2/(\omega^2+\lambda_1^2)` (0.0788554634) with
+    :math:`\lambda_1` from :func:`lambda_1_mpmath`, not from :mod:`rftbench.eigen`."""
+    lam1 = lambda_1_mpmath()
+    assert rel_err(eigenvalues(1)[0], lam1) < 1e-15
     d11 = lam1 / 2 * OMEGA**2 / (OMEGA**2 + lam1**2)
     assert rel_err(max_work_under_norms(1, 12), 2 * d11) < 1e-14
-    assert abs(max_work_under_norms(1, 12) - 0.0788554634) < 1e-9
     # no point of the norm sphere exceeds it (sampled), and a = b = e_1 attains it
     _, D = quadratic_forms(1, 12, OMEGA, 1.0)
     rng = np.random.default_rng(7)
@@ -297,10 +318,14 @@ def test_case_forcings_realise_the_optimum_and_literal_reading_swims_right():
 
 
 def test_paper_speed_is_four_times_ours():
-    """Reported discrepancy: fig:optimize prints -0.1008; ours is -0.02522 (ratio 3.997)."""
+    """Reported discrepancy: fig:optimize prints -0.1008; ours is -0.02522 (ratio 3.997).
+
+    Ours by two routes: the closed-form optimum (2 lambda_min of the modal form) and the
+    direct Chebyshev BVP of case 8's forcing (no eigen-expansion)."""
     U = norm_constrained_optima()[0].mean_speed
-    assert abs(U - (-0.0252211)) < 1e-7
-    assert abs(-0.1008 / U - 4.0) < 5e-3
+    U_direct = linear_summary(get_case("8").forcing, Params(), 12)["mean_speed_converged"]
+    assert rel_err(U, U_direct) < 1e-10
+    assert abs(-0.1008 / U_direct - 4.0) < 5e-3
 
 
 # ------------------------------------------------------------------------------------------

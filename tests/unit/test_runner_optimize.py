@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from rftbench.api import _continuation_steps
+from rftbench.linear.theory import LinearPeriodicSolution
+from rftbench.model import eigenmode_forcing
 from rftbench.report.build import ReportContext
 from rftbench.report.contents import section_markdown
 from rftbench.sweep import run_point
@@ -36,7 +38,12 @@ def test_runner_outputs_and_linear_prediction(small):
     assert r["counters"]["iterations"] == sum(s["iterations"] for s in r["steps"])
     for s in r["steps"]:
         A = s["amplitude"]
-        assert s["linear_mean_speed"] == pytest.approx(r["linear_speed_unit"] * A ** 2, rel=1e-12)
+        # the linear optimum scaled to A, by the direct Chebyshev BVP (not the modal form the
+        # runner's A^2 scaling uses)
+        lin = eigenmode_forcing(np.atleast_2d(r["linear_a"]) * A / 0.5,
+                                np.atleast_2d(r["linear_b"]) * A / 0.5)
+        U_direct = LinearPeriodicSolution(lin, 1.0).mean_speed
+        assert s["linear_mean_speed"] == pytest.approx(U_direct, rel=1e-10)
         assert np.linalg.norm(s["a"]) == pytest.approx(A, rel=1e-9)       # norm constraint
         # time shifts do not change speed or work: the overlap modulo shift bounds the raw one
         assert abs(s["coefficient_overlap"]) <= s["coefficient_overlap_modulo_shift"] + 1e-12

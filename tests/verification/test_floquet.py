@@ -18,7 +18,19 @@ from rftbench.collocation import floquet as fq
 from rftbench._util import quiet_c_output
 from rftbench.eigen import eigenvalues
 
-LAMBDA_1 = float(eigenvalues(1)[0])
+
+
+def _lambda_1() -> float:
+    r""":math:`\lambda_1=\xi_1^4` with :math:`\cosh\xi_1\cos\xi_1=1` (eq. ``eigenvals``) by
+    ``mpmath.findroot`` at 30 digits: independent of :mod:`rftbench.eigen`, so every check
+    against it below also checks the library's eigenvalue."""
+    import mpmath as mp
+
+    with mp.workdps(30):
+        return float(mp.findroot(lambda x: mp.cosh(x) * mp.cos(x) - 1, 4.73) ** 4)
+
+
+LAMBDA_1 = _lambda_1()
 U = np.finfo(float).eps
 CASE = get_case("6")
 
@@ -119,7 +131,7 @@ def test_continuous_exponent_at_eps0_is_minus_lambda1():
     A0 = fq.shape_operator(pc.problem, np.zeros((pc.nx, 1)), np.zeros((pc.problem.np_, 1)))[0]
     bound = U * np.linalg.norm(A0, 1) * pc.problem.period
     assert abs(r["floquet_exponent"] + LAMBDA_1) < bound
-    assert r["minus_lambda_1"] == -LAMBDA_1
+    assert abs(r["minus_lambda_1"] + LAMBDA_1) <= 4 * U * LAMBDA_1
     mu2, ok2 = r["continuous"]["exponents"][1], r["continuous"]["reliable"][1]
     lam2 = float(eigenvalues(2)[1])
     assert ok2 and abs(mu2 + lam2) < 1e-9 * lam2

@@ -20,8 +20,10 @@ ratio to the Newton solve of the same run; it gates the IPOPT iteration budget
 (``IPOPT_ITER_BUDGET`` = 30, issue 4) and the agreement of the mean speed with Newton
 (``IPOPT_REL_TOL`` = 1e-10 relative), not the time.
 
-``--benchmark-disable``: only 16 x 16 (plus the 24 x 24 reference and the IPOPT comparison at
-16 x 16), ~2 s.
+``--benchmark-disable`` (CI smoke): every parametrisation runs, each at its smaller stand-in
+``SMOKE_OF`` (16 x 16, 20 x 20, 20 x 16, 16 x 20, 20 x 24; IPOPT at 16 x 16 and 20 x 20) with
+the same gates against the 24 x 24 reference (measured: 3 Newton / 2 IPOPT iterations at every
+smoke size, 5e-8 .. 7e-10 from the reference, IPOPT within 1e-13 of Newton), ~1.5 s each.
 """
 from __future__ import annotations
 
@@ -34,7 +36,9 @@ DEGREE = 3
 ITER_BUDGET = 8
 REL_TOL = 1e-6
 FULL_SIZES = [(16, 16), (32, 32), (64, 32), (32, 64), (64, 64)]
-SMOKE_SIZES = [(16, 16)]
+#: full size -> the smaller size the smoke mode (--benchmark-disable) runs in its place
+SMOKE_OF = {(16, 16): (16, 16), (32, 32): (20, 20), (64, 32): (20, 16), (32, 64): (16, 20),
+            (64, 64): (20, 24)}
 IPOPT_SIZES = [(16, 16), (64, 64)]
 IPOPT_ITER_BUDGET = 30      # issue 4 target; measured 2 at 16 x 16 and at 64 x 64
 IPOPT_REL_TOL = 1e-10       # IPOPT vs Newton mean speed, same discretisation
@@ -58,8 +62,8 @@ def _reference(disabled: bool) -> dict:
 
 @pytest.mark.parametrize("n,k", FULL_SIZES, ids=[f"N{n}-K{k}" for n, k in FULL_SIZES])
 def test_bench_periodic_size(benchmark, n, k):
-    if benchmark.disabled and (n, k) not in SMOKE_SIZES:
-        pytest.skip("smoke mode (--benchmark-disable) runs 16 x 16 only")
+    if benchmark.disabled:
+        n, k = SMOKE_OF[(n, k)]
     base = _solve(16, 16)
     out = {}
 
@@ -93,8 +97,8 @@ def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
     by the collocation module) against the default Newton solve, both in this run.  Issue 4
     (section 5): at N = K = 64 <= ``IPOPT_ITER_BUDGET`` iterations (gated) and <= 30 s (recorded
     only, ``ipopt_wall_s``)."""
-    if benchmark.disabled and (n, k) not in SMOKE_SIZES:
-        pytest.skip("smoke mode (--benchmark-disable) runs 16 x 16 only")
+    if benchmark.disabled:
+        n, k = SMOKE_OF[(n, k)]
     newton = _solve(n, k)
     out = {}
 

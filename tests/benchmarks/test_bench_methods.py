@@ -46,9 +46,9 @@ obtained, steps, rejected steps, Newton iterations, LU factorisations, the faste
 time, and ``wall_ratio_vs_method_a`` = this method's fastest solve / method_a's fastest solve at
 the same N and the same target, both measured in this run (the number that counts).
 
-``--benchmark-disable`` (CI): a smoke configuration ``SMOKE`` (N = 16, t in [0, 2], window
-[1, 2], target 1e-2, coarser steps) runs each method once -- the same checks, a few seconds in
-all.  ``method_b`` is benchmarked at N = 50 only in full mode (62 500 steps, measured 88 s at
+``--benchmark-disable`` (CI): a smoke configuration ``SMOKE`` (N = 16 and 24 standing in for
+50 and 100, t in [0, 2], window [1, 2], target 1e-2, coarser steps) runs each method once per
+N (``method_b`` at N = 16 only: ``SMOKE_SKIP``) -- the same checks, ~20 s in all.  ``method_b`` is benchmarked at N = 50 only in full mode (62 500 steps, measured 88 s at
 N = 50 on the shared machine; its per-step cost is mostly Python overhead, so N = 100 would add
 as much again for no information).
 """
@@ -87,7 +87,7 @@ FULL = Config(
     rounds=3)
 
 SMOKE = Config(
-    name="smoke", t_end=2.0, window=(1.0, 2.0), target=1e-2, ns=(16,),
+    name="smoke", t_end=2.0, window=(1.0, 2.0), target=1e-2, ns=(16, 24),
     # measured (N = 16): method_a rtol 1e-5 -> 1.4e-3, method_a_printed 1e-6 -> 6e-4,
     # method_b_bdf2 dt 1e-2 -> 5.4e-3, method_b dt 1e-3 -> 6.0e-3
     step={"method_a": {"rtol": 1e-5}, "method_a_printed": {"rtol": 1e-6},
@@ -110,6 +110,10 @@ FULL_SKIP = {("method_b", 100): "62 500 backward-Euler steps at N = 100 add ~1.5
              ("spectral_ct", 100): "N = 100 exceeds spectral_ct's max_n (64: the O(N^8) "
                                    "fourth-derivative matrix); its converged-accuracy benchmark "
                                    "is tests/benchmarks/test_bench_spectral_ct.py"}
+
+#: smoke-mode (method, N) skipped, with the reason
+SMOKE_SKIP = {("method_b", 24): "backward Euler needs 2000 Python-level Newton steps here (~9-18 "
+                                "s per N, half of this file's smoke cost); N = 16 is run"}
 
 #: Newton iterations per step allowed for fixed-step labels (default 4: a fresh Jacobian per
 #: step); ``method_a``'s chord Newton reuses one factorisation over many steps (~100 LU in 2000
@@ -220,9 +224,9 @@ def test_bench_method_fixed_accuracy(benchmark, label, n_full):
     """Case 6, 10 periods, D = x0(10) - x0(5) to ``TARGET`` relative (time error at fixed N)."""
     cfg = _config(benchmark)
     if benchmark.disabled:
-        if n_full != FULL.ns[0]:
-            pytest.skip("smoke mode (--benchmark-disable) runs one N per method")
-        n = SMOKE.ns[0]
+        n = SMOKE.ns[FULL.ns.index(n_full)]       # each full N has its smoke stand-in
+        if (label, n) in SMOKE_SKIP:
+            pytest.skip(SMOKE_SKIP[(label, n)])
     else:
         n = n_full
         if (label, n) in FULL_SKIP:

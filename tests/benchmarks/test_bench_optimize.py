@@ -38,8 +38,14 @@ extrapolations from 128/256 and 256/512 segments) is 4.7e-6 / 6.4e-6.  An
 under-resolved optimum fails it: N = K = 16 differs from the time-stepper by 4e-4 (see
 ``tests/verification/test_optimize_nonlinear.py``), :math:`k_{max}=10` at N = 32 by 2e-2.
 
-``--benchmark-disable`` (CI): both are *skipped* (measured 69-94 s and 13-20 s; the small
-configurations are covered by ``tests/verification/test_optimize_nonlinear.py``).
+``--benchmark-disable`` (CI smoke): each configuration runs at a small stand-in ``SMOKE_OF``
+(N = 16, K = 8, k_max = 4; the norm one at A = 0.5, the work one at W* = 1e-4), gated on the
+same work counters and constraints and on the refinement check (N = 20 at the same K, K = 16 at
+the same N) to ``REL_TOL``; the time-stepper re-verification is the full mode's (at these
+sizes it is ``tests/unit/test_runner_optimize.py``'s).  Measured (norm / work): IPOPT
+iterations 36 (14 + 22, two continuation steps) / 6; refinement differences N 16 -> 20
+9.8e-7 / 1.2e-5 and K 8 -> 16 4.5e-7 / 3.1e-8 (N = 12 would be unresolved: 6e-4 from N = 16);
+~7 s and ~4 s with the refinement solves.
 """
 from __future__ import annotations
 
@@ -59,6 +65,14 @@ CONFIGS = {
     "work-N32-K32-kmax6-W1e-3": dict(n=32, intervals=32, k_max=6, amplitude=None, work=1e-3,
                                      norm_constraint=False),
 }
+#: config -> its CI smoke stand-in (same constraint kind, small sizes)
+SMOKE_OF = {
+    "norm-N32-K32-kmax12-A1": dict(n=16, intervals=8, k_max=4, amplitude=0.5, work=None,
+                                   norm_constraint=True),
+    "work-N32-K32-kmax6-W1e-3": dict(n=16, intervals=8, k_max=4, amplitude=None, work=1e-4,
+                                     norm_constraint=False),
+}
+SMOKE_REFINED_N = 20
 TARGET_WALL_S = 600.0       # issue 4: <= 10 min at N = 32 (recorded only)
 ITER_BUDGET = 150           # total IPOPT iterations over the continuation (measured 63, 17)
 CONSTRAINT_TOL = 1e-9       # solve_nonlinear_optimum's default constraint_tol
@@ -78,9 +92,8 @@ def _refined_speed(cfg: dict, c: np.ndarray, n: int, intervals: int) -> float:
 
 @pytest.mark.parametrize("name", list(CONFIGS))
 def test_bench_nonlinear_optimum_n32(benchmark, name):
-    if benchmark.disabled:
-        pytest.skip("heavy (IPOPT at N = 32, ~1-2 min): runs only with benchmarking enabled")
-    cfg = CONFIGS[name]
+    smoke = benchmark.disabled
+    cfg = SMOKE_OF[name] if smoke else CONFIGS[name]
     out = {}
 
     def run():
@@ -115,8 +128,17 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
     c = np.concatenate([res.a, res.b])
     U = res.mean_speed
     # resolution of the optimum: the same coefficients on refined grids (space, then time)
-    U_n = _refined_speed(cfg, c, REFINED_N, res.intervals)
+    refined_n = SMOKE_REFINED_N if smoke else REFINED_N
+    U_n = _refined_speed(cfg, c, refined_n, res.intervals)
     U_k = _refined_speed(cfg, c, res.n, 2 * res.intervals)
+    benchmark.extra_info.update({
+        "refined_speed_n": U_n, "refined_n": refined_n,
+        "rel_diff_refined_n": abs(U_n - U) / abs(U),
+        "refined_speed_k": U_k, "refined_intervals": 2 * res.intervals,
+        "rel_diff_refined_k": abs(U_k - U) / abs(U), "rel_tol": REL_TOL})
+    _check_optimum(res, info, U, U_n, U_k)
+    if smoke:
+        return
     # re-verification from a straight fibre
     order = get_formulation("method_a").space_order
     ver = [verify_by_time_stepping(res.a, res.b, n=n) for n in VERIFY_N]
@@ -125,16 +147,17 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
     extrap = [richardson(vs[i], vs[i + 1], order) for i in range(len(vs) - 1)]
     rel_ver = abs(extrap[-1] - U) / abs(U)
     benchmark.extra_info.update({
-        "refined_speed_n": U_n, "refined_n": REFINED_N,
-        "rel_diff_refined_n": abs(U_n - U) / abs(U),
-        "refined_speed_k": U_k, "refined_intervals": 2 * res.intervals,
-        "rel_diff_refined_k": abs(U_k - U) / abs(U),
         "verify_method": "method_a", "verify_n": list(VERIFY_N), "verified_speeds": vs,
         "verified_speed": extrap[-1], "verified_relative_difference": rel_ver,
         "verified_relative_difference_raw_finest": abs(vs[-1] - U) / abs(U),
         "ts_error_estimate": abs(extrap[-1] - extrap[-2]) / abs(U),
-        "verify_wall_s": sum(v["wall_time_s"] for v in ver), "rel_tol": REL_TOL})
+        "verify_wall_s": sum(v["wall_time_s"] for v in ver)})
+    assert rel_ver <= REL_TOL, (extrap, U)
 
+
+def _check_optimum(res, info, U, U_n, U_k):
+    """Gates of both modes: constraints, the iteration budget, optimality against the scaled
+    linear optimum (norm constraint) and the refinement agreement."""
     if res.norm_constraint:
         A2 = res.amplitude ** 2
         assert abs(res.a @ res.a / A2 - 1) <= CONSTRAINT_TOL
@@ -148,4 +171,3 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
         assert U <= info["nonlinear_speed_of_linear_optimum"]
     assert abs(U_n - U) <= REL_TOL * abs(U), (U_n, U)
     assert abs(U_k - U) <= REL_TOL * abs(U), (U_k, U)
-    assert rel_ver <= REL_TOL, (extrap, U)

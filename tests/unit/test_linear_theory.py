@@ -93,14 +93,92 @@ def test_travelling_wave_with_unit_wave_speed_has_U_equal_minus_gamma_W():
         assert abs(sol.mean_speed + gamma * sol.work) < 1e-14
 
 
-def test_case_values_are_stable():
-    """Regression of our converged values (computed once, never from the paper)."""
+def _closed_form_mean_speed(exps, poly, omega, gamma):
+    r"""Linear :math:`\langle U\rangle` of a single-harmonic forcing in closed form (mpmath, 30
+    digits), independent of the Chebyshev BVP and of the eigen-expansion.
+
+    Parameters
+    ----------
+    exps : list of (complex, complex)
+        ``(d, k)`` terms :math:`d e^{ks}` of the complex profile :math:`\hat F`, where
+        :math:`\kappa_0=\mathrm{Re}(\hat F(s)e^{i\omega t})`, i.e. :math:`\hat F=F_1-iF_2`.
+    poly : list of complex
+        Polynomial part :math:`\sum_j p_js^j` of :math:`\hat F`, degree <= 3.
+    omega, gamma : float
+
+    Returns
+    -------
+    float
+
+    Notes
+    -----
+    The periodic lag of eq. ``theta_eqn2_2`` is :math:`\bar\kappa=\mathrm{Re}(Ke^{i\omega t})`
+    with :math:`K_{ssss}+i\omega K=-i\omega\hat F`, :math:`K=K_s=0` at both ends: particular part
+    :math:`-i\omega d/(k^4+i\omega)\,e^{ks}` per exponential and :math:`-p(s)` for the
+    polynomial (:math:`p_{ssss}=0`), plus :math:`\sum_jc_je^{r_js}`, :math:`r_j^4=-i\omega`, from
+    the 4x4 boundary system.  Eq. ``swim_speed1`` averaged over a period:
+    :math:`\langle U\rangle=-\frac\gamma2\mathrm{Re}\int_0^1\hat F_s\bar K\,ds` (``mp.quad``).
+    """
+    import mpmath as mp
+
+    with mp.workdps(30):
+        iw = 1j * mp.mpf(omega)
+        part = [(-iw * d / (k ** 4 + iw), k) for d, k in exps]
+        roots = [mp.root(-iw, 4, j) for j in range(4)]
+
+        def k_part(s, m):                     # m-th derivative of the particular lag
+            v = sum(c * k ** m * mp.exp(k * s) for c, k in part)
+            return v - sum(p * mp.ff(j, m) * s ** (j - m) for j, p in enumerate(poly) if j >= m)
+
+        ends = [(0, 0), (1, 0), (0, 1), (1, 1)]
+        M = mp.matrix([[r ** m * mp.exp(r * s) for r in roots] for s, m in ends])
+        cc = mp.lu_solve(M, mp.matrix([-k_part(s, m) for s, m in ends]))
+
+        def lag(s):
+            return k_part(s, 0) + sum(cc[j] * mp.exp(roots[j] * s) for j in range(4))
+
+        def f_s(s):
+            return (sum(d * k * mp.exp(k * s) for d, k in exps)
+                    + sum(j * p * s ** (j - 1) for j, p in enumerate(poly) if j))
+
+        return float(-gamma / 2 * mp.re(mp.quad(lambda s: f_s(s) * mp.conj(lag(s)), [0, 0.5, 1])))
+
+
+def test_case_values_match_the_closed_form_lag():
+    """Cases 3, 6, 7: the converged linear speed (direct Chebyshev BVP) equals the closed form of
+    :func:`_closed_form_mean_speed` (measured 1.2e-12, 2e-14, 1.7e-14 relative; case 3 is a small
+    speed, 1.4e-4, from cancellation).  The forcing's profiles are read from ``kappa0`` at
+    t = 0 and T/4 and the transcription is checked at random (s, t) first."""
     p = Params()
-    got = {c: linear_summary(get_case(c).forcing, p, 12)["mean_speed_converged"]
-           for c in ("3", "6", "7")}
-    assert abs(got["6"] - (-0.017628875672471)) < 1e-12
-    assert abs(got["7"] - 0.011841363270362) < 1e-12
-    assert abs(got["3"] - 0.000144976259449) < 1e-12
+    tp = 2j * math.pi
+    rng = np.random.default_rng(1)
+    for name in ("3", "6", "7"):
+        f = get_case(name).forcing
+        wt = f.omega * rng.random(8)
+        s = rng.random(8)
+
+        def F1(x):
+            return float(f.kappa0(np.array([x]), 0.0)[0])
+
+        def F2(x):
+            return float(f.kappa0(np.array([x]), 0.25 * TWO_PI / f.omega)[0])
+
+        if name == "3":           # F1 = F2 = a (cos + sin)(2 pi s)
+            a = F1(0.0)
+            exps, poly = [(a * (1 - 1j) ** 2 / 2, tp), (a, -tp)], []
+            mine = a * (np.cos(TWO_PI * s) + np.sin(TWO_PI * s)) * (np.cos(wt) + np.sin(wt))
+        elif name == "6":         # F1 = a cos(2 pi s), F2 = b sin(2 pi s)
+            a, b = F1(0.0), F2(0.25)
+            exps, poly = [((a - b) / 2, tp), ((a + b) / 2, -tp)], []
+            mine = a * np.cos(TWO_PI * s) * np.cos(wt) + b * np.sin(TWO_PI * s) * np.sin(wt)
+        else:                     # F1 = a s^2, F2 = b (s - 1)^2
+            a, b = F1(1.0), F2(0.0)
+            exps, poly = [], [-1j * b, 2j * b, a - 1j * b]
+            mine = a * s**2 * np.cos(wt) + b * (s - 1)**2 * np.sin(wt)
+        np.testing.assert_allclose(f.kappa0(s, wt / f.omega), mine, rtol=0, atol=1e-14)
+        U = _closed_form_mean_speed(exps, poly, f.omega, p.gamma)
+        got = linear_summary(f, p, 12)["mean_speed_converged"]
+        assert abs(got - U) <= _u_tol(U, rtol=1e-11, atol=1e-15), (name, got, U)
 
 
 def test_projection_truncation_error_decays_like_inverse_sqrt_k_for_nonclamped_profiles():

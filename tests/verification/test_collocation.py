@@ -21,6 +21,7 @@ from rftbench.linear.theory import LinearPeriodicSolution
 from rftbench.formulations.method_a import MethodA
 
 GAMMA = 1.0
+ORDER_WINDOW = 0.15
 
 
 def _build(case_or_forcing, n, K, d=3, scheme="radau"):
@@ -146,19 +147,22 @@ def test_linear_limit_and_remainder_exponent():
 # -------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("scheme", ["radau", "legendre"])
 def test_time_convergence_order(scheme):
-    r"""Case 7 at fixed N = 12; K = 4..32 against K = 128; least-squares orders.
+    r"""Case 7 at fixed N = 12; K = 8..64 against K = 256; least-squares orders over the four.
 
     * basepoint displacement :math:`\mathbf X_0(T)` (a differential state at the mesh end):
-      asserted against ``Collocation.declared_order`` (:math:`2d-1` Radau IIA, :math:`2d`
-      Gauss-Legendre); measured 4.9 (Radau), 6.6 (Legendre: above the classical order in
-      this stiff regime, :math:`h\lambda_1\in[8,125]`), window [-0.3, +0.8];
-    * ``mean_speed`` (centroid route, a quadrature of stage values): at least the stage
-      order :math:`d` (measured 3.5 Radau, 4.5 Legendre on K = 8..64); for Radau its errors
-      are 10-1000x smaller than the basepoint route's at every K tested.
+      Radau IIA within +-0.15 of ``Collocation.declared_order`` :math:`2d-1` (measured 5.00;
+      local slopes 5.00 5.00 5.00).  Gauss-Legendre at least its :math:`2d` less 0.15: measured
+      6.62 (local 6.14 6.77 6.89), above the classical order in this stiff regime
+      (:math:`h\lambda_1\in[8,63]`); the non-stiff range :math:`h\lambda_1<1` needs K > 500,
+      where the error (8e-14 at K = 64) is at round-off, so order 6 itself cannot be observed;
+    * ``mean_speed`` (centroid route, a quadrature of stage values, no declared order): at
+      least the stage order :math:`d` less 0.15 (measured 3.50 Radau, local 3.50 3.37 3.69;
+      4.43 Legendre, local 4.45 4.23 4.67); for Radau its errors are 10-1000x smaller than
+      the basepoint route's at every K tested.
     """
     n, d = 12, 3
-    Ks = [4, 8, 16, 32]
-    ref = _solve("7", n, 128, d, scheme)[1]
+    Ks = [8, 16, 32, 64]
+    ref = _solve("7", n, 256, d, scheme)[1]
     assert ref.converged
     eb, ec = [], []
     for K in Ks:
@@ -169,10 +173,12 @@ def test_time_convergence_order(scheme):
         ec.append(abs(sol.outputs["mean_speed"] - ref.outputs["mean_speed"]))
     method = Collocation(8, d, scheme)
     pb, pcen = -_slope(Ks, eb), -_slope(Ks, ec)
-    assert method.declared_order - 0.3 <= pb <= method.declared_order + 0.8, (pb, eb)
-    assert pcen >= method.stage_order - 0.2, (pcen, ec)
     if scheme == "radau":
+        assert abs(pb - method.declared_order) <= ORDER_WINDOW, (pb, eb)
         assert all(c < b for c, b in zip(ec, eb))
+    else:
+        assert pb >= method.declared_order - ORDER_WINDOW, (pb, eb)
+    assert pcen >= method.stage_order - ORDER_WINDOW, (pcen, ec)
 
 
 def test_space_convergence_spectral():
@@ -217,7 +223,10 @@ def test_reflection_reverses_speed():
     :math:`\bar\kappa'(s,t)=\bar\kappa(1-s,t)`, and its speed along its own
     :math:`\mathbf e_t(0,0)` is exactly :math:`-\mathbf D\cdot\mathbf e_t(1,0)/T` of the
     original (rotation-free orbit), i.e. :math:`-U` up to the :math:`O(\varepsilon)` angle
-    between the two end tangents."""
+    between the two end tangents: :math:`U'+U=\mathbf D\cdot(\mathbf e_t(0,0)-\mathbf
+    e_t(1,0))/T` (measured 0.16 |U| at an end-tangent angle of 0.74 rad), asserted to the same
+    1e-6 |U| as the prediction (``mean_speed`` is :math:`\mathbf D\cdot\mathbf e_t(0,0)/T`
+    here, to round-off)."""
     case = get_case("7")
     pc, sol = _solve("7", 16, 16)
     pc2, sol2 = _solve(case.forcing.reflected(), 16, 16)
@@ -225,12 +234,13 @@ def test_reflection_reverses_speed():
     kb, kb2 = sol.orbit["kappa_bar"], sol2.orbit["kappa_bar"]
     assert np.max(np.abs(kb2 - kb[::-1])) <= 1e-12 * np.max(np.abs(kb))
     p0 = pc.problem.forcing_data([0.0])[:, 0]
-    th1 = pc.problem.shape(kb[:, 0], 0.0, p0)["theta"][-1]
-    D = np.array(sol.outputs["displacement_per_period"])
-    pred = -D @ np.array([math.cos(th1), math.sin(th1)])
+    th = pc.problem.shape(kb[:, 0], 0.0, p0)["theta"]
+    e0, e1 = (np.array([math.cos(a), math.sin(a)]) for a in (th[0], th[-1]))
+    D = np.array(sol.outputs["displacement_per_period"]) / pc.problem.period
     U, U2 = sol.outputs["mean_speed"], sol2.outputs["mean_speed"]
-    assert abs(U2 - pred) <= 1e-6 * abs(U)      # discretisation of theta0(t); measured 1e-7
-    assert U2 * U < 0 and abs(U2 + U) <= 0.25 * abs(U)
+    assert abs(U - D @ e0) <= 1e-12 * abs(U)
+    assert abs(U2 + D @ e1) <= 1e-6 * abs(U)   # discretisation of theta0(t); measured 1e-7
+    assert U2 * U < 0 and abs((U2 + U) - D @ (e0 - e1)) <= 1e-6 * abs(U)
 
 
 def test_single_harmonic_orbits_do_not_rotate():
@@ -323,37 +333,54 @@ def test_cli_json_and_errors(capfd):
 # contraction rate and cross-check against a time-stepper
 # -------------------------------------------------------------------------------------------
 def test_decay_rate_tends_to_lambda1():
-    """Spectral abscissa of the linearised shape operator along the orbit -> -lambda_1 as
-    eps -> 0 (Thm. ``thm:periodic``, eq. ``per_conv``); at eps = 1 (case 6) it moves by ~1%."""
+    r"""Spectral abscissa of the linearised shape operator along the orbit -> -lambda_1 as
+    eps -> 0 (Thm. ``thm:periodic``, eq. ``per_conv``), N = 16, K = 8.  At eps = 1e-3 the
+    orbit-mean is -lambda_1 to 1e-6 relative and constant along the orbit to 1e-4; the shift
+    :math:`\mu(\varepsilon)+\lambda_1` is negative (faster contraction) and quadratic in
+    :math:`\varepsilon` (even, as the Floquet exponent): least-squares exponent over eps =
+    0.125..1 within 2 +- 0.15 (measured shifts -0.0893, -0.357, -1.418, -5.550: exponent 1.98;
+    1.1 % of lambda_1 at case 6's eps = 1), and the eps = 0.125 coefficient
+    :math:`(\mu+\lambda_1)/\varepsilon^2` equals the eps = 1e-3 one to 0.5 % (measured -5.712
+    and -5.715)."""
     from rftbench.eigen import eigenvalues
 
     lam1 = float(eigenvalues(1)[0])
     pc = _build("6", 16, 8)
     small = pc.decay_rates(pc.solve("newton", 1e-3).w, 1e-3)
     assert abs(small["mean"] + lam1) <= 1e-6 * lam1 and small["max"] - small["min"] <= 1e-4 * lam1
-    big = pc.decay_rates(pc.solve("newton", 1.0).w, 1.0)
-    assert 0.0 < abs(big["mean"] + lam1) <= 0.05 * lam1
+    eps = [0.125, 0.25, 0.5, 1.0]
+    shift = []
+    for e in eps:
+        sol = pc.solve("newton", e)
+        assert sol.converged
+        shift.append(pc.decay_rates(sol.w, e)["mean"] + lam1)
+    assert all(d < 0 for d in shift), shift
+    assert abs(_slope(eps, -np.array(shift)) - 2.0) <= ORDER_WINDOW, shift
+    c0 = (small["mean"] + lam1) / 1e-6
+    assert abs(shift[0] / eps[0] ** 2 / c0 - 1.0) <= 5e-3, (shift[0] / eps[0] ** 2, c0)
 
 
 @pytest.mark.parametrize("name", ["6", "7"])
 def test_cross_check_with_time_stepper(name):
     r"""|displacement per period| of the orbit vs the time-stepper ``method_a`` (second order in
-    space, IDAS) from the straight fibre, period [2, 3] (after the transient, which decays like
-    :math:`e^{-\lambda_1 t}`), Richardson-extrapolated from N = 64, 128.  The modulus is
-    frame-independent (the orbit does not rotate).  Measured agreement 1e-5 relative
-    (Richardson leaves O(N^-3)); asserted 2e-4."""
+    space, IDAS rtol 1e-11) from the straight fibre, period [2, 3] (after the transient, which
+    decays like :math:`e^{-\lambda_1 t}`), Richardson-extrapolated from N = 64, 128.  The
+    modulus is frame-independent (the orbit does not rotate).  Tolerance in units of the
+    extrapolation's error: its difference from the N = 32, 64 extrapolation.  Measured
+    (cases 6 / 7): agreement 1.0e-8 / 8.7e-8 relative against that estimate's 2.3e-7 / 2.0e-6
+    (margin >= 20x).  At rtol 1e-9 the time error alone is 3-7e-7 relative: too coarse."""
     case = get_case(name)
     sol = _solve(name, 24, 32)[1]
     assert sol.converged
     D = np.hypot(*sol.outputs["displacement_per_period"])
     mags = []
-    for n in (64, 128):
+    for n in (32, 64, 128):
         F = MethodA(n, case.params, case.forcing)
-        tr = F.solve(case.shape, (0.0, 3.0), t_eval=np.array([2.0, 3.0]), rtol=1e-9)
-        assert tr.success
+        tr = F.solve(case.shape, (0.0, 3.0), t_eval=np.array([2.0, 3.0]), rtol=1e-11)
+        assert tr.success, tr.message
         mags.append(np.linalg.norm(tr.x0[1] - tr.x0[0]))
-    rich = mags[1] + (mags[1] - mags[0]) / 3.0
-    assert abs(rich - D) <= 2e-4 * D, (mags, rich, D)
+    coarse, rich = (m2 + (m2 - m1) / 3.0 for m1, m2 in zip(mags, mags[1:]))
+    assert abs(rich - D) <= abs(rich - coarse), (mags, rich, D)
 
 
 @pytest.mark.parametrize("name", ["6", "7"])

@@ -32,6 +32,10 @@ def _lambda_1() -> float:
 
 LAMBDA_1 = _lambda_1()
 U = np.finfo(float).eps
+#: case 6, eps = 1, N = 12, K = 16: continuous leading exponent by an implicit Runge-Kutta
+#: integration of the variational equation (see
+#: test_continuous_exponent_converges_under_substep_refinement_case6)
+MU_CASE6_RADAU = -506.115763
 CASE = get_case("6")
 
 
@@ -142,14 +146,22 @@ def test_continuous_exponent_converges_under_substep_refinement_case6():
     S -> 2S (S = 1..16) have one sign and shrink by >= 3.5 each — at least second order.
     Measured: 4.5e-3, 1.1e-3, 2.7e-4, 5.9e-5 (ratios 4.0, 4.2, 4.5, 5.0, rising towards the
     nominal fourth order: stiff order reduction); the values depend on the step h/S only (K = 32
-    with S/2 agrees to 2e-7).  The limit is ~5.55 below -lambda_1: eps = 1 is not small."""
+    with S/2 agrees to 2e-7).  The limit is ~5.55 below -lambda_1: eps = 1 is not small.
+
+    The S = 16 value is compared with ``MU_CASE6_RADAU``, the same exponent by a second method
+    (not run here: 60 s): ``scipy.integrate.solve_ivp`` (Radau, rtol 1e-6, analytic Jacobian
+    :math:`I\otimes A`) of :math:`\dot\Phi=(A(t)+\mu_0I)\Phi`, :math:`\mu_0=506` (the shift keeps
+    the propagated matrix O(1) so that the error control is relative), interval by interval
+    with the rescaled product, A(t) from :func:`~rftbench.collocation.floquet.shape_operator`
+    on the collocation polynomial as here: -506.115763 against -506.115749, i.e. within the
+    last difference (5.9e-5) -- asserted."""
     pc, w = _orbit(12, 16, 1.0)
     mus = [fq.exponents_from_steps(fq.continuous_transition_matrices(pc, w, 1.0, S), 1.0,
                                    n_exponents=1)["leading"] for S in (1, 2, 4, 8, 16)]
     diffs = np.diff(mus)
     assert np.all(diffs < 0), diffs
     assert np.all(diffs[:-1] / diffs[1:] >= 3.5), diffs
-    assert -507.0 < mus[-1] < -505.0
+    assert abs(mus[-1] - MU_CASE6_RADAU) <= abs(diffs[-1]), (mus, MU_CASE6_RADAU)
 
 
 def test_exponent_is_even_and_quadratic_in_eps():

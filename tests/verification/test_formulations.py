@@ -545,33 +545,37 @@ def test_method_a_banded_matches_dense(cls):
 
 def test_method_a_variants_share_their_limit():
     """The printed and the consistent variant converge to the same limit: their difference
-    shrinks at first order (the printed variant's order)."""
+    shrinks at first order (the printed variant's order), least squares over N = 16..128 within
+    +-0.15 (measured 0.185 .. 0.0218, local slopes 1.03 1.03 1.02)."""
     c = get_case("wave")
     d = []
-    for n in (32, 64, 128):
+    ns = [16, 32, 64, 128]
+    for n in ns:
         a = MethodA(n, c.params, c.forcing).solve(c.shape, (0, c.t_end), t_eval=[0, c.t_end],
                                                   rtol=RTOL_FINE)
         b = MethodAPrinted(n, c.params, c.forcing).solve(c.shape, (0, c.t_end),
                                                          t_eval=[0, c.t_end], rtol=RTOL_FINE)
         d.append(np.max(np.abs(a.X[-1] - b.X[-1])))
-    p = -dg.fit_order([32, 64, 128], d)
+    p = -dg.fit_order(ns, d)
     assert abs(p - 1.0) <= ORDER_WINDOW, d
 
 
 def test_energy_identity_method_a():
     r"""Energy identity (eqs. ``Theta_energy``/``energy``) from the samples of ``method_a``,
     passive and compatible initial shape: :math:`dG/dt + D = 0` with residual (relative to
-    max D) decaying at second order in N."""
+    max D) decaying at second order in N: least squares over N = 16..128 within +-0.15
+    (measured 7.9e-3 .. 1.1e-4, local slopes 2.02 2.07 2.11)."""
     params, f = Params(), Forcing((), 2 * math.pi, "0")
     shape = _compatible_shape(20.0)
     te = np.linspace(0.0, 0.004, 161)
     res = []
-    for n in (32, 64, 128):
+    ns = [16, 32, 64, 128]
+    for n in ns:
         tr = MethodA(n, params, f).solve(shape, (0.0, te[-1]), t_eval=te, rtol=1e-11)
         r = dg.energy_identity_residual(tr)
         res.append(np.max(np.abs(r[2:-2])))
-    p = -dg.fit_order([32, 64, 128], res)
-    assert p >= 2.0 - ORDER_WINDOW, res
+    p = -dg.fit_order(ns, res)
+    assert abs(p - 2.0) <= ORDER_WINDOW, res
     assert res[-1] < 1e-3, res
 
 

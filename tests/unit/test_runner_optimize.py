@@ -40,9 +40,10 @@ def test_runner_outputs_and_linear_prediction(small):
         A = s["amplitude"]
         # the linear optimum scaled to A, by the direct Chebyshev BVP (not the modal form the
         # runner's A^2 scaling uses)
-        lin = eigenmode_forcing(np.atleast_2d(r["linear_a"]) * A / 0.5,
-                                np.atleast_2d(r["linear_b"]) * A / 0.5)
-        U_direct = LinearPeriodicSolution(lin, 1.0).mean_speed
+        scale = A / SMALL["amplitude"]                  # linear_a, linear_b are at the last A
+        lin = eigenmode_forcing(np.atleast_2d(r["linear_a"]) * scale,
+                                np.atleast_2d(r["linear_b"]) * scale, r["omega"])
+        U_direct = LinearPeriodicSolution(lin, r["gamma"]).mean_speed
         assert s["linear_mean_speed"] == pytest.approx(U_direct, rel=1e-10)
         assert np.linalg.norm(s["a"]) == pytest.approx(A, rel=1e-9)       # norm constraint
         # time shifts do not change speed or work: the overlap modulo shift bounds the raw one

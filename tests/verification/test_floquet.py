@@ -19,7 +19,6 @@ from rftbench._util import quiet_c_output
 from rftbench.eigen import eigenvalues
 
 
-
 def _lambda_1() -> float:
     r""":math:`\lambda_1=\xi_1^4` with :math:`\cosh\xi_1\cos\xi_1=1` (eq. ``eigenvals``) by
     ``mpmath.findroot`` at 30 digits: independent of :mod:`rftbench.eigen`, so every check

@@ -54,13 +54,15 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
 ``rigid motion``, ``mirror``, ``reversal``
     :func:`rftbench.diagnostics.transformed_problem` on the wave test to t = 0.05, N = 16: the
     rigid motion and the mirror image agree to 100x the solver tolerance (relative); the reversal
-    :math:`s\to1-s` within 5x the N-vs-2N difference (a symmetric scheme gives ~0).
+    :math:`s\to1-s` too, or (a scheme that does not commute with the renumbering) its defect is
+    at most the N-vs-2N difference and converges at the declared rate (:func:`_reversal_check`).
 ``inextensibility``
     :math:`\max|\,|\mathbf X_{i+1}-\mathbf X_i|N-1|` over the space-order runs <= ``INEXT_TOL``.
 ``linear limit``
-    Case 6 with :math:`\varepsilon\kappa_0`, :math:`\varepsilon=0.2,0.1,0.05`: the mean speed over
-    :math:`t\in[0.1,1.1]` divided by :math:`\varepsilon^2` tends to the linear
-    :math:`\langle U\rangle` (Thm. ``thm:swimming``) with remainder exponent 2 +- 0.3; the
+    Case 6 with :math:`\varepsilon\kappa_0`, :math:`\varepsilon=0.4,\dots,0.025` (halving): the
+    mean speed over :math:`t\in[0.1,1.1]` divided by :math:`\varepsilon^2` tends to the linear
+    :math:`\langle U\rangle` (Thm. ``thm:swimming``) with remainder exponent 2 +- 0.15 (LS fit of
+    the four successive differences, which must have one sign); the
     extrapolated value agrees within 3x the estimated discretisation error (of the amplitude-1
     runs below: N vs N/2, and dt vs 2dt for fixed step) plus 1e-4 relative.
 ``periodic orbit``, ``method_a converged``
@@ -517,6 +519,43 @@ def _check_energy_spectral(cls, ns, params, f, shape, te, kw):
                   f"the change {dtol:.1e} at rtol/{FLOOR_TIGHTEN:g}, or 1e-9)")]
 
 
+#: amplitudes of the linear-limit check (five: four successive differences for the fit)
+LINEAR_EPS = (0.4, 0.2, 0.1, 0.05, 0.025)
+REVERSAL_NS = {False: (16, 32, 64, 128), True: (8, 12, 16, 20)}   # algebraic, spectral
+
+
+def _reversal_check(cls, c, kw, tol, dev, scale, base, name, T):
+    r"""Reversal :math:`s\to1-s`: exact to the tolerance (``dev <= 100 tol max|X|``, a scheme
+    that commutes with the renumbering), or a discretisation defect: at most the N-vs-2N
+    difference at N = 16 and converging at the declared rate on ``REVERSAL_NS`` -- least-squares
+    order within +-``ORDER_WINDOW`` of ``space_order`` (algebraic) or geometric rate
+    >= ``SPECTRAL_RATE``, decreasing at every step (spectral)."""
+    head = f"wave test to t = {T}, N = 16, {_ctrl(kw)}: max node deviation from the reversed solution"
+    if dev <= 100 * tol * scale:
+        return Check(name, dev, True, f"{head} {dev:.2e}; exact: <= 100 x {tol:g} x max|X|")
+    disc = float(np.max(np.abs(base[16] - base[32][::2])))
+    spec = cls.is_spectral()
+    ns = REVERSAL_NS[spec]
+    shape, forcing, expect = dg.transformed_problem(c.shape, c.forcing, "reverse")
+    devs = []
+    for n in ns:
+        a = _solve(cls, n, c.params, c.forcing, c.shape, T, [0.0, T], **kw).X[-1]
+        b = _solve(cls, n, c.params, forcing, shape, T, [0.0, T], **kw).X[-1]
+        devs.append(float(np.max(np.abs(b - expect(a)))))
+    if spec:
+        rate = -float(np.polyfit(ns, np.log(devs), 1)[0])
+        conv = rate >= SPECTRAL_RATE and all(e2 < e1 for e1, e2 in zip(devs, devs[1:]))
+        how = f"geometric rate {rate:.3g} (required >= {SPECTRAL_RATE}, decreasing)"
+    else:
+        order = -dg.fit_order(ns, devs)
+        conv = abs(order - cls.space_order) <= ORDER_WINDOW
+        how = f"LS order {order:.3g} (required {cls.space_order:g} +- {ORDER_WINDOW})"
+    return Check(name, dev, bool(conv and dev <= disc),
+                 f"{head} {dev:.2e}: not exact (> 100 x {tol:g} x max|X|), so a discretisation "
+                 f"defect: required <= |X_16 - X_32| = {disc:.2e} and converging; defects at "
+                 f"N = {_gs(ns)}: {_gs(devs)}, {how}")
+
+
 def _check_invariances(cls, tun, quick, state):
     c = get_case("wave")
     T = 0.05
@@ -533,11 +572,7 @@ def _check_invariances(cls, tun, quick, state):
         dev = float(np.max(np.abs(moved - expect(base[16]))))
         scale = float(np.max(np.abs(moved)))
         if tr_name == "reverse":
-            disc = float(np.max(np.abs(base[16] - base[32][::2])))
-            rows.append(Check(names[tr_name], dev, bool(dev <= 5 * disc + 1e-8),
-                              f"wave test to t = {T}, N = 16, {_ctrl(kw)}: max node deviation "
-                              f"from the reversed solution; required <= 5 x |X_16 - X_32| = "
-                              f"{5 * disc:.2e} + 1e-8"))
+            rows.append(_reversal_check(cls, c, kw, tol, dev, scale, base, names[tr_name], T))
         else:
             rows.append(Check(names[tr_name], dev / scale, bool(dev <= 100 * tol * scale),
                               f"wave test to t = {T}, N = 16, {_ctrl(kw)}: max node deviation "
@@ -610,19 +645,25 @@ def _check_swimming(cls, tun, quick, state):
     rows = []
     # -- linear limit
     U_lin = LinearPeriodicSolution(c.forcing, c.params.gamma).mean_speed
-    eps = (0.2, 0.1, 0.05)
+    eps = LINEAR_EPS
     kw_lin = {"rtol": 1e-11} if "rtol" in kw else kw
     R = [_swim_speed(cls, n, c.forcing.scaled(e), c.params, c.shape, kw_lin) / e ** 2
          for e in eps]
-    q = math.log2((R[0] - R[1]) / (R[1] - R[2])) if (R[1] - R[2]) != 0 else float("nan")
-    a_n = R[2] - ((R[1] - R[2]) / (2 ** q - 1) if math.isfinite(q) else 0.0)
+    # U/eps^2 = <U>_lin + C eps^2 + O(eps^4): successive differences ~ eps^2, one sign
+    d = np.diff(R)
+    q = dg.fit_order(eps[:-1], d, floor=0.0) if np.all(d != 0) else float("nan")
+    one_sign = bool(np.all(d > 0) or np.all(d < 0))
+    a_n = R[-1] + (R[-1] - R[-2]) / 3.0          # Richardson with the exponent 2 (ratio 2)
     dev, tol = abs(a_n - U_lin), 3 * est + 1e-4 * abs(U_lin)
     rows.append(Check("linear limit U/eps^2 -> <U>_lin", (a_n - U_lin) / abs(U_lin),
-                      bool(math.isfinite(q) and abs(q - 2.0) <= 0.3 and dev <= tol),
+                      bool(math.isfinite(q) and one_sign and abs(q - 2.0) <= ORDER_WINDOW
+                           and dev <= tol),
                       f"case 6, N = {n}, {_ctrl(kw_lin)}: U/eps^2 = {_gs(R, 7)} at eps = "
-                      f"{_gs(eps)}, remainder exponent {q:.3g} (required 2 +- 0.3); eps -> 0 "
-                      f"limit {a_n:.7g} vs <U>_lin = {U_lin:.7g}: |diff| {dev:.2e}, required <= "
-                      f"3 x error estimate {est:.2e} (of the eps = 1 runs) + 1e-4 |<U>_lin|"))
+                      f"{_gs(eps)}, remainder exponent {q:.3g} (LS fit of the successive "
+                      f"differences, one sign: {'yes' if one_sign else 'no'}; required 2 +- "
+                      f"{ORDER_WINDOW}); eps -> 0 limit (Richardson, exponent 2) {a_n:.7g} vs "
+                      f"<U>_lin = {U_lin:.7g}: |diff| {dev:.2e}, required <= 3 x error estimate "
+                      f"{est:.2e} (of the eps = 1 runs) + 1e-4 |<U>_lin|"))
     # -- periodic orbit by collocation
     orb, orb_unc = _orbit_speed(16, 24)
     dev = abs(v - orb)

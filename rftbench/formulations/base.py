@@ -595,7 +595,12 @@ def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
 def lru_get(cache: dict, key, make, size: int = 8):
     """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
     recently used dropped first (``dict`` keeps insertion order).  The formulations keep their
-    symbolic builds, IDAS integrators and consistent starts in such caches."""
+    symbolic builds, IDAS integrators and consistent starts in such caches.  An unhashable
+    ``key`` (a custom forcing) is not cached: ``make()``."""
+    try:
+        hash(key)
+    except TypeError:
+        return make()
     try:
         value = cache.pop(key)                      # re-inserted: the most recently used
     except KeyError:

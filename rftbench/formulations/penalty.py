@@ -110,8 +110,18 @@ order to the *inextensible* limit; its stretch :math:`\max|T|/\beta` is then 1e-
 report section ``inextensibility`` measures the rate in :math:`\beta`, the cost and the best
 :math:`\beta` per N.
 
-Outputs: ``X`` the nodes; ``kappa`` the turning-angle curvatures at the interior nodes;
-``tension`` :math:`T_{j+1/2}` at the midpoints; ``stretch`` None: the chain measure
+The battery (``rftbench verify --method penalty --quick``, 12/12 at the default beta, 18 s):
+at a soft spring it fails exactly one check, ``inextensibility`` -- a genuine property of a
+penalty method, not of the discretisation: the defect on its wave-test runs is
+:math:`1.45\cdot10^{-3}/\beta` (1.4e-6 at beta = 1e3, 1.4e-8 at 1e5, against the bound 1e-8
+that holds the constrained formulations), while space order (1.997), swimming, linear limit
+and the agreement with the periodic orbit and with method_a pass even at beta = 1e3 (their
+penalty errors, ~5e-6/beta on case 6, are far below the N = 8, 16 space error).
+
+Outputs: ``X`` the nodes (rebuilt from :math:`\mathbf C,\theta_j,T_{j+1/2}`); ``theta`` the
+segment angles; ``kappa`` :math:`(\theta_i-\theta_{i-1})N` at the interior nodes (the energy's
+curvatures); ``tension`` :math:`T_{j+1/2}` at the midpoints (the spring's tension, which
+tends to the tension of eq. ``classical`` as :math:`\beta\to\infty`); ``stretch`` None: the chain measure
 :math:`\max|\ell_j-1|` of :func:`rftbench.diagnostics.inextensibility_error` *is* this
 formulation's inextensibility defect, :math:`\max|T|/\beta`.
 """
@@ -206,20 +216,15 @@ class Penalty(Formulation):
     def _build(self) -> dict:
         """The ODE and its functions, cached per (N, gamma, beta, forcing)."""
         if self._built is None:
-            key = (self.n, self.params.gamma, self.beta, self.forcing)
-            try:
-                hash(key)
-            except TypeError:  # pragma: no cover - unhashable custom forcing
-                self._built = self._new_build()
-            else:
-                self._built = lru_get(_BUILD_CACHE, key, self._new_build, 16)
+            self._built = lru_get(_BUILD_CACHE, (self.n, self.params.gamma, self.beta,
+                                                 self.forcing), self._new_build, 16)
         return self._built
 
     def _new_build(self) -> dict:
-        r"""The ODE in the state :math:`(\mathbf X_0,\theta_j,\ell_j)` (module notes), ordered
-        ``[x0, y0, theta_0, ell_0, theta_1, ell_1, ...]``: the right-hand side of segment j
-        depends on segments j-3..j+3 only (translation invariance), so the Jacobian is banded
-        apart from the two basepoint rows."""
+        r"""The ODE in the state :math:`(\mathbf C,\theta_j,T_{j+1/2})` (module notes),
+        ordered ``[Cx, Cy, theta_0, T_1/2, theta_1, T_3/2, ...]``: the right-hand side of
+        segment j depends on segments j-3..j+3 only (translation invariance), so the Jacobian
+        is banded apart from the two centroid rows."""
         n, g, h = self.n, self.params.gamma, 1.0 / self.n
         x = ca.SX.sym("x", 2 + 2 * n)
         t = ca.SX.sym("t")

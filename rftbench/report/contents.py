@@ -11,12 +11,14 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .compute.bench import compute_performance
+from .compute.inext import compute_inextensibility
 from .compute.linear import compute_eigenpairs, compute_linear, compute_linear_optimisation
 from .compute.nlopt import compute_nonlinear_optimum
 from .compute.periodic import compute_periodic
 from .compute.sim import compute_appendix, compute_intterm, compute_swimmers, compute_table
 from .compute.verify import compute_amplitude, compute_verify_energy, compute_verify_orders
 from .render.bench import render_performance
+from .render.inext import render_inextensibility
 from .render.linear import render_eigenpairs, render_linear, render_linear_optimisation
 from .render.nlopt import render_nonlinear_optimum
 from .render.periodic import render_periodic
@@ -47,6 +49,7 @@ SECTIONS = (
     Section("verify_energy", compute_verify_energy, render_verify_energy),
     Section("amplitude", compute_amplitude, render_amplitude),
     Section("performance", compute_performance, render_performance),
+    Section("inextensibility", compute_inextensibility, render_inextensibility),
 )
 
 

@@ -1,0 +1,332 @@
+r"""Computation of the section "Formulations of inextensibility compared" (issue 12, Sec. 3;
+the comparison the paper leaves for future work at the end of Sec. ``sec:numerics``).
+
+Every registered formulation (:data:`rftbench.formulations.FORMULATIONS`, so formulations
+added later appear without an edit here) is measured on the same problems, each run through the
+sweep store (``ctx.compute``; wall times are those recorded when a point was computed):
+
+* **Accuracy per cost, case 6**: 10 periods from a straight fibre, the observed displacement
+  :math:`D=x_0(10)-x_0(5)` (Table ``tab:comparison``) against the converged
+  :data:`D_REF` (collocation, 1e-9), against wall time; one curve per formulation, refined along
+  the section's N ladder (:data:`NS`, within the formulation's ``min_n``/``max_n``; a spectral
+  method its declared ``Tuning`` ladder) with its declared fine step control
+  (``Tuning.rtol_fine``, or ``Tuning.dt_swim`` for fixed-step methods, twice that in quick
+  mode), so the curve is the space error at a negligible time error.
+* **Accuracy per cost, semicircle relaxation** (Appendix test 1, :math:`\kappa_0=0`): the
+  end-to-end distance at t = 0.004 against ``method_a``'s Richardson limit of N = 256, 512
+  (quick: 128, 256; rtol 1e-10), same ladders.
+* **Robustness**: the largest forcing amplitude :math:`\varepsilon` of the ladder
+  :data:`EPS` (case 6, :math:`\varepsilon\kappa_0`) a formulation integrates without a solver
+  failure (N = 64, 10 periods; quick: N = 16, one period, eps <= 16: at eps = 64 one period
+  cost up to 18 s per formulation on the loaded machine, at eps = 256 up to 33 s), and the
+  smallest N of the ladder at
+  which case 6's D is within 1 % of :data:`D_REF`.  Quick mode runs the tolerance-driven
+  formulations only (:data:`QUICK_SKIPS_FIXED_STEP`).
+* **Inextensibility drift**: :math:`\max_{t,i}||\mathbf X_{i+1}-\mathbf X_i|N-1|` (the chain
+  measure, or the formulation's own curve, ``RawSolution.stretch``) over case 6 from straight
+  to t = 50 at N = 32 (quick: the 10-period runs above, said in the text).
+* **Penalty** (when ``penalty`` is registered): convergence to the inextensible limit in
+  :math:`\beta` (LS rate), cost (IDAS steps, wall) against :math:`\beta`, and the best
+  :math:`\beta` per N (the smallest meeting an accuracy target; larger ones cost the same until
+  the round-off limit), through the runner ``penalty_beta`` registered here.
+* **Verdicts**: which formulation for what, from the measured numbers only (criteria in
+  :data:`VERDICTS`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ... import diagnostics as dg
+from ...cases import get_case
+from ...sweep.runners import RUNNERS, Param, register_runner
+from ..context import formulations, method_ns
+from ..status import ok
+
+__all__ = ["compute_inextensibility", "D_REF", "NS", "EPS", "VERDICTS"]
+
+#: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
+D_REF = -0.0845579
+#: the N ladders of the accuracy studies (doubling; quick, full)
+NS = ((8, 16, 32), (8, 16, 32, 64, 128, 256))
+#: quick mode runs only the tolerance-driven formulations: 10 periods of case 6 by a
+#: fixed-step one cost 15-35 s per run at dt_swim = 1e-3 (method_b, method_b_bdf2, N = 8..64)
+#: and still 5-14 s at dt = 5e-3 (method_b, N = 8, 16) on the shared 2-core machine
+QUICK_SKIPS_FIXED_STEP = True
+#: forcing amplitudes of the robustness study
+EPS = ((1.0, 4.0, 16.0), (1.0, 4.0, 16.0, 64.0, 256.0))
+#: accuracy targets (relative error) of the verdicts and of the best beta
+TARGETS = (1e-3, 1e-5)
+SEMI_T = 0.004
+#: penalty study: betas of the rate per quantity (asymptotic and above the rtol 1e-10 floor:
+#: the semicircle's penalty error is ~0.5/beta, case 6's D ~5e-6/beta, measured) and of the
+#: cost/best-beta scan
+BETAS_RATE = {"semicircle": (1e2, 1e3, 1e4, 1e5, 1e6), "6": (1e-1, 1e0, 1e1, 1e2, 1e3)}
+BETAS_SCAN = (1e2, 1e4, 1e6, 1e8, 1e10, 1e12)
+#: use case -> (criterion text, key of the measured numbers)
+VERDICTS = (
+    ("transients (relaxation, start-up)", "least wall time to reach 1e-3 on the semicircle "
+     "end-to-end distance", "semi"),
+    ("periodic states (swimming, Table)", "least wall time to reach the tightest target met "
+     "(1e-5, else 1e-3) on case 6's D", "case6"),
+    ("large amplitude", "largest eps survived (ties: less wall at eps = 1)", "eps"),
+    ("optimisation (many moderate-accuracy solves)", "least wall time to reach 1e-3 on case "
+     "6's D", "opt"),
+)
+
+
+def _step(cls, quick: bool, span: float = 10.0) -> dict:
+    """The formulation's declared fine step control (module docstring); a fixed step is
+    ``Tuning.dt_swim``, at most ``span``/1600, so that a short run (the semicircle's 0.004)
+    is resolved."""
+    tun = cls.get_tuning()
+    if "rtol" in cls.step_modes:
+        return {"rtol": float(tun.rtol_fine or 1e-9)}
+    return {"dt": min(float(tun.dt_swim or 1e-3), span / 1600)}
+
+
+def _sim(ctx, **params):
+    res, _ = ctx.compute("simulate", {k: v for k, v in params.items() if v is not None})
+    return res
+
+
+def _ladder(cls, quick):
+    return method_ns(cls, NS[0] if quick else NS[1], quick)
+
+
+def _curve(ctx, m, cls, quick, case, t_end, window, value, ref):
+    """Runs of formulation ``m`` along its ladder: [(N, value, rel. error, wall, steps)]."""
+    pts = []
+    for n in _ladder(cls, quick):
+        if n < cls.min_n:
+            continue
+        r = _sim(ctx, case=case, method=m, n=n, t_end=t_end, window=window,
+                 samples_per_period=10, **_step(cls, quick, t_end))
+        v = value(r) if ok(r) else None
+        if v is None:
+            pts.append({"n": n, "value": None, "error": None, "wall": None, "steps": None,
+                        "status": r.get("status"), "inext": None})
+            continue
+        pts.append({"n": n, "value": v, "error": abs(v / ref - 1.0), "wall": r["wall_time_s"],
+                    "steps": r.get("steps"), "status": r.get("status"),
+                    "inext": r.get("inextensibility_error_max")})
+    return pts
+
+
+def _semicircle_reference(ctx):
+    """End-to-end distance at t = 0.004: method_a's Richardson limit of N = 256, 512 (quick:
+    128, 256); returns (limit, its estimate, the two N)."""
+    vals = []
+    ns = (128, 256) if ctx.quick else (256, 512)
+    for n in ns:
+        r = _sim(ctx, case="semicircle", method="method_a", n=n, t_end=SEMI_T,
+                 samples_per_period=1000, rtol=1e-10)
+        if not ok(r):
+            return None, None, ns
+        vals.append(r["end_to_end_final"])
+    return dg.richardson(vals[0], vals[1], 2.0), abs(vals[1] - vals[0]) / 3.0, ns
+
+
+def _cheapest(pts, target):
+    good = [p for p in pts if p["error"] is not None and p["error"] <= target]
+    return min(good, key=lambda p: p["wall"]) if good else None
+
+
+def _robustness(ctx, meths, quick):
+    n, t_end = (16, 1.0) if quick else (64, 10.0)
+    out = {}
+    for m, cls in meths.items():
+        nn = min(max(n, cls.min_n), cls.max_n or n)
+        runs = []
+        for eps in EPS[0 if quick else 1]:
+            r = _sim(ctx, case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
+                     samples_per_period=10, **_step(cls, quick))
+            good = ok(r)
+            runs.append({"eps": eps, "ok": good, "status": r.get("status"),
+                         "message": (r.get("message") or "")[:160], "wall": r.get("wall_time_s"),
+                         "steps": r.get("steps")})
+            if not good:
+                break                   # larger amplitudes are not tried once one fails
+        survived = [x["eps"] for x in runs if x["ok"]]
+        out[m] = {"n": nn, "t_end": t_end, "runs": runs,
+                  "largest": max(survived) if survived else None,
+                  "first_failure": next((x for x in runs if not x["ok"]), None)}
+    return out
+
+
+def _drift(ctx, meths, quick, case6):
+    """Inextensibility drift (module docstring)."""
+    out = {}
+    for m, cls in meths.items():
+        if quick:
+            p = next((q for q in case6.get(m, []) if q["n"] == 32), None)   # 10 periods
+            out[m] = {"n": 32, "t_end": 10.0, "value": p["inext"] if p else None}
+            continue
+        n = min(max(32, cls.min_n), cls.max_n or 32)
+        r = _sim(ctx, case="6", method=m, n=n, t_end=50.0, samples_per_period=10,
+                 **_step(cls, quick))
+        out[m] = {"n": n, "t_end": 50.0,
+                  "value": r.get("inextensibility_error_max") if ok(r) else None}
+    return out
+
+
+# ----------------------------------------------------------------------------- penalty
+def _run_penalty_beta(p):
+    """Runner ``penalty_beta``: one penalty run at modulus ``beta`` (the ``simulate`` runner
+    has no formulation options); small outputs only."""
+    from ...formulations import get_formulation
+
+    cls = get_formulation(p["method"])
+    c = get_case(p["case"])
+    t_end = float(p["t_end"])
+    te = np.linspace(0.0, t_end, 3) if p["case"] != "6" else np.array([0.0, 5.0, 10.0])
+    tr = cls(p["n"], c.params, c.forcing, beta=p["beta"]).solve(
+        c.shape, (0.0, t_end), t_eval=te, rtol=p["rtol"])
+    good = tr.success and tr.t.size == te.size
+    return ({"status": "success" if good else "failed", "message": tr.message,
+             "wall_time_s": tr.wall_time_s, "steps": tr.counters.steps,
+             "rejected_steps": tr.counters.rejected_steps,
+             "D": float(tr.X[-1, 0, 0] - tr.X[1, 0, 0]) if good else None,
+             "end_to_end": float(np.linalg.norm(tr.X[-1, -1] - tr.X[-1, 0])) if good else None,
+             "stretch": dg.inextensibility_error(tr) if good else None},
+            {"X": tr.X[-1]} if good else None)
+
+
+if "penalty_beta" not in RUNNERS:
+    register_runner("penalty_beta", params=(
+        Param("method", "str", "penalty", choices=("penalty",)),
+        Param("case", "str", "6", choices=("6", "semicircle", "wave")),
+        Param("n", "int", 32, minimum=4),
+        Param("beta", "float", 1e8, minimum=0.0, exclusive=True),
+        Param("t_end", "float", 10.0, minimum=0.0, exclusive=True),
+        Param("rtol", "float", 1e-10, minimum=0.0, exclusive=True),
+    ), description="penalty formulation at a given stretching modulus beta (report section "
+                   "inextensibility)")(_run_penalty_beta)
+
+_BETA_CASES = {"semicircle": SEMI_T, "6": 10.0}
+
+
+def _penalty(ctx, quick, semi_ref):
+    """The penalty study (module docstring); quick mode scans the cost on the semicircle
+    only (case 6's 10 periods at rtol 1e-10 cost ~0.5 s per run)."""
+    ns = (16, 32) if quick else (16, 32, 64)
+    rates, scan = {}, []
+    for case, t_end in _BETA_CASES.items():
+        key = "end_to_end" if case == "semicircle" else "D"
+        ref_val = semi_ref if case == "semicircle" else D_REF
+        n = 16
+        betas = BETAS_RATE[case]
+        runs = {b: ctx.compute("penalty_beta", {"case": case, "n": n, "beta": b,
+                                               "t_end": t_end})
+                for b in betas + (1e10,)}
+        lim = runs[1e10][0].get(key)
+        errs = [abs(runs[b][0][key] - lim) if ok(runs[b][0]) and lim is not None else None
+                for b in betas]
+        good = [(b, e) for b, e in zip(betas, errs) if e is not None and e > 1e-12]
+        slope = dg.fit_order([b for b, _ in good], [e for _, e in good]) if len(good) >= 4 \
+            else float("nan")
+        rates[case] = {"n": n, "betas": list(betas), "errors": errs, "slope": slope,
+                       "limit": lim, "used": len(good),
+                       "constant": float(np.median([e * b for b, e in good])) if good else None}
+        for nn in (ns if not (quick and case == "6") else ()):
+            for b in BETAS_SCAN:
+                r, _ = ctx.compute("penalty_beta", {"case": case, "n": nn, "beta": b,
+                                                    "t_end": t_end})
+                v = r.get(key) if ok(r) else None
+                scan.append({"case": case, "n": nn, "beta": b, "ok": ok(r),
+                             "steps": r.get("steps"), "wall": r.get("wall_time_s"),
+                             "stretch": r.get("stretch"), "value": v,
+                             "error": abs(v / ref_val - 1.0) if v is not None and ref_val
+                             else None})
+    best = []
+    for case in _BETA_CASES:
+        for nn in ns:
+            rows = [s for s in scan if s["case"] == case and s["n"] == nn and s["ok"]]
+            if not rows:
+                continue
+            smin = min(s["steps"] for s in rows)
+            cheap = [s["beta"] for s in rows if s["steps"] <= 1.5 * smin]
+            floor = min(s["error"] for s in rows)           # the N's discretisation error
+            for tgt in TARGETS:
+                ok_b = [s["beta"] for s in rows if s["error"] <= tgt]
+                best.append({"case": case, "n": nn, "target": tgt,
+                             "beta_min": min(ok_b) if ok_b else None,
+                             "error_floor": floor, "beta_max_cheap": max(cheap),
+                             "steps_min": smin})
+    for case, r in rates.items():
+        ctx.check("penalty", f"convergence in beta to the inextensible limit ({case}): LS rate "
+                  f"within 0.15 of 1", -r["slope"], bool(math.isfinite(r["slope"])
+                                                          and abs(r["slope"] + 1.0) <= 0.15
+                                                          and r["used"] >= 4),
+                  f"N = {r['n']}, beta = {r['betas']}, errors vs beta = 1e10: "
+                  + ", ".join("—" if e is None else f"{e:.2e}" for e in r["errors"]))
+    return {"rates": rates, "scan": scan, "best": best, "ns": list(ns)}
+
+
+# ----------------------------------------------------------------------------- section
+def _winner(cands):
+    """``cands`` {method: number or None} -> (best, runner-up) by the number (smaller is
+    better); None entries never win."""
+    vals = sorted((v, m) for m, v in cands.items() if v is not None)
+    return (vals[0][1] if vals else None, vals[1][1] if len(vals) > 1 else None)
+
+
+def _verdicts(case6, semi, robust):
+    out = []
+    semi_cost = {m: (_cheapest(p, 1e-3) or {}).get("wall") for m, p in semi.items()}
+    met = [t for t in sorted(TARGETS) if any(_cheapest(p, t) for p in case6.values())]
+    tgt = met[0] if met else max(TARGETS)
+    c6 = {m: (_cheapest(p, tgt) or {}).get("wall") for m, p in case6.items()}
+    opt = {m: (_cheapest(p, 1e-3) or {}).get("wall") for m, p in case6.items()}
+    eps_rank = {m: None if r["largest"] is None else
+                (-r["largest"], (r["runs"][0].get("wall") or math.inf))
+                for m, r in robust.items()}
+    for (use, crit, key), cands in zip(VERDICTS, (semi_cost, c6, eps_rank, opt)):
+        best, second = _winner(cands)
+        crit_text = crit if key != "case6" else crit + f" (here {tgt:g})"
+        out.append({"use": use, "criterion": crit_text, "key": key, "best": best,
+                    "runner_up": second, "values": cands})
+    return out
+
+
+def compute_inextensibility(ctx) -> dict:
+    q = ctx.quick
+    every = formulations()
+    meths = {m: c for m, c in every.items()
+             if not (q and QUICK_SKIPS_FIXED_STEP and "rtol" not in c.step_modes)}
+    if not meths:
+        return {"unavailable": True}
+    case6 = {m: _curve(ctx, m, cls, q, "6", 10.0, [5.0, 10.0],
+                       lambda r: r.get("displacement_window"), D_REF)
+             for m, cls in meths.items()}
+    semi_ref, semi_unc, semi_ns = _semicircle_reference(ctx)
+    semi = {}
+    if semi_ref is not None:
+        semi = {m: _curve(ctx, m, cls, q, "semicircle", SEMI_T, None,
+                          lambda r: r.get("end_to_end_final"), semi_ref)
+                for m, cls in meths.items()}
+    within = {}
+    for m, pts in case6.items():
+        hit = next((p["n"] for p in pts if p["error"] is not None and p["error"] <= 1e-2), None)
+        within[m] = hit
+    robust = _robustness(ctx, meths, q)
+    drift = _drift(ctx, meths, q, case6)
+    pen = _penalty(ctx, q, semi_ref) if "penalty" in meths and semi_ref is not None else None
+    # the finest run of every formulation converges to the common reference
+    for m, pts in case6.items():
+        fine = [p for p in pts if p["error"] is not None]
+        if len(fine) >= 2:
+            ctx.check(m, "case 6 D(10)-D(5): error at the finest N of the ladder below the "
+                      "one at the coarsest", fine[-1]["error"],
+                      bool(fine[-1]["error"] < fine[0]["error"]),
+                      f"N = {fine[0]['n']}: {fine[0]['error']:.1e}, N = {fine[-1]['n']}: "
+                      f"{fine[-1]['error']:.1e} vs D_ref = {D_REF}")
+    verdicts = _verdicts(case6, semi, robust)
+    data = {"skipped": [m for m in every if m not in meths], "case6": case6, "semi": semi, "semi_reference": semi_ref,
+            "semi_reference_uncertainty": semi_unc, "semi_reference_ns": list(semi_ns), "within_1pct": within, "robust": robust,
+            "drift": drift, "penalty": pen, "verdicts": verdicts, "d_ref": D_REF,
+            "steps": {m: _step(cls, q) for m, cls in meths.items()},
+            "ladders": {m: _ladder(cls, q) for m, cls in meths.items()}}
+    ctx.save_json("inextensibility.json", data)
+    return data

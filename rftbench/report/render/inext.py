@@ -1,0 +1,192 @@
+"""Figures and Markdown of the section "Formulations of inextensibility compared"
+(:mod:`rftbench.report.compute.inext`)."""
+from __future__ import annotations
+
+import math
+
+from ..compute.inext import EPS, SEMI_T, TARGETS
+from ..io import pyplot, save_figure
+
+__all__ = ["render_inextensibility"]
+
+
+def _e(x, p=2):
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{p}e}"
+
+
+def _g(x, p=3):
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{p}g}"
+
+
+def _step_text(step) -> str:
+    return ", ".join(f"{k} {v:g}" for k, v in step.items())
+
+
+def _wp_figure(ctx, d):
+    plt = pyplot()
+    panels = [("case6", "case 6: |D/D_ref - 1|, D = x0(10) - x0(5)")]
+    if d["semi"]:
+        panels.append(("semi", f"semicircle: end-to-end at t = {SEMI_T:g}, relative error"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.3),
+                             constrained_layout=True, squeeze=False)
+    markers = ("o-", "s-", "^-", "v-", "D-", "P-", "X-", "*-", "h-")
+    for ax, (key, title) in zip(axes[0], panels):
+        for (m, pts), mk in zip(d[key].items(), markers):
+            good = [p for p in pts if p["error"] is not None]
+            if not good:
+                continue
+            line, = ax.loglog([p["wall"] for p in good], [max(p["error"], 1e-13) for p in good],
+                              mk, label=m, ms=4)
+            for p in good:
+                ax.annotate(str(p["n"]), (p["wall"], max(p["error"], 1e-13)), fontsize=6,
+                            textcoords="offset points", xytext=(3, 2), color=line.get_color())
+        for t in TARGETS:
+            ax.axhline(t, color="grey", ls=":", lw=0.8)
+        ax.set_xlabel("wall time (s, as recorded in the store)")
+        ax.set_ylabel("relative error")
+        ax.set_title(title + "\n(labels: N)", fontsize=9)
+        ax.legend(fontsize=7)
+    save_figure(fig, ctx.figure_path("inext_work_precision.png"))
+
+
+def _beta_figure(ctx, pen):
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0), constrained_layout=True)
+    for case, r in pen["rates"].items():
+        pts = [(b, e) for b, e in zip(r["betas"], r["errors"]) if e]
+        axes[0].loglog([b for b, _ in pts], [e for _, e in pts], "o-",
+                       label=f"{case}, N = {r['n']}: LS slope {r['slope']:.2f}")
+    axes[0].set_xlabel("beta")
+    axes[0].set_ylabel("|q(beta) - q(1e10)|")
+    axes[0].set_title("Penalty: convergence to the inextensible limit", fontsize=9)
+    axes[0].legend(fontsize=7)
+    for case in sorted({s["case"] for s in pen["scan"]}):
+        for n in pen["ns"]:
+            rows = [s for s in pen["scan"] if s["case"] == case and s["n"] == n and s["ok"]]
+            axes[1].semilogx([s["beta"] for s in rows], [s["steps"] for s in rows], "o-",
+                             label=f"{case}, N = {n}")
+    axes[1].set_xlabel("beta")
+    axes[1].set_ylabel("IDAS steps")
+    axes[1].set_ylim(bottom=0)
+    axes[1].set_title("Penalty: cost vs beta (stiffness ~ beta N^2)", fontsize=9)
+    axes[1].legend(fontsize=7)
+    save_figure(fig, ctx.figure_path("inext_penalty_beta.png"))
+
+
+def _curve_table(d, key, what):
+    out = [f"| method | step control | N | {what} | rel. error | wall (s) | steps |",
+           "|---|---|---|---|---|---|---|"]
+    for m, pts in d[key].items():
+        for p in pts:
+            val = _g(p["value"], 9) if p["value"] is not None else f"failed ({p['status']})"
+            out.append(f"| {m} | {_step_text(d['steps'][m])} | {p['n']} | {val} | "
+                       f"{_e(p['error'])} | {_g(p['wall'])} | {_g(p['steps'])} |")
+    return out
+
+
+def _penalty_lines(pen):
+    out = ["", "### Penalty: the rate in beta, the cost in beta, the best beta per N", "",
+           "Runs at a given modulus through the runner `penalty_beta` (rtol 1e-10). Errors "
+           "against the same N at beta = 1e10 (the penalty error alone; the space error "
+           "cancels):", "", "| quantity | N | beta | error | LS slope in beta | error x beta (median) |",
+           "|---|---|---|---|---|---|"]
+    for case, r in pen["rates"].items():
+        what = ("semicircle end-to-end, t = 0.004" if case == "semicircle"
+                else "case 6 D = x0(10) - x0(5)")
+        out.append(f"| {what} | {r['n']} | {', '.join(f'{b:g}' for b in r['betas'])} | "
+                   f"{', '.join(_e(e) for e in r['errors'])} | {_g(r['slope'])} | "
+                   f"{_e(r['constant'])} |")
+    out += ["", "Cost against beta (the stiffest rates grow like 4 (1 + gamma) beta N^2) and "
+            "the stretch max|T|/beta:", "",
+            "| quantity | N | beta | steps | wall (s) | stretch | rel. error vs converged |",
+            "|---|---|---|---|---|---|---|"]
+    for s in pen["scan"]:
+        out.append(f"| {s['case']} | {s['n']} | {s['beta']:g} | {_g(s['steps'])} | "
+                   f"{_g(s['wall'])} | {_e(s['stretch'])} | {_e(s['error'])} |")
+    out += ["", "Best beta per N: the smallest beta of the scan meeting the target (the total "
+            "error then includes the N's space error, so a target below that floor is not met "
+            "at any beta), and the largest beta still within 1.5x the fewest steps (beyond it "
+            "the round-off of the stiff Newton matrices costs steps):", "",
+            "| quantity | N | target | smallest beta meeting it | error floor at this N | "
+            "largest beta at no extra cost | fewest steps |", "|---|---|---|---|---|---|---|"]
+    for b in pen["best"]:
+        out.append(f"| {b['case']} | {b['n']} | {b['target']:g} | "
+                   f"{_g(b['beta_min']) if b['beta_min'] else 'not met (space error)'} | "
+                   f"{_e(b['error_floor'])} | {b['beta_max_cheap']:g} | {b['steps_min']} |")
+    return out
+
+
+def render_inextensibility(ctx, d) -> str:
+    out = ["## Formulations of inextensibility compared", ""]
+    if d.get("unavailable"):
+        return "\n".join(out + ["**Not available:** no formulation registered."])
+    q = ctx.quick
+    _wp_figure(ctx, d)
+    out += ["The paper leaves \"a more thorough comparison of different numerical "
+            "implementations of fiber inextensibility\" for future work (end of Sec. "
+            "`sec:numerics`). Every registered formulation runs the same problems here: by "
+            "construction (tangent angle, `method_a*`), by a Lagrange multiplier (tension DAE, "
+            "`method_b*`; curvature-tension, `spectral_ct`), or by a stretching penalty "
+            "(`penalty`), and any formulation registered later. Each runs along the N ladder "
+            "of the section (spectral methods: their declared ladder) with its declared fine "
+            "step control (`Tuning.rtol_fine`, or `Tuning.dt_swim`"
+            "), so the curves show the space error at a negligible time error; wall times are those recorded in the store (a shared "
+            "2-core machine: noisy; the steps are the work counter).", "",
+            *([f"**Quick mode** runs the tolerance-driven formulations only; not run here "
+               f"(fixed-step, 5-35 s per 10-period run): {', '.join(d['skipped'])}. The full "
+               "report runs them.", ""] if d.get("skipped") else []),
+            "### Accuracy per cost: case 6, D = x0(10) - x0(5) from straight", "",
+            f"Reference D_ref = {d['d_ref']} (collocation of the periodic orbit, error ~1e-9).",
+            "", *_curve_table(d, "case6", "D"), ""]
+    if d["semi"]:
+        out += [f"### Accuracy per cost: semicircle relaxation (kappa0 = 0), end-to-end "
+                f"distance at t = {SEMI_T:g}", "",
+                f"Reference {_g(d['semi_reference'], 10)}: method_a, Richardson of N = "
+                f"{', '.join(map(str, d.get('semi_reference_ns', [])))} at rtol 1e-10 (its "
+                f"estimate {_e(d['semi_reference_uncertainty'])}).", "",
+                *_curve_table(d, "semi", "end-to-end"), ""]
+    out += ["![accuracy per cost](figures/inext_work_precision.png)", "",
+            "### Robustness", ""]
+    rb = next(iter(d["robust"].values()))
+    out += [f"Case 6 with eps kappa0, eps in {list(EPS[0 if q else 1])} (larger ones are not "
+            f"tried after a failure), N = {rb['n']}, t in [0, {rb['t_end']:g}]"
+            f"{' (quick mode; the full report runs N = 64 over 10 periods, eps up to 256)' if q else ''}"
+            "; and the smallest N of the ladder whose D is within 1 % of D_ref:", "",
+            "| method | largest eps survived | first failure | smallest N within 1 % |",
+            "|---|---|---|---|"]
+    for m, r in d["robust"].items():
+        f = r["first_failure"]
+        ff = f"eps = {f['eps']:g}: {f['message'] or f['status']}" if f else "none"
+        out.append(f"| {m} | {_g(r['largest'])} | {ff} | {_g(d['within_1pct'].get(m))} |")
+    out += ["", "### Inextensibility drift", "",
+            ("Quick mode: max_(t,i) ||X_i+1 - X_i| N - 1| over the 10-period case-6 runs at "
+             "N = 32 above (the full report runs case 6 to t = 50)." if q else
+             "max_(t,i) ||X_i+1 - X_i| N - 1| (or the formulation's own curve) over case 6 "
+             "from straight to t = 50:"), "", "| method | N | t_end | max stretch |",
+            "|---|---|---|---|"]
+    for m, r in d["drift"].items():
+        out.append(f"| {m} | {r['n']} | {r['t_end']:g} | {_e(r['value'])} |")
+    if d["penalty"]:
+        _beta_figure(ctx, d["penalty"])
+        out += _penalty_lines(d["penalty"])
+        out += ["", "![penalty beta](figures/inext_penalty_beta.png)"]
+    out += ["", "### Which formulation for what", "",
+            "Derived from the numbers above by the stated criterion (no opinion enters); "
+            "runner-up in brackets.", "", "| use | criterion | best | measured |",
+            "|---|---|---|---|"]
+    for v in d["verdicts"]:
+        vals = ", ".join(f"{m} {_fmt_val(x)}" for m, x in sorted(
+            v["values"].items(), key=lambda kv: (kv[1] is None, kv[1] or 0))[:4])
+        best = v["best"] or "none met it"
+        if v["runner_up"]:
+            best += f" ({v['runner_up']})"
+        out.append(f"| {v['use']} | {v['criterion']} | {best} | {vals} |")
+    return "\n".join(out)
+
+
+def _fmt_val(x):
+    if x is None:
+        return "—"
+    if isinstance(x, (tuple, list)):            # (-eps, wall at eps = 1)
+        return f"eps {-x[0]:g}"
+    return f"{x:.3g} s"

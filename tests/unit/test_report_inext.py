@@ -1,0 +1,52 @@
+"""The section "Formulations of inextensibility compared" (rftbench/report/compute/inext.py,
+rendered by rftbench/report/render/inext.py): its verdicts follow from the measured numbers by
+the stated criteria, and it renders from synthetic data (no solves: fast)."""
+from __future__ import annotations
+
+from rftbench.report.compute import inext as ci
+from rftbench.report.context import ReportContext
+from rftbench.report.render.inext import render_inextensibility
+
+
+def _pts(errs_walls):
+    return [{"n": 8 * 2 ** k, "value": -0.08, "error": e, "wall": w, "steps": 100,
+             "status": "success", "inext": 1e-12} for k, (e, w) in enumerate(errs_walls)]
+
+
+def _data():
+    case6 = {"a": _pts([(1e-2, 0.1), (1e-4, 0.5), (1e-6, 2.0)]),
+             "b": _pts([(5e-4, 0.05), (2e-6, 3.0)]),
+             "c": _pts([(3e-2, 0.01)])}                 # never reaches 1e-3
+    semi = {"a": _pts([(1e-3, 0.2)]), "b": _pts([(1e-4, 0.1)]), "c": _pts([(1e-1, 0.01)])}
+    robust = {m: {"n": 32, "t_end": 1.0, "largest": eps,
+                  "runs": [{"eps": 1.0, "ok": True, "wall": w}],
+                  "first_failure": None if eps == 32 else {"eps": 2 * eps, "message": "IDAS",
+                                                           "status": "failed"}}
+              for m, eps, w in (("a", 8.0, 0.3), ("b", 8.0, 0.2), ("c", 32.0, 0.1))}
+    return case6, semi, robust
+
+
+def test_verdicts_follow_the_numbers():
+    case6, semi, robust = _data()
+    v = {x["key"]: x for x in ci._verdicts(case6, semi, robust)}
+    assert v["semi"]["best"] == "b" and v["semi"]["runner_up"] == "a"      # 0.1 s vs 0.2 s
+    # the tightest target met by anyone is 1e-5: a (2 s) beats b (3 s); c never meets it
+    assert "1e-05" in v["case6"]["criterion"] and v["case6"]["best"] == "a"
+    assert v["case6"]["values"]["c"] is None
+    assert v["opt"]["best"] == "b"                                           # 1e-3: 0.05 s
+    assert v["eps"]["best"] == "c"                                           # survives 32
+    assert (ci._winner({"x": None, "y": None})) == (None, None)
+
+
+def test_renders_from_synthetic_data(tmp_path):
+    case6, semi, robust = _data()
+    d = {"case6": case6, "semi": semi, "semi_reference": 1.23, "semi_reference_uncertainty":
+         1e-9, "within_1pct": {"a": 8, "b": 8, "c": None}, "robust": robust,
+         "drift": {m: {"n": 32, "t_end": 10.0, "value": 1e-12} for m in "abc"},
+         "penalty": None, "verdicts": ci._verdicts(case6, semi, robust), "d_ref": ci.D_REF,
+         "steps": {m: {"rtol": 1e-9} for m in "abc"}, "ladders": {}}
+    ctx = ReportContext(out=tmp_path, quick=True)
+    md = render_inextensibility(ctx, d)
+    assert md.startswith("## Formulations of inextensibility compared")
+    assert "| large amplitude |" in md and "| c (" in md
+    assert (tmp_path / "figures" / "inext_work_precision.png").is_file()

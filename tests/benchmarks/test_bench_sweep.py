@@ -8,6 +8,10 @@ Gated as ratios against a baseline measured in the same run (machines are noisy,
   gate needs the full-size run.
 * store overhead < 5 ms per point (sweep with a store minus the same sweep without one).
 * resuming a finished 1,000-point sweep < 2 s.
+
+The two wall-time targets are gated in recorded runs only (``--benchmark-enable``); in CI
+smoke mode (``--benchmark-disable``) the same runs gate on what they must do: every point
+computed and its arrays written once, the resume computing nothing from a full store.
 """
 from __future__ import annotations
 
@@ -109,7 +113,10 @@ def test_store_overhead_per_point(benchmark, tmp_path):
     per_point = (t_store - t_bare) / n
     benchmark.extra_info.update(points=n, bare_s=t_bare, store_s=t_store,
                                 overhead_ms_per_point=1e3 * per_point)
-    assert per_point < 5e-3, f"{1e3 * per_point:.2f} ms per point"
+    stored = sorted((tmp_path / "s").rglob("*.npz"))
+    assert len(stored) == n, len(stored)          # every point's arrays written, once
+    if not benchmark.disabled:                    # wall time: recorded runs only, never CI
+        assert per_point < 5e-3, f"{1e3 * per_point:.2f} ms per point"
 
 
 def test_resume_finished_1000_point_sweep(benchmark, tmp_path):
@@ -121,7 +128,8 @@ def test_resume_finished_1000_point_sweep(benchmark, tmp_path):
         iterations=1))
     assert res.computed == 0 and res.cached == 1000
     benchmark.extra_info.update(points=1000, resume_s=t)
-    assert t < 2.0, f"resume took {t:.2f} s"
+    if not benchmark.disabled:                    # wall time: recorded runs only, never CI
+        assert t < 2.0, f"resume took {t:.2f} s"
 
 
 @pytest.mark.parametrize("n", [1000])

@@ -70,6 +70,32 @@ the work target scaled with :math:`A_j^2`): at each step the coefficients are sc
 :math:`A_j/A_{j-1}`, the orbit re-solved by Newton at those coefficients and IPOPT
 warm-started with the previous multipliers.
 
+Phase gauge (default with the norm constraint, ``gauge='phase'``).  The stated constraints
+:math:`\sum a^2=\sum b^2` pin the time shift only weakly (curvature :math:`2|a\cdot b|` along
+the shift orbit, module notes above) while :math:`\bar U` is shift-invariant, so the
+Lagrangian Hessian is nearly singular along :math:`J_\phi c`; the nonlinear optimum lies
+0.14-0.28 rad along that orbit from the (scaled) start, and IPOPT crept there: N = K = 16,
+k_max = 6, A = 1: 29 + 12 + 10 iterations, the first step only "acceptable" (its point
+2.4e-6 relative off in speed).  Each step is therefore solved in two stages: (1) the same NLP
+with the weak gauge replaced by the phase condition :math:`t\cdot c=0`,
+:math:`t=J'c_0=(-b_0,a_0)` at the step's start (norm: :math:`|c|^2=2A^2`), well conditioned;
+(2) its optimum shifted in time onto the stated gauge (:func:`gauge_shift`, the smallest
+shift), the orbit re-solved by Newton from the time-shifted orbit
+(:meth:`PeriodicCollocation.time_shifted_guess`), and IPOPT on the *stated* NLP from there
+(multipliers by least squares, :math:`\mu_0=10^{-6}`): the status reported is that of
+stage (2), a KKT point of the stated discrete problem.  Measured (same run, CPU):
+N = K = 16, k_max = 6, A = 1: 8+2, 3+3, 4+2 iterations, all "Solve_Succeeded", speeds equal
+to 2e-12 (A = 1) and 3e-13 (A = 0.5); the old first step's "acceptable" point differs by 2.4e-6.
+Work only (``gauge='norm'`` by default): its gauge is well conditioned (shift 2e-6), the
+stages would cost 26 instead of 18 iterations.
+
+Resolution.  ``k_max`` is refused (``InputError``) beyond the modes the Chebyshev N resolves
+(:func:`resolved_modes`: every discrete relaxation rate within ``MODE_RTOL`` of
+:math:`\xi_k^4`).  Measured at N = K = 16, k_max = 12, A = 0.25 (where :math:`\lambda_{12}`
+is 4x too large, :math:`\lambda_{10}` 31 % off): IPOPT drove the objective to 1000x the linear
+optimum through infeasible iterates and stopped after 230 iterations with
+``Error_In_Step_Computation``.
+
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
@@ -84,6 +110,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -94,10 +121,17 @@ from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
-           "CONVERGED_STATUSES"]
+           "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
+#: Gauges of the time-shift symmetry in the NLP: ``norm`` (the stated constraints
+#: :math:`\sum a^2=\sum b^2` pin the phase, weakly) or ``phase`` (a phase condition, then a
+#: shift to the stated constraints; see :func:`solve_nonlinear_optimum`).
+GAUGES = ("norm", "phase")
+#: Largest relative error of the discrete relaxation rate of a forced mode
+#: (:func:`resolved_modes`): beyond it ``k_max`` is refused for the given N.
+MODE_RTOL = 1e-2
 #: Statuses reported as optima.
 CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
 
@@ -139,11 +173,47 @@ def delta_modulo_time_shift(c, c_ref) -> tuple[float, float]:
     return float(np.linalg.norm(time_shift(c, phi) - r)), phi
 
 
+@lru_cache(maxsize=None)
+def resolved_modes(n: int, rtol: float = MODE_RTOL) -> tuple[int, tuple]:
+    r"""How many eigenmodes the Chebyshev space of ``n`` resolves: the largest :math:`k` with
+    every discrete relaxation rate :math:`\lambda_j^h`, :math:`j\le k`
+    (:meth:`PeriodicFilamentProblem.relaxation_rates`), within ``rtol`` of
+    :math:`\lambda_j=\xi_j^4`; and the relative errors :math:`|\lambda_j^h/\lambda_j-1|`.
+
+    Measured (``rtol`` = 1e-2): N = 12 -> 5, 16 -> 7, 20 -> 10, 24 -> 12, 28 -> 15, 32 -> >= 16;
+    at N = 16, :math:`\lambda_8` is off by 1.5e-2, :math:`\lambda_{10}` by 0.31 and
+    :math:`\lambda_{12}` by a factor 4.
+    """
+    from .eigen import eigenvalues
+
+    forcing = eigenmode_forcing(np.zeros((1, 1)), np.zeros((1, 1)))
+    lam_h = PeriodicFilamentProblem(forcing, None, int(n)).relaxation_rates()
+    rel = np.abs(lam_h / eigenvalues(lam_h.size) - 1.0)
+    bad = np.flatnonzero(~(rel <= rtol))
+    return (int(bad[0]) if bad.size else int(rel.size)), tuple(float(r) for r in rel)
+
+
+def _check_resolution(n: int, k_max: int) -> None:
+    """``InputError`` if the forced modes are not resolved by ``n`` (:func:`resolved_modes`)."""
+    kr, rel = resolved_modes(n)
+    if k_max <= kr:
+        return
+    n_min = n + 1
+    while resolved_modes(n_min)[0] < k_max:
+        n_min += 1
+    raise InputError(
+        f"k_max = {k_max} is not resolved at N = {n}: the discrete relaxation rate of "
+        f"psi_{kr + 1} is off by {rel[kr]:.2g} relative (of psi_{k_max}: "
+        f"{rel[k_max - 1] if k_max <= len(rel) else math.inf:.2g}); N = {n} resolves "
+        f"k_max <= {kr} (rates within {MODE_RTOL:g}); k_max = {k_max} needs N >= {n_min}")
+
+
 def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree):
     for name, v, lo in (("n", n, MIN_N), ("intervals", intervals, 2), ("k_max", k_max, 1),
                         ("degree", degree, 1)):
         if isinstance(v, bool) or int(v) != v or v < lo:
             raise InputError(f"{name} must be an integer >= {lo}, got {v!r}")
+    _check_resolution(int(n), int(k_max))
     if not norm_constraint and work is None:
         raise InputError("no constraint: give --work and/or keep the norm constraint "
                          "(the speed is unbounded otherwise)")
@@ -394,6 +464,9 @@ class OptimalForcingNLP:
         transcription does for the Jacobian) or ``'limited-memory'`` (measured unreliable:
         IPOPT leaves the feasible region at N = K = 16).
         """
+        gauge = opts.get("gauge", "norm")
+        if gauge not in GAUGES:
+            raise InputError(f"gauge must be one of {', '.join(GAUGES)}, got {gauge!r}")
         key = (norm_constraint, work_constraint,
                tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")),
                id(opts.get("iteration_callback")))
@@ -405,13 +478,17 @@ class OptimalForcingNLP:
         g_scaled = pc.scaled_residual_function()
         w, c = self._w, self._c
         aux = ca.MX.sym("aux", 3)
-        q = ca.MX.sym("q", 3)
+        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0))
         A2, Wt, fs = q[0], q[1], q[2]
         a, b = c[:k], c[k:]
         integ = self._integ
         cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c)),
                 aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
-        if norm_constraint:
+        if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
+            if norm_constraint:
+                cons += [ca.dot(c, c) / (2 * A2) - 1]
+            cons += [ca.dot(q[3:], c)]
+        elif norm_constraint:
             cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
         else:
             cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
@@ -452,7 +529,10 @@ class OptimalForcingNLP:
             o["ipopt.hessian_approximation"] = "limited-memory"
             o["ipopt.limited_memory_max_history"] = int(opts.get("lbfgs_history", 20))
         else:
-            o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel())
+            o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel(),
+                                                    gauge)
+        if opts.get("polish"):        # from a point next to the optimum, multipliers by least squares
+            o.update({"ipopt.mu_init": 1e-6, "ipopt.constr_mult_init_max": 1e20})
         if opts.get("warm"):
             o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                       "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})
@@ -464,7 +544,7 @@ class OptimalForcingNLP:
         self._nlp_solvers[key] = S
         return S
 
-    def _hess_lag_function(self, norm_constraint, work_constraint, ng):
+    def _hess_lag_function(self, norm_constraint, work_constraint, ng, gauge="norm"):
         """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
         import scipy.sparse as sps
 
@@ -501,7 +581,7 @@ class OptimalForcingNLP:
         sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
 
         x = ca.MX.sym("x", nv)
-        q = ca.MX.sym("p", 3)
+        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0))
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", ng)
         A2, Wt, fs = q[0], q[1], q[2]
@@ -516,7 +596,10 @@ class OptimalForcingNLP:
         i0 = nw                                   # aux constraints
         wq = ca.DM(self.wq).T
         icons = nw + 3
-        if norm_constraint:
+        if gauge == "phase":          # |c|^2 / (2 A^2) - 1 (norm), then the linear phase row
+            ca_diag = ca.repmat(lg[icons] / A2 if norm_constraint else ca.MX(0), 2 * k, 1)
+            icons += 2 if norm_constraint else 1
+        elif norm_constraint:
             ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / A2, k, 1), ca.repmat(2 * lg[icons + 1] / A2, k, 1))
             icons += 2
         else:
@@ -625,6 +708,37 @@ def _ipopt_iterations_callback(progress, every=10):
     return _CB
 
 
+def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
+    """One IPOPT solve of ``S`` from the orbit ``w0`` at ``c0`` (auxiliary scalars evaluated
+    there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``."""
+    ev0 = nlp.evaluate(w0, c0)
+    aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
+    args = {"x0": np.concatenate([w0, c0, aux0]), "p": q, "lbg": 0, "ubg": 0,
+            "lbx": lbx, "ubx": -lbx}
+    if lam is not None:
+        args["lam_g0"], args["lam_x0"] = lam
+    with quiet_c_output(not verbose):
+        sol = S(**args)
+    raise_if_interrupted()              # IPOPT stops on Ctrl-C as a "failure": re-raise
+    st = S.stats()
+    for tk, tv in st.items():
+        if tk.startswith("t_wall_"):
+            timing[tk] = timing.get(tk, 0.0) + float(tv)
+    return sol, st
+
+
+def gauge_shift(c) -> float:
+    r"""The smallest time shift :math:`\phi` with :math:`|a(\phi)|=|b(\phi)|` for
+    :math:`J_\phi c` (:func:`time_shift`): the roots of
+    :math:`\cos2\phi(|a|^2-|b|^2)-2\sin2\phi\,a\cdot b` are
+    :math:`\phi_0+n\pi/2`, :math:`\phi_0=\tfrac12\operatorname{atan2}(|a|^2-|b|^2,2a\cdot b)`."""
+    c = np.asarray(c, dtype=float)
+    k = c.size // 2
+    a, b = c[:k], c[k:]
+    phi0 = 0.5 * math.atan2(a @ a - b @ b, 2 * (a @ b))
+    return min((phi0 + n * math.pi / 2 for n in range(-2, 3)), key=abs)
+
+
 def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             amplitude: float | None = 1.0, work: float | None = None,
                             norm_constraint: bool = True, degree: int = 3, scheme: str = "radau",
@@ -632,7 +746,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             constraint_tol: float = 1e-9, gamma: float = 1.0,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
-                            lbfgs_history: int = 20) -> NonlinearOptimum:
+                            lbfgs_history: int = 20, gauge: str = "auto") -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -658,6 +772,13 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
     progress : callable, optional
         ``progress(str)`` for continuation steps and IPOPT iterations.
+    gauge : {'auto', 'phase', 'norm'}
+        ``phase``: each step in two stages (phase condition, then shift onto the stated gauge
+        and polish on the stated NLP; module notes); ``norm``: the stated NLP directly (the
+        former method, kept for comparison); ``auto`` (default): ``phase`` with the norm
+        constraint, ``norm`` without.  The step records carry ``phase_gauge_return_status``,
+        ``phase_gauge_iterations``, ``polish_iterations`` and ``shift_to_gauge``; a step's
+        ``iterations`` counts both stages.
 
     Returns
     -------
@@ -666,6 +787,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     """
     n, intervals, k_max, amplitude, work, degree = _check_inputs(
         n, intervals, k_max, amplitude, work, norm_constraint, degree)
+    if gauge == "auto":
+        gauge = "phase" if norm_constraint else "norm"
+    if gauge not in GAUGES:
+        raise InputError(f"gauge must be one of auto, {', '.join(GAUGES)}, got {gauge!r}")
     t_start = time.perf_counter()
     lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
     A_target = lin["amplitude"]
@@ -681,7 +806,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_lin, gamma, omega)
     Q = lin["Q"]
     steps = []
-    c_prev = w_prev = lam_g = lam_x = None
+    c_prev = w_prev = lam_g = lam_x = lam_phase = None
     A_prev = None
     final = None
     it_total = 0
@@ -720,7 +845,6 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                 "lbfgs_history": lbfgs_history, "hessian": hessian}
         if max_wall_time is not None:
             opts["max_wall_time"] = max_wall_time
-        S = nlp.nlp_solver(norm_constraint, work_constraint, opts)
         # optional box on the orbit (off by default): |w_i| <= bound_factor max|w0|
         wb = np.inf if bound_factor is None else bound_factor * max(float(np.max(np.abs(w0))), 1e-12)
         # |c_k| <= A is implied by the norm constraint (|c_k| <~ A by the gauge for work only):
@@ -728,20 +852,36 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         # the orbit (without it the continuation step A = 0.5 diverged at N = K = 16)
         cb_ = (1.001 if norm_constraint else 1.5) * Aj
         lbx = np.concatenate([np.full(nlp.pc.nw, -wb), np.full(2 * k_max, -cb_), np.full(3, -np.inf)])
-        ev0 = nlp.evaluate(w0, c0)
-        aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
-        args = {"x0": np.concatenate([w0, c0, aux0]), "p": q, "lbg": 0, "ubg": 0,
-                "lbx": lbx, "ubx": -lbx}
-        if lam_g is not None:
-            args["lam_g0"] = lam_g
-            args["lam_x0"] = lam_x
-        with quiet_c_output(not verbose):
-            sol = S(**args)
-        raise_if_interrupted()              # IPOPT stops on Ctrl-C as a "failure": re-raise
-        st = S.stats()
-        for tk, tv in st.items():
-            if tk.startswith("t_wall_"):
-                timing[tk] = timing.get(tk, 0.0) + float(tv)
+        stage, polish = {}, False
+        if gauge == "phase":
+            # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
+            tph = np.concatenate([-c0[k_max:], c0[:k_max]])
+            S1 = nlp.nlp_solver(norm_constraint, work_constraint,
+                                dict(opts, gauge="phase", warm=lam_phase is not None))
+            sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
+                                   verbose, timing)
+            x1 = np.asarray(sol1["x"]).ravel()
+            w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+            its1 = int(st1.get("iter_count", -1))
+            it_total += max(its1, 0)
+            stage = {"phase_gauge_return_status": str(st1.get("return_status", "")),
+                     "phase_gauge_iterations": its1}
+            ok1 = stage["phase_gauge_return_status"] == "Solve_Succeeded" and np.all(np.isfinite(x1))
+            if ok1:
+                # stage 2: shift c1 in time onto the stated gauge sum a^2 = sum b^2 (module notes),
+                # re-solve its orbit by Newton from the time-shifted one, polish on the stated NLP
+                phi = gauge_shift(c1)
+                c_sh = time_shift(c1, phi)
+                g_sh = nlp.pc.time_shifted_guess(w1, phi / omega, nlp.params_of(c_sh))
+                w_sh, ok_sh, _, _ = nlp.newton_orbit(c_sh, guess=g_sh)
+                stage["shift_to_gauge"] = phi
+                if ok_sh:
+                    lam_phase = (np.asarray(sol1["lam_g"]).ravel(), np.asarray(sol1["lam_x"]).ravel())
+                    w0, c0, polish = w_sh, c_sh, True
+        S = nlp.nlp_solver(norm_constraint, work_constraint,
+                           dict(opts, polish=True, warm=False) if polish else opts)
+        sol, st = _run_ipopt(S, nlp, w0, c0, q, lbx,
+                             None if (polish or lam_g is None) else (lam_g, lam_x), verbose, timing)
         x = np.asarray(sol["x"]).ravel()
         w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
         ret = str(st.get("return_status", ""))
@@ -765,7 +905,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             status = Status.FAILED
             ret = f"{ret}; rejected: work per period {ev['work_per_period']:.3g} <= 0"
         a, b = c[:k_max], c[k_max:]
-        rec = {"amplitude": Aj, "status": status, "return_status": ret, "iterations": its,
+        if "phase_gauge_iterations" in stage:
+            stage["polish_iterations"] = its
+        rec = {"amplitude": Aj, "status": status, "return_status": ret,
+               "iterations": its + max(stage.get("phase_gauge_iterations", 0), 0),
                "constraint_violation": viol,
                "collocation_violation": nlp.scaled_violation(w, c) if np.all(np.isfinite(x)) else math.inf,
                "mean_speed": ev["mean_speed"], "work_per_period": ev["work_per_period"],
@@ -780,7 +923,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "delta_modulo_time_shift": delta_modulo_time_shift(c, c_lin_j)[0],
                "phase_shift": delta_modulo_time_shift(c, c_lin_j)[1],
                "norm_a": float(np.linalg.norm(a)), "norm_b": float(np.linalg.norm(b)),
-               "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(),
+               "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(), **stage,
                "wall_time_s": time.perf_counter() - t0}
         if ev.get("speed_magnitude") is not None:
             rec["speed_magnitude"] = ev["speed_magnitude"]

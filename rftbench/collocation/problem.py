@@ -201,6 +201,26 @@ class PeriodicFilamentProblem:
                                     ["x", "z", "p"], ["ode", "alg"])
         return self._dae
 
+    def relaxation_rates(self) -> np.ndarray:
+        r"""Relaxation rates of the discrete shape operator at rest, ascending.
+
+        At :math:`\kappa_0=0`, :math:`\bar\kappa=\bar\tau=0` the linearised curvature equation
+        with the tension eliminated, :math:`\dot{\bar\kappa}=A\bar\kappa`,
+        :math:`A=f_{\bar\kappa}-f_{\bar\tau}g_{\bar\tau}^{-1}g_{\bar\kappa}`, is the discrete
+        :math:`-\partial_s^4` with the free-end conditions; the continuum rates are
+        :math:`\lambda_k=\xi_k^4` (eq. ``eigenvals``).  Returns the real parts of
+        :math:`-\sigma(A)` sorted ascending (``N - 1`` values), to compare with them: a mode
+        whose discrete rate is off is not resolved by this :math:`N`.
+        """
+        m = self.n_kappa
+        xs, zs, ps = ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", self.np_)
+        ode, alg = self.dae()(xs, zs, ps)
+        f = ca.Function("rest_blocks", [xs, zs, ps],
+                        [ca.densify(ca.jacobian(e, v)) for e in (ode[:m], alg) for v in (xs[:m], zs)])
+        fk, fz, gk, gz = (np.asarray(B) for B in f(np.zeros(self.nx), np.zeros(self.nz),
+                                                     np.zeros(self.np_)))
+        return np.sort(-np.linalg.eigvals(fk - fz @ np.linalg.solve(gz, gk)).real)
+
     def integrands(self, kbar, p) -> dict:
         r"""Swimming speed and power integrands at given instants (numpy).
 

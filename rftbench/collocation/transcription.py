@@ -425,6 +425,37 @@ class PeriodicCollocation:
         self._consistent(x0, x, z, amplitude * self._P1)
         return self.pack(x0, x, z)
 
+    def time_shifted_guess(self, w, dt: float, p) -> np.ndarray:
+        r"""Guess for the orbit under the forcing :math:`\kappa_0(\cdot,t+\Delta t)`: the
+        curvature lag of ``w`` (T-periodic) evaluated at :math:`t+\Delta t` by its collocation
+        polynomials, made consistent with the forcing data ``p`` (layout of
+        :meth:`parameters`) as in :meth:`initial_guess` (tension solved, rigid motion
+        integrated from the gauge)."""
+        u = self.unpack(w)
+        K, d, m, h, tau = self.K, self.d, self.problem.n_kappa, self.h, self.method.tau
+        T = self.problem.period
+        nodes = np.concatenate([u["x0"][None, :m], u["x"][:, :m]], axis=0)   # (d+1, m, K)
+
+        def kbar(t):
+            t = np.mod(t, T)
+            k = np.minimum((t / h).astype(int), K - 1)
+            s = t / h - k
+            L = np.ones((d + 1, t.size))
+            for r in range(d + 1):
+                for q in range(d + 1):
+                    if q != r:
+                        L[r] *= (s - tau[q]) / (tau[r] - tau[q])
+            return np.einsum("rn,rmn->mn", L, nodes[:, :, k])
+        x0 = np.zeros((self.nx, K))
+        x0[:m] = kbar(self.t_start + dt)
+        x = np.zeros((d, self.nx, K))
+        kc = kbar(self.t_coll + dt)
+        for j in range(d):
+            x[j, :m] = kc[:, j * K:(j + 1) * K]
+        z = np.zeros((d, self.nz, K))
+        self._consistent(x0, x, z, np.asarray(p, dtype=float).reshape(self.problem.np_, K * d, order="F"))
+        return self.pack(x0, x, z)
+
     def _consistent(self, x0, x, z, P):
         """Fill tension, angle and basepoint of a guess given its curvature lag (in place)."""
         K, d, m = self.K, self.d, self.problem.n_kappa

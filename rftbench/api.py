@@ -549,6 +549,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                  "nonlinear_speed_of_linear_optimum",
                                  "nonlinear_work_of_linear_optimum", "delta_coefficients",
                                  "delta_modulo_time_shift", "a", "b", "wall_time_s")}
+        row.update({k: s.get(k) for k in ("phase_gauge_return_status", "phase_gauge_iterations",
+                                          "polish_iterations", "shift_to_gauge")})
         row.update(status=Status.of(s["status"]).value, solver_status=s["return_status"],
                    linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
                    coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl

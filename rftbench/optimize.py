@@ -532,7 +532,11 @@ class OptimalForcingNLP:
             o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel(),
                                                     gauge)
         if opts.get("polish"):        # from a point next to the optimum, multipliers by least squares
-            o.update({"ipopt.mu_init": 1e-6, "ipopt.constr_mult_init_max": 1e20})
+            # acceptable_iter 10 (3 elsewhere): starting next to the optimum, three successive
+            # "acceptable" iterates came before the first "optimal" one (N = K = 32,
+            # k_max = 12, A = 0.25: "Solved_To_Acceptable_Level" after 3 iterations)
+            o.update({"ipopt.mu_init": 1e-6, "ipopt.constr_mult_init_max": 1e20,
+                      "ipopt.acceptable_iter": 10})
         if opts.get("warm"):
             o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                       "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9})

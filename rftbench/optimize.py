@@ -87,7 +87,7 @@ stage (2), a KKT point of the stated discrete problem.  Measured (same run, CPU)
 N = K = 16, k_max = 6, A = 1: 8+2, 3+3, 4+2 iterations, all "Solve_Succeeded", speeds equal
 to 2e-12 (A = 1) and 3e-13 (A = 0.5); the old first step's "acceptable" point differs by 2.4e-6.
 N = K = 32, k_max = 12, A = 1 (same process): old 27 + 24 + 100 iterations ("acceptable",
-"acceptable", "optimal"), 224 s CPU; new 10 + 27 + 6 (stage 1: 7, 4, 4), all
+"acceptable", "optimal"), 224 s CPU; new 13 + 27 + 6 = 46 (stage 1: 7, 4, 4), all
 "Solve_Succeeded", 78 s CPU (with the polish's ``acceptable_iter`` at 3: 23 iterations, 51 s,
 the first step "acceptable").  Speeds: A = 0.25 and 0.5 differ from the old acceptable points
 by 1.2e-7 and 3.8e-5 relative (the new ones faster); A = 1 by 3.4e-7 (the old one faster:

@@ -47,11 +47,28 @@ and :math:`\dot x(t_0)` come from one dense linear solve, so IDAS' ``calc_ic`` i
 
 Time integration: IDAS (variable-order BDF 1-5, variable step) through ``casadi.integrator``
 with a CasADi-exact Jacobian; the error test is on :math:`(\bar\kappa,\theta_0,\mathbf X_0)`
-(the algebraic :math:`\bar\tau` is excluded, ``suppress_algebraic``).  The matrices are dense
-(a global basis): the per-step cost is that of a dense :math:`2N` system, which is the price
-of spectral accuracy and small at the useful :math:`N\le 48`.  Stiffness: the fourth-derivative
-collocation matrix has norm :math:`O(N^8)`, so :math:`N` is limited (``max_n``) by the
-conditioning of the Newton matrices, not by cost.
+(the algebraic :math:`\bar\tau` is excluded, ``suppress_algebraic``).  Two settings, measured
+on case 6 (10 periods from straight, :math:`D=x_0(10)-x_0(5)` against the collocated
+-0.0845579166; N = 18, whose space error alone is 2.0e-7; each over rtol = 3e-9 x 1, 1.07,
+1.15, 1.23, 1.32, which samples the path dependence of the global error):
+
+* :math:`\theta_0` has the absolute tolerance ``theta0_atol_factor`` x atol (0.1).  The end
+  :math:`s=0` oscillates with an :math:`O(1)` velocity much larger than the mean speed, and
+  :math:`\dot{\mathbf X}_0` is that velocity rotated by :math:`\theta_0`: an error
+  :math:`\delta\theta_0` moves :math:`\mathbf X_0` by :math:`\int\delta\theta_0\,
+  \mathbf e_z\times\dot{\mathbf X}_0\,dt`, which accumulates.
+* Newton's convergence coefficient ``nonlin_conv_coeff`` 0.01 (IDAS default 0.33): the
+  Newton corrections of a system whose fourth-derivative block has norm :math:`O(N^8)` are
+  noisy at the default, which shows as error-test failures.
+
+Largest error of D over the five rtols (mean steps, residual evaluations, Jacobians): both
+defaults 7.8e-7 (3960, 5845, 181); theta_0 at atol/10 only 4.6e-7 (4401, 6431, 211); the
+coefficient only 7.5e-7 (2618, 5419, 147); both 1.8e-7 (3034, 6346, 149).
+
+The matrices are dense (a global basis): the per-step cost is that of a dense :math:`2N`
+system, which is the price of spectral accuracy and small at the useful :math:`N\le 48`.
+Stiffness: the fourth-derivative collocation matrix has norm :math:`O(N^8)`, so :math:`N` is
+limited (``max_n``) by the conditioning of the Newton matrices, not by cost.
 
 Initial data: :math:`\bar\kappa_j=\theta_s^{in}(s_j)-\kappa_0(s_j,t_0)` at the interior nodes.
 The end values of the basis are zero, so data incompatible with eq. ``BCs`` (the semicircle,
@@ -154,6 +171,11 @@ class SpectralCT(Formulation):
     symbolic = ca.MX
     #: IDAS step budget per solve (``max_num_steps``)
     max_steps = 200000
+    #: absolute tolerance of theta_0 relative to atol (module notes: its error rotates the
+    #: large oscillatory end velocity into the displacement)
+    theta0_atol_factor = 0.1
+    #: IDAS ``nonlin_conv_coeff`` (module notes; None: the IDAS default 0.33)
+    nonlin_conv_coeff = 0.01
 
     def __init__(self, n, params=None, forcing=None):
         super().__init__(n, params, forcing)
@@ -237,15 +259,19 @@ class SpectralCT(Formulation):
         b = self._build()
         grid = tuple(float(v) for v in grid)
         key = (float(t0), grid, rtol, atol, np.asarray(xdot0).tobytes(), dt, self.linear_solver,
-               self.max_steps)
+               self.max_steps, self.theta0_atol_factor, self.nonlin_conv_coeff)
 
         def make():
             # tbar is determined by a system of condition ~N^4: its round-off must not enter
             # the Newton convergence test (it is excluded from the error test anyway)
+            m = b["nz"]                                 # x = (kbar (m), theta_0, X_0 (2))
+            atol_x = [atol] * m + [atol * self.theta0_atol_factor] + [atol] * 2
             opts = {"linear_solver": self.linear_solver, "reltol": rtol,
-                    "abstolv": [atol] * b["nx"] + [atol * float(self.n) ** 4] * b["nz"],
+                    "abstolv": atol_x + [atol * float(self.n) ** 4] * m,
                     "calc_ic": False, "init_xdot": list(xdot0), "max_num_steps": self.max_steps,
                     "print_stats": False, "suppress_algebraic": True}
+            if self.nonlin_conv_coeff is not None:
+                opts["nonlin_conv_coeff"] = float(self.nonlin_conv_coeff)
             if dt is not None:
                 opts["step0"] = float(dt)
             return ca.integrator("spectral_ct", "idas", b["dae"], float(t0), list(grid), opts)

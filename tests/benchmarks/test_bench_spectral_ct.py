@@ -9,15 +9,24 @@ the time-stepper's x-displacement differs from the frame-free magnitude by ~1e-9
 the swimming direction being the x-axis to that level).  Both methods must reach the target
 against the *continuum* value, so space and time errors both count:
 
-* ``spectral_ct``: N = 18, rtol = 3e-9 (measured: N = 16 has 8e-7 space error alone;
-  N = 18: 2.2e-7 at rtol = 3e-9, 1.1e-6 at rtol = 1e-8);
+* ``spectral_ct``: N = 18, rtol = 3e-9 (measured, space error alone at rtol 1e-11/1e-12:
+  8.9e-7 at N = 16, 4.3e-7 at N = 17, 2.0e-7 at N = 18, 2.8e-8 at N = 20; total at N = 18
+  over rtol = 3e-9 x 1, 1.07, 1.15, 1.23, 1.32: <= 1.8e-7 with the formulation's
+  theta0_atol_factor and nonlin_conv_coeff, up to 7.8e-7 without them;
+  at rtol = 1e-8 up to 1.4e-6, so 1e-8 has no margin);
 * ``method_a`` (second order in N): the cheapest configuration measured to reach 1e-6 is the
-  Richardson extrapolation of N = 50 and 100 at rtol = 1e-9 (4.5e-7; at rtol = 1e-8, 2.9e-6;
+  Richardson extrapolation of N = 50 and 100 at rtol = 1e-9 (5.2e-7; at rtol = 1e-8, 2.9e-6;
   a single run needs N ~ 2000: N = 400 is 2.6e-5 off); its wall time is the sum of both runs.
 
-Gated: the accuracy of both against the in-run reference and ``spectral_ct``'s step budget.
-Recorded in ``extra_info``: errors, steps, wall times (fastest warm solve of ``rounds``) and
-``wall_ratio_method_a_over_spectral`` (target >= 4) -- never asserted (noisy machines).
+Both sample only the times the observable needs (``t_eval`` = 0 and the window ends): a dense
+output grid costs no IDAS steps but Python post-processing per sample.
+
+Gated: the accuracy of both against the in-run reference, and ``spectral_ct``'s work counters
+(IDAS steps, residual and Jacobian evaluations) against budgets -- the cost measures that do
+not depend on the machine's load.  Recorded in ``extra_info``: errors, counters, wall and CPU
+(``time.process_time``) times (fastest warm solve of ``rounds``), and the in-run ratios
+``wall_ratio_method_a_over_spectral`` and ``cpu_ratio_method_a_over_spectral`` (target >= 4)
+-- never asserted (noisy machines).
 
 Per-step cost in N: ``spectral_ct`` over t in [0, 0.5] at N = 12, 16, 24, 32, 48, wall per
 IDAS step, least-squares slope of log(cost) against log(N), recorded (dense 2N x 2N Newton
@@ -29,6 +38,7 @@ Richardson N = 50/100 at rtol = 1e-8, one round; cost slope on N = 12, 16, 24.
 """
 from __future__ import annotations
 
+import time
 from collections import namedtuple
 
 import numpy as np
@@ -43,13 +53,16 @@ CASE = "6"
 
 
 #: run configurations: (name, t_end, window, target, orbit N = K, spectral (N, rtol),
-#: method_a (N coarse, N fine, rtol), rounds, spectral step budget, cost-study Ns)
+#: method_a (N coarse, N fine, rtol), rounds, spectral budgets (steps, residual evaluations,
+#: Jacobian evaluations), cost-study Ns).  Budgets ~1.5x the counts measured with
+#: ``SpectralCT``'s theta0_atol_factor 0.1 and nonlin_conv_coeff 0.01 (full: 3034 steps,
+#: 6346 residuals, 149 Jacobians; smoke: 1101, 1879, 69)
 Config = namedtuple("Config", "name t_end window target orbit spectral method_a rounds "
-                              "step_budget cost_ns")
-FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3, 6000,
-              (12, 16, 24, 32, 48))
-SMOKE = Config("smoke", 2.0, (1.0, 2.0), 1e-5, 16, (16, 1e-8), (50, 100, 1e-8), 1, 2500,
-               (12, 16, 24))
+                              "budget cost_ns")
+FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3,
+              (4500, 9500, 225), (12, 16, 24, 32, 48))
+SMOKE = Config("smoke", 2.0, (1.0, 2.0), 1e-5, 16, (16, 1e-8), (50, 100, 1e-8), 1,
+              (1650, 2800, 105), (12, 16, 24))
 
 
 def _reference(cfg: Config) -> float:
@@ -63,22 +76,26 @@ def _reference(cfg: Config) -> float:
 
 
 def _run(cls, n, rtol, cfg):
+    """One solve sampled at 0 and the window ends; returns (trajectory, CPU seconds)."""
     c = get_case(CASE)
-    te = np.linspace(0.0, cfg.t_end, int(round(cfg.t_end * 20)) + 1)
+    te = np.unique([0.0, *cfg.window, cfg.t_end])
+    cpu = time.process_time()
     tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, cfg.t_end), t_eval=te, rtol=rtol)
+    cpu = time.process_time() - cpu
     assert tr.success, (cls.name, n, rtol, tr.message)
-    return tr
+    return tr, cpu
 
 
 def _fastest(fn, rounds):
     """Warm-up once (CasADi build and integrator creation are cached), then the fastest of
-    ``rounds`` calls; returns (last result, fastest wall of the solves)."""
+    ``rounds`` calls of ``fn() -> (result, wall, cpu)``; returns (last result, fastest wall,
+    fastest CPU), each minimum taken separately."""
     fn()
-    best, out = np.inf, None
+    wall, cpu, out = np.inf, np.inf, None
     for _ in range(rounds):
-        out, wall = fn()
-        best = min(best, wall)
-    return out, best
+        out, w, p = fn()
+        wall, cpu = min(wall, w), min(cpu, p)
+    return out, wall, cpu
 
 
 def test_bench_spectral_ct_vs_method_a_converged(benchmark):
@@ -87,13 +104,13 @@ def test_bench_spectral_ct_vs_method_a_converged(benchmark):
     n, rtol = cfg.spectral
 
     def spectral():
-        tr = _run(SpectralCT, n, rtol, cfg)
-        return tr, tr.wall_time_s
+        tr, cpu = _run(SpectralCT, n, rtol, cfg)
+        return tr, tr.wall_time_s, cpu
 
     res = {}
 
     def bench():
-        res["tr"], res["wall"] = _fastest(spectral, cfg.rounds)
+        res["tr"], res["wall"], res["cpu"] = _fastest(spectral, cfg.rounds)
         return res["tr"]
 
     benchmark.pedantic(bench, rounds=1, iterations=1)
@@ -104,25 +121,30 @@ def test_bench_spectral_ct_vs_method_a_converged(benchmark):
     na, nb, rtol_a = cfg.method_a
 
     def method_a():
-        a, b = _run(MethodA, na, rtol_a, cfg), _run(MethodA, nb, rtol_a, cfg)
+        (a, pa), (b, pb) = _run(MethodA, na, rtol_a, cfg), _run(MethodA, nb, rtol_a, cfg)
         da, db = (dg.observed_displacement(x, cfg.window) for x in (a, b))
-        return dg.richardson(da, db, MethodA.space_order), a.wall_time_s + b.wall_time_s
+        return (dg.richardson(da, db, MethodA.space_order), a.wall_time_s + b.wall_time_s,
+                pa + pb)
 
-    d_a, wall_a = _fastest(method_a, cfg.rounds)
+    d_a, wall_a, cpu_a = _fastest(method_a, cfg.rounds)
     rel_a = abs(d_a / d_ref - 1.0)
     c = tr.counters
     benchmark.extra_info.update({
         "case": CASE, "config": cfg.name, "window": list(cfg.window), "target": cfg.target,
         "reference": d_ref, "reference_how": f"periodic_orbit {cfg.orbit} x {cfg.orbit}",
         "spectral_n": n, "spectral_rtol": rtol, "spectral_D": d, "spectral_rel_error": rel,
-        "spectral_wall_s": res["wall"], "steps": c.steps, "rejected_steps": c.rejected_steps,
+        "spectral_wall_s": res["wall"], "spectral_cpu_s": res["cpu"], "steps": c.steps,
+        "rejected_steps": c.rejected_steps, "rhs_evals": c.rhs_evals, "jac_evals": c.jac_evals,
         "newton_iterations": c.newton_iterations, "lu_factorizations": c.lu_factorizations,
+        "budget_steps_rhs_jac": list(cfg.budget),
         "method_a": f"Richardson N = {na}, {nb}, rtol = {rtol_a:g}", "method_a_D": d_a,
-        "method_a_rel_error": rel_a, "method_a_wall_s": wall_a,
-        "wall_ratio_method_a_over_spectral": wall_a / res["wall"]})
+        "method_a_rel_error": rel_a, "method_a_wall_s": wall_a, "method_a_cpu_s": cpu_a,
+        "wall_ratio_method_a_over_spectral": wall_a / res["wall"],
+        "cpu_ratio_method_a_over_spectral": cpu_a / res["cpu"]})
     assert rel <= cfg.target, (d, d_ref, rel)
     assert rel_a <= cfg.target, (d_a, d_ref, rel_a)
-    assert c.steps <= cfg.step_budget, c.steps
+    work = (c.steps, c.rhs_evals, c.jac_evals)
+    assert all(w <= b for w, b in zip(work, cfg.budget)), (work, cfg.budget)
 
 
 def test_bench_spectral_ct_cost_per_step(benchmark):

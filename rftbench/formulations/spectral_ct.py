@@ -57,13 +57,17 @@ on case 6 (10 periods from straight, :math:`D=x_0(10)-x_0(5)` against the colloc
   :math:`\dot{\mathbf X}_0` is that velocity rotated by :math:`\theta_0`: an error
   :math:`\delta\theta_0` moves :math:`\mathbf X_0` by :math:`\int\delta\theta_0\,
   \mathbf e_z\times\dot{\mathbf X}_0\,dt`, which accumulates.
-* Newton's convergence coefficient ``nonlin_conv_coeff`` 0.01 (IDAS default 0.33): the
-  Newton corrections of a system whose fourth-derivative block has norm :math:`O(N^8)` are
-  noisy at the default, which shows as error-test failures.
+* Optional: Newton's convergence coefficient ``nonlin_conv_coeff`` (default None: the IDAS
+  0.33).  The Newton corrections of a system whose fourth-derivative block has norm
+  :math:`O(N^8)` are noisy at 0.33, which shows as error-test failures; 0.01 takes ~30 % fewer
+  steps and Jacobians.  Not the default: on the wave test (N = 32, error of X(T) against
+  rtol 1e-12) it leaves an error floor ~3e-8 at rtol 1e-7 and 1e-8 (2.3e-8, 2.7e-8 at 0.01;
+  2.9e-8, 3.1e-8 at 0.1; without it 2.1e-8, 3.2e-9), so the error no longer falls with the
+  tolerance there (cause not found; the rtol 1e-12 references agree to 1e-11).
 
-Largest error of D over the five rtols (mean steps, residual evaluations, Jacobians): both
-defaults 7.8e-7 (3960, 5845, 181); theta_0 at atol/10 only 4.6e-7 (4401, 6431, 211); the
-coefficient only 7.5e-7 (2618, 5419, 147); both 1.8e-7 (3034, 6346, 149).
+Largest error of D over the five rtols (mean steps, residual evaluations, Jacobians): IDAS
+defaults 7.8e-7 (3960, 5845, 181); theta_0 at atol/10 (the default here) 4.6e-7 (4401, 6431,
+211); coefficient 0.01 only 7.5e-7 (2618, 5419, 147); both 1.8e-7 (3034, 6346, 149).
 
 The matrices are dense (a global basis): the per-step cost is that of a dense :math:`2N`
 system, which is the price of spectral accuracy and small at the useful :math:`N\le 48`.
@@ -174,8 +178,9 @@ class SpectralCT(Formulation):
     #: absolute tolerance of theta_0 relative to atol (module notes: its error rotates the
     #: large oscillatory end velocity into the displacement)
     theta0_atol_factor = 0.1
-    #: IDAS ``nonlin_conv_coeff`` (module notes; None: the IDAS default 0.33)
-    nonlin_conv_coeff = 0.01
+    #: IDAS ``nonlin_conv_coeff`` (module notes; None: the IDAS default 0.33; 0.01 is ~30 %
+    #: cheaper on case 6 but leaves an error floor at rtol <= 1e-7 on the wave test)
+    nonlin_conv_coeff = None
 
     def __init__(self, n, params=None, forcing=None):
         super().__init__(n, params, forcing)

@@ -9,11 +9,12 @@ the time-stepper's x-displacement differs from the frame-free magnitude by ~1e-9
 the swimming direction being the x-axis to that level).  Both methods must reach the target
 against the *continuum* value, so space and time errors both count:
 
-* ``spectral_ct``: N = 18, rtol = 3e-9 (measured, space error alone at rtol 1e-11/1e-12:
-  8.9e-7 at N = 16, 4.3e-7 at N = 17, 2.0e-7 at N = 18, 2.8e-8 at N = 20; total at N = 18
-  over rtol = 3e-9 x 1, 1.07, 1.15, 1.23, 1.32: <= 1.8e-7 with the formulation's
-  theta0_atol_factor and nonlin_conv_coeff, up to 7.8e-7 without them;
-  at rtol = 1e-8 up to 1.4e-6, so 1e-8 has no margin);
+* ``spectral_ct``: N = 18, rtol = 3e-9, with the option ``nonlin_conv_coeff = 0.01``
+  (:data:`SPECTRAL_OPTIONS`; not the formulation's default, see its module notes).  Measured:
+  space error alone (rtol 1e-11 and 1e-12) 8.9e-7 at N = 16, 4.3e-7 at N = 17, 2.0e-7 at
+  N = 18, 2.8e-8 at N = 20; total at N = 18 over rtol = 3e-9 x 1, 1.07, 1.15, 1.23, 1.32:
+  <= 1.8e-7 with theta0_atol_factor = 0.1 (the default) and the option, 4.6e-7 without the
+  option, 7.8e-7 with neither; at rtol = 1e-8 up to 1.4e-6, so 1e-8 has no margin;
 * ``method_a`` (second order in N): the cheapest configuration measured to reach 1e-6 is the
   Richardson extrapolation of N = 50 and 100 at rtol = 1e-9 (5.2e-7; at rtol = 1e-8, 2.9e-6;
   a single run needs N ~ 2000: N = 400 is 2.6e-5 off); its wall time is the sum of both runs.
@@ -55,8 +56,9 @@ CASE = "6"
 #: run configurations: (name, t_end, window, target, orbit N = K, spectral (N, rtol),
 #: method_a (N coarse, N fine, rtol), rounds, spectral budgets (steps, residual evaluations,
 #: Jacobian evaluations), cost-study Ns).  Budgets ~1.5x the counts measured with
-#: ``SpectralCT``'s theta0_atol_factor 0.1 and nonlin_conv_coeff 0.01 (full: 3034 steps,
-#: 6346 residuals, 149 Jacobians; smoke: 1101, 1879, 69)
+#: ``SpectralCT``'s theta0_atol_factor 0.1 and :data:`SPECTRAL_OPTIONS` (full: 2963 steps,
+#: 6231 residuals, 136 Jacobians, 3034, 6346, 149 on average over rtol 3e-9 x 1..1.32;
+#: smoke: 1101, 1879, 69)
 Config = namedtuple("Config", "name t_end window target orbit spectral method_a rounds "
                               "budget cost_ns")
 FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3,
@@ -75,12 +77,20 @@ def _reference(cfg: Config) -> float:
                  * periods)
 
 
-def _run(cls, n, rtol, cfg):
-    """One solve sampled at 0 and the window ends; returns (trajectory, CPU seconds)."""
+#: instance options of the spectral stepper in this benchmark (attributes of ``SpectralCT``)
+SPECTRAL_OPTIONS = {"nonlin_conv_coeff": 0.01}
+
+
+def _run(cls, n, rtol, cfg, options=None):
+    """One solve sampled at 0 and the window ends, with instance ``options`` (attribute:
+    value); returns (trajectory, CPU seconds)."""
     c = get_case(CASE)
     te = np.unique([0.0, *cfg.window, cfg.t_end])
+    F = cls(n, c.params, c.forcing)
+    for name, value in (options or {}).items():
+        setattr(F, name, value)
     cpu = time.process_time()
-    tr = cls(n, c.params, c.forcing).solve(c.shape, (0.0, cfg.t_end), t_eval=te, rtol=rtol)
+    tr = F.solve(c.shape, (0.0, cfg.t_end), t_eval=te, rtol=rtol)
     cpu = time.process_time() - cpu
     assert tr.success, (cls.name, n, rtol, tr.message)
     return tr, cpu
@@ -104,7 +114,7 @@ def test_bench_spectral_ct_vs_method_a_converged(benchmark):
     n, rtol = cfg.spectral
 
     def spectral():
-        tr, cpu = _run(SpectralCT, n, rtol, cfg)
+        tr, cpu = _run(SpectralCT, n, rtol, cfg, SPECTRAL_OPTIONS)
         return tr, tr.wall_time_s, cpu
 
     res = {}
@@ -132,7 +142,8 @@ def test_bench_spectral_ct_vs_method_a_converged(benchmark):
     benchmark.extra_info.update({
         "case": CASE, "config": cfg.name, "window": list(cfg.window), "target": cfg.target,
         "reference": d_ref, "reference_how": f"periodic_orbit {cfg.orbit} x {cfg.orbit}",
-        "spectral_n": n, "spectral_rtol": rtol, "spectral_D": d, "spectral_rel_error": rel,
+        "spectral_n": n, "spectral_rtol": rtol, "spectral_options": SPECTRAL_OPTIONS,
+        "spectral_D": d, "spectral_rel_error": rel,
         "spectral_wall_s": res["wall"], "spectral_cpu_s": res["cpu"], "steps": c.steps,
         "rejected_steps": c.rejected_steps, "rhs_evals": c.rhs_evals, "jac_evals": c.jac_evals,
         "newton_iterations": c.newton_iterations, "lu_factorizations": c.lu_factorizations,

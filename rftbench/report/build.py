@@ -86,7 +86,9 @@ def _matrix_table(ctx: ReportContext) -> str:
 EXPECTED_FAILURES = {
     "method_a_printed": "the printed Method (a) (literal discretisation of the paper): "
                         "about first order in space where the forcing does not vanish at the "
-                        "ends, not reverse-symmetric, and over 50 time units it makes the "
+                        "ends (where its observed order contradicts the declared one, the Table "
+                        "gives no limit), not reverse-symmetric (a first-order defect, which the "
+                        "reversal check accepts as a discretisation error), and over 50 time units it makes the "
                         "non-swimmers and bad swimmers drift; its failed checks document these "
                         "defects",
 }
@@ -99,15 +101,17 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
     ``jobs`` > 1 computes the heavy simulation sets of a section in a process pool first
     (:meth:`ReportContext.prefetch`); the numbers do not depend on it.  ``store``: the result
     store folder (default ``out_dir/store``; the CLI passes a shared user cache, so reports
-    to several folders reuse results).  ``log(line)``: called once per finished section
-    (the CLI prints these lines when stderr is not a terminal).  Provenance (git commit and
+    to several folders reuse results).  ``log(line)``: called once per finished section and
+    per item of a long section's loop (:meth:`ReportContext.items`); the CLI prints these
+    lines when stderr is not a terminal (``progress``: tqdm bars instead, the sections' and a
+    nested one per long loop).  Provenance (git commit and
     whether the tree is dirty) is taken before anything is written.
 
     Returns a summary dict (wall times, verdict counts, failed checks).
     """
     prov = provenance()          # before writing: our own output must not make the tree dirty
     out = Path(out_dir)
-    ctx = ReportContext(out=out, quick=quick, jobs=jobs)
+    ctx = ReportContext(out=out, quick=quick, jobs=jobs, bar=progress, log=log)
     try:
         from ..sweep import ResultStore
 
@@ -123,6 +127,7 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
         bar = tqdm(total=len(SECTIONS), desc="report", unit="section", disable=None)
     for i, sec in enumerate(SECTIONS, 1):
         t0 = time.perf_counter()
+        ctx.section = sec.key
         if bar is not None:
             bar.set_postfix_str(sec.key)
         parts.append(sec.render(ctx, sec.compute(ctx)))

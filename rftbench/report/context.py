@@ -67,6 +67,11 @@ class ReportContext:
     timings: dict = field(default_factory=dict)
     store: object = None
     jobs: int | None = 1
+    #: per-item progress of long sections (:meth:`items`): ``bar`` a tqdm progress bar on a
+    #: terminal; ``log(line)`` a line per item otherwise (the CLI's stderr when piped)
+    bar: bool = False
+    log: object = None
+    section: str = ""
 
     @property
     def figures(self) -> Path:
@@ -101,6 +106,27 @@ class ReportContext:
     def check(self, subject: str, check: str, value, passed: bool, detail: str = "") -> None:
         self.matrix.append({"subject": subject, "check": check, "value": value,
                             "passed": bool(passed), "detail": detail})
+
+    def items(self, seq, what: str):
+        """Iterate over ``seq``, the items of a long loop of the current section, reporting
+        progress per item: a nested tqdm bar with the correct total (``bar``: a terminal), or
+        after each item a line ``<section> <what> i/n: <label> (t s)`` through ``log`` (not a
+        terminal), so a piped run never stalls silently for a whole section."""
+        import time
+
+        seq = list(seq)
+        if self.bar:
+            from tqdm import tqdm
+
+            yield from tqdm(seq, desc=f"{self.section} {what}".strip(), total=len(seq),
+                            leave=False, position=1, unit="item", disable=None)
+            return
+        for i, x in enumerate(seq, 1):
+            t0 = time.perf_counter()
+            yield x
+            if self.log is not None:
+                self.log(f"{self.section} {what} {i}/{len(seq)}: {x} "
+                         f"({time.perf_counter() - t0:.1f} s)")
 
     def compute(self, command: str, params: dict):
         """Run one parameter point through the sweep store (cached by parameters + code

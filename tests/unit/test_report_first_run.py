@@ -69,3 +69,53 @@ def test_store_option_and_json_summary(tiny_report, tmp_path, capsys):
 
 def test_gitignore_ignores_the_quick_report():
     assert "reports/quick/" in (ROOT / ".gitignore").read_text().split()
+
+
+def test_periodic_section_reports_each_item_when_not_a_tty(monkeypatch, tmp_path, capsys):
+    """The periodic section (about a minute in the quick report) reports per item: without a
+    terminal, a ``[report] periodic case i/9`` line after each case and one per Floquet
+    amplitude and Magnus-step count, before the section's own line.  The real section runs,
+    with its solves replaced by instant failed results (the loop, its totals and the logging
+    are what is tested, not the numbers)."""
+    from rftbench.report.compute.periodic import compute_periodic
+    from rftbench.report.context import ReportContext
+
+    sec = SimpleNamespace(key="periodic", compute=compute_periodic,
+                          render=lambda ctx, data: "## periodic\n")
+    monkeypatch.setattr(build, "SECTIONS", (sec,))
+    monkeypatch.setattr(build, "provenance", lambda: {"git_dirty": False})
+    monkeypatch.setattr(ReportContext, "compute", lambda self, cmd, p: ({"status": "failed"}, None))
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("RFTBENCH_STORE", str(tmp_path / "store"))
+    assert main(["report", "--quick"]) == 0
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("[report] ")]
+    cases = [ln for ln in err if ln.startswith("[report] periodic case ")]
+    assert [ln.split()[3].rstrip(":") for ln in cases] == [f"{i}/9" for i in range(1, 10)]
+    assert sum("periodic Floquet amplitude" in ln for ln in err) == 4
+    assert sum("periodic Floquet Magnus steps" in ln for ln in err) == 3
+    assert err[-1].startswith("[report] section 1/1 periodic: ")          # the section last
+
+
+def test_items_show_a_nested_bar_with_the_total_on_a_terminal(monkeypatch):
+    """On a terminal (``bar``) the items go through a nested tqdm bar whose total is the item
+    count (the section bar alone had a wrong ETA: one tick per section)."""
+    import tqdm as tqdm_mod
+
+    from rftbench.report.context import ReportContext
+
+    seen = {}
+
+    class Bar:
+        def __init__(self, seq, **kw):
+            seen.update(kw)
+            self.seq = seq
+
+        def __iter__(self):
+            return iter(self.seq)
+
+    monkeypatch.setattr(tqdm_mod, "tqdm", Bar)
+    lines = []
+    ctx = ReportContext(out=Path("x"), quick=True, bar=True, log=lines.append, section="periodic")
+    assert list(ctx.items(["1", "2", "3"], "case")) == ["1", "2", "3"]
+    assert seen["total"] == 3 and seen["desc"] == "periodic case" and not seen["leave"]
+    assert lines == []                                     # the bar, not the lines

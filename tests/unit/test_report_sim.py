@@ -10,13 +10,47 @@ from rftbench.cli import main
 from rftbench.report.compute import sim as ss
 
 
-def test_extrapolate_recovers_limit_and_order():
-    qs = [2.0 + 3.0 / n for n in (25, 50, 100)]
-    ext, obs = ss.extrapolate(qs, 1.0)
-    assert ext == pytest.approx(2.0, abs=1e-13)
-    assert obs == pytest.approx(1.0, abs=1e-12)
-    ext2, obs2 = ss.extrapolate(qs[1:], 1.0)          # two levels: no observed order
-    assert ext2 == pytest.approx(2.0, abs=1e-13) and math.isnan(obs2)
+def test_table_limit_only_where_the_observed_order_agrees():
+    """Planted data.  Consistent: q = 2 + 3/N^2 at N = 25, 50, 100 has observed order 2, so the
+    Richardson value is the limit.  Contradicting: the quick report's case 8 observed column of
+    method_a (-0.12195, -0.12191, -0.12163: differences growing, observed order -2.9) and a
+    first-order declaration met by second-order data (1.9 vs 1: outside +-0.5) give no limit."""
+    ns = (25, 50, 100)
+    good = ss.table_limit(ns, [2.0 + 3.0 / n**2 for n in ns], 2.0)
+    assert good["limit"] == pytest.approx(2.0, abs=1e-13) and good["reason"] is None
+    assert good["observed_order"] == pytest.approx(2.0, abs=1e-9)
+    bad = ss.table_limit(ns, [-0.12195, -0.12191, -0.12163], 2.0)
+    assert bad["limit"] is None and bad["finest"] == -0.12163
+    assert bad["observed_order"] == pytest.approx(-2.807, abs=1e-3)
+    assert bad["reason"] == "observed order -2.8 contradicts p = 2"
+    wrong_p = ss.table_limit(ns, [2.0 + 3.0 / n**2 for n in ns], 1.0)
+    assert wrong_p["limit"] is None and "contradicts p = 1" in wrong_p["reason"]
+    edge = ss.table_limit(ns, [2.0 + 3.0 / n**1.55 for n in ns], 2.0)   # 0.45 off: a limit
+    assert edge["limit"] is not None
+    two = ss.table_limit(ns[1:], [2.0 + 3.0 / n**2 for n in ns[1:]], 2.0)
+    assert two["limit"] is None and "three" in two["reason"]          # no order to check
+    spec = ss.table_limit((32, 40, 48), [1.0, 1.1, 1.2], math.inf)
+    assert spec["limit"] == 1.2 and spec["reason"] is None
+
+
+def test_table_row_prints_a_limit_bold_and_a_contradicted_one_plain():
+    """The rendered Table row (rftbench/report/render/sim.py): the consistent column's limit in
+    bold with its observed order; the contradicted column the finest value, not bold, with
+    'no limit: observed order X contradicts p'."""
+    from rftbench.report.render.sim import _table_row
+
+    ns = (25, 50, 100)
+    lp = ss.table_limit(ns, [2.0 + 3.0 / n**2 for n in ns], 2.0)
+    lo = ss.table_limit(ns, [-0.12195, -0.12191, -0.12163], 2.0)
+    row = {"kind": "extrapolated", "case": "8", "method": "method_a", "n": list(ns),
+           "declared_order": 2.0, "spectral": False}
+    for kind, lim in (("predicted", lp), ("observed", lo)):
+        row.update({kind: lim["limit"], f"fine_{kind}": lim["finest"],
+                    f"observed_order_{kind}": lim["observed_order"], f"reason_{kind}": lim["reason"]})
+    cells = _table_row(row).split(" | ")
+    assert cells[3] == "**2** (observed order 2)"
+    assert cells[4] == "-0.12163 at N = 100; no limit: observed order -2.8 contradicts p = 2"
+    assert "**" not in cells[4]
 
 
 def test_swimmer_verdicts_follow_the_paper_criteria():

@@ -11,6 +11,7 @@ exponent :math:`\mu_1=\log|\rho_1|/T` of the linearised period map against ampli
 """
 from __future__ import annotations
 
+from ...diagnostics import richardson
 from ..paper import printed
 from ..status import ok
 
@@ -18,6 +19,18 @@ from ..status import ok
 TABLE_CASES = ("6", "7", "8", "9")
 FLOQUET_AMPLITUDES = (0.05, 0.25, 0.5, 1.0)
 FLOQUET_SUBSTEPS = (4, 8, 16)
+#: N of the method_a cross-check runs (the Table column is the first): the frame-independent
+#: displacement is Richardson-extrapolated from both with method_a's order 2 (case 8,
+#: |X(0,10) - X(0,5)| at rtol 1e-9: 0.1216276, 0.1215402, 0.1215174 at N = 100, 200, 400,
+#: local orders 1.69, 1.93; Richardson 200/400 0.1215097 vs collocation 0.1215096)
+TS_NS = (100, 200)
+
+
+def _displacement_magnitude(arr, t1=5.0) -> float:
+    """|X(0, t_end) - X(0, t1)| of a stored run (frame-independent)."""
+    i = int(abs(arr["t"] - t1).argmin())
+    d = arr["X"][-1, 0] - arr["X"][i, 0]
+    return float((d[0] ** 2 + d[1] ** 2) ** 0.5)
 
 
 def compute_periodic(ctx) -> dict:
@@ -26,22 +39,24 @@ def compute_periodic(ctx) -> dict:
 
     n, K = (32, 16) if ctx.quick else (48, 32)
     n_ref = 48 if ctx.quick else 64
+    ts_rtol = 1e-7 if ctx.quick else 1e-9
     rows, data = [], {}
-    for case in [str(i) for i in range(1, 10)]:
+    for case in ctx.items([str(i) for i in range(1, 10)], "case"):
         res, _ = ctx.compute("periodic", {"case": case, "n": n, "intervals": K, "degree": 3,
                                           "scheme": "radau", "solver": "newton", "floquet": True})
         ref, _ = ctx.compute("periodic", {"case": case, "n": n_ref, "intervals": K, "degree": 3,
                                           "scheme": "radau", "solver": "newton"})
         lin = linear_theory(case, 12).mean_speed_converged
-        ts = ts_mag = None
+        ts = None
+        mags = []
         if case in TABLE_CASES:
-            tsr, tsa = ctx.compute("simulate", {"case": case, "method": "method_a", "n": 100, "t_end": 10.0,
-                                                "window": [5.0, 10.0], "rtol": 1e-7 if ctx.quick else 1e-9})
-            ts = tsr.get("displacement_window")
-            if tsa is not None and ok(tsr):
-                i5 = int(abs(tsa["t"] - 5.0).argmin())
-                dvec = tsa["X"][-1, 0] - tsa["X"][i5, 0]
-                ts_mag = float((dvec[0] ** 2 + dvec[1] ** 2) ** 0.5)
+            for nt in TS_NS:
+                tsr, tsa = ctx.compute("simulate", {"case": case, "method": "method_a", "n": nt,
+                                                    "t_end": 10.0, "window": [5.0, 10.0],
+                                                    "rtol": ts_rtol})
+                if nt == TS_NS[0]:
+                    ts = tsr.get("displacement_window")
+                mags.append(_displacement_magnitude(tsa) if ok(tsr) else None)
         good = ok(res)
         U = res.get("mean_speed") if good else None
         Uref = ref.get("mean_speed") if ok(ref) else None
@@ -54,12 +69,22 @@ def compute_periodic(ctx) -> dict:
                      "paper": printed(f"table_case{case}_observed") if case in TABLE_CASES else None,
                      "mu": res.get("floquet_exponent") if good else None,
                      "log10_multiplier": res.get("floquet_log10_multiplier") if good else None})
-        if ts_mag is not None and good:
-            mag = 5 * res.get("speed_magnitude")
-            rel = abs(mag - ts_mag) / ts_mag
-            ctx.check("collocation vs method_a", f"case {case}: 5|<V>| vs |X(0,10) - X(0,5)| (N=100)", rel,
-                      rel < 1e-3, f"relative, frame-independent; collocation N={n}, K={K}, d=3 Radau; "
-                      "method_a space error ~1e-4 at N=100")
+        if mags and None not in mags and good:
+            mag, mag_ref = 5 * res["speed_magnitude"], (5 * ref["speed_magnitude"] if ok(ref) else None)
+            ext = richardson(mags[0], mags[1], 2.0)
+            est_ts, est_co = abs(ext - mags[1]), (abs(mag - mag_ref) if mag_ref is not None else float("nan"))
+            diff = abs(mag - ext)
+            bound = 3.0 * (est_ts + est_co)
+            ctx.check("collocation vs method_a", f"case {case}: 5|<V>| vs |X(0,10) - X(0,5)| of "
+                      f"method_a Richardson-extrapolated from N = {TS_NS[0]}, {TS_NS[1]}", diff,
+                      diff <= bound,
+                      f"frame-independent; collocation N={n}, K={K}, d=3 Radau: {mag:.9f} (change to "
+                      f"N={n_ref}: {est_co:.1e}); method_a rtol {ts_rtol:g}: {mags[0]:.9f}, {mags[1]:.9f}, "
+                      f"Richardson (order 2) {ext:.9f} (its correction {est_ts:.1e} the error estimate); "
+                      f"required <= 3 (sum) = {bound:.1e}. Corrected check: it compared N = {TS_NS[0]} "
+                      "alone within a relative 1e-3 said to be method_a's space error there; that "
+                      f"error is measured here as {abs(mags[0] - ext) / ext:.1e} relative (case 8: "
+                      "1.0e-3, so it failed; the extrapolated value agrees with the collocation)")
     for case in ("1", "2"):
         U = data[case]["collocation"].get("mean_speed")
         if U is not None:
@@ -78,11 +103,11 @@ def _floquet_study(ctx, n, K, lam1):
     base = {"case": "6", "n": n, "intervals": K, "degree": 3, "scheme": "radau",
             "solver": "newton", "floquet": True}
     out = {"lambda_1": lam1, "amplitude": {}, "substeps": {}}
-    for a in FLOQUET_AMPLITUDES:
+    for a in ctx.items(FLOQUET_AMPLITUDES, "Floquet amplitude"):
         r, _ = ctx.compute("periodic", dict(base, amplitude=a))
         mu = r.get("floquet_exponent") if ok(r) else None
         out["amplitude"][a] = {"mu": mu, "discrete": r.get("floquet_exponent_discrete"), "status": r.get("status")}
-    for S in FLOQUET_SUBSTEPS:
+    for S in ctx.items(FLOQUET_SUBSTEPS, "Floquet Magnus steps"):
         r, _ = ctx.compute("periodic", dict(base, floquet_substeps=S))
         out["substeps"][S] = r.get("floquet_exponent") if ok(r) else None
     A = out["amplitude"]

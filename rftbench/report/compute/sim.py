@@ -9,7 +9,7 @@ r"""Computations of the sections built on the time-steppers.
   period mean :math:`\approx0` (case 3), positive (case 6).
 * ``table`` (``tab:comparison``): predicted :math:`\int_5^{10}U\,dt` and observed
   :math:`x_0(10)-x_0(5)` per formulation and N, Richardson-extrapolated in N with the declared
-  space order (:func:`extrapolate`); the verdicts compare the finest N of the default
+  space order where the observed order agrees with it (:func:`table_limit`); the verdicts compare the finest N of the default
   formulation with the printed digits.
 * ``appendix`` (``app:num``): :math:`\|X_a-X_b\|` of Methods (a) and (b) at the final time, its
   order in N (the paper: :math:`O(1/N)`).
@@ -26,7 +26,8 @@ import numpy as np
 from ..context import cap_n, formulations
 from ..paper import printed
 from ..status import ok
-from ...diagnostics import fit_order, richardson
+from ...diagnostics import fit_order
+from ..user_compute import convergence
 
 #: the Table's cases, whose printed rows are claims ``table_case<c>_<kind>``
 TABLE_CASES = ("6", "7", "8", "9")
@@ -94,15 +95,34 @@ def swimmer_verdicts(d: dict) -> dict:
     return out
 
 
-def extrapolate(qs, p):
-    """Richardson extrapolation of the two finest of ``qs`` (refinement by 2 in N) with the
-    declared order ``p``, and the observed order from the three finest (nan if < 3)."""
-    q1, q2 = qs[-2], qs[-1]
-    ext = richardson(q1, q2, p)
-    obs = float("nan")
-    if len(qs) >= 3 and (q2 - q1) != 0 and (qs[-3] - q1) != 0:
-        obs = float(np.log2(abs((q1 - qs[-3]) / (q2 - q1))))
-    return ext, obs
+def table_limit(ns, qs, p) -> dict:
+    r"""The N -> inf value of one Table column: ``qs`` at the doubling ladder ``ns`` of a
+    formulation of declared space order ``p`` (``inf``: spectral).
+
+    Rule (the codebase's convention, :func:`rftbench.report.user_compute.convergence`, also the
+    benchmark references'): the observed order :math:`p_o=\log_2|q_{L-1}-q_{L-2}|/|q_L-q_{L-1}|`
+    of the finest triple must lie within ``ORDER_BAND`` (0.5) of ``p``; only then is the
+    Richardson value :math:`q_L+(q_L-q_{L-1})/(2^p-1)` a limit.  An observed order that
+    contradicts ``p`` (or fewer than three levels: no order to check) means the levels are not in
+    the asymptotic range, and an extrapolation with ``p`` would be a number without an error
+    bound: no limit is given.  Spectral methods: the finest value is the limit (no Richardson).
+
+    Returns
+    -------
+    dict
+        ``limit`` (None without one), ``finest``, ``n_finest``, ``observed_order`` (nan if
+        none), ``declared_order``, ``reason`` (why there is no limit, else None).
+    """
+    out = {"finest": qs[-1], "n_finest": ns[-1], "declared_order": float(p)}
+    if math.isinf(p):
+        return dict(out, limit=qs[-1], observed_order=float("nan"), reason=None)
+    c = convergence(ns, qs, p)
+    po = float("nan") if c["observed_order"] is None else float(c["observed_order"])
+    if c["limit"] is not None and c["asymptotic"]:
+        return dict(out, limit=float(c["limit"]), observed_order=po, reason=None)
+    why = (f"observed order {po:.2g} contradicts p = {p:g}" if math.isfinite(po)
+           else c["reason"] or "no observed order")
+    return dict(out, limit=None, observed_order=po, reason=why)
 
 
 # ------------------------------------------------------------------------------ swimmers
@@ -243,16 +263,14 @@ def compute_table(ctx) -> dict:
                 ns = [v[0] for v in vals]
                 lasts[(case, m)] = {"predicted": [v[1] for v in vals],
                                     "observed": [v[2] for v in vals]}
-                if meths[m].is_spectral():     # no Richardson: the finest value is the limit
-                    (ep, op), (eo, oo) = (vals[-1][1], math.nan), (vals[-1][2], math.nan)
-                else:
-                    ep, op = extrapolate([v[1] for v in vals], order)
-                    eo, oo = extrapolate([v[2] for v in vals], order)
-                extrap[(case, m)] = {"predicted": ep, "observed": eo, "fine_predicted": vals[-1][1],
-                                     "fine_observed": vals[-1][2], "observed_order_predicted": op,
-                                     "observed_order_observed": oo, "declared_order": order,
-                                     "n": ns[-2:]}
-                rows.append({"kind": "extrapolated", "case": case, "method": m, **extrap[(case, m)]})
+                lim = {kind: table_limit(ns, lasts[(case, m)][kind], order)
+                       for kind, _ in TABLE_KINDS}
+                extrap[(case, m)] = {"n": ns, "declared_order": order, **{
+                    f"{key}{kind}": lim[kind][src] for kind, _ in TABLE_KINDS
+                    for key, src in (("", "limit"), ("fine_", "finest"),
+                                     ("observed_order_", "observed_order"), ("reason_", "reason"))}}
+                rows.append({"kind": "extrapolated", "case": case, "method": m,
+                             "spectral": meths[m].is_spectral(), **extrap[(case, m)]})
         rows.append({"kind": "paper", "case": case,
                      **{kind: printed(f"table_case{case}_{kind}") for kind, _ in TABLE_KINDS}})
     # verdicts from the finest N of the default method, with the N-convergence as evidence
@@ -263,7 +281,8 @@ def compute_table(ctx) -> dict:
         if not ok(r) or r.get("displacement_window") is None:
             continue
         spread = [abs(e[k] - extrap[(case, ref)][k]) for (c, m), e in extrap.items()
-                  if c == case and m != ref and (case, ref) in extrap for k in ("predicted", "observed")]
+                  if c == case and m != ref and (case, ref) in extrap for k in ("predicted", "observed")
+                  if e[k] is not None and extrap[(case, ref)][k] is not None]
         for kind, key in TABLE_KINDS:
             change = abs(r[key] - r2[key]) if r2 and r2.get(key) is not None else float("nan")
             ev = f"change from N={Ns[-2]}: {change:.1e}"
@@ -274,11 +293,24 @@ def compute_table(ctx) -> dict:
     # the distance between its finest run and the reference limit (asymptotic convergence
     # to a common value, not to one another's errors); not for backward Euler, whose time
     # error at FIXED_DT is not removed by an extrapolation in N
+    # (a column without a limit, table_limit: the reference's -> no comparison, listed in the
+    # section; the formulation's own -> a failed row, its declared order contradicted)
+    not_compared = []
     for (case, m), e in extrap.items():
         if m in (ref, "method_b") or (case, ref) not in extrap:
             continue
         for kind in ("predicted", "observed"):
             lim = extrap[(case, ref)][kind]
+            if lim is None:
+                not_compared.append(f"case {case} {kind}: {m} vs {ref} ({ref} has no limit: "
+                                    f"{extrap[(case, ref)]['reason_' + kind]})")
+                continue
+            if e[kind] is None:
+                ctx.check(m, f"case {case} {kind} window displacement: Richardson limit in N vs "
+                          f"{ref}'s", float("nan"), False,
+                          f"no limit at N = {e['n'][0]}..{e['n'][-1]}: {e['reason_' + kind]} "
+                          "(levels not in the asymptotic range of the declared order)")
+                continue
             before, after = abs(e["fine_" + kind] - lim), abs(e[kind] - lim)
             if meths[m].is_spectral():
                 # estimates: the spectral last difference; the reference's extrapolation change
@@ -296,8 +328,9 @@ def compute_table(ctx) -> dict:
                       f"finest N={e['n'][-1]} differs by {before:.2e}, extrapolated by {after:.2e} "
                       f"(pass: extrapolation removes >= 75 % of it, or <= 1e-5)")
     ctx.save_json("table_comparison.json", {"runs": list(results.values()),
-                                            "extrapolated": {f"{c}/{m}": e for (c, m), e in extrap.items()}})
-    return {"chosen": chosen, "options": opts, "rows": rows}
+                                            "extrapolated": {f"{c}/{m}": e for (c, m), e in extrap.items()},
+                                            "not_compared": not_compared})
+    return {"chosen": chosen, "options": opts, "rows": rows, "not_compared": not_compared}
 
 
 # ------------------------------------------------------------------------------ appendix

@@ -12,9 +12,14 @@ Conventions:
   the space error (adaptive: tight rtol; fixed-step: a fixed small dt, with the time error at the
   finest N measured by halving dt and reported as its own row); the time study fixes N.
 * Fixed-step time orders are measured on the curvature at t = 0.17 of the Appendix wave test
-  and on displacement differences x0(0.17) - x0(0.085): both are free of the rigid offset the
-  initial layer leaves in the positions.  Adaptive methods get a *tolerance proportionality*
-  row (slope of error vs rtol), not an order.
+  (the shape forgets the initial layer of the straight start at rate :math:`\lambda_1`) and on
+  the displacement x0(0.17) - x0(0.085) from the layer-free start
+  :math:`\kappa(s,0)=\kappa_0(s,0)` (runner ``_report_compatible_start``): from the straight
+  start the layer freezes a rigid offset into the positions that converges at a reduced order
+  (method_a 1.37 at m = 100..1600), which no difference of two times removes.  Position
+  differences below 10x the formulation's own Newton tolerance are dropped
+  (:func:`newton_floor`).  Adaptive methods get a *tolerance proportionality* row (slope of
+  error vs rtol), not an order.
 * **Spectral** formulations (``space_order = inf``) run their declared arithmetic N ladder
   (``Tuning.ns``, within ``max_n``; :func:`rftbench.report.context.method_ns`): no algebraic
   order and no Richardson -- errors are taken against the finest N (its last difference is its
@@ -47,10 +52,9 @@ from ..status import ok
 
 ORDER_WINDOW = 0.15
 FLOOR = 1e-12          # successive differences below this are round-off, not discretisation
-#: floor of position differences of the fixed-step methods: their Newton iteration stops on a
-#: step of 1e-10 (length units, method_b ``newton_tol``), so differences below 10x that are
-#: solver noise, not time-discretisation error
-FLOOR_NEWTON = 1e-9
+#: position differences of a fixed-step method below this many times its own Newton stopping
+#: tolerance are solver noise, not time-discretisation error (:func:`newton_floor`)
+NEWTON_FLOOR_FACTOR = 10.0
 T_WAVE = 0.17          # Appendix wave test end time (app:num)
 STEPS_SPACE = {True: 500, False: 1000}   # fixed steps over [0, 0.17] in the space study (quick, full)
 REFINED = {True: (48, 16), False: (64, 32)}   # (N, K) of the collocation refinement checks
@@ -79,6 +83,20 @@ def fit(h, err, floor=FLOOR):
     if keep.sum() < 3:
         return float("nan"), int(keep.sum()), int((~keep).sum())
     return fit_order(h, err, floor=floor), int(keep.sum()), int((~keep).sum())
+
+
+def newton_floor(cls, n, params=None, forcing=None) -> float:
+    r"""Floor of the position differences of the fixed-step formulation ``cls`` at N = ``n``:
+    ``NEWTON_FLOOR_FACTOR`` x its declared Newton stopping tolerance ``newton_tol`` (read
+    from an instance: an attribute or a constructor default), or ``FLOOR`` without one.
+
+    The stopping test bounds the last Newton step by ``newton_tol`` in length units
+    (``method_b``: :math:`\max|\delta\mathbf X|\le` tol) or by tol :math:`(1+|x_i|)`
+    (``method_a``: :math:`|x_i|\lesssim1` here, so :math:`\le2` tol); with the quadratic
+    convergence the remaining iteration error is far below the last step, so a difference below
+    10 tol is not resolved against the solver (method_b: 1e-9; method_a: 1e-11)."""
+    tol = getattr(cls(int(n), params, forcing), "newton_tol", None)
+    return NEWTON_FLOOR_FACTOR * float(tol) if tol else FLOOR
 
 
 def g(x, p=3):
@@ -158,6 +176,41 @@ def _run_invariance(p):
             "message": base.message if not base.success else moved.message,
             "max_deviation": dev, "scale": float(np.max(np.abs(X))),
             "wall_time_s": base.wall_time_s + moved.wall_time_s}, None
+
+
+#: the layer-free start of the time study: the wave test's
+#: :math:`\kappa_0(s,0)=\sin2\pi s`, i.e. :math:`\theta=(1-\cos2\pi s)/2\pi` (the straight
+#: start of ``app:num`` has :math:`\kappa_{in}=0\ne\kappa_0(\cdot,0)`: an initial layer)
+def compatible_wave_shape():
+    r"""``Shape`` with :math:`\kappa(s,0)=\kappa_0(s,0)` of the Appendix wave test."""
+    from ...model import Cos, Poly, Shape
+
+    k = 2.0 * math.pi
+    return Shape(Poly((1.0 / k,)) - (1.0 / k) * Cos(k), (0.0, 0.0), "wave kappa0(s, 0)")
+
+
+@register_runner("_report_compatible_start", params=(
+    Param("method", "str"),
+    Param("n", "int", 32, minimum=4),
+    Param("t_end", "float", T_WAVE, minimum=0.0, exclusive=True),
+    Param("rtol", "float", None, nullable=True, minimum=0.0, exclusive=True),
+    Param("dt", "float", None, nullable=True, minimum=0.0, exclusive=True),
+), description="report: the wave test from kappa(s,0) = kappa0(s,0) (no initial layer)",
+    replace=True)
+def _run_compatible_start(p):
+    r"""The Appendix wave test's forcing from :func:`compatible_wave_shape`, sampled at
+    :math:`t=0, T/2, T` (arrays ``t``, ``X``, ``kappa``)."""
+    from ...cases import get_case
+    from ...formulations import get_formulation
+
+    c = get_case("wave")
+    T = p["t_end"]
+    tr = get_formulation(p["method"])(p["n"], c.params, c.forcing).solve(
+        compatible_wave_shape(), (0.0, T), t_eval=[0.0, T / 2, T], rtol=p["rtol"], dt=p["dt"])
+    res = {"status": str(Status.SUCCESS if tr.success else Status.FAILED), "message": tr.message,
+           "wall_time_s": tr.wall_time_s}
+    return res, ({"t": np.asarray(tr.t), "X": np.asarray(tr.X), "kappa": np.asarray(tr.raw.kappa)}
+                 if tr.success else None)
 
 
 # --------------------------------------------------------------------- space and time
@@ -241,11 +294,15 @@ def compute_verify_orders(ctx) -> dict:
     fixed = [m for m, c in meths.items() if "dt" in c.step_modes]
     adaptive = [m for m, c in meths.items() if "rtol" in c.step_modes]
     n_t = 32
+    wave = None
     for name in fixed:
         cls = meths[name]
-        K, Dm = [], []
+        K, Dm, Dc = [], [], []
         for m in ms:
             _, arr = sim(ctx, "wave", name, n_t, T_WAVE, dt=T_WAVE / m)
+            _, arc = run(ctx, "_report_compatible_start", {"method": name, "n": n_t,
+                                                            "t_end": T_WAVE, "dt": T_WAVE / m})
+            Dc.append(None if arc is None else arc["X"][-1, 0] - arc["X"][1, 0])
             if arr is None:
                 K.append(None); Dm.append(None)
                 continue
@@ -253,20 +310,41 @@ def compute_verify_orders(ctx) -> dict:
             i1 = int(np.argmin(np.abs(t - T_WAVE / 2)))
             K.append(arr["kappa"][-1]); Dm.append(arr["X"][-1, 0] - arr["X"][i1, 0])
         dts = [T_WAVE / m for m in ms]
-        dk, dd = _max_diff(zip(K[:-1], K[1:])), _max_diff(zip(Dm[:-1], Dm[1:]))
+        dk, dd, dc = (_max_diff(zip(v[:-1], v[1:])) for v in (K, Dm, Dc))
+        if wave is None:
+            from ...cases import get_case
+
+            wave = get_case("wave")
+        fl = newton_floor(cls, n_t, wave.params, wave.forcing)
         pk, uk, xk = fit(dts[:-1], dk)
-        pd, ud, xd = fit(dts[:-1], dd, FLOOR_NEWTON)
-        data["time"][name] = {"dt": dts, "kappa_differences": dk, "displacement_differences": dd,
-                              "order_kappa": pk, "order_displacement": pd}
+        pd, ud, xd = fit(dts[:-1], dd, fl)
+        pc, uc, xc = fit(dts[:-1], dc, fl)
+        data["time"][name] = {"dt": dts, "kappa_differences": dk, "displacement_differences": dc,
+                              "order_kappa": pk, "order_displacement": pc, "floor": fl,
+                              "straight_start": {"displacement_differences": dd,
+                                                 "order_displacement": pd}}
         decl = cls.time_order
-        for what, p, dv, x, fl in (("curvature kappa(s,0.17)", pk, dk, xk, FLOOR),
-                                   ("displacement x0(0.17)-x0(0.085)", pd, dd, xd, FLOOR_NEWTON)):
-            ctx.check(name, f"time order, wave test {what} (declared {decl:g})", p,
-                      decl is not None and abs(p - decl) <= ORDER_WINDOW,
-                      f"N = {n_t}, dt = 0.17/m, m = {ms[0]}..{ms[-1]}; LS slope of successive "
-                      f"differences: {errs(dv)}"
-                      + (f" ({x} below the floor {fl:.0e} dropped)" if x else "")
-                      + f"; window +-{ORDER_WINDOW}")
+        win = f"; window +-{ORDER_WINDOW}"
+        base = (f"N = {n_t}, dt = 0.17/m, m = {ms[0]}..{ms[-1]}; LS slope of successive "
+                "differences: ")
+
+        def dropped(x, f):
+            return f" ({x} below the floor {f:.0e} dropped)" if x else ""
+
+        ctx.check(name, f"time order, wave test curvature kappa(s,0.17) (declared {decl:g})", pk,
+                  decl is not None and abs(pk - decl) <= ORDER_WINDOW,
+                  base + errs(dk) + dropped(xk, FLOOR) + win)
+        ctx.check(name, "time order, wave test displacement x0(0.17)-x0(0.085) from the layer-free "
+                  f"start kappa(s,0) = kappa0(s,0) (declared {decl:g})", pc,
+                  decl is not None and uc >= 4 and abs(pc - decl) <= ORDER_WINDOW,
+                  base + errs(dc) + dropped(xc, fl) + f" ({uc} used, >= 4 required; floor = "
+                  f"{NEWTON_FLOOR_FACTOR:g} x the formulation's Newton tolerance){win}. "
+                  "Corrected check: it used the straight start of app:num, whose kappa_in = 0 != "
+                  "kappa0(s,0) leaves an initial layer that freezes a rigid offset converging at "
+                  "a reduced order (tests/verification/test_formulations.py::"
+                  "test_initial_layer_leaves_a_reduced_order_rigid_offset), with one floor (1e-9, "
+                  "method_b's) for every method. From the straight start (information, not a "
+                  f"check): {errs(dd)}, LS slope {g(pd)}" + dropped(xd, fl))
     # -- tolerance proportionality of adaptive methods (case 6, N = 32) -------------------
     rtols = [1e-5, 1e-6, 1e-7, 1e-8] if q else [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
     for name in adaptive:
@@ -528,24 +606,64 @@ def compute_verify_energy(ctx) -> dict:
             # adaptive: the error control is not invariant (weights follow |y|), so the two
             # step sequences differ at the tolerance level; fixed step: Newton tolerance 1e-10
             tol = 100 * kw["rtol"] if "rtol" in kw else 1e-8
-            extra = ""
+            passed, extra = dev is not None and dev <= tol, ""
             if dev is not None and dev > tol:
                 # is the defect a discretisation error? the same test at N = 32
                 r32, _ = ctx.compute("_report_invariance", {"case": "wave", "method": name, "n": 32,
                                                              "t_end": 0.05, "transform": tf, **kw})
                 d32 = r32.get("max_deviation") if ok(r32) else None
-                if d32 is not None:
+                if tf == "reverse":
+                    passed, extra = _reversal_defect(ctx, name, cls, dev, d32, tol, kw)
+                elif d32 is not None:
                     extra = (f"; at N = 32: {d32:.2e} (ratio {dev / d32:.2f}: the scheme is not exactly "
                              f"{tf}-symmetric, the defect is a discretisation error of order "
                              f"{math.log2(dev / d32):.2f})")
             ctx.check(name, f"invariance under {tf} ({'rotation 0.9 + shift' if tf == 'rigid' else 'y -> -y' if tf == 'mirror' else 's -> 1-s'})",
-                      float("nan") if dev is None else dev, dev is not None and dev <= tol,
+                      float("nan") if dev is None else dev, passed,
                       f"wave test, N = 16, t = 0.05, {'rtol 1e-10' if 'rtol' in kw else 'dt 1e-3'}; max node "
                       f"deviation from the transformed solution; required <= {tol:.0e}"
+                      + ("" if tf != "reverse" else " (exactly symmetric), or a discretisation error "
+                         "converging at the declared rate (below)")
                       + ("" if dev is not None else f"; failed: {res.get('message')}") + extra)
             inv_rows.append((name, tf, dev))
     return {"ns": ns, "dt": dt_e, "lambda_1": lam1, "curves": curves, "rates": rates_all,
             "invariance": inv_rows}
+
+
+def _reversal_defect(ctx, name, cls, d16, d32, tol, kw) -> tuple:
+    r"""The reversal :math:`s\to1-s` swaps the ends, which no discretisation here is promised to
+    reproduce exactly (spectral_ct anchors the rigid motion at s = 0; method_a_printed's one-sided
+    end formulas): a reversal defect above the tolerance must then be a discretisation error --
+    at N = 16 at most 5x the solution's own N-vs-2N difference (the battery's criterion,
+    :mod:`rftbench.testing`), and converging at the declared rate: from N = 16 to 32 at order
+    >= p - ``ORDER_WINDOW`` (or to the tolerance); spectral (``space_order = inf``): on the
+    declared quick ladder (``Tuning.ns_quick``) the LS rate b of :math:`e^{-bN}` over the >= 3
+    defects above the tolerance is >= ``SPECTRAL_RATE``, decreasing
+    (:func:`rftbench.diagnostics.geometric_rate`).  Returns ``(passed, detail)``."""
+    _, a16 = sim(ctx, "wave", name, 16, 0.05, **kw)
+    _, a32 = sim(ctx, "wave", name, 32, 0.05, **kw)
+    if d32 is None or a16 is None or a32 is None:
+        return False, "; a run at N = 16/32 failed"
+    disc = float(np.max(np.abs(a16["X"][-1] - a32["X"][-1][::2])))
+    small = d16 <= 5 * disc + tol
+    if cls.is_spectral():
+        ns = method_ns(cls, (), True)
+        e = []
+        for n in ns:
+            r, _ = ctx.compute("_report_invariance", {"case": "wave", "method": name, "n": n,
+                                                       "t_end": 0.05, "transform": "reverse", **kw})
+            e.append(r.get("max_deviation") if ok(r) else float("nan"))
+        b, used, mono = geometric_rate(ns, e, tol)
+        conv = used >= 3 and b >= SPECTRAL_RATE and mono
+        rate = (f"defects at N = {ns}: {errs(e)}; LS rate b over the {used} above the tolerance "
+                f"(>= 3 needed) {g(b)}, required >= {SPECTRAL_RATE}, decreasing ({'yes' if mono else 'no'})")
+    else:
+        conv = d32 <= max(tol, 2.0 ** -(cls.space_order - ORDER_WINDOW) * d16)
+        rate = (f"at N = 32 {d32:.2e}: order {math.log2(d16 / max(d32, 1e-300)):.2f} (required >= "
+                f"{cls.space_order - ORDER_WINDOW:g}{', or at the tolerance' if d32 <= tol else ''})")
+    return conv and small, (
+        f"; not exactly reverse-symmetric: {rate}; vs the discretisation difference |X_16 - X_32| "
+        f"= {disc:.1e}: required <= 5x + tol ({'yes' if small else 'no'})")
 
 
 # ------------------------------------------------------------------------ amplitude

@@ -87,15 +87,26 @@ def render_intterm(ctx, d) -> str:
     ])
 
 
+def _limit_cell(r, kind) -> str:
+    """A Richardson limit in bold with the observed order that licenses it, or the finest value
+    (not bold) and why there is no limit (:func:`rftbench.report.compute.sim.table_limit`)."""
+    if r[kind] is not None:
+        return f"**{fmt(r[kind], 5)}** (observed order {fmt(r['observed_order_' + kind], 2)})"
+    return f"{fmt(r['fine_' + kind], 5)} at N = {r['n'][-1]}; no limit: {r['reason_' + kind]}"
+
+
 def _table_row(r) -> str:
     c = r["case"]
     if r["kind"] == "run":
         return (f"| {c} | {r['method']} | {r['n']} | {fmt(r['predicted'], 5)} | {fmt(r['observed'], 5)} | "
                 f"{r['status']} |")
     if r["kind"] == "extrapolated":
-        return (f"| {c} | {r['method']}, Richardson p = {r['declared_order']:g} (observed orders "
-                f"{fmt(r['observed_order_predicted'], 2)}, {fmt(r['observed_order_observed'], 2)}) | N -> inf | "
-                f"**{fmt(r['predicted'], 5)}** | **{fmt(r['observed'], 5)}** | extrapolated |")
+        if r.get("spectral"):
+            return (f"| {c} | {r['method']}, finest N (spectral: no extrapolation) | N -> inf | "
+                    f"**{fmt(r['predicted'], 5)}** | **{fmt(r['observed'], 5)}** | limit |")
+        cells = " | ".join(_limit_cell(r, k) for k in ("predicted", "observed"))
+        return (f"| {c} | {r['method']}, Richardson p = {r['declared_order']:g} | N -> inf | {cells} | "
+                f"{'extrapolated' if r['predicted'] is not None and r['observed'] is not None else 'see cells'} |")
     return f"| {c} | **paper (N=100)** | 100 | {r['predicted']} | {r['observed']} | printed |"
 
 
@@ -113,11 +124,17 @@ def render_table(ctx, d) -> str:
         f"x0(10) - x0(5). Step control: {steps}. "
         "The paper's rows are its printed values (its N = 100); ours converge in N as shown. "
         "'Richardson' rows extrapolate the two finest N with the formulation's declared space "
-        "order; the observed orders come from the three finest. Backward Euler (`method_b`) "
+        "order p, but only where the observed order of the three finest lies within +-0.5 of p "
+        "(then the levels are in the asymptotic range and the extrapolation is a limit, in bold); "
+        "otherwise the cell gives the finest value, not bold, and says which observed order "
+        "contradicts p. Backward Euler (`method_b`) "
         "carries a time error ~8 dt in the predicted and ~0.4 dt per unit time in the observed "
         "column at its dt (method_b docstring), not removed by the extrapolation in N.",
         "",
         *rows,
+        *([] if not d.get("not_compared") else
+          ["", "Not cross-checked (the reference formulation has no limit there): "
+           + "; ".join(d["not_compared"]) + "."]),
     ])
 
 

@@ -68,7 +68,13 @@ def render_verify_orders(ctx, d) -> str:
                             label=f"{name}: kappa, slope {t['order_kappa']:.2f}")
         ax2[0].loglog(dts[:-1], t["displacement_differences"], marker=markers[name], ls="--",
                       color=ln.get_color(), mfc="none",
-                      label=f"{name}: x0 difference, slope {t['order_displacement']:.2f}")
+                      label=f"{name}: x0 difference, kappa(s,0) = kappa0(s,0), slope "
+                            f"{t['order_displacement']:.2f}")
+        st = t.get("straight_start")
+        if st is not None:
+            ax2[0].loglog(dts[:-1], st["displacement_differences"], ls=":", color=ln.get_color(),
+                          label=f"{name}: x0 difference, straight start (layer), slope "
+                                f"{st['order_displacement']:.2f}")
     ax2[0].set_xlabel("dt (coarser of the pair)")
     ax2[0].set_ylabel("max |q_dt - q_dt/2|")
     ax2[0].set_title(f"Fixed-step time convergence, wave test, N = {n_t}", fontsize=9)
@@ -98,16 +104,19 @@ def render_verify_orders(ctx, d) -> str:
         "",
         "Orders are least-squares slopes of **successive differences** |q_h - q_{h/2}| (no fine "
         "reference) over >= 4 refinements by 2, window +-0.15 around the declared order (rows "
-        "in the verification matrix); differences at the floor (< 1e-12; < 1e-9 for positions of "
-        "the fixed-step methods, 10x their Newton step tolerance) are dropped and counted. Space: the Appendix wave test X(s, 0.17) for every "
+        "in the verification matrix); differences at the floor (< 1e-12; for positions of "
+        "the fixed-step methods < 10x their own Newton step tolerance: 1e-9 method_b, 1e-11 "
+        "method_a) are dropped and counted. Space: the Appendix wave test X(s, 0.17) for every "
         f"formulation (N = {ns_wave[0]}..{ns_wave[-1]}; adaptive methods at rtol 1e-10, fixed-step "
         f"at dt = 0.17/{d['steps_space']}, their time error measured separately at the finest N), and "
         f"the case 6 observed displacement over [5, 10] for the adaptive methods (N = {ns_c6[0]}.."
         f"{ns_c6[-1]}, rtol 1e-10; fixed-step methods are not run there: 10 time units at a time "
         f"error far below the space error cost ~10^4 steps per N — {', '.join(d['skipped']) or 'none'}). "
         f"Time: fixed-step methods at N = {n_t}, dt = 0.17/m with m = {ms[0]}..{ms[-1]} (dt <= "
-        "1/lambda_1: the asymptotic range of the slowest decaying mode), on the curvature at t = 0.17 and on x0(0.17) - "
-        "x0(0.085) (both free of the initial-layer rigid offset that pollutes X itself); adaptive "
+        "1/lambda_1: the asymptotic range of the slowest decaying mode), on the curvature at t = 0.17 (the shape forgets the initial layer of the straight start) "
+        "and on x0(0.17) - x0(0.085) from the layer-free start kappa(s,0) = kappa0(s,0) (from the "
+        "straight start the layer freezes a rigid offset into the positions that converges at a "
+        "reduced order: given in the matrix row's detail, dotted in the figure); adaptive "
         "methods: error against an rtol = 1e-11 run vs rtol (tolerance proportionality, not an order).",
         "",
         *rows, "",

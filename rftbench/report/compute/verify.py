@@ -225,7 +225,8 @@ def compute_verify_orders(ctx) -> dict:
 
     # -- space, Appendix wave test: X(., 0.17), max over the coarse nodes ----------------
     wave_X = {}
-    for name, cls in meths.items():
+    for name in ctx.items(meths, "space study (wave)"):
+        cls = meths[name]
         kw = _space_kw(cls, q)
         Xs = []
         ns_m = method_ns(cls, ns_wave, q)
@@ -264,7 +265,8 @@ def compute_verify_orders(ctx) -> dict:
     # -- space, case 6: observed displacement x0(10) - x0(5) (adaptive methods) -----------
     c6 = {}
     skipped = []
-    for name, cls in meths.items():
+    for name in ctx.items(meths, "space study (case 6)"):
+        cls = meths[name]
         if "rtol" not in cls.step_modes:
             skipped.append(name)
             continue
@@ -295,7 +297,7 @@ def compute_verify_orders(ctx) -> dict:
     adaptive = [m for m, c in meths.items() if "rtol" in c.step_modes]
     n_t = 32
     wave = None
-    for name in fixed:
+    for name in ctx.items(fixed, "time study"):
         cls = meths[name]
         K, Dm, Dc = [], [], []
         for m in ms:
@@ -347,7 +349,7 @@ def compute_verify_orders(ctx) -> dict:
                   f"check): {errs(dd)}, LS slope {g(pd)}" + dropped(xd, fl))
     # -- tolerance proportionality of adaptive methods (case 6, N = 32) -------------------
     rtols = [1e-5, 1e-6, 1e-7, 1e-8] if q else [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
-    for name in adaptive:
+    for name in ctx.items(adaptive, "tolerance study"):
         ref, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=1e-11)
         E = []
         for r in rtols:
@@ -498,7 +500,8 @@ def compute_verify_energy(ctx) -> dict:
     ns = [16, 32, 64, 128] if q else [16, 32, 64, 128, 256]
     dt_e = 8e-6 if q else 4e-6        # fixed-step: the time part of the residual is negligible
     mono_all, worsts, data, curves = [], [], {}, {}
-    for name, cls in meths.items():
+    for name in ctx.items(meths, "energy study"):
+        cls = meths[name]
         inc, res_late, Gs = [], [], None
         spec = cls.is_spectral()
         ns_m = list(cls.get_tuning().ns_energy) if spec else method_ns(cls, ns, q)
@@ -552,7 +555,8 @@ def compute_verify_energy(ctx) -> dict:
     rate_ns = [16, 32, 64, 128]
     te = 0.02
     rates_all = {}
-    for name, cls in meths.items():
+    for name in ctx.items(meths, "decay-rate study"):
+        cls = meths[name]
         if q and "rtol" not in cls.step_modes:
             continue        # quick mode: 2000-4000 fixed steps per N; full mode runs them
         kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": 1e-5}
@@ -597,7 +601,8 @@ def compute_verify_energy(ctx) -> dict:
 
     # -- invariances ---------------------------------------------------------------------
     inv_rows = []
-    for name, cls in meths.items():
+    for name in ctx.items(meths, "invariance study"):
+        cls = meths[name]
         kw = {"rtol": 1e-10} if "rtol" in cls.step_modes else {"dt": 0.05 / 50}
         for tf in TRANSFORMS:
             res, _ = ctx.compute("_report_invariance", {"case": "wave", "method": name, "n": 16,

@@ -23,6 +23,7 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import time
@@ -158,9 +159,43 @@ def _dask_execute_point(func, params: dict) -> dict:
     return execute_point(func, params)
 
 
+def _ignore_sigint() -> None:
+    """In a worker process: SIGINT ignored (the parent alone answers Ctrl-C, then ends the
+    workers; a worker's own KeyboardInterrupt would print a traceback and look like a crash)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _children_ignore_sigint():
+    """Start processes with SIGINT ignored: a process inherits the *ignored* disposition through
+    exec and Python keeps it, so a worker is immune to the terminal's Ctrl-C (sent to the
+    whole process group) from its first instruction -- no window before its initializer runs.
+    The parent ignores SIGINT only while it starts a worker (the fork/exec inside ``submit``,
+    milliseconds); a no-op outside the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _terminate_workers(pool) -> None:
+    """End the worker processes of a ``ProcessPoolExecutor`` now (an interrupted sweep must not
+    wait for their current points: interpreter exit would join them)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):
+            proc.terminate()
+
+
 def _watch_parent(ppid: int) -> None:
-    """Worker initializer: stdout to stderr; exit when the parent dies (e.g. SIGKILL)."""
+    """Worker initializer: stdout to stderr; SIGINT ignored; exit when the parent dies (e.g.
+    SIGKILL)."""
     redirect_stdout_to_stderr()
+    _ignore_sigint()
 
     def loop():
         while True:
@@ -205,7 +240,9 @@ class PoolExecutor:
     def __exit__(self, *exc):
         try:
             if self._pool is not None:
-                self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
+                if exc[0] is not None:            # Ctrl-C or an error: stop the workers now
+                    _terminate_workers(self._pool)
+                self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
         finally:
             for v, old in self._saved_env.items():
@@ -217,11 +254,19 @@ class PoolExecutor:
 
     def _isolated(self, func, params) -> dict:
         pool = self._new_pool(1)
+        done = False
         try:
-            return pool.submit(execute_point, func, params).result()
+            with _children_ignore_sigint():
+                fut = pool.submit(execute_point, func, params)
+            out = fut.result()
+            done = True
+            return out
         except BrokenProcessPool:
+            done = True
             return crashed_outcome("worker process died while running this point")
         finally:
+            if not done:
+                _terminate_workers(pool)
             pool.shutdown(wait=True)
 
     def run(self, func, tasks):
@@ -233,7 +278,8 @@ class PoolExecutor:
             broken = False
             while pending and len(inflight) < limit:
                 try:
-                    fut = self._pool.submit(execute_point, func, pending[-1][1])
+                    with _children_ignore_sigint():
+                        fut = self._pool.submit(execute_point, func, pending[-1][1])
                 except BrokenProcessPool:  # died before any of its futures told us
                     broken = True
                     break
@@ -300,6 +346,9 @@ class DaskExecutor:
                                              processes=True, dashboard_address=None,
                                              silence_logs=logging.ERROR)
                 self._client = Client(self._cluster)
+                # our own workers: Ctrl-C is the parent's (it closes the cluster); a worker's
+                # KeyboardInterrupt would print a traceback (not done to a remote cluster's)
+                self._client.run(_ignore_sigint)
             else:
                 self._client = Client(self.address, timeout="10s")
                 self.workers = len(self._client.scheduler_info().get("workers", {})) or None

@@ -9,6 +9,7 @@ waits (minutes uninterrupted), so a run that ends by itself fails the test.
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -99,6 +100,20 @@ def test_python_api_raises_keyboard_interrupt(tmp_path):
     assert "res failed" not in err
 
 
+def _stored(store: Path) -> list:
+    """``(params, status)`` of every point in a sweep store (none if it was never created)."""
+    db = store / "results.sqlite"
+    if not db.exists():
+        return []
+    con = sqlite3.connect(db, timeout=30)
+    try:
+        if not con.execute("SELECT 1 FROM sqlite_master WHERE name = 'results'").fetchone():
+            return []                                       # being created
+        return [(json.loads(p), st) for p, st in con.execute("SELECT params, status FROM results")]
+    finally:
+        con.close()
+
+
 def test_serial_sweep_stores_no_interrupted_point(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('name = "slow"\ncommand = "simulate"\n[fixed]\ncase = "6"\n'
@@ -108,11 +123,92 @@ def test_serial_sweep_stores_no_interrupted_point(tmp_path):
                              "libcasadi_integrator_idas")
     assert rc == 130, (rc, out, err)
     assert err.strip().splitlines()[-1] == "rftbench: interrupted"
-    db = store / "results.sqlite"
-    if db.exists():
-        con = sqlite3.connect(db)
-        tables = [r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")]
-        rows = sum(con.execute(f"SELECT COUNT(*) FROM {t}").fetchone()[0] for t in tables
-                   if t == "points")
-        con.close()
-        assert rows == 0
+    assert _stored(store) == []
+
+
+def _descendants(pid: int) -> list:
+    """``pid`` and every process below it (from /proc: pool workers, Dask nannies' workers)."""
+    kids = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                kids.setdefault(int((d / "stat").read_text().rsplit(")", 1)[1].split()[1]),
+                                []).append(int(d.name))
+            except (OSError, ValueError, IndexError):
+                pass
+    out, todo = [], [pid]
+    while todo:
+        out.append(todo.pop())
+        todo += kids.get(out[-1], [])
+    return out
+
+
+def _own_group():
+    """Before exec: SIGINT at its default (as :func:`_default_sigint`) and a process group of
+    its own, so the test can send SIGINT to the run's whole group -- what a terminal's Ctrl-C
+    does -- without hitting pytest."""
+    _default_sigint()
+    os.setpgid(0, 0)
+
+
+#: a fast point (N = 20, stored before the signal) and a slow one (N = 300, interrupted): over
+#: 10 time units ~3 s of CPU (the rerun that completes the sweep is cheap), over 100 ~80 s
+SWEEP = ('name = "two"\ncommand = "simulate"\n[fixed]\ncase = "6"\nt_end = {t_end}\n'
+         'rtol = 1e-10\nwindow = [5.0, 10.0]\n[axes]\nn = [20, 300]\n')
+
+
+@pytest.mark.parametrize("executor, target", [
+    (["--jobs", "2"], "group"), (["--jobs", "2"], "parent"), (["--dask-local", "2"], "group"),
+], ids=["pool-ctrl-c", "pool-kill-int", "dask-ctrl-c"])
+def test_parallel_sweep_interrupt(executor, target, tmp_path):
+    """A real SIGINT to a real ``sweep run --jobs 2`` (spawn process pool) or ``--dask-local 2``
+    (Dask LocalCluster; dask[distributed] is a declared optional dependency and installed here:
+    its absence would be an error of this test, not a skip), sent when the fast point is in the
+    store and the slow one is computing in a worker: to the whole process group (a terminal's
+    Ctrl-C: the workers get it too) and, for the pool, to the parent alone (``kill -INT``; a
+    Dask cluster is closed by the parent the same way: measured exit 5 s after it).  The
+    parent-only case runs the 100-unit slow point, so a parent that waits for its worker
+    fails the 20 s bound, and is not rerun (80 s); the others rerun.
+
+    Asserted: exit 130, the one line ``rftbench: interrupted`` on stderr (no traceback from a
+    worker: the workers ignore SIGINT, the parent ends them), the exit within 20 s of the signal
+    (before: a parent-only SIGINT waited for the worker's current point, ~45 s for a 100-unit
+    run; a group SIGINT printed an idle worker's KeyboardInterrupt traceback), no worker left
+    running, the store holding the finished point only (status success) and never the
+    interrupted one, and a rerun of the same spec (serial, cheap) computing just the missing
+    point and succeeding."""
+    spec, store = tmp_path / "two.toml", tmp_path / "st"
+    spec.write_text(SWEEP.format(t_end=100.0 if target == "parent" else 10.0))
+    p = subprocess.Popen(CLI + ["sweep", "run", str(spec), *executor, "--store", str(store)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
+                         cwd=tmp_path, preexec_fn=_own_group)
+    start = time.monotonic()
+    try:
+        while len(_stored(store)) < 1:
+            assert p.poll() is None, f"ended before a point was stored: {p.communicate()}"
+            assert time.monotonic() - start < 120, "no point stored in 120 s"
+            time.sleep(0.1)
+        workers = [q for q in _descendants(p.pid) if q != p.pid
+                   and _mapped(q, "libcasadi_integrator_idas")]
+        assert workers and p.poll() is None, "the slow point was not running"
+        (os.killpg if target == "group" else os.kill)(p.pid, signal.SIGINT)
+        t_sig = time.monotonic()
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert time.monotonic() - t_sig < 20, "the interrupted sweep did not stop promptly"
+    assert p.returncode == 130, (p.returncode, out, err)
+    assert [ln for ln in err.splitlines() if ln.strip()] == ["rftbench: interrupted"], err
+    assert out == ""
+    time.sleep(0.5)
+    assert not [q for q in workers if Path(f"/proc/{q}").exists()
+                and "Z" not in Path(f"/proc/{q}/stat").read_text().rsplit(")", 1)[1].split()[0]]
+    assert [(pt["n"], st) for pt, st in _stored(store)] == [(20, "success")]
+    if target == "parent":
+        return
+    rerun = subprocess.run(CLI + ["sweep", "run", str(spec), "--jobs", "1", "--store", str(store)],
+                           capture_output=True, text=True, env=ENV, cwd=tmp_path, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert "2 points (1 computed, 1 from the store)" in rerun.stdout, rerun.stdout
+    assert sorted((pt["n"], st) for pt, st in _stored(store)) == [(20, "success"), (300, "success")]

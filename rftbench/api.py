@@ -236,12 +236,62 @@ def _check_cost(n: int, span: float, dt, samples: int, allow_large: bool) -> dic
         over.append(f"{steps:.3g} fixed steps (limit {MAX_STEPS:.0e})")
     if samples > MAX_SAMPLES:
         over.append(f"{samples:.3g} output samples (limit {MAX_SAMPLES:.0e})")
+    _refuse(over, memory)
+    return est
+
+
+def _refuse(over: list, memory: float, what: str = "") -> None:
+    """Raise the one-line refusal for the limits exceeded (``over``, plus the memory limit)."""
     if memory > MAX_MEMORY_BYTES:
-        over.append(f"~{memory / 1024**3:.3g} GiB of memory (limit "
-                    f"{MAX_MEMORY_BYTES / 1024**3:.0f} GiB)")
+        over = over + [f"~{memory / 1024**3:.3g} GiB of memory{what} (limit "
+                       f"{MAX_MEMORY_BYTES / 1024**3:.0f} GiB)"]
     if over:
         raise InputError("this run would take " + " and ".join(over) +
                          "; pass allow_large=True (CLI: --allow-large) if you mean it")
+
+
+#: Memory model of the collocation solves (:func:`periodic_orbit`, :func:`optimal_forcing`):
+#: ``COLLOC_BASE + COLLOC_PER_N2`` N^2 ``+ COLLOC_PER_BLOCK`` K nb^2 bytes, nb the unknowns of
+#: one interval (:meth:`PeriodicCollocation.block_size`; the Chebyshev blocks are dense, so
+#: the Jacobian, its sparse LU and the pointwise blocks grow like K nb^2); IPOPT's KKT
+#: system of order 2 nw costs ``IPOPT_FACTOR`` times that, the optimisation's exact Hessian
+#: ``OPTIMIZE_FACTOR`` times.  Fitted to the measured peak resident memory (case 6, Radau
+#: d = 3; the interpreter's 70 MB included) of Newton 104, 154, 195, 326, 512, 847 MB at
+#: (N, K) = (16, 16), (32, 16), (32, 32), (48, 32), (64, 32), (64, 64) -- the model gives
+#: 120, 158, 233, 414, 622, 1041 MB: 0-27 % above -- IPOPT 235, 573 MB at (32, 32),
+#: (48, 48) (model 291, 644), optimal_forcing (k_max 6, exact Hessian) 141, 399, 725 MB at
+#: (16, 16), (32, 32), (48, 32) (model 240, 466, 791).
+COLLOC_BASE = 100e6
+COLLOC_PER_N2 = 25e3
+COLLOC_PER_BLOCK = 64.0
+IPOPT_FACTOR = 1.25
+OPTIMIZE_FACTOR = 2.0
+
+
+def collocation_cost(n: int, intervals: int, degree: int = 3, *, solver: str = "newton",
+                     optimize: bool = False, allow_large: bool = False) -> dict:
+    r"""Estimate the size of a collocation solve before anything is built, and refuse it above
+    the documented memory limit (``MAX_MEMORY_BYTES``).
+
+    Unknowns :math:`n_w=K\,n_b`, :math:`n_b=n_x+d(n_x+n_z)`
+    (:meth:`PeriodicFilamentProblem.state_sizes`); memory
+    :math:`(B+c_2N^2+c_bKn_b^2)\,f` with ``COLLOC_*`` and f = 1 (Newton), ``IPOPT_FACTOR``
+    (IPOPT) or ``OPTIMIZE_FACTOR`` (:func:`optimal_forcing`).  Raises a one-line
+    :class:`InputError` saying what it would cost and how to insist (``allow_large``).
+
+    Returns
+    -------
+    dict
+        ``n_unknowns``, ``estimated_memory_bytes``.
+    """
+    nx, nz = PeriodicFilamentProblem.state_sizes(n)
+    nb = PeriodicCollocation.block_size(nx, nz, degree)
+    factor = OPTIMIZE_FACTOR if optimize else (IPOPT_FACTOR if solver == "ipopt" else 1.0)
+    memory = factor * (COLLOC_BASE + COLLOC_PER_N2 * n * n + COLLOC_PER_BLOCK * intervals * nb * nb)
+    est = {"n_unknowns": nb * intervals, "estimated_memory_bytes": memory}
+    if not allow_large:
+        _refuse([], memory, f" for N = {n}, K = {intervals}, d = {degree} ({nb * intervals} "
+                            "unknowns)")
     return est
 
 
@@ -386,7 +436,7 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
                    scheme: str = "radau", solver: str = "newton", max_iter: int = 50,
                    amplitude=None, gamma=None, omega=None, floquet: bool = False,
                    floquet_substeps: int = 8, decay_rate: bool = False, orbit: bool = False,
-                   progress=None) -> PeriodicOrbitResult:
+                   progress=None, allow_large: bool = False) -> PeriodicOrbitResult:
     r"""The T-periodic orbit of the forced filament by collocation in time (Thm. ``thm:periodic``).
 
     Chebyshev collocation with ``n`` intervals in arclength, ``intervals`` x ``degree``
@@ -401,6 +451,8 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
     the shape's period map (eq. ``per_conv``; continuous by commutator-free Magnus with
     ``floquet_substeps`` steps per interval, and discrete), compared with :math:`-\lambda_1`.
     ``decay_rate``: the spectral abscissa of the linearised operator along the orbit.
+    Sizes above the documented memory limit (:func:`collocation_cost`, ~2 GiB: e.g. N = K =
+    96) are refused before anything is built unless ``allow_large``.
     """
     p = _problem(problem, amplitude, gamma, omega)
     n = _int(n, "n", 8)
@@ -412,6 +464,7 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
         raise InputError(f"scheme must be one of {', '.join(SCHEMES)}, got {scheme!r}")
     if solver not in SOLVERS:
         raise InputError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    collocation_cost(n, intervals, degree, solver=solver, allow_large=allow_large)
     if p.forcing.m_max == 0:
         raise InputError(f"problem {p.name!r} has zero forcing: its periodic orbit is trivial")
     if "case" in p.source and p.window is None:
@@ -503,7 +556,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                     work=None, norm_constraint: bool = True, degree: int = 3,
                     gamma: float = 1.0, omega: float = 2 * math.pi, first: float = 0.25,
                     ratio: float = 2.0, max_iter: int = 300, verify: bool = True,
-                    verify_n: int = 128, progress=None) -> OptimalForcingResult:
+                    verify_n: int = 128, progress=None,
+                    allow_large: bool = False) -> OptimalForcingResult:
     r"""The nonlinear optimal stroke: maximise the periodic orbit's leftward mean speed.
 
     Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
@@ -518,7 +572,9 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
 
     ``status`` is ``success`` only when every continuation step is ``success`` (IPOPT's
     ``Solve_Succeeded`` with the constraints met), ``acceptable`` when some step stopped at
-    IPOPT's acceptable level, else ``failed`` (numbers kept, not an optimum).
+    IPOPT's acceptable level, else ``failed`` (numbers kept, not an optimum).  Sizes above
+    the documented memory limit (:func:`collocation_cost`, ~2 GiB with the exact Hessian) are
+    refused before anything is built unless ``allow_large``.
     """
     for nm, v in (("gamma", gamma), ("omega", omega)):
         finite_float(v, nm)
@@ -529,6 +585,10 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     if not norm_constraint and work is None:
         raise InputError("give a work target (--work) or keep the norm constraint")
     verify_n = _int(verify_n, "verify_n", 16)
+    sizes = (n, intervals, degree)
+    if all(isinstance(v, (int, float, np.integer)) and not isinstance(v, bool) and math.isfinite(v)
+           and v == int(v) and v >= 1 for v in sizes):        # else the solver's one-line error
+        collocation_cost(*map(int, sizes), optimize=True, allow_large=allow_large)
     lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
     c_lin = np.concatenate([lin["a"], lin["b"]])
     with quiet_c_output():

@@ -133,7 +133,13 @@ class ChebyshevSpace:
     @property
     def n_unknowns(self) -> int:
         """Unknowns per field, :math:`N-1`."""
-        return self.n - 1
+        return self.unknowns(self.n)
+
+    @staticmethod
+    def unknowns(n: int) -> int:
+        """Unknowns per field at N = ``n`` (the interior nodes), :math:`N-1`, without building
+        the space (size estimates)."""
+        return int(n) - 1
 
     @property
     def s_interior(self) -> np.ndarray:

@@ -97,8 +97,7 @@ class PeriodicFilamentProblem:
         sp = self.space
         m = sp.n_unknowns
         self.n_kappa = m
-        self.nx = m + 3
-        self.nz = m
+        self.nx, self.nz = self.state_sizes(sp.n)
         self.np_ = 4 * (sp.n + 1)
         self.kbar_index = np.arange(m)
         self.rigid_index = np.arange(m, m + 3)
@@ -108,6 +107,14 @@ class PeriodicFilamentProblem:
         self._EK = [sp.kappa_matrix(d, [0.0])[0] for d in range(4)]
         self._ET1 = sp.tension_matrix(1, [0.0])[0]
         self._dae = None
+
+    @staticmethod
+    def state_sizes(n: int) -> tuple[int, int]:
+        r"""``(nx, nz)`` at N = ``n``, before anything is built (size estimates): the
+        :math:`N-1` interior curvature lags and the rigid motion :math:`(\theta_0,\mathbf X_0)`
+        are differential, the :math:`N-1` interior tensions algebraic."""
+        m = ChebyshevSpace.unknowns(n)
+        return m + 3, m
 
     @property
     def period(self) -> float:

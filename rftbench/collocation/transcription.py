@@ -232,7 +232,7 @@ class PeriodicCollocation:
         nx, nz = problem.nx, problem.nz
         self.K, self.d, self.nx, self.nz = K, d, nx, nz
         self.h = problem.period / K
-        self.nb = nx + d * (nx + nz)
+        self.nb = self.block_size(nx, nz, d)
         self.nw = self.nb * K
         # times of the collocation points, j-major order (column (j-1)*K + k)
         self.t_coll = np.concatenate([(np.arange(K) + method.tau[j]) * self.h for j in range(1, d + 1)])
@@ -241,6 +241,12 @@ class PeriodicCollocation:
         self._build()
         self.row_scale = None
         self._solvers = {}
+
+    @staticmethod
+    def block_size(nx: int, nz: int, degree: int) -> int:
+        """Unknowns of one interval, :math:`n_x+d(n_x+n_z)` (its start state and the
+        differential and algebraic states at its ``degree`` collocation points)."""
+        return nx + degree * (nx + nz)
 
     # ---------------------------------------------------------------------------------------
     def _build(self):

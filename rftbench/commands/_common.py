@@ -167,14 +167,16 @@ def status_line(r: dict) -> str:
 
 def add_run_guards(p, *, large: bool = False) -> None:
     """``--strict`` (exit 1 when the solver fails) and, with ``large``, ``--allow-large``
-    (run above the documented size limits, :func:`rftbench.api.simulate`)."""
+    (run above the documented size limits: :func:`rftbench.api.simulate`,
+    :func:`rftbench.api.collocation_cost`)."""
     p.add_argument("--strict", action="store_true",
                    help="exit with code 1 when the solver fails (default: a failure is data, "
                         "exit 0, status in the output)")
     if large:
         p.add_argument("--allow-large", action="store_true",
-                       help="run even above the size limits (1e7 fixed steps, 1e6 samples, "
-                            "~2 GiB estimated memory), which are refused otherwise")
+                       help="run even above the size limits (~2 GiB estimated memory; for "
+                            "simulate also 1e7 fixed steps, 1e6 samples), which are refused "
+                            "otherwise")
 
 
 def strict_exit(args, result) -> int:

@@ -45,7 +45,7 @@ def register(sub) -> None:
                    help="segments of the time-stepper verification, also run at half (default 128)")
     p.add_argument("--no-verify", dest="verify", action="store_false",
                    help="skip the time-stepper verification")
-    add_run_guards(p)
+    add_run_guards(p, large=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_optimize)
 
@@ -90,6 +90,7 @@ def run_optimize(args) -> int:
                           work=args.work, norm_constraint=args.norm_constraint,
                           degree=args.degree, gamma=args.gamma, omega=args.omega,
                           first=args.first, ratio=args.ratio, max_iter=args.max_iter,
-                          verify=args.verify, verify_n=args.verify_n, progress=progress)
+                          verify=args.verify, verify_n=args.verify_n, progress=progress,
+                          allow_large=args.allow_large)
     emit(res.to_dict(), args.json, _human)
     return strict_exit(args, res)

@@ -28,7 +28,7 @@ def register(sub) -> None:
                         "(continuous Magnus and discrete transcription; vs -lambda_1)")
     p.add_argument("--floquet-substeps", type=positive_int(1, "floquet_substeps"), default=8,
                    help="Magnus steps per collocation interval for --floquet (default 8)")
-    add_run_guards(p)
+    add_run_guards(p, large=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_periodic)
 
@@ -44,7 +44,8 @@ def run_periodic(args) -> int:
     res = periodic_orbit(problem_from_args(args), args.n, args.intervals, args.degree,
                          scheme=args.scheme, solver=args.solver, max_iter=args.max_iter,
                          decay_rate=args.decay_rate, floquet=args.floquet,
-                         floquet_substeps=args.floquet_substeps, progress=progress)
+                         floquet_substeps=args.floquet_substeps, progress=progress,
+                         allow_large=args.allow_large)
     result, res = res, res.to_dict()
 
     def human(r):

@@ -58,6 +58,10 @@ CLI_CASES = [
     ("periodic-solver", ["periodic", "6", "--solver", "magic"], "solver"),
     ("periodic-no-forcing-case", ["periodic", "semicircle"], "zero forcing"),
     ("periodic-zero-forcing", ["periodic", "1", "--amplitude", "0"], "zero"),
+    ("periodic-huge", ["periodic", "6", "--n", "96", "--intervals", "96"], "GiB of memory"),
+    ("periodic-huge-ipopt", ["periodic", "6", "--n", "64", "--intervals", "128", "--solver",
+                             "ipopt"], "GiB of memory"),
+    ("optimize-huge", ["optimize", "--n", "64", "--intervals", "80"], "GiB of memory"),
     ("optimize-work-and-norm", ["optimize", "--no-norm-constraint", "--amplitude", "2"],
      "amplitude"),
     ("optimize-no-target", ["optimize", "--no-norm-constraint"], "work"),
@@ -116,6 +120,8 @@ API_CASES = [
     ("simulate-method-type", lambda: rftbench.simulate("6", method=42)),
     ("linear-k-max-huge", lambda: rftbench.linear_theory("6", k_max=10**6)),
     ("periodic-scheme", lambda: rftbench.periodic_orbit("6", scheme="euler")),
+    ("periodic-huge", lambda: rftbench.periodic_orbit("6", n=128, intervals=128)),
+    ("optimize-huge", lambda: rftbench.optimal_forcing(n=96, intervals=96)),
     ("problem-gamma", lambda: rftbench.Problem.from_case("6").with_parameters(gamma=-2)),
 ]
 
@@ -195,3 +201,56 @@ def test_size_guard_in_a_real_process_is_fast_and_one_line():
     assert r.returncode == 2 and "GiB of memory" in r.stderr and "--allow-large" in r.stderr
     assert r.stderr.count("\n") == 1
     assert time.monotonic() - t0 < 60          # refused before building (85 s and 6 GB before)
+
+
+def test_collocation_size_estimate_refuses_by_estimate_and_allow_large_lifts_it():
+    """The collocation guard (periodic_orbit, optimal_forcing) estimates before building:
+    unknowns K (n_x + d (n_x + n_z)) as the built system has (28 992 at N = K = 64, d = 3), and
+    the memory model, which lies 0-27 % above the measured peaks (api.COLLOC_*); the limit is
+    the documented 2 GiB; ``allow_large`` returns the same estimate instead of refusing."""
+    from rftbench.api import MAX_MEMORY_BYTES, collocation_cost
+
+    e = collocation_cost(64, 64, 3)
+    assert e["n_unknowns"] == 28992
+    assert 847e6 <= e["estimated_memory_bytes"] <= 1.3 * 847e6     # measured peak 847 MB
+    assert collocation_cost(32, 32, 3, solver="ipopt")["estimated_memory_bytes"] >= 235e6
+    assert collocation_cost(48, 32, 3, optimize=True)["estimated_memory_bytes"] >= 725e6
+    with pytest.raises(InputError, match=r"GiB of memory for N = 96, K = 96, d = 3 \(64992 "):
+        collocation_cost(96, 96, 3)
+    big = collocation_cost(96, 96, 3, allow_large=True)
+    assert big["estimated_memory_bytes"] > MAX_MEMORY_BYTES
+
+
+@pytest.mark.parametrize("argv", [["periodic", "6", "--n", "16", "--intervals", "4"],
+                                  ["optimize", "--n", "16", "--intervals", "4", "--k-max", "2",
+                                   "--max-iter", "1", "--no-verify"]], ids=["periodic", "optimize"])
+def test_allow_large_flag_reaches_the_collocation_guard(argv):
+    """The CLI's ``--allow-large`` is wired to the guard of both commands: with the limit
+    lowered below a small run's estimate (a real process, ``api.MAX_MEMORY_BYTES = 1e6``) the
+    run is refused (exit 2, one line), with ``--allow-large`` it runs (exit 0; a tiny grid, one
+    iteration for optimize)."""
+    code = ("import sys, rftbench.api as a; a.MAX_MEMORY_BYTES = 1e6; "
+            "from rftbench.cli import main; sys.exit(main(sys.argv[1:]))")
+    r = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
+                       env=ENV, timeout=120)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1, r.stderr
+    assert "GiB of memory" in err[0] and "--allow-large" in err[0]
+    r = subprocess.run([sys.executable, "-c", code, *argv, "--allow-large"], capture_output=True,
+                       text=True, env=ENV, timeout=120)
+    assert r.returncode == 0, r.stderr
+
+
+def test_collocation_size_guard_in_a_real_process_is_fast_and_one_line():
+    """Real subprocesses: N = K = 96 (periodic, ~3 GiB) and N = 64, K = 80 (optimize, exact
+    Hessian, ~2.5 GiB) are refused at once, before any symbolic build."""
+    import time
+
+    for argv in (["periodic", "6", "--n", "96", "--intervals", "96"],
+                 ["optimize", "--n", "64", "--intervals", "80"]):
+        t0 = time.monotonic()
+        r = _run(argv)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert "GiB of memory" in r.stderr and "--allow-large" in r.stderr
+        assert "Traceback" not in r.stderr and r.stdout == ""
+        assert time.monotonic() - t0 < 60

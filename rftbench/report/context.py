@@ -140,10 +140,13 @@ class ReportContext:
         """Compute the points of ``fixed`` x ``axes`` (a sweep spec) that the store lacks, in
         a process pool of ``jobs`` workers; later :meth:`compute` calls of those points read
         the store.  A no-op without a store or with ``jobs == 1`` (each point is then computed
-        by :meth:`compute` in this process, with the same result)."""
+        by :meth:`compute` in this process, with the same result).  Progress as
+        :meth:`items`: the sweep's bar on a terminal, else a line per computed point."""
         if self.store is None or (self.jobs or 1) == 1:
             return
         from ..sweep import run_sweep
 
         run_sweep({"command": command, "fixed": fixed, "axes": axes}, store=self.store,
-                  jobs=self.jobs, progress=False)
+                  jobs=self.jobs, progress=self.bar,
+                  log=None if self.bar or self.log is None else
+                  (lambda line: self.log(f"{self.section} {command} {line}")))

@@ -163,7 +163,7 @@ def run_point(command: str, params: dict, store=None, *, reuse_stale: bool = Fal
 def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str | None = None,
               dask_local: int | None = None, reuse_stale: bool = False,
               retry_failed: bool = False, progress: bool | None = None,
-              durable: bool = False) -> SweepResult:
+              durable: bool = False, log=None) -> SweepResult:
     """Run a sweep: compute the points the store lacks, return every point's record.
 
     Parameters
@@ -187,6 +187,9 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
         tqdm progress bar on stderr; ``None``: only when stderr is a terminal.
     durable : bool
         ``fsync`` array files before each commit.
+    log : callable, optional
+        ``log(line)`` after each computed point: ``point i/n: status (wall s)`` (progress
+        where there is no terminal for a bar, e.g. the report's prefetches when piped).
 
     Returns
     -------
@@ -223,10 +226,14 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
                                       disable=not show, file=sys.stderr,
                                       dynamic_ncols=True) as bar:
                 name, workers = ex.name, ex.workers
-                for i, outcome in ex.run(runner.func, todo):
+                for done, (i, outcome) in enumerate(ex.run(runner.func, todo), 1):
                     records[i] = _save(st, sp.command, points[i], _check_version(outcome),
                                        durable)
                     bar.update(1)
+                    if log is not None:
+                        w = records[i].result.get("wall_time")
+                        log(f"point {done}/{len(todo)}: {records[i].status} "
+                            f"({float(w) if isinstance(w, (int, float)) else float('nan'):.1f} s)")
                     if not records[i].ok:
                         bar.set_postfix_str(f"{records[i].status}: {records[i].message}"[:40])
         return SweepResult(spec=sp, records=records,

@@ -119,3 +119,20 @@ def test_items_show_a_nested_bar_with_the_total_on_a_terminal(monkeypatch):
     assert list(ctx.items(["1", "2", "3"], "case")) == ["1", "2", "3"]
     assert seen["total"] == 3 and seen["desc"] == "periodic case" and not seen["leave"]
     assert lines == []                                     # the bar, not the lines
+
+
+def test_prefetch_reports_each_point_when_not_a_tty(tmp_path):
+    """A section's prefetch (a process-pool sweep of its heavy runs; the quick report's
+    swimmers: ~90 s on a loaded machine) logs a line per computed point when piped."""
+    from rftbench.report.context import ReportContext
+    from rftbench.sweep import ResultStore
+
+    lines = []
+    ctx = ReportContext(out=tmp_path, quick=True, jobs=2, log=lines.append, section="swimmers",
+                        store=ResultStore(tmp_path / "st"))
+    ctx.prefetch("_selftest", {}, {"x": [1.0, 2.0, 3.0]})
+    assert [ln.split(" (")[0] for ln in lines] == [
+        f"swimmers _selftest point {i}/3: success" for i in (1, 2, 3)]
+    assert all(ln.endswith(" s)") for ln in lines)
+    ctx.prefetch("_selftest", {}, {"x": [1.0, 2.0, 3.0]})       # all stored: nothing to say
+    assert len(lines) == 3

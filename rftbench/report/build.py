@@ -85,12 +85,14 @@ def _matrix_table(ctx: ReportContext) -> str:
 #: literally to document their defects (README, "Conventions and deviations").
 EXPECTED_FAILURES = {
     "method_a_printed": "the printed Method (a) (literal discretisation of the paper): "
-                        "about first order in space where the forcing does not vanish at the "
-                        "ends (where its observed order contradicts the declared one, the Table "
-                        "gives no limit), not reverse-symmetric (a first-order defect, which the "
-                        "reversal check accepts as a discretisation error), and over 50 time units it makes the "
-                        "non-swimmers and bad swimmers drift; its failed checks document these "
-                        "defects",
+                        "declared first order in space (its order on the Appendix tests); on "
+                        "the swimming cases 6, 8, 9 it converges faster (observed orders "
+                        "1.9-3.7), so the checks against the declared order fail (case 6 space "
+                        "order, total error vs N, and the Table rows where an observed order of "
+                        "~2 contradicts p = 1: no limit); not reverse-symmetric (a first-order "
+                        "defect, which the reversal check accepts as a discretisation error); "
+                        "over 50 time units (full report) it makes the non-swimmers and bad "
+                        "swimmers drift; its failed checks document these defects",
 }
 
 

@@ -22,7 +22,7 @@ def test_table_limit_only_where_the_observed_order_agrees():
     bad = ss.table_limit(ns, [-0.12195, -0.12191, -0.12163], 2.0)
     assert bad["limit"] is None and bad["finest"] == -0.12163
     assert bad["observed_order"] == pytest.approx(-2.807, abs=1e-3)
-    assert bad["reason"] == "observed order -2.8 contradicts p = 2"
+    assert bad["reason"] == "observed order -2.81 contradicts p = 2"
     wrong_p = ss.table_limit(ns, [2.0 + 3.0 / n**2 for n in ns], 1.0)
     assert wrong_p["limit"] is None and "contradicts p = 1" in wrong_p["reason"]
     edge = ss.table_limit(ns, [2.0 + 3.0 / n**1.55 for n in ns], 2.0)   # 0.45 off: a limit
@@ -49,7 +49,7 @@ def test_table_row_prints_a_limit_bold_and_a_contradicted_one_plain():
                     f"observed_order_{kind}": lim["observed_order"], f"reason_{kind}": lim["reason"]})
     cells = _table_row(row).split(" | ")
     assert cells[3] == "**2** (observed order 2)"
-    assert cells[4] == "-0.12163 at N = 100; no limit: observed order -2.8 contradicts p = 2"
+    assert cells[4] == "-0.12163 at N = 100; no limit: observed order -2.81 contradicts p = 2"
     assert "**" not in cells[4]
 
 

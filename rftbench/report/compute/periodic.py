@@ -83,8 +83,7 @@ def compute_periodic(ctx) -> dict:
                       f"Richardson (order 2) {ext:.9f} (its correction {est_ts:.1e} the error estimate); "
                       f"required <= 3 (sum) = {bound:.1e}. Corrected check: it compared N = {TS_NS[0]} "
                       "alone within a relative 1e-3 said to be method_a's space error there; that "
-                      f"error is measured here as {abs(mags[0] - ext) / ext:.1e} relative (case 8: "
-                      "1.0e-3, so it failed; the extrapolated value agrees with the collocation)")
+                      f"error is measured here: {abs(mags[0] - ext) / ext:.1e} relative")
     for case in ("1", "2"):
         U = data[case]["collocation"].get("mean_speed")
         if U is not None:

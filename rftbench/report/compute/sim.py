@@ -120,7 +120,7 @@ def table_limit(ns, qs, p) -> dict:
     po = float("nan") if c["observed_order"] is None else float(c["observed_order"])
     if c["limit"] is not None and c["asymptotic"]:
         return dict(out, limit=float(c["limit"]), observed_order=po, reason=None)
-    why = (f"observed order {po:.2g} contradicts p = {p:g}" if math.isfinite(po)
+    why = (f"observed order {po:.3g} contradicts p = {p:g}" if math.isfinite(po)
            else c["reason"] or "no observed order")
     return dict(out, limit=None, observed_order=po, reason=why)
 

@@ -16,12 +16,26 @@ Names (exactly as ``rftbench reference list`` prints them; times and arclengths 
 ``mean_speed_body``              periodic orbit: centroid displacement per period along the mean
                                  orientation, divided by :math:`T` (Thm. ``thm:periodic``)
 ``speed_magnitude``              periodic orbit: :math:`|\Delta\mathbf c|/T` per period
+``displacement_per_period``      periodic orbit: :math:`|\Delta\mathbf c|`, the centroid's
+                                 displacement over one period (frame-independent)
 ``mean_swim_speed1``             periodic orbit: :math:`\frac1T\int_0^TU\,dt`, :math:`U` of eq.
                                  ``swim_speed1``
 ``rotation_per_period``          periodic orbit: rotation :math:`\delta` of the body per period
 ``work_per_period``              periodic orbit: :math:`-\int_0^T\!\int_0^1\dot\kappa_0\kappa\,
                                  ds\,dt` (eq. ``work``)
-``floquet_exponent``             leading Floquet exponent of the period map (eq. ``per_conv``)
+``X(s=j/M,t=T)`` (``Y``, ``kappa``,
+``kappa_orbit(s=j/M,phase=P)``)  a *field*: the quantity at the nodes :math:`s_j=j/M`,
+                                 :math:`j=0..M`, as one array (stored in the problem's npz file,
+                                 scored in the max norm; :mod:`rftbench.benchmark.score`)
+``floquet_exponent``             leading Floquet exponent :math:`\mu_1=\log|\rho_1|/T` of the
+                                 shape's period map (eq. ``per_conv``; :math:`-\lambda_1` for a
+                                 passive filament)
+``kappa_orbit(s=S,phase=P)``     periodic orbit: :math:`\kappa(S,t)` at :math:`t\equiv PT`
+                                 (mod :math:`T`), :math:`0\le P<1`.  Phase convention: the
+                                 periodic state's phase is the forcing's — :math:`t=0` is the
+                                 instant where :math:`\kappa_0=F_1\cos\omega t+F_2\sin\omega t`
+                                 equals :math:`F_1`; a time-stepper reads it at
+                                 :math:`t=t_1+PT` with :math:`t_1` a whole number of periods
 ``linear.mean_speed``            linear theory :math:`\langle U\rangle` (eq. ``swim_speed2``)
 ``linear.work``                  linear theory :math:`W` (eq. ``work``)
 ``linear.optimal_mean_speed``    optimum of the norm-constrained linear problem (``optimization2``
@@ -37,7 +51,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -48,8 +62,8 @@ __all__ = ["Quantity", "parse_quantity", "from_simulation", "from_record", "PERI
            "LINEAR"]
 
 #: periodic-orbit quantities (plain names)
-PERIODIC = ("mean_speed_body", "speed_magnitude", "mean_swim_speed1", "rotation_per_period",
-            "work_per_period", "floquet_exponent")
+PERIODIC = ("mean_speed_body", "speed_magnitude", "displacement_per_period", "mean_swim_speed1",
+            "rotation_per_period", "work_per_period", "floquet_exponent")
 #: linear-theory quantities
 LINEAR = ("linear.mean_speed", "linear.work", "linear.optimal_mean_speed")
 
@@ -58,16 +72,32 @@ _AT_T = re.compile(rf"^(x0|y0|end_to_end|int_kappa2)\(t={_NUM}\)$")
 _AT_ST = re.compile(rf"^(X|Y|kappa)\(s={_NUM},t={_NUM}\)$")
 _DX = re.compile(rf"^x0\(t={_NUM}\)-x0\(t={_NUM}\)$")
 _INT_U = re.compile(rf"^int_U\(t={_NUM}\.\.{_NUM}\)$")
+_ORBIT = re.compile(rf"^kappa_orbit\(s={_NUM},phase={_NUM}\)$")
+_FIELD_AT_T = re.compile(rf"^(X|Y|kappa)\(s=j/(\d+),t={_NUM}\)$")
+_FIELD_ORBIT = re.compile(rf"^kappa_orbit\(s=j/(\d+),phase={_NUM}\)$")
 
 
 @dataclass(frozen=True)
 class Quantity:
-    """A parsed quantity name: ``kind`` and its times ``t`` (tuple) and arclength ``s``."""
+    """A parsed quantity name: ``kind`` and its times ``t`` (tuple), arclength ``s`` and
+    ``phase`` (a fraction of the period, ``kappa_orbit`` only); a field has ``grid`` M (its
+    nodes :math:`s_j=j/M`) instead of ``s``."""
 
     name: str
     kind: str
     t: tuple = ()
     s: float | None = None
+    phase: float | None = None
+    grid: int | None = None
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The field's nodes :math:`j/M` (a field only)."""
+        return np.arange(self.grid + 1) / self.grid
+
+    def at(self, s: float) -> "Quantity":
+        """The point quantity of this field at arclength ``s``."""
+        return replace(self, name=f"{self.name}[s={s:g}]", s=float(s), grid=None)
 
     @property
     def t_end(self) -> float:
@@ -87,11 +117,30 @@ def parse_quantity(name: str) -> Quantity:
         if not 0.0 <= s <= 1.0:
             raise InputError(f"quantity {name!r}: s must be in [0, 1]")
         return Quantity(text, m.group(1), (float(m.group(3)),), s)
+    if m := _FIELD_AT_T.match(text):
+        return Quantity(text, m.group(1), (float(m.group(3)),), grid=_grid(m.group(2), name))
+    if m := _FIELD_ORBIT.match(text):
+        ph = float(m.group(2))
+        if not 0.0 <= ph < 1.0:
+            raise InputError(f"quantity {name!r}: phase must be in [0, 1)")
+        return Quantity(text, "kappa_orbit", (), None, ph, _grid(m.group(1), name))
+    if m := _ORBIT.match(text):
+        s, ph = float(m.group(1)), float(m.group(2))
+        if not (0.0 <= s <= 1.0 and 0.0 <= ph < 1.0):
+            raise InputError(f"quantity {name!r}: s must be in [0, 1] and phase in [0, 1)")
+        return Quantity(text, "kappa_orbit", (), s, ph)
     if m := _DX.match(text):
         return Quantity(text, "dx0", (float(m.group(2)), float(m.group(1))))
     if m := _INT_U.match(text):
         return Quantity(text, "int_U", (float(m.group(1)), float(m.group(2))))
     raise InputError(f"unknown quantity form {name!r}")
+
+
+def _grid(text: str, name: str) -> int:
+    M = int(text)
+    if not 1 <= M <= 4096:
+        raise InputError(f"quantity {name!r}: M must be in 1..4096")
+    return M
 
 
 def _index(t: np.ndarray, T: float) -> int:
@@ -121,7 +170,10 @@ def from_simulation(q: Quantity, result: dict, arrays: dict, problem) -> float:
 
     Periodic-orbit quantities use the run's averaging window (whole periods after the
     transient, which decays like :math:`e^{-\lambda_1t}`): ``mean_speed_body`` and
-    ``speed_magnitude`` as :func:`rftbench.diagnostics.mean_speed`; ``rotation_per_period``
+    ``speed_magnitude`` as :func:`rftbench.diagnostics.mean_speed` (``displacement_per_period``
+    is ``speed_magnitude`` times :math:`T`); ``kappa_orbit`` at the sample
+    :math:`t_1+PT` of the window :math:`[t_1,t_2]` (linear interpolation in :math:`s`
+    between curvature samples: exact at a sample); ``rotation_per_period``
     from the mean segment angle at the window ends; ``work_per_period`` as the trapezoid in
     :math:`s` (curvature samples, ends :math:`\kappa=\kappa_0`) and in :math:`t` (uniform samples
     over whole periods: spectral) of :math:`-\dot\kappa_0\kappa`, divided by the periods.
@@ -130,6 +182,13 @@ def from_simulation(q: Quantity, result: dict, arrays: dict, problem) -> float:
     forcing = problem.forcing
     if q.kind in ("mean_speed_body", "speed_magnitude"):
         return float(result[q.kind if q.kind == "speed_magnitude" else "mean_speed"])
+    if q.kind == "displacement_per_period":
+        return float(result["speed_magnitude"]) * problem.period
+    if q.kind == "kappa_orbit":
+        i = _index(t, result["window"][0] + q.phase * problem.period)
+        s, k = curvature_samples_with_ends(arrays["s_kappa"], arrays["kappa"][i:i + 1],
+                                           t[i:i + 1], forcing)
+        return float(np.interp(q.s, s, k[0]))
     if q.kind in ("rotation_per_period", "work_per_period"):
         T1, T2 = result["window"]
         i1, i2 = _index(t, T1), _index(t, T2)
@@ -166,21 +225,51 @@ def from_simulation(q: Quantity, result: dict, arrays: dict, problem) -> float:
     raise InputError(f"quantity {q.name!r} cannot be read from a simulation")
 
 
-def from_record(command: str, q: Quantity, result: dict, arrays, problem) -> float:
-    """Quantity ``q`` from the record of runner ``command`` (``nan`` for a missing output)."""
+def from_record(command: str, q: Quantity, result: dict, arrays, problem):
+    """Quantity ``q`` from the record of runner ``command`` (``nan`` for a missing output); a
+    field (``q.grid``) as an array of its point quantities at the nodes."""
+    if q.grid is not None:
+        return np.array([from_record(command, q.at(s), result, arrays, problem)
+                         for s in q.nodes])
     if command == "simulate":
         return from_simulation(q, result, arrays, problem)
-    if command == "periodic" and q.kind in PERIODIC:
+    if command == "periodic" and q.kind == "displacement_per_period":
+        v = result.get("speed_magnitude")
+        v = None if v is None else v * problem.period
+    elif command == "periodic" and q.kind == "kappa_orbit":
+        return orbit_curvature(arrays, q.s, q.phase, problem) if arrays else float("nan")
+    elif command == "periodic" and q.kind in PERIODIC:
         v = result.get(q.kind)
     elif command == "linear" and q.kind in ("linear.mean_speed", "linear.work"):
         v = result.get(q.kind.split(".", 1)[1])
     elif command == "linear_direct" and q.kind in ("linear.mean_speed", "linear.work"):
         v = result.get(q.kind.split(".", 1)[1] + "_converged")
+    elif command == "floquet_stepper" and q.kind == "floquet_exponent":
+        v = result.get("floquet_exponent")
     elif command in ("linear_optimum", "linear_optimum_closed") and q.kind == "linear.optimal_mean_speed":
         v = result.get("mean_speed" if command == "linear_optimum" else "closed_form_mean_speed")
     else:
         raise InputError(f"quantity {q.name!r} cannot be read from a {command!r} record")
     return float("nan") if v is None else float(v)
+
+
+def orbit_curvature(orbit: dict, s: float, phase: float, problem) -> float:
+    r""":math:`\kappa(s,\,PT)` on a collocated periodic orbit (``periodic`` runner arrays:
+    ``t``, interior Chebyshev–Lobatto nodes ``s``, ``kappa_bar``).
+
+    The collocation's unknown is :math:`\bar\kappa=\kappa-\kappa_0`
+    (:mod:`rftbench.collocation.problem`), zero at both ends (torque-free, eq. ``BCs0``); its
+    Chebyshev interpolant (barycentric on the Lobatto nodes, spectrally accurate) is evaluated
+    at :math:`s` and :math:`\kappa_0(s,PT)` added.  :math:`PT` must be a time node (an
+    interval start: :math:`PK` an integer).
+    """
+    from scipy.interpolate import BarycentricInterpolator
+
+    t = np.asarray(orbit["t"])
+    i = _index(t, phase * problem.period)
+    nodes = np.concatenate([[0.0], np.asarray(orbit["s"], dtype=float), [1.0]])
+    kbar = np.concatenate([[0.0], np.asarray(orbit["kappa_bar"], dtype=float)[:, i], [0.0]])
+    return float(BarycentricInterpolator(nodes, kbar)(s) + problem.forcing.kappa0(s, t[i]))
 
 
 def is_finite(x) -> bool:

@@ -38,23 +38,26 @@ import json
 import math
 import os
 import platform
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .._util import InputError, atomic_write_json, atomic_write_text, jsonable
+from .._util import InputError, atomic_write_json, atomic_write_npz, atomic_write_text, jsonable
 from ..api import Problem, linear_optimum
 from ..diagnostics import richardson
 from ..linear.theory import LinearPeriodicSolution
 from ..sweep import Param, code_version, register_runner, run_point
 from ..sweep.runners import RUNNERS
 from .quantities import from_record, parse_quantity
+from .stepper_floquet import stepper_floquet_exponent
 
 __all__ = ["BenchmarkProblem", "Route", "Study", "PROBLEMS", "STUDIES", "SCHEMA",
            "reference_dir", "build", "load_entries", "get_entry", "validate_document",
-           "route_estimate", "combine", "compute_route", "problem_names", "suggest"]
+           "route_estimate", "combine", "combine_field", "compute_route", "problem_names",
+           "suggest", "field_key", "load_field", "FIELD_ARRAYS"]
 
 #: identifier of the file format (bump on an incompatible change)
 SCHEMA = "rftbench-reference/1"
@@ -110,7 +113,8 @@ _PROBLEMS = [
                      "fibre on the x-axis, t in [0, 0.17]"),
     *[BenchmarkProblem(c, c, f"case {c} of subsec:swim_num (F1, F2 of `rftbench cases`, "
                        "||F1|| = ||F2|| = 1, gamma = 1, omega = 2 pi) from a straight fibre on "
-                       "the x-axis from the origin") for c in ("3", "6", "7", "8", "9")],
+                       "the x-axis from the origin") for c in ("1", "2", "3", "4", "5", "6", "7",
+                                                                 "8", "9")],
     *[BenchmarkProblem(f"6@A={a:g}", "6", f"case 6 with the forcing multiplied by A = {a:g} "
                        "(amplitude law)", a) for a in (0.25, 0.5, 2.0)],
     BenchmarkProblem("novel", "novel.toml", "a travelling wave (0.5 + s) sin(1.5 pi s - omega t) "
@@ -188,20 +192,46 @@ def _collocation(levels=(16, 24, 32)):
                  tuple({"n": n, "intervals": n} for n in levels))
 
 
+def _floquet_collocation(levels=(16, 24, 32), substeps=16):
+    return Route("A: variational equation on the collocated orbit", "leading Floquet exponent "
+                 "of the shape's period map: commutator-free Magnus-4 along the collocated "
+                 f"orbit ({substeps} steps per interval; rftbench.collocation.floquet), N = K; "
+                 "estimate: difference of the two finest (N, K), and the difference to "
+                 f"{substeps // 2} Magnus steps", "periodic",
+                 tuple({"n": n, "intervals": n} for n in levels),
+                 {"floquet": True, "floquet_substeps": substeps}, None,
+                 {"floquet_substeps": substeps // 2})
+
+
+def _floquet_stepper(levels=(32, 64, 128), rtol=1e-10):
+    return Route("B: method_a period map by finite differences", "method_a on its own periodic "
+                 "state, central finite-difference period map over T/128 steps with "
+                 "renormalisation (rftbench.benchmark.stepper_floquet), rtol "
+                 f"{rtol:g}, Richardson extrapolation in N (declared order 2)", "floquet_stepper",
+                 _levels("n", levels), {"rtol": rtol}, 2.0, {"rtol": 10 * rtol})
+
+
 def _periodic_sim(problem: BenchmarkProblem, levels=(64, 128, 256), rtol=1e-10):
     T = problem.load().period
-    return _ma(levels, rtol, t_end=3 * T, window=[2 * T, 3 * T], samples_per_period=50)
+    # 100 samples per period: the phases 0, 1/4, 1/2 of kappa_orbit are samples
+    return _ma(levels, rtol, t_end=3 * T, window=[2 * T, 3 * T], samples_per_period=100)
 
 
 _SEMI_Q = ("int_kappa2(t=0.001)", "int_kappa2(t=0.004)", "end_to_end(t=0.001)",
            "end_to_end(t=0.004)", "X(s=0.5,t=0.004)", "Y(s=0.5,t=0.004)", "X(s=1,t=0.004)",
-           "Y(s=1,t=0.004)")
+           "Y(s=1,t=0.004)", "X(s=j/64,t=0.004)", "Y(s=j/64,t=0.004)", "kappa(s=j/64,t=0.004)")
 _WAVE_Q = ("X(s=0,t=0.17)", "Y(s=0,t=0.17)", "X(s=0.5,t=0.17)", "Y(s=0.5,t=0.17)",
            "X(s=1,t=0.17)", "Y(s=1,t=0.17)", "int_kappa2(t=0.17)")
 _STARTUP_Q = tuple(f"{q}(t={t:g})" for t in (0.05, 0.5, 1) for q in ("x0", "y0")) + tuple(
     f"kappa(s=0.5,t={t:g})" for t in (0.05, 0.5, 1))
 _TABLE_Q = ("x0(t=10)-x0(t=5)", "int_U(t=5..10)")
-_PERIODIC_Q = ("mean_speed_body", "mean_swim_speed1", "rotation_per_period", "work_per_period")
+_PERIODIC_Q = ("mean_speed_body", "mean_swim_speed1", "rotation_per_period", "work_per_period",
+               "displacement_per_period")
+#: curvature of the periodic orbit at phase points (t = 0, T/4, T/2; the forcing's phase)
+_ORBIT_Q = tuple(f"kappa_orbit(s={s:g},phase={p:g})" for p in (0, 0.25, 0.5)
+                 for s in (0.25, 0.5, 0.75)) + ("kappa_orbit(s=j/16,phase=0)",)
+#: the swimmers of subsec:swim_num with a periodic-orbit study
+_SWIMMERS = ("1", "2", "3", "4", "5", "6", "7", "8", "9")
 _N3 = (64, 128, 256)
 
 
@@ -236,9 +266,12 @@ def _studies() -> list[Study]:
         fixed = {"t_end": 1.0, "window": [0.0, 1.0], "samples_per_period": 100}
         out.append(Study(c, _STARTUP_Q, (_ma(_N3, 1e-10, **fixed), _mb(_N3, 1e-4, **fixed)),
                          f"start-up of case {c} from the straight fibre"))
-    for c in ("6", "7", "8", "9", "6@A=0.25", "6@A=0.5", "6@A=2", "novel"):
-        out.append(Study(c, _PERIODIC_Q, (_collocation(), _periodic_sim(P[c])),
+    for c in (*_SWIMMERS, "6@A=0.25", "6@A=0.5", "6@A=2", "novel"):
+        out.append(Study(c, _PERIODIC_Q + _ORBIT_Q, (_collocation(), _periodic_sim(P[c])),
                          "periodic orbit (Thm. thm:periodic)", quick=(c == "6")))
+    for c in _SWIMMERS:
+        out.append(Study(c, ("floquet_exponent",), (_floquet_collocation(), _floquet_stepper()),
+                         "leading Floquet exponent of the periodic orbit (eq. per_conv)"))
     for c in ("6", "7", "8", "9"):
         fixed = {"t_end": 10.0, "window": [5.0, 10.0]}
         out.append(Study(c, _TABLE_Q, (_ma((100, 200, 400), 1e-9, **fixed),
@@ -271,6 +304,17 @@ def _run_linear_direct(p):
     sol = LinearPeriodicSolution(prob.forcing, prob.gamma, p["n_cheb"])
     return {"status": "success", "mean_speed_converged": sol.mean_speed,
             "work_converged": sol.work, "n_cheb": p["n_cheb"]}, None
+
+
+@_register("floquet_stepper", _CASE + (
+    Param("n", "int", 64, minimum=8), Param("rtol", "float", 1e-10, minimum=0.0, exclusive=True),
+    Param("substeps", "int", 128, minimum=4), Param("delta", "float", 1e-2, minimum=0.0,
+                                                    exclusive=True)),
+           "leading Floquet exponent by method_a's finite-difference period map")
+def _run_floquet_stepper(p):
+    prob = Problem.load(p["case"], amplitude=p["amplitude"], gamma=p["gamma"], omega=p["omega"])
+    return stepper_floquet_exponent(prob, p["n"], rtol=p["rtol"], substeps=p["substeps"],
+                                    delta=p["delta"]), None
 
 
 def _optimum(p):
@@ -370,7 +414,7 @@ def compute_route(route: Route, problem: BenchmarkProblem, quantities, store=Non
         wall += float(rec.result.get("wall_time") or 0.0)
         if not rec.ok:
             return {q.name: float("nan") for q in qs}
-        arrays = rec.arrays if route.command == "simulate" else None
+        arrays = rec.arrays if route.command in ("simulate", "periodic") else None
         return {q.name: from_record(route.command, q, rec.result, arrays, prob) for q in qs}
 
     for lvl in route.levels:
@@ -379,6 +423,9 @@ def compute_route(route: Route, problem: BenchmarkProblem, quantities, store=Non
     checked = run(route.levels[-1] | route.check) if route.check else None
     out = {}
     for q in qs:
+        if q.grid is not None:
+            out[q.name] = _field_route(route, q, vals[q.name], checked, statuses, wall, versions)
+            continue
         est = route_estimate(vals[q.name], route.order)
         time_err = None
         if checked is not None:
@@ -395,15 +442,80 @@ def compute_route(route: Route, problem: BenchmarkProblem, quantities, store=Non
     return out
 
 
-def _entries(study: Study, store) -> list[dict]:
+def _field_route(route, q, levels, checked, statuses, wall, versions) -> dict:
+    r"""A route's record of a field: :func:`route_estimate` at every node :math:`s_j`
+    (the time check likewise), summarised in the max norm for the JSON file —
+    ``values`` :math:`\max_j|v_j|` per level, ``value`` :math:`\max_j|v_j|` of the estimate,
+    ``error_estimate`` :math:`\max_j e_j` — with the node arrays in ``field_value`` and
+    ``field_error`` (written to the npz file, not to the JSON)."""
+    V = np.array([np.full(q.grid + 1, np.nan) if np.ndim(v) == 0 else v for v in levels])
+    ests = [route_estimate(V[:, j], route.order) for j in range(V.shape[1])]
+    value = np.array([e["value"] for e in ests])
+    err = np.array([e["error_estimate"] for e in ests])
+    time_err = None
+    if checked is not None:
+        dt_err = np.abs(np.asarray(checked[q.name], dtype=float) - V[-1]) * route.check_factor
+        dt_err = np.where(np.isfinite(dt_err), dt_err, np.inf)
+        err = np.maximum(err, dt_err)
+        time_err = float(np.max(dt_err))
+    orders = [e["observed_order"] for e in ests if e["observed_order"] is not None]
+    return {"name": route.name, "method": route.method, "command": route.command,
+            "fixed": route.fixed, "levels": list(route.levels),
+            "values": [float(np.max(np.abs(v))) for v in V], "declared_order": route.order,
+            "check": route.check, "time_error_estimate": time_err, "statuses": statuses,
+            "wall_time_s": wall, "code_versions": sorted(versions),
+            "value": float(np.max(np.abs(value))), "error_estimate": float(np.max(err)),
+            "observed_order": float(np.median(orders)) if orders else None,
+            "extrapolated": bool(all(e["extrapolated"] for e in ests)),
+            "field_value": value, "field_error": err}
+
+
+def field_key(quantity: str) -> str:
+    """The prefix of a field's arrays in the problem's npz file (``X(s=j/32,t=0.004)`` ->
+    ``X_s_j_32_t_0.004``)."""
+    return re.sub(r"[^A-Za-z0-9.]+", "_", quantity).strip("_")
+
+
+def combine_field(routes: list[dict]) -> tuple[dict, dict]:
+    r"""Field entry from two field routes: pointwise
+    :math:`u_j=\max(|A_j-B_j|,e_{A,j},e_{B,j})`; the entry's ``value`` is the max norm of
+    the field (of the route with the smaller max-norm estimate), its ``uncertainty``
+    :math:`\max_ju_j`.  Returns the JSON part and the node arrays (npz part)."""
+    a, b = routes[0], routes[1]
+    A, B = a["field_value"], b["field_value"]
+    diff = np.abs(A - B)
+    u = np.maximum(diff, np.maximum(a["field_error"], b["field_error"]))
+    best = min(routes, key=lambda r: r["error_estimate"])
+    own = max(a["error_estimate"], b["error_estimate"])
+    d = float(np.max(diff))
+    entry = {"value": float(np.max(np.abs(best["field_value"]))), "uncertainty": float(np.max(u)),
+             "agreement": {"difference": d, "largest_own_estimate": own,
+                           "difference_over_estimate": d / own if own > 0 else None,
+                           "value_from": best["name"], "norm": "max over the nodes"}}
+    arrays = {"value": best["field_value"], "uncertainty": u, "A": A, "B": B,
+              "error_A": a["field_error"], "error_B": b["field_error"]}
+    return entry, arrays
+
+
+def _entries(study: Study, store) -> tuple[list[dict], dict]:
+    """The study's entries, and the node arrays of its fields ``{npz key: array}``."""
     problem = PROBLEMS[study.problem]
     per_route = [compute_route(r, problem, study.quantities, store) for r in study.routes]
-    out = []
+    out, arrays = [], {}
     for q in study.quantities:
         routes = [pr[q] for pr in per_route]
+        if "field_value" in routes[0]:
+            combined, arr = combine_field(routes)
+            key = field_key(q)
+            arrays[f"{key}__s"] = parse_quantity(q).nodes
+            arrays.update({f"{key}__{k}": v for k, v in arr.items()})
+            routes = [{k: v for k, v in r.items() if not k.startswith("field_")} for r in routes]
+            combined["field"] = {"file": None, "key": key, "nodes": int(parse_quantity(q).grid) + 1}
+        else:
+            combined = combine(routes)
         out.append({"problem": study.problem, "quantity": q, "description": study.description,
-                    "routes": routes, **combine(routes)})
-    return out
+                    "routes": routes, **combined})
+    return out, arrays
 
 
 def _provenance() -> dict:
@@ -421,37 +533,80 @@ def _file(name: str, folder: Path) -> Path:
     return folder / f"{name.replace('@', '_at_').replace('=', '')}.json"
 
 
-def build(only=None, quick: bool = False, store=None, folder=None, progress=None) -> dict:
-    """Compute the studies (or those of problem ``only``; ``quick``: the cheap subset) and
-    write one ``<problem>.json`` per problem, atomically, merged with the entries already on
-    file for studies not rebuilt.  Returns ``{problem: path}``."""
+def build(only=None, quick: bool = False, store=None, folder=None, progress=None,
+          select=None) -> dict:
+    """Compute the studies (or those of problem ``only``; ``quick``: the cheap subset;
+    ``select``: a predicate on :class:`Study` for a partial rebuild) and write each
+    problem's ``<problem>.json`` (and ``<problem>.npz`` for its fields) atomically after
+    each study, merged with the entries already on file for studies not rebuilt (an
+    interrupted build keeps what it finished).  Returns ``{problem: path}``."""
     folder = Path(folder) if folder is not None else reference_dir() / "solutions"
     if only is not None and only not in PROBLEMS:
         raise InputError(f"unknown problem {only!r}{suggest(only, PROBLEMS)}; "
                          f"known: {', '.join(PROBLEMS)}")
-    chosen = [s for s in STUDIES if (only is None or s.problem == only) and (s.quick or not quick)]
-    by_problem: dict[str, list[dict]] = {}
+    chosen = [s for s in STUDIES if (only is None or s.problem == only) and (s.quick or not quick)
+              and (select is None or select(s))]
+    written = {}
     for study in chosen:
         t0 = time.perf_counter()
-        entries = _entries(study, store)
-        by_problem.setdefault(study.problem, []).extend(entries)
+        entries, arrays = _entries(study, store)
+        written[study.problem] = str(_write(study.problem, entries, arrays, folder))
+        atomic_write_text(folder / "README.md", solutions_readme(load_entries(folder)))
         if progress:
             progress(f"{study.problem}: {study.description} ({len(entries)} quantities, "
                      f"{time.perf_counter() - t0:.1f} s)")
-    written = {}
-    for name, entries in by_problem.items():
-        path = _file(name, folder)
-        old = _read(path)["entries"] if path.exists() else []
-        fresh = {e["quantity"] for e in entries}
-        merged = [e for e in old if e["quantity"] not in fresh] + entries
-        doc = {"schema": SCHEMA, "problem": PROBLEMS[name].to_dict(),
-               "provenance": _provenance(), "entries": merged}
-        validate_document(jsonable(doc), str(path))
-        atomic_write_json(path, doc)
-        written[name] = str(path)
-    if written:
-        atomic_write_text(folder / "README.md", solutions_readme(load_entries(folder)))
     return written
+
+
+def _write(name: str, entries: list[dict], arrays: dict, folder: Path) -> Path:
+    """Merge ``entries`` (and their field ``arrays``) into the problem's files on disk."""
+    path = _file(name, folder)
+    old = _read(path)["entries"] if path.exists() else []
+    fresh = {e["quantity"] for e in entries}
+    merged = [e for e in old if e["quantity"] not in fresh] + entries
+    if any("field" in e for e in merged):
+        npz = path.with_suffix(".npz")
+        keep = tuple(f"{e['field']['key']}__" for e in merged
+                     if "field" in e and e["quantity"] not in fresh)
+        old_arrays = {}
+        if npz.exists() and keep:
+            with np.load(npz) as z:
+                old_arrays = {k: z[k] for k in z.files if k.startswith(keep)}
+        atomic_write_npz(npz, **(old_arrays | arrays))
+        for e in merged:
+            if "field" in e:
+                e["field"]["file"] = npz.name
+    doc = {"schema": SCHEMA, "problem": PROBLEMS[name].to_dict(),
+           "provenance": _provenance(), "entries": merged}
+    validate_document(jsonable(doc), str(path))
+    atomic_write_json(path, doc)
+    return path
+
+
+def load_field(entry: dict, folder=None) -> dict:
+    """The node arrays of a field entry (``s``, ``value``, ``uncertainty``, ``A``, ``B``,
+    ``error_A``, ``error_B``) from its npz file (:data:`FIELD_NPZ`)."""
+    if "field" not in entry:
+        raise InputError(f"{entry['problem']}: {entry['quantity']!r} is not a field")
+    folder = Path(folder) if folder is not None else reference_dir() / "solutions"
+    f = entry["field"]
+    path = folder / f["file"]
+    try:
+        with np.load(path) as z:
+            return {k: np.asarray(z[f"{f['key']}__{k}"]) for k in FIELD_ARRAYS}
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(f"cannot read field {entry['quantity']!r} from {path}: {exc}") from None
+
+
+#: arrays of one field in ``<problem>.npz``, each under the key ``<field key>__<name>``
+FIELD_ARRAYS = ("s", "value", "uncertainty", "A", "B", "error_A", "error_B")
+FIELD_NPZ = """\
+``<problem>.npz`` holds the fields of that problem's ``<problem>.json`` (entries with a
+``field`` object ``{"file", "key", "nodes"}``).  Per field, under ``<key>__<name>``: ``s``
+(the nodes j/M), ``value`` (the reference at the nodes), ``uncertainty`` (pointwise
+u_j = max(|A_j - B_j|, e_A,j, e_B,j)), ``A``, ``B`` (the two routes' values) and ``error_A``,
+``error_B`` (their own estimates).  The JSON entry's ``value`` is max_j |value_j| and its
+``uncertainty`` max_j u_j."""
 
 
 #: required by the benchmark's specification (issue 11, section 1) and not on file yet
@@ -488,7 +643,11 @@ def solutions_readme(entries) -> str:
         lines.append(f"| {e['problem']} | `{e['quantity']}` | {e['value']:.12g} | "
                      f"{e['uncertainty']:.2g} | {'-' if rel is None else f'{rel:.1e}'} | "
                      f"{a['difference']:.2g} | {'-' if ratio is None else f'{ratio:.2g}'} |")
-    lines += ["", "## Missing (required, not on file yet)", ""] + [f"* {m}" for m in MISSING]
+    lines += ["", "## Fields (npz)", "", "Entries whose quantity has `s=j/M` are fields: "
+              "their `value` is the max norm over the nodes and `uncertainty` the largest "
+              "pointwise bound; the node arrays are in `<problem>.npz`.", "",
+              FIELD_NPZ.replace("\n", " "), ""]
+    lines += ["## Missing (required, not on file yet)", ""] + [f"* {m}" for m in MISSING]
     return "\n".join(lines) + "\n"
 
 
@@ -526,6 +685,9 @@ def validate_document(doc: dict, where: str = "reference") -> None:
         if e["problem"] != doc["problem"]["name"] or e["quantity"] in seen:
             raise InputError(f"{where}: entry {e['quantity']!r} misfiled or repeated")
         seen.add(e["quantity"])
+        if "field" in e and not (isinstance(e["field"], dict)
+                                 and {"file", "key", "nodes"} <= e["field"].keys()):
+            raise InputError(f"{where}: field entry {e['quantity']!r} needs file, key, nodes")
         if e["uncertainty"] < 0 or len(e["routes"]) < 2:
             raise InputError(f"{where}: entry {e['quantity']!r} needs u >= 0 and two routes")
         for r in e["routes"]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from rftbench._util import InputError
@@ -66,12 +67,33 @@ def test_cheap_subset_recomputes_within_its_bound(study):
     fresh = [ref.compute_route(r, problem, study.quantities) for r in study.routes]
     for q in study.quantities:
         e = stored[(study.problem, q)]
-        new = ref.combine([f[q] for f in fresh])
+        if "field" in e:                                  # a field: node by node, from the npz
+            new, arrays = ref.combine_field([f[q] for f in fresh])
+            old = ref.load_field(e)
+            assert np.all(np.abs(arrays["value"] - old["value"]) <= old["uncertainty"]), q
+            assert np.array_equal(old["s"], parse_quantity(q).nodes), q
+        else:
+            new = ref.combine([f[q] for f in fresh])
         assert abs(new["value"] - e["value"]) <= e["uncertainty"], (q, new["value"], e["value"])
         assert new["uncertainty"] <= 2 * e["uncertainty"] + 1e-15, q
         for r_new, r_old in zip((f[q] for f in fresh), e["routes"]):
             assert abs(r_new["value"] - r_old["value"]) <= max(r_old["error_estimate"],
                                                                e["uncertainty"]), (q, r_old["name"])
+
+
+def test_floquet_exponent_spot_check():
+    """The Floquet entries are too costly for CI (the time-stepper route runs 2 x 129 short
+    solves per level): recompute each route's coarsest level for case 6 and compare it with
+    the level value on file (deterministic up to round-off and the integrator's noise, which
+    the route's own estimate covers)."""
+    e = ref.get_entry(ref.load_entries(), "6", "floquet_exponent")
+    problem = ref.PROBLEMS["6"]
+    for route, old in zip((ref._floquet_collocation(), ref._floquet_stepper()), e["routes"]):
+        coarse = ref.Route(route.name, route.method, route.command, route.levels[:1],
+                           route.fixed, route.order)
+        v = ref.compute_route(coarse, problem, ("floquet_exponent",))["floquet_exponent"]
+        assert abs(v["values"][0] - old["values"][0]) <= max(old["error_estimate"],
+                                                             e["uncertainty"]), route.name
 
 
 def test_validate_document_refuses_unearned_bounds():

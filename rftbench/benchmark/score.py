@@ -29,6 +29,23 @@ Verdict per (solver, problem, quantity):
 * ``disagrees``: otherwise (a single value outside the bound, or a sequence converging
   elsewhere).
 
+Fields
+------
+A field quantity (name with ``s=j/M``, e.g. ``X(s=j/64,t=0.004)``; its reference is stored
+as node arrays in ``reference/solutions/<problem>.npz``) is submitted as a row whose ``field``
+column names an npz file (relative to the results file) holding ``s`` (increasing nodes in
+[0, 1], any number >= 2) and ``value`` (the field there); ``file.npz:NAME`` reads ``NAME``
+(and ``NAME_s`` for the nodes if present) instead.  ``value`` is left blank.  The reference
+is interpolated to the submitted nodes (not-a-knot cubic spline through its nodes
+:math:`j/M`) and the row's error is the **max norm** :math:`\max_i|v_i-v^*(s_i)|`.  The
+bound is :math:`u=\max_ju_j+e_{\rm int}`, the reference's largest pointwise uncertainty
+plus an interpolation estimate :math:`e_{\rm int}=\max_i|S_M(s_i)-S_{M/2}(s_i)|` (the
+spline through every other node against the full one: a bound of the full spline's error
+for an :math:`h^4` interpolant); digits relative to :math:`\max_j|v^*_j|`.  Verdicts as
+above with the max-norm error in place of :math:`|e|`; ``converging`` needs three or more
+resolutions with strictly decreasing errors and an error order (least-squares slope of
+:math:`\log e` against :math:`\log h`) of at least 0.5 (no Richardson limit of a norm).
+
 Bad input (a missing file or column, an unknown problem, quantity or column -- with the
 closest name --, a non-finite or non-positive number, a repeated row) raises a one-line
 :class:`~rftbench._util.InputError` before anything is scored or written.
@@ -51,7 +68,9 @@ __all__ = ["REQUIRED", "OPTIONAL", "read_results", "score", "scorecard_markdown"
            "VERDICTS"]
 
 REQUIRED = ("problem", "quantity", "value")
-OPTIONAL = ("n", "dt", "rtol", "wall_time_s", "solver")
+OPTIONAL = ("n", "dt", "rtol", "wall_time_s", "solver", "field")
+#: "converging" for a field: the least error order of the max-norm errors
+FIELD_MIN_ORDER = 0.5
 VERDICTS = ("agrees", "converging", "disagrees")
 #: "converging": the Richardson limit leaves at most this fraction of the finest error
 REMAINING = 0.25
@@ -79,23 +98,53 @@ def _row(raw: dict, where: str) -> dict:
         if k not in REQUIRED + OPTIONAL:
             raise InputError(f"{where}: unknown field {k!r}{suggest(k, REQUIRED + OPTIONAL)}; "
                              f"fields: {', '.join(REQUIRED + OPTIONAL)}")
+    field = raw.get("field")
+    field = str(field).strip() if field not in (None, "") else None
     for k in REQUIRED:
         v = raw.get(k)
-        if v is None or (isinstance(v, str) and v.strip() == ""):
+        if (v is None or (isinstance(v, str) and v.strip() == "")) and not (k == "value" and field):
             raise InputError(f"{where}: missing {k!r}")
-    for k in ("problem", "quantity", "solver"):
+    if field and raw.get("value") not in (None, ""):
+        raise InputError(f"{where}: give a value or a field, not both")
+    for k in ("problem", "quantity", "solver", "field"):
         if raw.get(k) is not None and not isinstance(raw[k], (str, int)):
             raise InputError(f"{where}: {k} must be a string, got {raw[k]!r}")
     solver = raw.get("solver")
     return {"problem": str(raw["problem"]).strip(),
             "quantity": str(raw["quantity"]).replace(" ", ""),
-            "value": _num(raw["value"], "value", where),
+            "value": None if field else _num(raw["value"], "value", where),
+            "field": field,
             "n": _num(raw.get("n"), "n", where, positive=True, integer=True),
             "dt": _num(raw.get("dt"), "dt", where, positive=True),
             "rtol": _num(raw.get("rtol"), "rtol", where, positive=True),
             "wall_time_s": _num(raw.get("wall_time_s"), "wall_time_s", where, nonnegative=True),
             "solver": str(solver).strip() if solver not in (None, "") else "solver",
             "where": where}
+
+
+def _read_field(folder: Path, spec: str, where: str):
+    """Nodes and values of a submitted field (``file.npz`` or ``file.npz:NAME``)."""
+    name, _, key = spec.partition(":")
+    path = folder / name
+    key = key or "value"
+    try:
+        with np.load(path) as z:
+            skey = f"{key}_s" if f"{key}_s" in z.files else "s"
+            for k in (key, skey):
+                if k not in z.files:
+                    raise InputError(f"{where}: field {spec!r} lacks the array {k!r} (needs s "
+                                     f"and {key}; it has {', '.join(z.files) or 'none'})")
+            v = np.asarray(z[key], dtype=float)
+            s = np.asarray(z[skey], dtype=float)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{where}: cannot read field {spec!r}: {exc}") from None
+    if s.ndim != 1 or v.shape != s.shape or s.size < 2:
+        raise InputError(f"{where}: field {spec!r}: s and {key} must be 1-d of one length >= 2")
+    if not (np.all(np.isfinite(s)) and np.all(np.isfinite(v))):
+        raise InputError(f"{where}: field {spec!r} has non-finite values")
+    if np.any(np.diff(s) <= 0) or s[0] < 0 or s[-1] > 1:
+        raise InputError(f"{where}: field {spec!r}: s must increase within [0, 1]")
+    return s, v
 
 
 def read_results(path) -> list[dict]:
@@ -136,6 +185,10 @@ def read_results(path) -> list[dict]:
     else:
         raise InputError(f"{name}: results must be a .csv or .json file")
     rows = [_row(r, w) for r, w in raws]
+    for r in rows:
+        if r["field"]:
+            r["field_s"], r["field_value"] = _read_field(p.parent, r["field"], r["where"])
+            r["value"] = float(np.max(np.abs(r["field_value"])))
     if not rows:
         raise InputError(f"{name}: no result rows")
     seen = {}
@@ -210,6 +263,57 @@ def _group(rows, entry) -> dict:
     return out
 
 
+def _field_group(rows, entry) -> dict:
+    """A field's (solver, problem, quantity) rows: max-norm errors against the reference
+    interpolated to each row's nodes (module docstring, Fields)."""
+    from scipy.interpolate import CubicSpline
+
+    from .reference import load_field
+
+    ref = load_field(entry)
+    full = CubicSpline(ref["s"], ref["value"])
+    half = CubicSpline(ref["s"][::2], ref["value"][::2]) if ref["s"].size >= 5 else None
+    scale = float(np.max(np.abs(ref["value"])))
+    rows, key, h = _sequence(rows)
+    scored = []
+    for r in rows:
+        target = full(r["field_s"])
+        e_int = float(np.max(np.abs(target - half(r["field_s"])))) if half is not None else 0.0
+        u = float(np.max(ref["uncertainty"])) + e_int
+        err = float(np.max(np.abs(r["field_value"] - target)))
+        scored.append(r | _errors(err, 0.0, u) | {"interpolation_estimate": e_int,
+                                                  "uncertainty": u, "nodes": r["field_s"].size})
+        sc = scored[-1]
+        sc["rel_error"] = err / scale if scale > 0 else None
+        sc["digits"] = MAX_DIGITS if err == 0 else min(MAX_DIGITS, -math.log10(
+            sc["rel_error"] if sc["rel_error"] is not None else err))
+    fine = scored[-1] if key is not None else min(scored, key=lambda r: r["abs_error"])
+    errs = [r["abs_error"] for r in scored]
+    order = None
+    if key is not None and len(rows) >= 3 and all(e > 0 for e in errs):
+        order = fit_order(h, errs)
+    if fine["within_uncertainty"]:
+        verdict = "agrees"
+    elif (order is not None and order >= FIELD_MIN_ORDER
+          and all(b < a for a, b in zip(errs, errs[1:]))):
+        verdict = "converging"
+    else:
+        verdict = "disagrees"
+    return {"solver": rows[0]["solver"], "problem": entry["problem"],
+            "quantity": entry["quantity"], "reference": entry["value"],
+            "uncertainty": fine["uncertainty"], "resolutions": len(rows), "refined": key,
+            "finest": fine["value"], "abs_error": fine["abs_error"],
+            "rel_error": fine["rel_error"], "digits": fine["digits"],
+            "error_in_uncertainties": fine["error_in_uncertainties"], "observed_order": order,
+            "richardson_limit": None, "richardson_error": None, "verdict": verdict,
+            "field": True, "norm": "max over the submitted nodes",
+            "rows": [{k: r[k] for k in ("n", "dt", "rtol", "wall_time_s", "value", "error",
+                                         "abs_error", "rel_error", "digits",
+                                         "error_in_uncertainties", "within_uncertainty",
+                                         "interpolation_estimate", "nodes", "field")}
+                     for r in scored]}
+
+
 def score(rows, entries=None) -> dict:
     """Score validated ``rows`` (:func:`read_results`) against the reference ``entries``
     (default: :func:`~rftbench.benchmark.reference.load_entries`).  Unknown problems or
@@ -221,8 +325,13 @@ def score(rows, entries=None) -> dict:
             entry = get_entry(entries, r["problem"], r["quantity"])
         except InputError as exc:
             raise InputError(f"{r['where']}: {exc}") from None
+        if bool(r["field"]) != ("field" in entry):
+            raise InputError(f"{r['where']}: {r['quantity']!r} is " + (
+                "a field: give its nodes and values in an npz file (column field), not a value"
+                if "field" in entry else "a number, not a field: give a value"))
         groups.setdefault((r["solver"], r["problem"], r["quantity"]), (entry, []))[1].append(r)
-    scored = [_group(rs, e) for e, rs in groups.values()]
+    scored = [_field_group(rs, e) if "field" in e else _group(rs, e)
+              for e, rs in groups.values()]
     counts = {v: sum(g["verdict"] == v for g in scored) for v in VERDICTS}
     return {"groups": scored, "counts": counts, "rows": len(rows),
             "timed": any(r["wall_time_s"] is not None for r in rows)}

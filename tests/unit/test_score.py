@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rftbench._util import InputError
@@ -128,3 +130,60 @@ def test_cli_writes_scorecard_and_figure(tmp_path, capsys):
     assert rep["groups"][0]["verdict"] == "converging"
     assert (out / "scorecard.md").read_text().startswith("# Scorecard")
     assert (out / "work_precision.png").stat().st_size > 1000
+
+
+def _field_results(tmp_path, fields: dict) -> Path:
+    """A results CSV of field rows: ``{(solver, n): (s, values)}`` for the semicircle's X field."""
+    lines = ["problem,quantity,value,n,solver,field"]
+    for (solver, n), (s, v) in fields.items():
+        name = f"{solver}_{n}.npz"
+        np.savez(tmp_path / name, s=s, value=v)
+        lines.append(f'semicircle,"X(s=j/64,t=0.004)",,{n},{solver},{name}')
+    path = tmp_path / "fields.csv"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_field_rows_scored_in_the_max_norm(tmp_path):
+    """A field row: max-norm error against the reference spline at the submitted nodes; the
+    exact field agrees, an O(h^2)-perturbed sequence converges (order ~2), a wrong one does not."""
+    from rftbench.benchmark.reference import get_entry, load_entries, load_field
+
+    entry = get_entry(load_entries(), "semicircle", "X(s=j/64,t=0.004)")
+    ref = load_field(entry)
+    assert ref["s"].size == 65 and np.all(ref["uncertainty"] <= entry["uncertainty"])
+    fields = {("exact", 64): (ref["s"], ref["value"]),
+              ("wrong", 64): (ref["s"], ref["value"] + 0.05)}
+    for n in (16, 32, 64):                       # first order-2 error, at the nodes of N
+        s = np.arange(n + 1) / n
+        fields[("second", n)] = (s, _spline(ref, s) + 3.0 / n**2 * np.sin(np.pi * s))
+    rep = sc.score(sc.read_results(_field_results(tmp_path, fields)))
+    by = {g["solver"]: g for g in rep["groups"]}
+    assert by["exact"]["verdict"] == "agrees" and by["exact"]["abs_error"] < 1e-12
+    assert by["wrong"]["verdict"] == "disagrees"
+    assert by["wrong"]["abs_error"] == pytest.approx(0.05, rel=1e-9)
+    assert by["second"]["verdict"] == "converging"
+    assert abs(by["second"]["observed_order"] - 2) < 0.15
+    assert all(r["interpolation_estimate"] >= 0 for r in by["second"]["rows"])
+
+
+def _spline(ref, s):
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(ref["s"], ref["value"])(s)
+
+
+def test_field_bad_input(tmp_path):
+    good = tmp_path / "f.npz"
+    np.savez(good, s=np.linspace(0, 1, 5), value=np.zeros(5))
+    np.savez(tmp_path / "nos.npz", value=np.zeros(5))
+    cases = {'semicircle,"X(s=j/64,t=0.004)",0.1,,': "is a field",
+             'semicircle,"X(s=0.5,t=0.004)",,f.npz': "is a number, not a field",
+             'semicircle,"X(s=j/64,t=0.004)",,nos.npz': "lacks the array 's'",
+             'semicircle,"X(s=j/64,t=0.004)",,missing.npz': "cannot read field",
+             'semicircle,"X(s=j/64,t=0.004)",0.1,f.npz': "not both"}
+    for row, msg in cases.items():
+        path = tmp_path / "r.csv"
+        path.write_text("problem,quantity,value,field\n" + row.rstrip(",") + "\n")
+        with pytest.raises(InputError, match=msg):
+            sc.score(sc.read_results(path))

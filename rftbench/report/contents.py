@@ -10,12 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
+from .compute.battery import compute_battery
 from .compute.bench import compute_performance
 from .compute.linear import compute_eigenpairs, compute_linear, compute_linear_optimisation
 from .compute.nlopt import compute_nonlinear_optimum
 from .compute.periodic import compute_periodic
 from .compute.sim import compute_appendix, compute_intterm, compute_swimmers, compute_table
 from .compute.verify import compute_amplitude, compute_verify_energy, compute_verify_orders
+from .render.battery import render_battery
 from .render.bench import render_performance
 from .render.linear import render_eigenpairs, render_linear, render_linear_optimisation
 from .render.nlopt import render_nonlinear_optimum
@@ -45,6 +47,7 @@ SECTIONS = (
     Section("appendix", compute_appendix, render_appendix),
     Section("verify_orders", compute_verify_orders, render_verify_orders),
     Section("verify_energy", compute_verify_energy, render_verify_energy),
+    Section("battery", compute_battery, render_battery),
     Section("amplitude", compute_amplitude, render_amplitude),
     Section("performance", compute_performance, render_performance),
 )

@@ -169,3 +169,38 @@ def test_example_plugin_passes_and_broken_fails_the_battery(plugin_env, capsys):
     # wrong order misses <U>_lin by more than its (wrongly scaled) error estimate
     assert set(bad.failed) == {"space order", "linear limit U/eps^2 -> <U>_lin"}, bad.to_text()
     assert abs(bad.row("space order").value - 1.0) <= 0.15
+
+
+def test_report_sections_include_plugins(plugin_env):
+    """The Table, the work-precision study and the battery section iterate the registry: a
+    loaded plugin enters each (quick and full), at its declared tuning."""
+    from types import SimpleNamespace
+
+    from rftbench.report.compute.battery import battery_methods, compute_battery
+    from rftbench.report.compute.sim import step_options, table_plan
+    from rftbench.report.render.battery import render_battery
+
+    plugin_env()
+    meths = F.FORMULATIONS
+    for quick in (True, False):
+        plan = table_plan(meths, quick)
+        assert "example_method_a" in plan and "example_broken" in plan
+        assert plan["example_method_a"] == ([25, 50, 100] if quick else [50, 100, 200, 400])
+        assert "example_method_a" in battery_methods(quick)
+    assert set(table_plan(meths, False)) == set(meths)            # full report: every one
+    assert "method_b" not in table_plan(meths, True)              # quick: the costly one out
+    assert set(battery_methods(False)) == set(meths)
+    assert "method_a" not in battery_methods(True)                # quick: plugins only
+    assert step_options(meths, "example_method_a", False) == {"rtol": 1e-9}
+
+    checks = []
+    canned = {"status": "success", "passed": False, "failed": ["space order"],
+              "wall_time_s": 1.0, "rows": [{"check": "space order", "value": 1.0,
+                                            "passed": False, "detail": "declared 2"}]}
+    ctx = SimpleNamespace(quick=True, compute=lambda cmd, p: (canned, None),
+                          check=lambda *a: checks.append(a))
+    d = compute_battery(ctx)
+    assert [m["method"] for m in d["methods"]] == battery_methods(True)
+    assert ("example_method_a", "battery: space order", 1.0, False, "declared 2") in checks
+    text = render_battery(ctx, d)
+    assert "`example_method_a` | plugin" in text and "**FAIL**" in text

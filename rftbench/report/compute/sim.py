@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..context import cap_n, formulations
+from ..context import cap_n, formulations, method_ns
 from ..paper import printed
 from ..status import ok
 from ...diagnostics import fit_order, richardson
@@ -57,7 +57,18 @@ SWIM_DT = dict(FIXED_DT, method_b=5e-4)
 
 
 def step_options(meths, m, quick, table=FIXED_DT):
-    return {"dt": table[m]} if m in table else _step_opts(meths[m], quick)
+    """Step control of ``m``: the tables above for the built-in fixed-step methods; a
+    tolerance where the method offers one; else the method's declared fine step
+    (``Tuning.dt_swim`` for the long runs of :data:`SWIM_DT`, ``Tuning.dt_fine`` otherwise)."""
+    if m in table:
+        return {"dt": table[m]}
+    cls = meths[m]
+    if "rtol" not in cls.step_modes:
+        tun = cls.get_tuning()
+        dt = tun.dt_swim if table is SWIM_DT else tun.dt_fine
+        if dt:
+            return {"dt": dt}
+    return _step_opts(cls, quick)
 
 
 def options_text(opts) -> str:
@@ -203,24 +214,43 @@ def compute_intterm(ctx) -> dict:
 
 
 # --------------------------------------------------------------------------------- table
-def compute_table(ctx) -> dict:
-    meths = formulations()
-    if not meths:
-        return {"unavailable": True}
-    # Per-method resolutions: the adaptive tangent-angle methods are cheap at any N; the
-    # fixed-step tension DAE costs ~t/dt Newton solves of O(N) each (FIXED_DT).
-    if ctx.quick:
+#: the Table's N ladder of an algebraic formulation without an entry in :func:`table_plan`
+TABLE_NS = {"quick": (25, 50, 100), "full": (50, 100, 200, 400)}
+
+
+def table_plan(meths: dict, quick: bool) -> dict:
+    """``{method: N ladder}`` of the Table section: every registered formulation in the full
+    report (plugins too), the cheap ones and every plugin in the quick report.
+
+    The adaptive tangent-angle methods are cheap at any N; the fixed-step tension DAE costs
+    ~t/dt Newton solves of O(N) each (FIXED_DT).  A spectral formulation runs its own ladder
+    within ``max_n`` (the finest value is the limit; case 8's basepoint displacement at rtol
+    1e-8: -0.10191, -0.13967, -0.12156, -0.121510, -0.1215098 at N = 16, 24, 32, 40, 48:
+    resolved from N = 40 on); any other formulation (a plugin) :data:`TABLE_NS` within its
+    ``max_n``, at its declared steps (:func:`step_options`).
+    """
+    from ...formulations import PLUGINS
+
+    if quick:
         plan = {"method_a": [25, 50, 100], "method_a_printed": [25, 50, 100]}
     else:
         plan = {"method_a": [50, 100, 200, 400], "method_a_printed": [50, 100, 200, 400],
                 "method_b_bdf2": [50, 100, 200, 400], "method_b": [50, 100, 200]}
     plan = {m: v for m, v in plan.items() if m in meths}
-    # spectral formulations: their own ladder within max_n (the finest value is the limit)
-    # (case 8's basepoint displacement at rtol 1e-8: -0.10191, -0.13967, -0.12156, -0.121510,
-    # -0.1215098 at N = 16, 24, 32, 40, 48: resolved from N = 40 on)
-    ladder = (32, 40, 48) if ctx.quick else (32, 40, 48, 56, 64)
-    plan.update({m: [n for n in ladder if n <= (c.max_n or ladder[-1])]
-                 for m, c in meths.items() if c.is_spectral() and m not in plan})
+    ladder = (32, 40, 48) if quick else (32, 40, 48, 56, 64)
+    for m, c in meths.items():
+        if m in plan or (quick and not c.is_spectral() and m not in PLUGINS):
+            continue
+        plan[m] = ([n for n in ladder if n <= (c.max_n or ladder[-1])] if c.is_spectral() else
+                   method_ns(c, TABLE_NS["quick" if quick else "full"], quick))
+    return plan
+
+
+def compute_table(ctx) -> dict:
+    meths = formulations()
+    if not meths:
+        return {"unavailable": True}
+    plan = table_plan(meths, ctx.quick)
     chosen = list(plan)
     opts = {m: step_options(meths, m, ctx.quick) for m in chosen}
     for m in chosen:

@@ -40,6 +40,11 @@ Names (exactly as ``rftbench reference list`` prints them; times and arclengths 
 ``linear.work``                  linear theory :math:`W` (eq. ``work``)
 ``linear.optimal_mean_speed``    optimum of the norm-constrained linear problem (``optimization2``
                                  without the work constraint)
+``nonlinear.optimal_mean_speed`` the nonlinear optimum: the largest mean speed (along the mean
+                                 orientation, :func:`rftbench.diagnostics.mean_speed`) over the
+                                 forcings :math:`\sum_k a_k\psi_k\cos\omega t-b_k\psi_k
+                                 \sin\omega t` with :math:`\sum a^2=\sum b^2=A^2`
+                                 (:func:`rftbench.api.optimal_forcing`)
 ===============================  ==============================================================
 
 The extraction functions read the stored output of the sweep runners (``simulate``: result and
@@ -59,13 +64,15 @@ from .._util import InputError
 from ..diagnostics import curvature_samples_with_ends
 
 __all__ = ["Quantity", "parse_quantity", "from_simulation", "from_record", "PERIODIC",
-           "LINEAR"]
+           "LINEAR", "NONLINEAR"]
 
 #: periodic-orbit quantities (plain names)
 PERIODIC = ("mean_speed_body", "speed_magnitude", "displacement_per_period", "mean_swim_speed1",
             "rotation_per_period", "work_per_period", "floquet_exponent")
 #: linear-theory quantities
 LINEAR = ("linear.mean_speed", "linear.work", "linear.optimal_mean_speed")
+#: the nonlinear optimum (eq. optimization2's norm constraint at amplitude A, rftbench optimize)
+NONLINEAR = ("nonlinear.optimal_mean_speed",)
 
 _NUM = r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
 _AT_T = re.compile(rf"^(x0|y0|end_to_end|int_kappa2)\(t={_NUM}\)$")
@@ -108,7 +115,7 @@ class Quantity:
 def parse_quantity(name: str) -> Quantity:
     """Parse a quantity name (module docstring); unknown forms raise :class:`InputError`."""
     text = str(name).replace(" ", "")
-    if text in PERIODIC or text in LINEAR:
+    if text in PERIODIC or text in LINEAR or text in NONLINEAR:
         return Quantity(text, text)
     if m := _AT_T.match(text):
         return Quantity(text, m.group(1), (float(m.group(2)),))
@@ -244,6 +251,8 @@ def from_record(command: str, q: Quantity, result: dict, arrays, problem):
         v = result.get(q.kind.split(".", 1)[1])
     elif command == "linear_direct" and q.kind in ("linear.mean_speed", "linear.work"):
         v = result.get(q.kind.split(".", 1)[1] + "_converged")
+    elif command in ("optimize", "optimum_stepper") and q.kind in NONLINEAR:
+        v = result.get("mean_speed")
     elif command == "floquet_stepper" and q.kind == "floquet_exponent":
         v = result.get("floquet_exponent")
     elif command in ("linear_optimum", "linear_optimum_closed") and q.kind == "linear.optimal_mean_speed":

@@ -16,7 +16,16 @@ larger.  Routes (:data:`STUDIES`):
   :math:`s`, Radau IIA in :math:`t`), converged in :math:`N` and :math:`K` (estimate: the
   difference of the two finest levels), against ``method_a`` time-stepped from a straight
   fibre through the transient (decay :math:`e^{-\lambda_1t}`, eq. ``per_conv``) and averaged over a
-  whole period, Richardson-extrapolated in :math:`N` at a tight ``rtol``;
+  whole period, Richardson-extrapolated in :math:`N` at a tight ``rtol`` (cases 1-9, the
+  amplitude law, the novel problem: speeds, displacement, rotation and work per period, the
+  curvature at the phases :math:`t=0,T/4,T/2` of the forcing and as a field);
+* the leading Floquet exponent (cases 1-9): the variational equation along the collocated
+  orbit (:mod:`rftbench.collocation.floquet`, Magnus sub-steps checked by halving) against
+  ``method_a``'s finite-difference period map on its own periodic state
+  (:mod:`.stepper_floquet`), Richardson-extrapolated in :math:`N`;
+* the nonlinear optimum at :math:`A=1`: the optimiser (:func:`rftbench.api.optimal_forcing`)
+  at two grids against ``method_a``'s speed of the finest grid's optimal forcing,
+  Richardson-extrapolated in :math:`N`;
 * transients (Appendix semicircle and wave, the start-up of cases 6, 7, the Table window):
   ``method_a`` (tangent angle, second order in space, adaptive BDF) against ``method_b_bdf2``
   (the classical tension DAE on positions, first order in space, fixed-step BDF2): two
@@ -24,6 +33,10 @@ larger.  Routes (:data:`STUDIES`):
 * linear theory: the modal sums (eqs. ``swim_speed2``, ``work``) Richardson-extrapolated in
   :math:`1/k_{max}` against the direct Chebyshev solve of ``theta_eqn2_2`` converged in its
   degree; the linear optimum by IPOPT against its closed form.
+
+Fields (names with ``s=j/M``): every node is estimated and combined as above, the JSON entry
+holds the max norm and the largest pointwise bound, the node arrays go to
+``<problem>.npz`` (:data:`FIELD_NPZ`).
 
 Every computation goes through the sweep store (:func:`rftbench.sweep.run_point`), so
 :func:`build` is resumable and a rerun recomputes only what changed.  The files are
@@ -34,6 +47,7 @@ from __future__ import annotations
 
 import datetime
 import difflib
+import functools
 import json
 import math
 import os
@@ -45,10 +59,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._util import InputError, atomic_write_json, atomic_write_npz, atomic_write_text, jsonable
-from ..api import Problem, linear_optimum
+from .._util import InputError, Status, atomic_write_json, atomic_write_npz, atomic_write_text, jsonable
+from ..api import Problem, linear_optimum, optimal_forcing
 from ..diagnostics import richardson
 from ..linear.theory import LinearPeriodicSolution
+from ..optimize import verify_by_time_stepping
 from ..sweep import Param, code_version, register_runner, run_point
 from ..sweep.runners import RUNNERS
 from .quantities import from_record, parse_quantity
@@ -119,6 +134,10 @@ _PROBLEMS = [
                        "(amplitude law)", a) for a in (0.25, 0.5, 2.0)],
     BenchmarkProblem("novel", "novel.toml", "a travelling wave (0.5 + s) sin(1.5 pi s - omega t) "
                      "times 2, gamma = 0.8, omega = 3 pi (T = 2/3): reference/problems/novel.toml"),
+    BenchmarkProblem("nonlinear-optimum", "6", "the nonlinear optimal forcing (rftbench optimize):"
+                     " the largest mean speed over sum_k a_k psi_k cos(omega t) - b_k psi_k "
+                     "sin(omega t), k <= k_max = 6, sum a^2 = sum b^2 = A^2 at A = 1, gamma = 1, "
+                     "omega = 2 pi (the forcing of case 6 only names gamma and omega here)"),
     BenchmarkProblem("linear-optimum", "6", "eq. optimization2 without the work constraint: "
                      "m_max = 1, k_max = 12, sum a^2 = sum b^2 = 1, gamma = 1, omega = 2 pi "
                      "(the forcing of case 6 only names gamma and omega here)"),
@@ -244,6 +263,27 @@ def _linear_routes():
                   "degrees", "linear_direct", _levels("n_cheb", (48, 64, 96))))
 
 
+#: the nonlinear optimum's problem: k_max, amplitude, and the optimiser's finest grid
+_OPT = {"k_max": 6, "amplitude": 1.0}
+_OPT_GRIDS = (16, 24)
+
+
+def _optimum_routes():
+    fine = {"n": _OPT_GRIDS[-1], "intervals": _OPT_GRIDS[-1]}
+    return (Route("A: optimiser at two grids", "rftbench.api.optimal_forcing (IPOPT, the periodic "
+                  "orbit collocated: Chebyshev N, Radau IIA d = 3 on K intervals, N = K), its "
+                  "predicted optimal speed; estimate: difference of the two grids",
+                  "optimize", tuple({"n": g, "intervals": g} for g in _OPT_GRIDS),
+                  {**_OPT, "constraint": "norm", "verify": False}),
+            Route("B: method_a speed of the optimal forcing", "the finest grid's optimal forcing "
+                  "simulated by method_a from a straight fibre (rftbench.optimize."
+                  "verify_by_time_stepping, window [2, 4], rtol 1e-9), Richardson extrapolation "
+                  "in N (declared order 2); differs from A by the optimiser's discretisation "
+                  "error at the optimum (second order in its coefficient error)",
+                  "optimum_stepper", _levels("verify_n", (64, 128, 256)), {**_OPT, **fine},
+                  2.0, {"rtol": 1e-8}))
+
+
 def _studies() -> list[Study]:
     P = PROBLEMS
     out = [Study(c, ("linear.mean_speed", "linear.work"), _linear_routes(),
@@ -272,6 +312,9 @@ def _studies() -> list[Study]:
     for c in _SWIMMERS:
         out.append(Study(c, ("floquet_exponent",), (_floquet_collocation(), _floquet_stepper()),
                          "leading Floquet exponent of the periodic orbit (eq. per_conv)"))
+    out.append(Study("nonlinear-optimum", ("nonlinear.optimal_mean_speed",), _optimum_routes(),
+                     "the nonlinear optimum at A = 1 (IPOPT on the collocated periodic orbit, "
+                     "amplitude continuation 0.25, 0.5, 1)"))
     for c in ("6", "7", "8", "9"):
         fixed = {"t_end": 10.0, "window": [5.0, 10.0]}
         out.append(Study(c, _TABLE_Q, (_ma((100, 200, 400), 1e-9, **fixed),
@@ -315,6 +358,30 @@ def _run_floquet_stepper(p):
     prob = Problem.load(p["case"], amplitude=p["amplitude"], gamma=p["gamma"], omega=p["omega"])
     return stepper_floquet_exponent(prob, p["n"], rtol=p["rtol"], substeps=p["substeps"],
                                     delta=p["delta"]), None
+
+
+@functools.lru_cache(maxsize=4)
+def _optimal_coefficients(n, intervals, k_max, amplitude):
+    r = optimal_forcing(n, intervals, k_max, amplitude=amplitude, verify=False)
+    d = r.to_dict()
+    return d["status"], d.get("message", ""), tuple(d["a"]), tuple(d["b"]), d["mean_speed"]
+
+
+@_register("optimum_stepper", (
+    Param("n", "int", 24, minimum=8), Param("intervals", "int", 24, minimum=2),
+    Param("k_max", "int", 6, minimum=1), Param("amplitude", "float", 1.0, minimum=0.0,
+                                               exclusive=True),
+    Param("verify_n", "int", 128, minimum=16),
+    Param("rtol", "float", 1e-9, minimum=0.0, exclusive=True)),
+           "mean speed of the nonlinear optimal forcing by method_a")
+def _run_optimum_stepper(p):
+    status, msg, a, b, predicted = _optimal_coefficients(p["n"], p["intervals"], p["k_max"],
+                                                         p["amplitude"])
+    if not Status.of(status).ok:
+        return {"status": "failed", "message": f"optimiser: {msg}"}, None
+    out = verify_by_time_stepping(np.array(a), np.array(b), n=p["verify_n"], rtol=p["rtol"])
+    return {**out, "status": Status.of(out["status"]).value, "optimizer_mean_speed": predicted,
+            "a": list(a), "b": list(b)}, None
 
 
 def _optimum(p):
@@ -390,7 +457,7 @@ def combine(routes: list[dict]) -> dict:
 
 # ------------------------------------------------------------------------------ compute
 def _base(problem: BenchmarkProblem, command: str) -> dict:
-    if command.startswith("linear_optimum"):
+    if command.startswith("linear_optimum") or command in ("optimize", "optimum_stepper"):
         return {}
     return {"case": problem.case, "amplitude": problem.amplitude}
 
@@ -611,16 +678,10 @@ u_j = max(|A_j - B_j|, e_A,j, e_B,j)), ``A``, ``B`` (the two routes' values) and
 
 #: required by the benchmark's specification (issue 11, section 1) and not on file yet
 MISSING = (
-    "periodic orbits of cases 1-5 (non-swimmers and bad swimmers: their speeds are at the "
-    "routes' noise floor; cases 6-9, the amplitude law and the novel problem are on file)",
-    "the leading Floquet exponent: only one route (the collocation's variational equation) "
-    "exists; its discrete counterpart is not converged in K, so no second independent route",
-    "curvature at phase points of the periodic orbits (kappa(s, t) over one period)",
-    "fields as npz (X(s), kappa(s) on a grid): the set has point values at nodes instead, and "
-    "the results format has no npz reference yet",
-    "the work-constrained linear optimum (eq. optimization, m_max = 3, k_max = 10) and the "
-    "nonlinear optimum at one amplitude (rftbench optimize; IPOPT on N = K = 32 is ~1 min per "
-    "continuation step and its second route, method_a verification, is only a few 1e-4)",
+    "the wave test's X(s, 0.17) as a field (npz): its point values at s = 0, 0.5, 1 are on "
+    "file; route B (method_b_bdf2 at dt 1e-5, N = 256) costs ~3 min per build on an idle "
+    "machine and was not rebuilt",
+    "the work-constrained linear optimum (eq. optimization, m_max = 3, k_max = 10)",
     "the Table cases through a spectral route (collocation gives int_U per period but not "
     "the lab-frame x0 displacement after the start-up)",
 )

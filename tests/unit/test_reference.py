@@ -96,6 +96,18 @@ def test_floquet_exponent_spot_check():
                                                              e["uncertainty"]), route.name
 
 
+def test_nonlinear_optimum_spot_check():
+    """The nonlinear optimum's coarse grid (N = K = 16, ~7 s) recomputed against the level
+    value on file; the finer grid and route B (method_a on the finest optimum) are not rerun."""
+    e = ref.get_entry(ref.load_entries(), "nonlinear-optimum", "nonlinear.optimal_mean_speed")
+    route = ref._optimum_routes()[0]
+    coarse = ref.Route(route.name, route.method, route.command, route.levels[:1], route.fixed)
+    v = ref.compute_route(coarse, ref.PROBLEMS["nonlinear-optimum"],
+                          ("nonlinear.optimal_mean_speed",))["nonlinear.optimal_mean_speed"]
+    old = e["routes"][0]
+    assert abs(v["values"][0] - old["values"][0]) <= max(old["error_estimate"], e["uncertainty"])
+
+
 def test_validate_document_refuses_unearned_bounds():
     doc = json.loads(next((ref.reference_dir() / "solutions").glob("*.json")).read_text())
     doc["entries"][0]["uncertainty"] = 0.0

@@ -11,7 +11,8 @@ import pytest
 from rftbench.report import contents, paper
 from rftbench.report.status import ok
 
-COMPUTE = ["rftbench.report.compute." + m for m in ("linear", "sim", "periodic", "nlopt", "verify", "bench")]
+COMPUTE = ["rftbench.report.compute." + m for m in ("linear", "sim", "periodic", "nlopt", "verify", "battery",
+                                                    "bench")]
 
 
 def test_compute_modules_import_without_matplotlib():
@@ -27,7 +28,7 @@ def test_sections_are_one_ordered_list_of_compute_render_pairs():
     keys = [s.key for s in contents.SECTIONS]
     assert keys == ["eigenpairs", "linear", "linear_optimisation", "swimmers", "intterm", "table",
                     "periodic", "nonlinear_optimum", "appendix", "verify_orders", "verify_energy",
-                    "amplitude", "performance"]
+                    "battery", "amplitude", "performance"]
     for s in contents.SECTIONS:
         assert s.compute.__name__ == f"compute_{s.key}" and s.render.__name__ == f"render_{s.key}"
         assert s.compute.__module__.startswith("rftbench.report.compute.")

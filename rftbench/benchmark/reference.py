@@ -251,6 +251,13 @@ _ORBIT_Q = tuple(f"kappa_orbit(s={s:g},phase={p:g})" for p in (0, 0.25, 0.5)
                  for s in (0.25, 0.5, 0.75)) + ("kappa_orbit(s=j/16,phase=0)",)
 #: the swimmers of subsec:swim_num with a periodic-orbit study
 _SWIMMERS = ("1", "2", "3", "4", "5", "6", "7", "8", "9")
+#: swimmers with a Floquet study on file (the time-stepper route costs ~5-9 min per case on the
+#: loaded 2-core build machine; the others are in MISSING)
+FLOQUET_CASES = ("1", "2", "3", "4", "6", "7", "8", "9")
+#: the nonlinear-optimum study (routes :func:`_optimum_routes`) is defined but not on file yet
+#: (MISSING); True adds it to :data:`STUDIES` (``rftbench reference build --only
+#: nonlinear-optimum``)
+NONLINEAR_OPTIMUM_BUILT = False
 _N3 = (64, 128, 256)
 
 
@@ -309,12 +316,13 @@ def _studies() -> list[Study]:
     for c in (*_SWIMMERS, "6@A=0.25", "6@A=0.5", "6@A=2", "novel"):
         out.append(Study(c, _PERIODIC_Q + _ORBIT_Q, (_collocation(), _periodic_sim(P[c])),
                          "periodic orbit (Thm. thm:periodic)", quick=(c == "6")))
-    for c in _SWIMMERS:
+    for c in FLOQUET_CASES:
         out.append(Study(c, ("floquet_exponent",), (_floquet_collocation(), _floquet_stepper()),
                          "leading Floquet exponent of the periodic orbit (eq. per_conv)"))
-    out.append(Study("nonlinear-optimum", ("nonlinear.optimal_mean_speed",), _optimum_routes(),
-                     "the nonlinear optimum at A = 1 (IPOPT on the collocated periodic orbit, "
-                     "amplitude continuation 0.25, 0.5, 1)"))
+    if NONLINEAR_OPTIMUM_BUILT:
+        out.append(Study("nonlinear-optimum", ("nonlinear.optimal_mean_speed",),
+                         _optimum_routes(), "the nonlinear optimum at A = 1 (IPOPT on the "
+                         "collocated periodic orbit, amplitude continuation 0.25, 0.5, 1)"))
     for c in ("6", "7", "8", "9"):
         fixed = {"t_end": 10.0, "window": [5.0, 10.0]}
         out.append(Study(c, _TABLE_Q, (_ma((100, 200, 400), 1e-9, **fixed),
@@ -682,6 +690,12 @@ MISSING = (
     "file; route B (method_b_bdf2 at dt 1e-5, N = 256) costs ~3 min per build on an idle "
     "machine and was not rebuilt",
     "the work-constrained linear optimum (eq. optimization, m_max = 3, k_max = 10)",
+    "the nonlinear optimum at A = 1 (study and runner in place, NONLINEAR_OPTIMUM_BUILT): the "
+    "optimiser at N = K = 16 gave -0.0242561968 (status acceptable, 56 s on the loaded build "
+    "machine, linear optimum -0.0251302065); the N = K = 24 grid and route B (method_a on the "
+    "optimal forcing) did not finish in the build's time budget",
+    "the leading Floquet exponent of case 5 (FLOQUET_CASES; not built in the time budget: "
+    "the time-stepper route is ~260 solves per level)",
     "the Table cases through a spectral route (collocation gives int_U per period but not "
     "the lab-frame x0 displacement after the start-up)",
 )

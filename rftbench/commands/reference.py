@@ -42,7 +42,7 @@ def _build(args):
 
 def _summary(e: dict) -> dict:
     return {k: e[k] for k in ("problem", "quantity", "value", "uncertainty", "description",
-                              "agreement", "routes")}
+                              "agreement", "routes", "field") if k in e}
 
 
 def _list(args):
@@ -58,7 +58,9 @@ def _list(args):
 
 
 def _show(args):
-    from ..benchmark.reference import PROBLEMS, load_entries, suggest
+    import numpy as np
+
+    from ..benchmark.reference import FIELD_ARRAYS, PROBLEMS, load_entries, load_field, suggest
     from .._util import InputError
 
     entries = [e for e in load_entries() if e["problem"] == args.name]
@@ -80,5 +82,17 @@ def _show(args):
                 rows.append(("", r["value"], f"{r['error_estimate']:.2g}", r["name"], lv,
                              "-" if order is None else f"{order:.2f}"))
         print(table(rows, ["quantity", "value", "uncertainty", "route", "levels", "order"]))
+        fields = [e for e in d["entries"] if "field" in e]
+        if fields:
+            print(f"\nfields ({fields[0]['field']['file']}; value = max norm over the nodes, "
+                  "uncertainty = largest pointwise bound):")
+            rows = []
+            for e in fields:
+                f = load_field(e)
+                rows.append((e["quantity"], f"{f['s'].size} nodes {f['s'][0]:g}..{f['s'][-1]:g}",
+                             f"{np.max(f['uncertainty']):.2g}",
+                             f"{np.max(np.abs(f['A'] - f['B'])):.2g}",
+                             f"arrays {e['field']['key']}__{{{','.join(FIELD_ARRAYS)}}}"))
+            print(table(rows, ["field", "grid", "max u", "max |A-B|", "npz"]))
     emit({"problem": spec, "entries": [_summary(e) for e in entries],
           "provenance": entries[0]["provenance"]}, args.json, human)

@@ -96,6 +96,7 @@ def test_floquet_exponent_spot_check():
                                                              e["uncertainty"]), route.name
 
 
+@pytest.mark.skipif(not ref.NONLINEAR_OPTIMUM_BUILT, reason="nonlinear optimum not on file yet")
 def test_nonlinear_optimum_spot_check():
     """The nonlinear optimum's coarse grid (N = K = 16, ~7 s) recomputed against the level
     value on file; the finer grid and route B (method_a on the finest optimum) are not rerun."""

@@ -251,9 +251,9 @@ _ORBIT_Q = tuple(f"kappa_orbit(s={s:g},phase={p:g})" for p in (0, 0.25, 0.5)
                  for s in (0.25, 0.5, 0.75)) + ("kappa_orbit(s=j/16,phase=0)",)
 #: the swimmers of subsec:swim_num with a periodic-orbit study
 _SWIMMERS = ("1", "2", "3", "4", "5", "6", "7", "8", "9")
-#: swimmers with a Floquet study on file (the time-stepper route costs ~5-9 min per case on the
-#: loaded 2-core build machine; the others are in MISSING)
-FLOQUET_CASES = ("1", "2", "3", "4", "6", "7", "8", "9")
+#: swimmers with a Floquet study (the time-stepper route costs 5-9 min per case on the loaded
+#: 2-core build machine: ~260 short solves per level)
+FLOQUET_CASES = _SWIMMERS
 #: the nonlinear-optimum study (routes :func:`_optimum_routes`) is defined but not on file yet
 #: (MISSING); True adds it to :data:`STUDIES` (``rftbench reference build --only
 #: nonlinear-optimum``)
@@ -694,8 +694,6 @@ MISSING = (
     "optimiser at N = K = 16 gave -0.0242561968 (status acceptable, 56 s on the loaded build "
     "machine, linear optimum -0.0251302065); the N = K = 24 grid and route B (method_a on the "
     "optimal forcing) did not finish in the build's time budget",
-    "the leading Floquet exponent of case 5 (FLOQUET_CASES; not built in the time budget: "
-    "the time-stepper route is ~260 solves per level)",
     "the Table cases through a spectral route (collocation gives int_U per period but not "
     "the lab-frame x0 displacement after the start-up)",
 )

@@ -27,10 +27,21 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
 
 def _mapped(pid: int, needle: str) -> bool:
+    """``needle`` is mapped into ``pid`` *after its exec*.  Between fork and exec the child is
+    a copy of this pytest process, which has CasADi's plugins mapped already (earlier tests
+    loaded them): without the exec check the signal went out ``extra_wait`` after the fork,
+    before the child's Python had installed its handlers under load (exit -2, seen at load 18)."""
     try:
+        if Path(f"/proc/{pid}/exe").resolve() != _PYTHON or \
+                Path(f"/proc/{pid}/cmdline").read_bytes() == _OWN_CMDLINE:
+            return False                               # not exec'd yet
         return needle in Path(f"/proc/{pid}/maps").read_text()
     except OSError:
         return False
+
+
+_PYTHON = Path(sys.executable).resolve()
+_OWN_CMDLINE = Path(f"/proc/{os.getpid()}/cmdline").read_bytes() if sys.platform != "win32" else b""
 
 
 def _default_sigint():

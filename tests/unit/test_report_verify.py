@@ -105,16 +105,22 @@ class _PlantedCtx:
     # geometric, but far above the solution's own discretisation difference
     ("spectral_ct", {8: 2.36e-2, 12: 1.69e-4, 16: 4.84e-6, 20: 1.53e-7, 24: 7.74e-9, 32: 2.5e-10},
      2.4e-7, False),
-    # method_a_printed as measured: first order, its declared space order
-    ("method_a_printed", {16: 0.018, 32: 8.37e-3}, 3.4e-2, True),
+    # method_a_printed as measured (battery, rtol 1e-10): first order, its declared space order
+    ("method_a_printed", {16: 0.018, 32: 8.4e-3, 64: 4.0e-3, 128: 2.0e-3}, 3.35e-2, True),
+    # the same defects but above the solution's own N-vs-2N difference
+    ("method_a_printed", {16: 0.018, 32: 8.4e-3, 64: 4.0e-3, 128: 2.0e-3}, 1.0e-2, False),
+    # moreau as measured: second order, its declared space order
+    ("moreau", {16: 5.4e-6, 32: 1.3e-6, 64: 3.3e-7, 128: 8.3e-8}, 5.25e-4, True),
     # method_a (declared 2) with a first-order reversal defect
-    ("method_a", {16: 2e-4, 32: 1e-4}, 3.7e-4, False),
+    ("method_a", {16: 2e-4, 32: 1e-4, 64: 5e-5, 128: 2.5e-5}, 3.7e-4, False),
+    # second order from 16 to 32, then stalling: a two-point order would pass it
+    ("method_a", {16: 2e-4, 32: 5e-5, 64: 4e-5, 128: 4e-5}, 3.7e-4, False),
 ])
 def test_reversal_defect_must_be_a_converging_discretisation_error(name, defects, disc, passes):
     """A scheme not exactly reverse-symmetric passes the report's reversal check only if its
-    defect is <= 5x its own N-vs-2N difference and converges at the declared rate (spectral:
-    LS rate >= SPECTRAL_RATE over the defects above the tolerance; algebraic: order >= p - 0.15
-    from N = 16 to 32).  Planted data, no solves."""
+    defect is <= its own N-vs-2N difference and converges at the declared rate (spectral:
+    LS rate >= SPECTRAL_RATE over the defects above the tolerance; algebraic: LS order over
+    N = 16..128 within +-0.15 of p).  Planted data, no solves."""
     from rftbench.formulations import FORMULATIONS
 
     ok_, detail = sv._reversal_defect(_PlantedCtx(defects, disc), name, FORMULATIONS[name],

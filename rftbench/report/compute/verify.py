@@ -655,9 +655,10 @@ def _reversal_defect(ctx, name, cls, d16, d32, tol, kw) -> tuple:
     r"""The reversal :math:`s\to1-s` swaps the ends, which no discretisation here is promised to
     reproduce exactly (spectral_ct anchors the rigid motion at s = 0; method_a_printed's one-sided
     end formulas): a reversal defect above the tolerance must then be a discretisation error --
-    at N = 16 at most 5x the solution's own N-vs-2N difference (the battery's criterion,
-    :mod:`rftbench.testing`), and converging at the declared rate: from N = 16 to 32 at order
-    >= p - ``ORDER_WINDOW`` (or to the tolerance); spectral (``space_order = inf``): on the
+    at N = 16 at most the solution's own N-vs-2N difference (the battery's criterion,
+    :func:`rftbench.testing._reversal_check`), and converging at the declared rate: the
+    least-squares order over N = 16, 32, 64, 128 within +-``ORDER_WINDOW`` of p (or the defect
+    at the tolerance from N = 32 on); spectral (``space_order = inf``): on the
     declared quick ladder (``Tuning.ns_quick``) the LS rate b of :math:`e^{-bN}` over the >= 3
     defects above the tolerance is >= ``SPECTRAL_RATE``, decreasing
     (:func:`rftbench.diagnostics.geometric_rate`).  Returns ``(passed, detail)``."""
@@ -666,7 +667,7 @@ def _reversal_defect(ctx, name, cls, d16, d32, tol, kw) -> tuple:
     if d32 is None or a16 is None or a32 is None:
         return False, "; a run at N = 16/32 failed"
     disc = float(np.max(np.abs(a16["X"][-1] - a32["X"][-1][::2])))
-    small = d16 <= 5 * disc + tol
+    small = d16 <= disc + tol
     if cls.is_spectral():
         ns = method_ns(cls, (), True)
         e = []
@@ -679,12 +680,21 @@ def _reversal_defect(ctx, name, cls, d16, d32, tol, kw) -> tuple:
         rate = (f"defects at N = {ns}: {errs(e)}; LS rate b over the {used} above the tolerance "
                 f"(>= 3 needed) {g(b)}, required >= {SPECTRAL_RATE}, decreasing ({'yes' if mono else 'no'})")
     else:
-        conv = d32 <= max(tol, 2.0 ** -(cls.space_order - ORDER_WINDOW) * d16)
-        rate = (f"at N = 32 {d32:.2e}: order {math.log2(d16 / max(d32, 1e-300)):.2f} (required >= "
-                f"{cls.space_order - ORDER_WINDOW:g}{', or at the tolerance' if d32 <= tol else ''})")
+        ns = [16, 32, 64, 128]
+        e = [d16, d32]
+        for n in ns[2:]:
+            r, _ = ctx.compute("_report_invariance", {"case": "wave", "method": name, "n": n,
+                                                       "t_end": 0.05, "transform": "reverse", **kw})
+            e.append(r.get("max_deviation") if ok(r) else float("nan"))
+        at_tol = d32 <= tol
+        p = fit(ns, e, 0.0)[0] if all(map(math.isfinite, e)) else float("nan")
+        p = -p if math.isfinite(p) else p          # defects fall with N: slope in 1/N
+        conv = at_tol or abs(p - cls.space_order) <= ORDER_WINDOW
+        rate = (f"defects at N = {ns}: {errs(e)}: LS order {g(p)} (required {cls.space_order:g} "
+                f"+- {ORDER_WINDOW}{', or at the tolerance' if at_tol else ''})")
     return conv and small, (
         f"; not exactly reverse-symmetric: {rate}; vs the discretisation difference |X_16 - X_32| "
-        f"= {disc:.1e}: required <= 5x + tol ({'yes' if small else 'no'})")
+        f"= {disc:.1e}: required <= it + tol ({'yes' if small else 'no'})")
 
 
 # ------------------------------------------------------------------------ amplitude

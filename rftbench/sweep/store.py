@@ -87,10 +87,18 @@ def code_version() -> str:
     """
     import rftbench
 
+    return _code_version(rftbench)
+
+
+def _code_version(package) -> str:
+    """The uncached body of :func:`code_version` for ``package`` (an object with the
+    ``__file__`` of a package's ``__init__.py`` and a ``__version__``): a plain function, so
+    that it can be tested on a copy of the tree and mutated by mutmut (which leaves decorated
+    functions alone)."""
     override = os.environ.get("RFTBENCH_CODE_VERSION")
     if override:
         return override
-    root = Path(rftbench.__file__).resolve().parent
+    root = Path(package.__file__).resolve().parent
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         if "__pycache__" in path.parts:
@@ -99,7 +107,7 @@ def code_version() -> str:
         h.update(b"\0")
         h.update(path.read_bytes())
         h.update(b"\0")
-    version = f"{rftbench.__version__}+src.{h.hexdigest()[:16]}"
+    version = f"{package.__version__}+src.{h.hexdigest()[:16]}"
     from ..formulations import PLUGINS
 
     if PLUGINS:

@@ -1,0 +1,144 @@
+"""Run mutmut 3 on one module of the numerical core with that module's own fast tests.
+
+Usage (repository root, the venv active, ``pip install -e .[test,mutation]``)::
+
+    python tools/mutation.py diagnostics            # mutate, run, print the table
+    python tools/mutation.py diagnostics --before   # the same, hiding tests/unit/test_mutants_*
+    python tools/mutation.py diagnostics --rerun-survivors   # after adding tests
+    python tools/mutation.py --list
+
+Each module gets a work folder ``mutants-work/<module>/`` (git-ignored) holding a copy of
+``rftbench/``, ``tests/`` and a ``pyproject.toml`` whose ``[tool.mutmut]`` section mutates only
+that module and selects only its tests (:data:`MODULES`); mutmut then keeps its state in
+``mutants-work/<module>/mutants/`` and resumes there.  One module at a time keeps the clean
+stats run and every mutant's test set small (the whole-package selection took minutes per
+slow mutant on a loaded 2-core machine).  CI=true selects hypothesis' derandomised profile.
+
+``--before`` replaces the sharper test file of the module (``tests/unit/test_mutants_*.py``)
+by an empty module of the same name, so that the score of the pre-existing tests is measured
+with the same test selection; a later run without it sees the added tests as new and
+``--rerun-survivors`` re-runs the surviving mutants against them.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: module -> (files to mutate, test files run against its mutants)
+MODULES: dict[str, tuple[list[str], list[str]]] = {
+    "diagnostics": (["rftbench/diagnostics.py"],
+                    ["tests/unit/test_diagnostics.py",
+                     "tests/properties/test_diagnostics_properties.py",
+                     "tests/unit/test_mutants_diagnostics.py"]),
+    "model": (["rftbench/model.py"],
+              ["tests/unit/test_model.py", "tests/unit/test_mutants_model.py"]),
+    "store": (["rftbench/sweep/store.py"],
+              ["tests/unit/test_sweep_store.py", "tests/unit/test_sweep_keys.py",
+               "tests/properties/test_store_properties.py",
+               "tests/unit/test_mutants_store.py"]),
+    "linear_theory": (["rftbench/linear/theory.py"],
+                      ["tests/unit/test_linear_theory.py",
+                       "tests/properties/test_linear_properties.py",
+                       "tests/unit/test_mutants_linear.py"]),
+    "linear_optimize": (["rftbench/linear/optimize.py"],
+                        ["tests/unit/test_linear_optimize.py",
+                         "tests/unit/test_mutants_linear.py"]),
+    "formulations_base": (["rftbench/formulations/base.py"],
+                          ["tests/unit/test_method_b.py",
+                           "tests/properties/test_formulation_properties.py"]),
+    "method_a": (["rftbench/formulations/method_a.py"],
+                 ["tests/properties/test_formulation_properties.py",
+                  "tests/unit/test_spectral_ct.py"]),
+    "method_b": (["rftbench/formulations/method_b.py"], ["tests/unit/test_method_b.py"]),
+}
+
+#: tests that run the package in a subprocess: a subprocess imports the package without
+#: mutmut's trampoline set-up (the source-byte test then fails on every mutant; the SIGKILL
+#: test imports the installed tree, not the mutant, and depends on timing)
+DESELECT = ["tests/unit/test_sweep_keys.py::test_one_edited_source_byte_changes_the_code_version",
+            "tests/unit/test_sweep_store.py::test_sigkill_during_writes_leaves_only_complete_records"]
+
+PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
+
+
+def _toml_list(items) -> str:
+    return "[" + ", ".join(f'"{x}"' for x in items) + "]"
+
+
+def mutmut_section(module: str) -> str:
+    """The ``[tool.mutmut]`` section of a module's work folder."""
+    files, tests = MODULES[module]
+    args = PYTEST_ARGS + [a for d in DESELECT for a in ("--deselect", d)]
+    return ("[tool.mutmut]\n"
+            'source_paths = ["rftbench/"]\n'
+            f"only_mutate = {_toml_list(files)}\n"
+            f"pytest_add_cli_args = {_toml_list(args)}\n"
+            f"pytest_add_cli_args_test_selection = {_toml_list(tests)}\n")
+
+
+def prepare(module: str, before: bool = False) -> Path:
+    """Create or refresh ``mutants-work/<module>`` (copies keep mtimes, so mutmut does not
+    regenerate unchanged mutants)."""
+    work = ROOT / "mutants-work" / module
+    work.mkdir(parents=True, exist_ok=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    shutil.copytree(ROOT / "rftbench", work / "rftbench", dirs_exist_ok=True, ignore=ignore)
+    shutil.copytree(ROOT / "tests", work / "tests", dirs_exist_ok=True, ignore=ignore)
+    if before:
+        for t in MODULES[module][1]:
+            if Path(t).name.startswith("test_mutants_"):
+                (work / t).write_text('"""Hidden for the --before run."""\n')
+    text = (ROOT / "pyproject.toml").read_text()
+    text = re.sub(r"(?ms)^\[tool\.mutmut\].*?(?=^\[|\Z)", "", text)
+    (work / "pyproject.toml").write_text(text.rstrip() + "\n\n" + mutmut_section(module))
+    return work
+
+
+def survivors(work: Path) -> list[str]:
+    """Names of the surviving mutants recorded in ``work/mutants``."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    from mutation_summary import collect
+
+    res = collect(work / "mutants")
+    return [n for names in res["survivors"].values() for n in names]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("module", nargs="?", choices=sorted(MODULES))
+    ap.add_argument("--before", action="store_true",
+                    help="hide the module's tests/unit/test_mutants_*.py")
+    ap.add_argument("--rerun-survivors", action="store_true")
+    ap.add_argument("--max-children", type=int, default=2)
+    ap.add_argument("--list", action="store_true")
+    a = ap.parse_args(argv)
+    if a.list or not a.module:
+        for m, (files, tests) in MODULES.items():
+            print(f"{m:18s} {' '.join(files)}  <-  {' '.join(tests)}")
+        return 0
+    work = prepare(a.module, a.before)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["CI"] = "true"
+    names = survivors(work) if a.rerun_survivors else []
+    if a.rerun_survivors and not names:
+        print("no survivors to rerun")
+    else:
+        cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children),
+               *names]
+        subprocess.run(cmd, cwd=work, env=env, check=False)
+    subprocess.run([sys.executable, str(ROOT / "tools" / "mutation_summary.py"),
+                    "--root", str(work / "mutants"),
+                    "--equivalents", str(ROOT / "reference" / "mutation" / "equivalents.json")],
+                   check=False)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -206,19 +206,38 @@ def test_shapes_basepoint_angle_and_labels():
 
 
 @pytest.mark.parametrize("make, name", [
-    (lambda: Params(gamma=float("nan")), "gamma"),
-    (lambda: Params(omega=float("nan")), "omega"),
+    (lambda: Params(gamma=float("nan")), "gamma must be finite"),
+    (lambda: Params(omega=float("nan")), "omega must be finite"),
     (lambda: Params(gamma=-1.0), "gamma must be > -1"),
     (lambda: Params(omega=0.0), "omega must be > 0"),
-    (lambda: Forcing((), float("nan")), "omega"),
-    (lambda: straight(float("nan")), "angle"),
-    (lambda: travelling_wave(float("nan")), "amplitude"),
-    (lambda: travelling_wave(1.0, float("inf")), "wavenumber"),
-    (lambda: _forcing().scaled("x"), "amplitude"),
+    (lambda: Forcing((), float("nan")), "omega must be finite"),
+    (lambda: straight(float("nan")), "angle must be finite"),
+    (lambda: travelling_wave(float("nan")), "amplitude must be finite"),
+    (lambda: travelling_wave(1.0, float("inf")), "wavenumber must be finite"),
+    (lambda: _forcing().scaled("x"), "amplitude must be a number"),
+    (lambda: _forcing().time_shifted("x"), "time shift must be a number"),
+    (lambda: Cos(1.0) * "x", "profile scale must be a number"),
+    (lambda: eigen_combination([float("nan")]), "eigenmode coefficient must be finite"),
+    (lambda: eigenmode_forcing([[0.0]], [[np.inf]]), "eigenmode coefficients must be finite"),
 ])
 def test_messages_name_the_bad_input(make, name):
-    with pytest.raises(ValueError, match=name):
+    """The one-line messages start with the name of the bad input (matched from the start)."""
+    with pytest.raises(ValueError, match="^" + name):
         make()
+
+
+def test_forcing_omega_is_a_float_and_may_be_below_one():
+    f = Forcing((), 4)
+    assert type(f.omega) is float and f.omega == 4.0
+    assert Forcing((), 0.5).period == pytest.approx(4 * math.pi, rel=1e-15)
+
+
+def test_zero_forcing_broadcasts_s_and_t():
+    z = zero_forcing()
+    for fn in (z.kappa0, z.kappa0_t):
+        assert fn(np.zeros(3), np.zeros((2, 1))).shape == (2, 3)
+        assert fn(np.zeros((2, 1)), np.zeros(3)).shape == (2, 3)
+        assert fn(0.5, 0.1).shape == ()
 
 
 def test_positions_at_inner_arclengths_and_kappa0_t_broadcast():

@@ -173,9 +173,9 @@ def test_window_indices_bounds_and_messages():
     assert dg.window_indices(big, (0.0, 1000.0)) == (0, 2)
     with pytest.raises(ValueError, match="T2 > T1"):
         dg.window_indices(t, (0.5, 0.5))
-    with pytest.raises(ValueError, match="window start"):
+    with pytest.raises(ValueError, match="^window start must be finite"):
         dg.window_indices(t, (float("nan"), 1.0))
-    with pytest.raises(ValueError, match="window end"):
+    with pytest.raises(ValueError, match="^window end must be finite"):
         dg.window_indices(t, (0.0, float("inf")))
 
 
@@ -257,7 +257,7 @@ def test_rigid_motion_defaults_labels_and_messages():
     moved = dg.rigid_motion_shape(sh, 0.25, (1.0, 2.0))
     assert moved.label == "semicircle moved"
     assert moved.theta.label() == "poly(0, 3.14159) + 0.25"
-    with pytest.raises(ValueError, match="angle"):
+    with pytest.raises(ValueError, match="^angle must be finite"):
         dg.rigid_motion_shape(sh, float("nan"))
 
 
@@ -286,11 +286,13 @@ def test_transformed_problem_maps_shape_forcing_and_solution():
     assert f_r is f
 
     sh_m, f_m, ex_m = dg.transformed_problem(sh, f, "mirror")
+    assert sh_m.label == "mirrored"
     _same_positions(sh_m, X * [1.0, -1.0], s)
     np.testing.assert_allclose(ex_m(X), X * [1.0, -1.0], atol=0)
     np.testing.assert_allclose(f_m.kappa0(ss, tt), -f.kappa0(ss, tt), atol=1e-15)
 
     sh_v, f_v, ex_v = dg.transformed_problem(sh, f, "reverse")
+    assert sh_v.label == "reversed"
     _same_positions(sh_v, X[::-1], s)                      # the same curve, run backwards
     np.testing.assert_array_equal(ex_v(X), X[::-1])
     np.testing.assert_allclose(f_v.kappa0(ss, tt), -f.kappa0(1.0 - ss, tt), atol=1e-15)
@@ -300,3 +302,64 @@ def test_transformed_problem_maps_shape_forcing_and_solution():
     _same_positions(sh_2, X @ R2.T + [2.0, 0.0], s)
     with pytest.raises(ValueError, match="rigid, mirror, reverse"):
         dg.transformed_problem(sh, f, "shear")
+
+
+# --------------------------------------------------------------------------------------------
+# time differences, dissipation of a rotation, zero dissipation, fit_order without floor
+# --------------------------------------------------------------------------------------------
+def test_time_derivative_small_and_shifted_samples():
+    """Two samples: first-order difference (np.gradient needs 3 for edge_order 2); three or
+    four (or non-uniform) samples: second order, exact for quadratics; uniform samples not
+    starting at 0: the step is t1 - t0."""
+    np.testing.assert_allclose(dg.time_derivative([1.0, 3.0], [0.0, 0.5]), [4.0, 4.0])
+    with pytest.raises(ValueError, match="^need at least 2 samples"):
+        dg.time_derivative([1.0], [0.0])
+    for t in (np.array([0.0, 0.5, 1.0]), np.array([0.0, 0.5, 1.0, 1.5])):
+        np.testing.assert_allclose(dg.time_derivative(t**2, t), 2 * t, atol=1e-14)
+    t = 1.0 + 0.25 * np.arange(7)
+    np.testing.assert_allclose(dg.time_derivative(t**4, t), 4 * t**3, rtol=1e-13)  # exact
+    # jitter of 5e-9 relative to the step: not uniform (bound 1e-9), second-order fallback
+    tj = np.linspace(0.0, 1.0, 11)
+    tj[5] += 5e-10
+    d = dg.time_derivative(tj**4, tj)
+    assert np.max(np.abs(d - 4 * tj**3)) > 1e-3              # gradient is not exact for t^4
+
+
+def test_dissipation_of_a_rigid_rotation_about_node_zero():
+    r"""A straight rod rotating about its first node at rate :math:`\Omega`: the velocity
+    :math:`\Omega s\,\mathbf e_n` is normal and linear in s, so the segment rule is exact,
+    :math:`D=\Omega^2/3` (no tangential part, no gamma); the fourth-order time differences of
+    :math:`\cos\Omega t` leave :math:`\sim\Omega^5\Delta t^4` (1e-11 here)."""
+    om, n = 0.5, 8
+    t = np.linspace(0.0, 1.0, 101)
+    s = np.linspace(0.0, 1.0, n + 1)
+    e = np.stack([np.cos(om * t), np.sin(om * t)], axis=1)
+    X = s[None, :, None] * e[:, None, :]
+    tr = _traj(t, X, np.zeros((t.size, n + 1)), s, params=Params(gamma=3.0))
+    np.testing.assert_allclose(dg.dissipation(tr), om**2 / 3, rtol=1e-9)
+
+
+def test_energy_identity_with_a_forcing_not_periodic_in_s_and_zero_dissipation():
+    r""":math:`\kappa_0=s\cos2\pi t`, :math:`\kappa=\kappa_0+c(t)s`, all positions 0 (so
+    D = 0 exactly): :math:`r=dG/dt+\int cs\,\partial_t\kappa_0=cc'/3-\frac{2\pi}3c\sin2\pi t`
+    (trapezoid error :math:`\le h^2/6` relative at h = 1/200), and with D = 0 the relative
+    residual is the unscaled one (no division by a zero scale)."""
+    from rftbench.model import Forcing, Harmonic, ZERO
+
+    f = Forcing((Harmonic(1, Poly((0.0, 1.0)), ZERO),))
+    s = np.linspace(0.0, 1.0, 201)
+    t = np.linspace(0.0, 1.0, 101)
+    c, c1 = 1.0 + 0.5 * t, 0.5
+    kappa = f.kappa0(s[None, :], t[:, None]) + c[:, None] * s[None, :]
+    tr = _traj(t, np.zeros((t.size, 201, 2)), kappa, s, forcing=f)
+    want = c * c1 / 3 - 2 * math.pi / 3 * c * np.sin(2 * math.pi * t)
+    np.testing.assert_array_equal(dg.dissipation(tr), 0.0)
+    np.testing.assert_allclose(dg.energy_identity_residual(tr, relative=False), want, atol=1e-4)
+    np.testing.assert_array_equal(dg.energy_identity_residual(tr),
+                                  dg.energy_identity_residual(tr, relative=False))
+
+
+def test_fit_order_without_floor_refuses_non_positive_errors():
+    with pytest.raises(ValueError):
+        dg.fit_order([1.0, 2.0], [-1.0, -4.0])
+    assert dg.fit_order([1.0, 2.0], [1.0, 4.0]) == pytest.approx(2.0, rel=1e-12)

@@ -2,7 +2,7 @@
 
 Usage (from the repository root, after ``mutmut run ...``)::
 
-    python tools/mutation_summary.py [--equivalents reference/mutation/equivalents.json]
+    python tests/mutation/mutation_summary.py [--equivalents reference/mutation/equivalents.json]
                                      [--json out.json] [--survivors]
 
 Per module: total mutants, killed, survived, timeout, no tests (no test of the selection calls

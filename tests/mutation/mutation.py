@@ -2,10 +2,10 @@
 
 Usage (repository root, the venv active, ``pip install -e .[test,mutation]``)::
 
-    python tools/mutation.py diagnostics            # mutate, run, print the table
-    python tools/mutation.py diagnostics --before   # the same, hiding tests/unit/test_mutants_*
-    python tools/mutation.py diagnostics --rerun-survivors   # after adding tests
-    python tools/mutation.py --list
+    python tests/mutation/mutation.py diagnostics            # mutate, run, print the table
+    python tests/mutation/mutation.py diagnostics --before   # the same, hiding tests/unit/test_mutants_*
+    python tests/mutation/mutation.py diagnostics --rerun-survivors   # after adding tests
+    python tests/mutation/mutation.py --list
 
 Each module gets a work folder ``mutants-work/<module>/`` (git-ignored) holding a copy of
 ``rftbench/``, ``tests/`` and a ``pyproject.toml`` whose ``[tool.mutmut]`` section mutates only
@@ -29,7 +29,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 #: module -> (files to mutate, test files run against its mutants)
 MODULES: dict[str, tuple[list[str], list[str]]] = {
@@ -103,7 +103,7 @@ def prepare(module: str, before: bool = False) -> Path:
 
 def survivors(work: Path) -> list[str]:
     """Names of the surviving mutants recorded in ``work/mutants``."""
-    sys.path.insert(0, str(ROOT / "tools"))
+    sys.path.insert(0, str(ROOT / "tests" / "mutation"))
     from mutation_summary import collect
 
     res = collect(work / "mutants")
@@ -133,7 +133,7 @@ def main(argv=None) -> int:
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children),
                *names]
         subprocess.run(cmd, cwd=work, env=env, check=False)
-    subprocess.run([sys.executable, str(ROOT / "tools" / "mutation_summary.py"),
+    subprocess.run([sys.executable, str(ROOT / "tests" / "mutation" / "mutation_summary.py"),
                     "--root", str(work / "mutants"),
                     "--equivalents", str(ROOT / "reference" / "mutation" / "equivalents.json")],
                    check=False)

@@ -254,10 +254,9 @@ _SWIMMERS = ("1", "2", "3", "4", "5", "6", "7", "8", "9")
 #: swimmers with a Floquet study (the time-stepper route costs 5-9 min per case on the loaded
 #: 2-core build machine: ~260 short solves per level)
 FLOQUET_CASES = _SWIMMERS
-#: the nonlinear-optimum study (routes :func:`_optimum_routes`) is defined but not on file yet
-#: (MISSING); True adds it to :data:`STUDIES` (``rftbench reference build --only
-#: nonlinear-optimum``)
-NONLINEAR_OPTIMUM_BUILT = False
+#: the nonlinear-optimum study (routes :func:`_optimum_routes`) is in :data:`STUDIES` (built with
+#: ``rftbench reference build --only nonlinear-optimum``: 41 s on an idle 2-core machine)
+NONLINEAR_OPTIMUM_BUILT = True
 _N3 = (64, 128, 256)
 
 
@@ -690,10 +689,6 @@ MISSING = (
     "file; route B (method_b_bdf2 at dt 1e-5, N = 256) costs ~3 min per build on an idle "
     "machine and was not rebuilt",
     "the work-constrained linear optimum (eq. optimization, m_max = 3, k_max = 10)",
-    "the nonlinear optimum at A = 1 (study and runner in place, NONLINEAR_OPTIMUM_BUILT): the "
-    "optimiser at N = K = 16 gave -0.0242561968 (status acceptable, 56 s on the loaded build "
-    "machine, linear optimum -0.0251302065); the N = K = 24 grid and route B (method_a on the "
-    "optimal forcing) did not finish in the build's time budget",
     "the Table cases through a spectral route (collocation gives int_U per period but not "
     "the lab-frame x0 displacement after the start-up)",
 )

@@ -257,6 +257,9 @@ def from_record(command: str, q: Quantity, result: dict, arrays, problem):
         v = result.get("floquet_exponent")
     elif command in ("linear_optimum", "linear_optimum_closed") and q.kind == "linear.optimal_mean_speed":
         v = result.get("mean_speed" if command == "linear_optimum" else "closed_form_mean_speed")
+    elif command in ("linear_optimum_work", "linear_optimum_work_direct") \
+            and q.kind == "linear.optimal_mean_speed":
+        v = result.get("mean_speed")
     else:
         raise InputError(f"quantity {q.name!r} cannot be read from a {command!r} record")
     return float("nan") if v is None else float(v)

@@ -63,6 +63,7 @@ from .._util import InputError, Status, atomic_write_json, atomic_write_npz, ato
 from ..api import Problem, linear_optimum, optimal_forcing
 from ..diagnostics import richardson
 from ..linear.theory import LinearPeriodicSolution
+from ..model import eigenmode_forcing
 from ..optimize import verify_by_time_stepping
 from ..sweep import Param, code_version, register_runner, run_point
 from ..sweep.runners import RUNNERS
@@ -138,6 +139,10 @@ _PROBLEMS = [
                      " the largest mean speed over sum_k a_k psi_k cos(omega t) - b_k psi_k "
                      "sin(omega t), k <= k_max = 6, sum a^2 = sum b^2 = A^2 at A = 1, gamma = 1, "
                      "omega = 2 pi (the forcing of case 6 only names gamma and omega here)"),
+    BenchmarkProblem("linear-optimum-work", "6", "eq. optimization (work only): the largest "
+                     "leading-order mean speed at work per period W = 1 over m_max = 3 temporal "
+                     "harmonics and k_max = 10 eigenmodes, gamma = 1, omega = 2 pi (the forcing "
+                     "of case 6 only names gamma and omega here)"),
     BenchmarkProblem("linear-optimum", "6", "eq. optimization2 without the work constraint: "
                      "m_max = 1, k_max = 12, sum a^2 = sum b^2 = 1, gamma = 1, omega = 2 pi "
                      "(the forcing of case 6 only names gamma and omega here)"),
@@ -304,6 +309,17 @@ def _studies() -> list[Study]:
               "eigenvalue of the 2k_max x 2k_max quadratic form of eq. swim_speed2)",
               "linear_optimum_closed", ({"k_max": 12},))),
         "the paper's linear optimisation in its well-posed norm-only variant", quick=True))
+    out.append(Study("linear-optimum-work", ("linear.optimal_mean_speed",), (
+        Route("A: IPOPT multistart", "rftbench.api.linear_optimum(m_max = 3, k_max = 10, work "
+              "constraint W = 1, no norm constraint; IPOPT, 20 seeded starts) on the modal forms "
+              "of eqs. swim_speed2 and work; estimate 0 (the disagreement bounds it)",
+              "linear_optimum_work", ({},)),
+        Route("B: closed form, speed by the direct solve", "the closed-form optimum (smallest "
+              "generalised eigenvalue of (Q, D), eigenvector scaled to W = 1) as a forcing, its "
+              "mean speed by the direct Chebyshev collocation of the linear periodic problem "
+              "(eq. theta_eqn2_2; not the modal sums); estimate: difference of the two finest "
+              "degrees", "linear_optimum_work_direct", _levels("n_cheb", (48, 64, 96)))),
+        "the paper's work-constrained linear optimisation, eq. optimization", quick=True))
     out.append(Study("semicircle", _SEMI_Q, (_ma(_N3, 1e-10), _mb(_N3, 1e-6)),
                      "passive relaxation of the Appendix semicircle", quick=True))
     out.append(Study("wave", _WAVE_Q, (_ma(_N3, 1e-10), _mb(_N3, 1e-5)),
@@ -406,6 +422,30 @@ def _run_linear_optimum(p):
 def _run_linear_optimum_closed(p):
     r = _optimum(p)
     return {"status": "success", "closed_form_mean_speed": r["closed_form_mean_speed"]}, None
+
+
+#: the work-constrained linear optimum's problem (eq. optimization)
+_OPT_WORK = {"m_max": 3, "k_max": 10, "work": 1.0}
+
+
+@_register("linear_optimum_work", (), "work-constrained linear optimum (m_max 3, k_max 10, W = 1) "
+           "by IPOPT")
+def _run_linear_optimum_work(p):
+    return linear_optimum(_OPT_WORK["m_max"], _OPT_WORK["k_max"], work_constraint=True,
+                          norm_constraint=False, work=_OPT_WORK["work"]).to_dict(), None
+
+
+@_register("linear_optimum_work_direct", (Param("n_cheb", "int", 96, minimum=8),),
+           "work-constrained linear optimum in closed form, its speed by the direct solve")
+def _run_linear_optimum_work_direct(p):
+    from ..linear.optimize import work_constrained_closed_form
+
+    cf = work_constrained_closed_form(_OPT_WORK["m_max"], _OPT_WORK["k_max"],
+                                      work=_OPT_WORK["work"])
+    sol = LinearPeriodicSolution(eigenmode_forcing(np.asarray(cf.a), np.asarray(cf.b)), 1.0,
+                                 p["n_cheb"])
+    return {"status": "success", "mean_speed": sol.mean_speed, "work": sol.work,
+            "modal_mean_speed": cf.mean_speed, "n_cheb": p["n_cheb"]}, None
 
 
 # ---------------------------------------------------------------------------- estimates
@@ -688,7 +728,6 @@ MISSING = (
     "the wave test's X(s, 0.17) as a field (npz): its point values at s = 0, 0.5, 1 are on "
     "file; route B (method_b_bdf2 at dt 1e-5, N = 256) costs ~3 min per build on an idle "
     "machine and was not rebuilt",
-    "the work-constrained linear optimum (eq. optimization, m_max = 3, k_max = 10)",
     "the Table cases through a spectral route (collocation gives int_U per period but not "
     "the lab-frame x0 displacement after the start-up)",
 )

@@ -245,7 +245,8 @@ _SEMI_Q = ("int_kappa2(t=0.001)", "int_kappa2(t=0.004)", "end_to_end(t=0.001)",
            "end_to_end(t=0.004)", "X(s=0.5,t=0.004)", "Y(s=0.5,t=0.004)", "X(s=1,t=0.004)",
            "Y(s=1,t=0.004)", "X(s=j/64,t=0.004)", "Y(s=j/64,t=0.004)", "kappa(s=j/64,t=0.004)")
 _WAVE_Q = ("X(s=0,t=0.17)", "Y(s=0,t=0.17)", "X(s=0.5,t=0.17)", "Y(s=0.5,t=0.17)",
-           "X(s=1,t=0.17)", "Y(s=1,t=0.17)", "int_kappa2(t=0.17)")
+           "X(s=1,t=0.17)", "Y(s=1,t=0.17)", "int_kappa2(t=0.17)", "X(s=j/64,t=0.17)",
+           "Y(s=j/64,t=0.17)")
 _STARTUP_Q = tuple(f"{q}(t={t:g})" for t in (0.05, 0.5, 1) for q in ("x0", "y0")) + tuple(
     f"kappa(s=0.5,t={t:g})" for t in (0.05, 0.5, 1))
 _TABLE_Q = ("x0(t=10)-x0(t=5)", "int_U(t=5..10)")
@@ -723,13 +724,11 @@ u_j = max(|A_j - B_j|, e_A,j, e_B,j)), ``A``, ``B`` (the two routes' values) and
 ``uncertainty`` max_j u_j."""
 
 
-#: required by the benchmark's specification (issue 11, section 1) and not on file yet
+#: planned beyond the specification's list (issue 11, section 1: every listed problem is on
+#: file, each with two independent routes; the Table cases have method_a and method_b)
 MISSING = (
-    "the wave test's X(s, 0.17) as a field (npz): its point values at s = 0, 0.5, 1 are on "
-    "file; route B (method_b_bdf2 at dt 1e-5, N = 256) costs ~3 min per build on an idle "
-    "machine and was not rebuilt",
-    "the Table cases through a spectral route (collocation gives int_U per period but not "
-    "the lab-frame x0 displacement after the start-up)",
+    "the Table cases through a third, spectral route (collocation gives int_U per period but "
+    "not the lab-frame x0 displacement after the start-up)",
 )
 
 
@@ -754,7 +753,7 @@ def solutions_readme(entries) -> str:
               "their `value` is the max norm over the nodes and `uncertainty` the largest "
               "pointwise bound; the node arrays are in `<problem>.npz`.", "",
               FIELD_NPZ.replace("\n", " "), ""]
-    lines += ["## Missing (required, not on file yet)", ""] + [f"* {m}" for m in MISSING]
+    lines += ["## Planned (not on file yet)", ""] + [f"* {m}" for m in MISSING]
     return "\n".join(lines) + "\n"
 
 

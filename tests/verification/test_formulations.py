@@ -420,9 +420,10 @@ def _reflected_problem():
 #: formulations whose discretisation commutes with s -> 1-s: their reflection defect is at the
 #: solver's tolerance (measured at N = 16..128, T = 0.05: method_a 0.8-1.8e-9 at rtol = 1e-10;
 #: method_b and method_b_bdf2 1.1-3.4e-16, round-off; moreau_links 2.3-7.5e-11 at rtol = 1e-10,
-#: flat in N: its links and joints are symmetric under renumbering).  Every other formulation
+#: flat in N: its links and joints are symmetric under renumbering; penalty 5.3e-12-4.2e-11,
+#: flat: its energy gradient is symmetric in the node numbering).  Every other formulation
 #: must show a defect converging to zero (a formulation registered later lands there by default).
-_REFLECTION_EXACT = {"method_a", "method_b", "method_b_bdf2", "moreau_links"}
+_REFLECTION_EXACT = {"method_a", "method_b", "method_b_bdf2", "moreau_links", "penalty"}
 
 
 def _reflection_defects(cls, ns, T=0.05):

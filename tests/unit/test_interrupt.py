@@ -125,6 +125,24 @@ def _stored(store: Path) -> list:
         con.close()
 
 
+def test_report_interrupt_exits_130_and_stores_no_interrupted_point(tmp_path):
+    """Ctrl-C during the report's first time-stepping section (quick, serial): exit 130 with
+    ``rftbench: interrupted`` as the last line after the progress lines, no traceback, no
+    ``index.md`` or temporary file written, and every point in the store a finished one (the
+    interrupted simulation is not stored as a failure)."""
+    out_dir, store = tmp_path / "rep", tmp_path / "st"
+    rc, out, err = interrupt(CLI + ["report", "--quick", "--jobs", "1", "--out", str(out_dir),
+                                    "--store", str(store)], "libcasadi_integrator_idas",
+                             cwd=tmp_path)
+    assert rc == 130, (rc, out, err)
+    assert err.strip().splitlines()[-1] == "rftbench: interrupted", err
+    assert "Traceback" not in err and "res failed" not in err
+    written = [p.name for p in out_dir.rglob("*")] if out_dir.exists() else []
+    assert "index.md" not in written and not [n for n in written if "tmp" in n.lower()], written
+    statuses = [st for _, st in _stored(store)]
+    assert all(st in ("success", "acceptable") for st in statuses), statuses
+
+
 def test_serial_sweep_stores_no_interrupted_point(tmp_path):
     spec = tmp_path / "s.toml"
     spec.write_text('name = "slow"\ncommand = "simulate"\n[fixed]\ncase = "6"\n'

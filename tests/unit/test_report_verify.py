@@ -127,3 +127,15 @@ def test_reversal_defect_must_be_a_converging_discretisation_error(name, defects
                                       defects[16], defects[32], 1e-8, {"rtol": 1e-10})
     assert ok_ is passes, detail
     assert detail.startswith("; not exactly reverse-symmetric")
+
+
+def test_every_formulation_gets_a_marker():
+    """The per-formulation figures key their markers by name: with more formulations than
+    markers (8 registered + plugins; the old 7-marker zip dropped the 8th and the quick report
+    died with KeyError 'spectral_ct') every name still gets one, cycling."""
+    from rftbench.report.render import MARKERS, markers
+
+    names = [f"f{i}" for i in range(3 * len(MARKERS) + 1)]
+    m = markers(names, "-")
+    assert list(m) == names and all(v.endswith("-") for v in m.values())
+    assert m["f0"] == m[f"f{len(MARKERS)}"] != m["f1"]

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from ..compute.bench import CASE, FLOOR, RACE_NS, RACE_RTOLS, TARGET
+from . import markers as marker_cycle
 from ..io import pyplot, save_figure
 
 
@@ -65,7 +66,9 @@ def baseline_lines(b) -> list[str]:
 def _scaling_figure(ctx, data, slopes):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    for (m, (t_end, step, rows)), mk in zip(data.items(), ("o-", "s-", "^-")):
+    marks = marker_cycle(data, "-")
+    for m, (t_end, step, rows) in data.items():
+        mk = marks[m]
         n = np.array([r[0] for r in rows], float)
         tps = np.array([r[1] for r in rows], float)
         ax.loglog(n, tps * 1e3, mk, label=f"{m} ({_g(step)}, t in [0, {t_end:g}]): "
@@ -90,11 +93,11 @@ def _wp_figure(ctx, cfg, time_wp, total, slopes, coll):
     plt = pyplot()
     ncol = 3 if coll else 2
     fig, axes = plt.subplots(1, ncol, figsize=(4.6 * ncol, 4.2), constrained_layout=True)
-    markers = dict(zip(time_wp, ("o-", "s-", "^-", "v-", "D-", "P-")))
+    marks = marker_cycle(time_wp, "-")
     ax = axes[0]
     for m, pts in time_wp.items():
         if pts:
-            line, = ax.loglog([p[2] for p in pts], [max(p[1], FLOOR) for p in pts], markers[m],
+            line, = ax.loglog([p[2] for p in pts], [max(p[1], FLOOR) for p in pts], marks[m],
                               label=m)
             for p in pts:       # label each point with its step control
                 k, v = next(iter(p[0].items()))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 from ..compute.inext import EPS, SEMI_T, TARGETS
+from . import markers as marker_cycle
 from ..io import pyplot, save_figure
 
 __all__ = ["render_inextensibility"]
@@ -29,9 +30,10 @@ def _wp_figure(ctx, d):
         panels.append(("semi", f"semicircle: end-to-end at t = {SEMI_T:g}, relative error"))
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.3),
                              constrained_layout=True, squeeze=False)
-    markers = ("o-", "s-", "^-", "v-", "D-", "P-", "X-", "*-", "h-")
     for ax, (key, title) in zip(axes[0], panels):
-        for (m, pts), mk in zip(d[key].items(), markers):
+        marks = marker_cycle(d[key], "-")
+        for m, pts in d[key].items():
+            mk = marks[m]
             good = [p for p in pts if p["error"] is not None]
             if not good:
                 continue

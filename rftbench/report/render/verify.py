@@ -6,11 +6,8 @@ import math
 import numpy as np
 
 from ..compute.verify import g
+from . import markers as marker_cycle
 from ..io import pyplot, save_figure
-
-
-def _markers(methods) -> dict:
-    return dict(zip(methods, "osd^v<>"))
 
 
 def _cross_text(cross) -> list[str]:
@@ -36,7 +33,7 @@ def render_verify_orders(ctx, d) -> str:
     if d.get("unavailable"):
         return "## Verification: convergence orders\n\n**Not available yet:** no formulation registered."
     data, ns_wave, ns_c6, ms, n_t = d["orders"], d["ns_wave"], d["ns_c6"], d["ms"], d["n_t"]
-    markers = _markers(d["methods"])
+    markers = marker_cycle(d["methods"])
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.0), constrained_layout=True)
     for name, w in data["wave"].items():
@@ -130,7 +127,7 @@ def render_verify_energy(ctx, d) -> str:
     if d.get("unavailable"):
         return "## Verification: energy\n\n**Not available yet:** no formulation registered."
     ns, lam1 = d["ns"], d["lambda_1"]
-    markers = _markers(d["curves"])
+    markers = marker_cycle(d["curves"])
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), constrained_layout=True)
     for name, c in d["curves"].items():

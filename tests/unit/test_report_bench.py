@@ -52,3 +52,22 @@ def test_missing_baseline_is_reported_not_invented(tmp_path, monkeypatch):
     ctx = ReportContext(out=tmp_path, quick=True)
     text = "\n".join(baseline_lines(sb.compute_baseline(ctx)))
     assert "Not available yet" in text and not ctx.matrix
+
+
+def test_work_precision_figure_renders_every_formulation(tmp_path):
+    """The work-precision figure with planted points for more formulations than markers and a
+    formulation only in the total-error panel: it is drawn (a name error in this renderer, a
+    stale ``markers`` after the marker helper was introduced, passed every other test and
+    ended the quick report)."""
+    from types import SimpleNamespace
+
+    from rftbench.report.render import MARKERS
+    from rftbench.report.render.bench import _wp_figure
+
+    names = [f"m{i}" for i in range(len(MARKERS) + 2)]
+    time_wp = {m: [({"rtol": 10.0 ** -k}, 10.0 ** -k, 0.1 * k) for k in (4, 6, 8)] for m in names}
+    total = {m: [(n, 1.0 / n ** 2) for n in (16, 32, 64)] for m in names + ["only_total"]}
+    slopes = {m: 2.0 for m in total}
+    ctx = SimpleNamespace(figure_path=lambda name: tmp_path / name)
+    _wp_figure(ctx, {"n": 32, "ns": [16, 32, 64], "n_ref": 256}, time_wp, total, slopes, [])
+    assert (tmp_path / "bench_work_precision.png").stat().st_size > 1000

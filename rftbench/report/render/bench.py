@@ -93,7 +93,7 @@ def _wp_figure(ctx, cfg, time_wp, total, slopes, coll):
     plt = pyplot()
     ncol = 3 if coll else 2
     fig, axes = plt.subplots(1, ncol, figsize=(4.6 * ncol, 4.2), constrained_layout=True)
-    marks = marker_cycle(time_wp, "-")
+    marks = marker_cycle(list(time_wp) + [m for m in total if m not in time_wp], "-")
     ax = axes[0]
     for m, pts in time_wp.items():
         if pts:
@@ -116,7 +116,7 @@ def _wp_figure(ctx, cfg, time_wp, total, slopes, coll):
     ax = axes[1]
     for m, pts in total.items():
         if m in slopes:
-            ax.loglog([p[0] for p in pts], [max(p[1], FLOOR) for p in pts], markers.get(m, "o-"),
+            ax.loglog([p[0] for p in pts], [max(p[1], FLOOR) for p in pts], marks[m],
                       label=f"{m}: slope {slopes[m]:.2f}")
     _plain_log_x(ax, cfg["ns"])
     ax.set_xlabel("N (segments)")

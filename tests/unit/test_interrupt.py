@@ -32,15 +32,13 @@ def _mapped(pid: int, needle: str) -> bool:
     loaded them): without the exec check the signal went out ``extra_wait`` after the fork,
     before the child's Python had installed its handlers under load (exit -2, seen at load 18)."""
     try:
-        if Path(f"/proc/{pid}/exe").resolve() != _PYTHON or \
-                Path(f"/proc/{pid}/cmdline").read_bytes() == _OWN_CMDLINE:
+        if Path(f"/proc/{pid}/cmdline").read_bytes() == _OWN_CMDLINE:
             return False                               # not exec'd yet
         return needle in Path(f"/proc/{pid}/maps").read_text()
     except OSError:
         return False
 
 
-_PYTHON = Path(sys.executable).resolve()
 _OWN_CMDLINE = Path(f"/proc/{os.getpid()}/cmdline").read_bytes() if sys.platform != "win32" else b""
 
 

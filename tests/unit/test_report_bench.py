@@ -71,3 +71,18 @@ def test_work_precision_figure_renders_every_formulation(tmp_path):
     ctx = SimpleNamespace(figure_path=lambda name: tmp_path / name)
     _wp_figure(ctx, {"n": 32, "ns": [16, 32, 64], "n_ref": 256}, time_wp, total, slopes, [])
     assert (tmp_path / "bench_work_precision.png").stat().st_size > 1000
+
+
+def test_total_error_reference_is_the_converged_collocation():
+    """The total-error study's reference is the collocation's (T2 - T1) <U> at its reference
+    size (converged to ~1e-9), not method_a at n_ref, whose own error (1e-4 relative in quick
+    mode) floored penalty's total error; method_a only when the collocation is missing."""
+    cfg = {"window": (1.0, 2.0), "n_ref": 200}
+    coll = [(24, 24, -0.0169115, 1.0, 5), (32, 32, -0.01691158226, 2.0, 5)]
+    d, how = sb.total_reference(cfg, coll, -0.0169133)
+    assert d == -0.01691158226 and "collocation N x K = 32 x 32" in how
+    d, how = sb.total_reference({**cfg, "window": (5.0, 10.0)}, coll, -0.08)
+    assert abs(d - 5 * -0.01691158226) < 1e-15
+    d, how = sb.total_reference(cfg, None, -0.0169133)
+    assert d == -0.0169133 and "method_a N = 200" in how
+    assert sb.total_reference(cfg, None, None) == (None, "unavailable")

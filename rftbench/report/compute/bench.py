@@ -6,8 +6,13 @@ against N, and work-precision of the formulations (and the collocation) on case 
 * Work-precision: the quantity is the observed displacement D over a window.  The **time** error
   at fixed N is measured against each formulation's own converged run at that N (tight rtol, or
   Richardson in dt with the declared time order), so the space error does not hide it; the
-  **total** error against ``method_a`` at a fine N, with step control fine enough that the space
-  error dominates, gives the space order.
+  **total** error, with step control fine enough that the space error dominates, gives the space
+  order.  Its reference is the converged collocation of the periodic orbit, :math:`(T_2-T_1)
+  \langle U\rangle` at ``coll_ref`` (the window starts after the transient, which decays like
+  :math:`e^{-\lambda_1t}`; :func:`total_reference`), and ``method_a`` at ``n_ref`` only when the
+  collocation is unavailable: ``method_a``'s own error at N = 200 (quick: 1.0e-4 relative,
+  measured) floored the total error of ``penalty`` from N = 50 on (its own: 4.8e-5, 8.1e-6 at
+  N = 50, 100 against the collocation).
 * Collocation vs time-stepping at equal accuracy: the cost of the periodic mean speed to a
   target accuracy by one periodic solve and by time-stepping to the periodic state.
 
@@ -171,7 +176,26 @@ def _time_reference(ctx, method, cfg, n):
                                           f"(order {p:g}; D(h) - D(h/2) = {d1 - d2:.1e})")
 
 
-def _work_precision(ctx, cfg):
+def total_reference(cfg, coll, d_method_a):
+    r"""The reference D of the total-error study and its description: the collocation's
+    :math:`(T_2-T_1)\langle U\rangle` at the reference size ``coll_ref`` when it converged
+    (``coll``: :func:`_collocation_wp`; its change from the next smaller size, stated, is its
+    error estimate), else ``method_a``'s D at
+    ``n_ref`` (``d_method_a``; None if that failed too)."""
+    w = cfg["window"]
+    if coll:
+        ref = coll[-1]
+        est = abs(ref[2] / coll[-2][2] - 1.0) if len(coll) >= 2 else float("nan")
+        return ((w[1] - w[0]) * ref[2],
+                f"collocation N x K = {ref[0]} x {ref[1]}, (T2 - T1) <U> (relative change from "
+                f"{coll[-2][0]} x {coll[-2][1]}: {est:.1e})" if len(coll) >= 2 else
+                f"collocation N x K = {ref[0]} x {ref[1]}, (T2 - T1) <U>")
+    if d_method_a is None:
+        return None, "unavailable"
+    return d_method_a, f"method_a N = {cfg['n_ref']}, rtol 1e-10 (collocation unavailable)"
+
+
+def _work_precision(ctx, cfg, coll=None):
     meths = formulations()
     T, w = cfg["t_end"], cfg["window"]
     time_wp, refs = {}, {}
@@ -190,11 +214,12 @@ def _work_precision(ctx, cfg):
                 pts.append((step, abs(r["displacement_window"] / d_ref - 1.0),
                             r["wall_time_s"], r["steps"], r.get("newton_iterations")))
         time_wp[m] = pts
-    # total (space + time) error vs N against method_a at n_ref, rtol 1e-10
-    total, d_conv, values = {}, None, {}
+    # total (space + time) error vs N against the converged reference (total_reference)
+    total, d_a, values = {}, None, {}
     if "method_a" in meths:
         rr = _sim(ctx, "method_a", cfg["n_ref"], T, w, rtol=1e-10)
-        d_conv = rr["displacement_window"] if ok(rr) else None
+        d_a = rr["displacement_window"] if ok(rr) else None
+    d_conv, conv_how = total_reference(cfg, coll, d_a)
     if d_conv is not None:
         for m, cls in meths.items():
             if m == "method_b":
@@ -223,7 +248,7 @@ def _work_precision(ctx, cfg):
                                 r["wall_time_s"], step))
             total[m] = pts
             values[m] = (ns_m, vals, step)
-    return time_wp, refs, total, d_conv, values
+    return time_wp, refs, total, (d_conv, conv_how, d_a), values
 
 
 def _collocation(ctx, cfg, race: bool):
@@ -309,8 +334,8 @@ def compute_performance(ctx) -> dict:
     scaling = _scaling(ctx)
     cfg = _wp_config(ctx.quick)
     w = cfg["window"]
-    time_wp, refs, total, d_conv, values = _work_precision(ctx, cfg)
     coll = _collocation_wp(ctx, cfg)
+    time_wp, refs, total, (d_conv, conv_how, d_a), values = _work_precision(ctx, cfg, coll)
     spectral_total = {m: total.pop(m) for m in list(total) if meths[m].is_spectral()}
     slopes = _total_slopes(cfg, total)
     for m in spectral_total:      # no algebraic order: geometric convergence in N
@@ -332,7 +357,7 @@ def compute_performance(ctx) -> dict:
         p = meths[m].space_order
         ctx.check(m, f"total error of D vs N: fitted order (N <= {cfg['n_ref'] // 4}) within "
                   f"0.3 of declared {p:g}", s, bool(math.isfinite(s) and abs(s - p) <= 0.3),
-                  f"case 6, window {list(w)}, vs method_a N={cfg['n_ref']}; errors "
+                  f"case 6, window {list(w)}, vs {conv_how}; errors "
                   + ", ".join(f"N={a}: {e:.2e}" for a, e, _, _ in total[m]))
     time_orders = {}
     for m, pts in time_wp.items():
@@ -345,9 +370,9 @@ def compute_performance(ctx) -> dict:
                           refs[m][1])
                 time_orders[m] = (order, decl)
     cross = None
-    if coll and d_conv is not None:
+    if coll and d_a is not None:
         ref = coll[-1]
-        cross = abs((w[1] - w[0]) * ref[2] / d_conv - 1.0)
+        cross = abs((w[1] - w[0]) * ref[2] / d_a - 1.0)
         ctx.check("collocation vs method_a", f"(T2-T1) <U> vs D of method_a N={cfg['n_ref']}",
                   cross, cross <= 1e-3, "periodic regime: the window covers whole periods")
     race = _periodic_state_race(ctx, cfg)
@@ -359,9 +384,11 @@ def compute_performance(ctx) -> dict:
         "time_reference": {m: {"value": v, "how": h} for m, (v, h) in refs.items()},
         "total": {m: [{"n": a, "rel_error": e, "wall_s": wl} for a, e, wl, _ in pts]
                   for m, pts in total.items()},
-        "total_reference": d_conv, "total_slopes": slopes,
+        "total_reference": d_conv, "total_reference_how": conv_how,
+        "method_a_n_ref": d_a, "total_slopes": slopes,
         "collocation": coll})
     return {"baseline": baseline, "scaling": scaling, "config": cfg, "time": time_wp,
             "time_reference": refs, "total": total, "total_reference": d_conv,
+            "total_reference_how": conv_how, "method_a_n_ref": d_a,
             "total_slopes": slopes, "cheapest": cheapest, "time_orders": time_orders,
             "collocation": coll, "collocation_vs_method_a": cross, "race": race}

@@ -121,7 +121,7 @@ def _wp_figure(ctx, cfg, time_wp, total, slopes, coll):
     _plain_log_x(ax, cfg["ns"])
     ax.set_xlabel("N (segments)")
     ax.set_ylabel("relative total error of D")
-    ax.set_title(f"Space + time error vs N\n(vs method_a, N = {cfg['n_ref']}, rtol 1e-10)",
+    ax.set_title("Space + time error vs N\n(vs the converged collocation (T2 - T1) <U>)",
                  fontsize=9)
     ax.legend(fontsize=7)
     if coll:
@@ -205,10 +205,11 @@ def render_performance(ctx, d) -> str:
             f"t in [0, {T:g}]. Left: the **time** error at fixed N = {cfg['n']}, each formulation "
             f"against its own converged solution at the same N (space error excluded: at fixed N it "
             "would dominate and hide the time error). Middle: the **total** error against "
-            f"method_a at N = {cfg['n_ref']}, rtol 1e-10 (D = {_g(d_conv, 10)}), with step control "
-            f"fine enough that the space error dominates (rtol {cfg['total_rtol']:g}, "
-            f"dt {cfg['total_dt']:g}); slopes fitted over N <= {cfg['n_ref'] // 4} (the reference's "
-            "own error is then <= 1/16 of a second-order method's). `method_b` is omitted there: "
+            f"{d.get('total_reference_how', 'the reference')} (D = {_g(d_conv, 10)}), with step "
+            f"control fine enough that the space error dominates (rtol {cfg['total_rtol']:g}, "
+            f"dt {cfg['total_dt']:g}); slopes fitted over N <= {cfg['n_ref'] // 4}. (The reference "
+            f"was method_a at N = {cfg['n_ref']}: its own error, 1e-4 relative in quick mode, "
+            "floored penalty's total error from N = 50 on.) `method_b` is omitted there: "
             "it is the same spatial scheme as `method_b_bdf2`, and its backward-Euler time error at "
             "any affordable dt is as large as the space error.", "",
             f"| method | converged D at N = {cfg['n']} (time reference) | how |", "|---|---|---|",
@@ -247,7 +248,8 @@ def render_performance(ctx, d) -> str:
         x = d["collocation_vs_method_a"]
         if x is not None:
             out.append(f"\nCross-check: ({w[1]:g} - {w[0]:g}) x <U> = {(w[1] - w[0]) * ref[2]:.8g} "
-                       f"vs D(method_a, N = {cfg['n_ref']}) = {d_conv:.8g}: relative {x:.1e}.")
+                       f"vs D(method_a, N = {cfg['n_ref']}) = {d['method_a_n_ref']:.8g}: "
+                       f"relative {x:.1e}.")
     else:
         out += ["", "Collocation work-precision: **not available** (its runs failed)."]
     out += _race_table(d["race"])

@@ -60,6 +60,8 @@ STEPS_SPACE = {True: 500, False: 1000}   # fixed steps over [0, 0.17] in the spa
 REFINED = {True: (48, 16), False: (64, 32)}   # (N, K) of the collocation refinement checks
 TOL_PROP = (0.75, 1.25)  # documented window of the error-vs-rtol slope (tolerance proportionality)
 TOL_PROP_FACTOR = 50.0   # and |error| <= 50 rtol (as the unit test)
+#: rtol ladder of the tolerance study for a formulation without a declared ``Tuning.rtols``
+RTOLS_DEFAULT = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -83,6 +85,19 @@ def fit(h, err, floor=FLOOR):
     if keep.sum() < 3:
         return float("nan"), int(keep.sum()), int((~keep).sum())
     return fit_order(h, err, floor=floor), int(keep.sum()), int((~keep).sum())
+
+
+def local_slopes(h, err) -> list:
+    r"""Local orders :math:`\log(e_k/e_{k+1})/\log(h_k/h_{k+1})` of consecutive errors (nan
+    where one is missing or not positive): a ladder is in the asymptotic range of an order p
+    where they have settled at p; drifting towards it they show a pre-asymptotic ladder
+    (a larger next term), which no least-squares slope over the ladder can tell from a wrong
+    order."""
+    out = []
+    for (h0, e0), (h1, e1) in zip(zip(h, err), zip(h[1:], err[1:])):
+        good = all(math.isfinite(v) and v > 0 for v in (e0, e1))
+        out.append(math.log(e0 / e1) / math.log(h0 / h1) if good else float("nan"))
+    return out
 
 
 def newton_floor(cls, n, params=None, forcing=None) -> float:
@@ -288,7 +303,8 @@ def compute_verify_orders(ctx) -> dict:
         ctx.check(name, f"space order, case 6 x0(10)-x0(5) (declared {cls.space_order:g})", p,
                   abs(p - cls.space_order) <= ORDER_WINDOW,
                   f"LS slope of |D_N - D_2N| over N = {ns_c6[0]}..{ns_c6[-1]}: {errs(d)}; rtol 1e-10; "
-                  f"D_N = {', '.join(g(v, 8) for v in D)}")
+                  f"D_N = {', '.join(g(v, 8) for v in D)}; local slopes "
+                  f"{', '.join(g(-v, 3) for v in local_slopes(ns_c6[:-1], d))}")
 
     # -- time: fixed-step methods at N = 32 on the wave test ------------------------------
     # dt <= 1/lambda_1 (lambda_1 dt <= 1, the asymptotic range of the slowest mode): m >= 86
@@ -348,8 +364,14 @@ def compute_verify_orders(ctx) -> dict:
                   "method_b's) for every method. From the straight start (information, not a "
                   f"check): {errs(dd)}, LS slope {g(pd)}" + dropped(xd, fl))
     # -- tolerance proportionality of adaptive methods (case 6, N = 32) -------------------
-    rtols = [1e-5, 1e-6, 1e-7, 1e-8] if q else [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
+    # the formulation's declared ladder (Tuning.rtols, the battery's: 1e-5..1e-9 for every
+    # registered one), in quick mode too: the quick report's 4-point ladder 1e-5..1e-8 let the
+    # path-dependent scatter of the global error decide the slope (moreau_links: error/rtol
+    # 1.09, 0.90, 0.83, 0.23, 0.15, 0.31, 1.15 at rtol 1e-4..1e-10, no trend; LS slope 1.29 on
+    # 1e-5..1e-8, 1.17 on 1e-5..1e-9, 1.05 on 1e-4..1e-10, measured)
+    rtols = list(RTOLS_DEFAULT)
     for name in ctx.items(adaptive, "tolerance study"):
+        rtols = list(meths[name].get_tuning().rtols or RTOLS_DEFAULT)
         ref, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=1e-11)
         E = []
         for r in rtols:

@@ -6,11 +6,12 @@ import math
 import shutil
 import textwrap
 
-from .._util import Status, dumps
+from .._util import InputError, Status, dumps
 
 __all__ = ["positive_int", "finite_float_arg", "positive_float", "emit", "table",
            "add_collocation_grid", "add_problem_args", "problem_from_args", "fmt_value",
-           "status_line", "TABLE_WIDTH", "add_run_guards", "strict_exit"]
+           "status_line", "TABLE_WIDTH", "add_run_guards", "strict_exit", "add_beta_arg",
+           "method_with_beta"]
 
 #: Tables are wrapped to this many columns (or the terminal's width if it is narrower).
 TABLE_WIDTH = 100
@@ -183,3 +184,25 @@ def strict_exit(args, result) -> int:
     """The exit code of a solving command: 1 with ``--strict`` when ``result`` is not a
     success, else 0."""
     return 1 if getattr(args, "strict", False) and not result.success else 0
+
+
+def add_beta_arg(p) -> None:
+    """``--beta``: the stretching modulus of the penalty formulation."""
+    p.add_argument("--beta", type=positive_float("beta"), default=None,
+                   help="stretching modulus of the penalty formulation (finite, > 0; default "
+                        "1e8); only with --method penalty")
+
+
+def method_with_beta(method: str, beta):
+    """``method`` unchanged without ``beta``; else the class of the formulation ``method``
+    whose instances default to ``beta`` (its ``with_beta``); one-line ``InputError`` if the
+    formulation has no stretching modulus."""
+    if beta is None:
+        return method
+    from ..formulations import get_formulation
+
+    with_beta = getattr(get_formulation(method), "with_beta", None)
+    if with_beta is None:
+        raise InputError(f"--beta applies only to a formulation with a stretching modulus "
+                         f"(penalty), not to --method {method}")
+    return with_beta(beta)

@@ -4,7 +4,8 @@
 Exit codes: 0 when the run was carried out -- *including* a solver failure, which is data
 (``status`` ``failed`` and the solver's ``message`` in the output, diagnostics of the samples
 reached), 1 for a solver failure with ``--strict``; 2 for bad input (unknown problem or method, N below the method's ``min_n``,
-non-finite or non-positive times/tolerances, ``--rtol`` with ``--dt``, a window outside
+non-finite or non-positive times/tolerances, ``--beta`` not finite and > 0 or with another
+method than ``penalty``, ``--rtol`` with ``--dt``, a window outside
 ``[0, t_end]``, an output path that cannot be written, a run above the documented size limits
 without ``--allow-large``), with one line on stderr (see :mod:`rftbench.cli`).
 """
@@ -14,8 +15,9 @@ import os
 
 from .._util import InputError, atomic_write_npz, check_writable, dumps
 from ..api import methods, simulate
-from ._common import (add_problem_args, add_run_guards, emit, finite_float_arg, positive_float,
-                      positive_int, problem_from_args, status_line, strict_exit, table)
+from ._common import (add_beta_arg, add_problem_args, add_run_guards, emit, finite_float_arg,
+                      method_with_beta, positive_float, positive_int, problem_from_args,
+                      status_line, strict_exit, table)
 
 __all__ = ["register", "run_simulate", "run_methods"]
 
@@ -25,6 +27,7 @@ def register(sub) -> None:
     add_problem_args(p)
     p.add_argument("--method", default="method_a",
                    help="formulation (see `rftbench methods`; default method_a)")
+    add_beta_arg(p)
     p.add_argument("--n", type=positive_int(1, "N"), default=100,
                    help="number of segments N (default 100, the paper's choice)")
     p.add_argument("--t-end", type=finite_float_arg("t_end"), default=None,
@@ -57,7 +60,7 @@ def register(sub) -> None:
 
 #: Rows of the human-readable output: (key, label).
 _ROWS = (("status", "status"), ("message", "message"), ("problem", "problem"),
-         ("method", "method"), ("n", "N"), ("t_end", "t_end"), ("window", "window"),
+         ("method", "method"), ("beta", "beta (penalty)"), ("n", "N"), ("t_end", "t_end"), ("window", "window"),
          ("rtol", "rtol"), ("dt", "dt"),
          ("mean_speed", "mean speed (window, along the body)"),
          ("mean_speed_per_period", "mean displacement per period"),
@@ -78,11 +81,14 @@ def run_simulate(args) -> int:
                 raise InputError(f"{path!r} must end in {ext}")
             check_writable(path)
     keep = bool(args.save or args.animate)
-    res = simulate(problem_from_args(args), args.method, args.n, t_end=args.t_end,
+    method = method_with_beta(args.method, args.beta)
+    res = simulate(problem_from_args(args), method, args.n, t_end=args.t_end,
                    window=args.window, rtol=args.rtol, dt=args.dt,
                    samples_per_period=args.samples_per_period, trajectory=keep,
                    progress=not args.json, allow_large=args.allow_large)
     out = res.to_dict()
+    if args.beta is not None:
+        out["beta"] = method.default_beta
     if args.save:
         atomic_write_npz(args.save, result_json=dumps(out), **res.arrays)
         out["saved"] = os.path.abspath(args.save)
@@ -94,7 +100,8 @@ def run_simulate(args) -> int:
         out["animation"] = anim["path"]
 
     def human(r):
-        rows = [(label, status_line(r) if key == "status" else r.get(key)) for key, label in _ROWS]
+        rows = [(label, status_line(r) if key == "status" else r.get(key)) for key, label in _ROWS
+                if key != "beta" or key in r]
         rows += [(k, r[k]) for k in ("saved", "animation") if k in r]
         print(table(rows, ["quantity", "value"]))
     emit(out, args.json, human)

@@ -202,15 +202,33 @@ class Penalty(Formulation):
     linear_solver = "qr"
     max_steps = 200000
 
+    #: the modulus an instance gets without ``beta=`` (:meth:`with_beta` sets another)
+    default_beta: float = BETA_DEFAULT
+
     def __init__(self, n, params=None, forcing=None, beta=None):
         super().__init__(n, params, forcing)
-        if beta is None:
-            beta = BETA_DEFAULT
+        self.beta = self.check_beta(self.default_beta if beta is None else beta)
+        self._built = None
+
+    @staticmethod
+    def check_beta(beta) -> float:
+        """``beta`` as a float if finite and > 0, else a one-line ``InputError``."""
         beta = finite_float(beta, "beta")
         if not beta > 0.0:
             raise InputError(f"beta must be > 0 (the stretching modulus), got {beta:g}")
-        self.beta = beta
-        self._built = None
+        return beta
+
+    @classmethod
+    def with_beta(cls, beta) -> type["Penalty"]:
+        """A subclass whose instances default to the modulus ``beta`` (validated as in the
+        constructor): for callers that take a formulation *class*
+        (:func:`rftbench.api.simulate`, :func:`rftbench.testing.check_formulation`, the
+        ``--beta`` option of ``rftbench simulate``/``verify``).  Not registered: it shares
+        the registered name and differs only in :attr:`default_beta`."""
+        beta = cls.check_beta(beta)
+        return type(f"{cls.__name__}Beta", (cls,), {
+            "default_beta": beta, "__module__": cls.__module__,
+            "__doc__": f"{cls.__name__} with default beta = {beta:g}."})
 
     # ---- construction ----------------------------------------------------------------------
     def _build(self) -> dict:
@@ -334,5 +352,5 @@ class Penalty(Formulation):
     @classmethod
     def info(cls) -> dict:
         d = super().info()
-        d["beta"] = f"{BETA_DEFAULT:g} (option beta=)"
+        d["beta"] = f"{cls.default_beta:g} (option beta=)"
         return d

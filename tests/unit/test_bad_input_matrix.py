@@ -46,6 +46,16 @@ CLI_CASES = [
     ("rtol-fixed-step-method", ["simulate", "6", "--method", "method_b_bdf2", "--rtol", "1e-6"],
      "fixed-step"),
     ("samples-too-few", ["simulate", "6", "--samples-per-period", "2"], "samples"),
+    ("beta-zero", ["simulate", "6", "--method", "penalty", "--beta", "0"], "beta must be > 0"),
+    ("beta-negative", ["simulate", "6", "--method", "penalty", "--beta", "-1e8"], "beta"),
+    ("beta-nan", ["simulate", "6", "--method", "penalty", "--beta", "nan"], "finite"),
+    ("beta-inf", ["simulate", "6", "--method", "penalty", "--beta", "inf"], "finite"),
+    ("beta-other-method", ["simulate", "6", "--method", "method_a", "--beta", "1e6"],
+     "only to a formulation with a stretching modulus"),
+    ("beta-default-method", ["simulate", "6", "--beta", "1e6"], "not to --method method_a"),
+    ("verify-beta-zero", ["verify", "--method", "penalty", "--beta", "0"], "beta"),
+    ("verify-beta-other-method", ["verify", "--method", "moreau", "--beta", "1e6"],
+     "stretching modulus"),
     ("huge-n", ["simulate", "6", "--n", "100000", "--t-end", "0.001"], "GiB of memory"),
     ("tiny-dt", ["simulate", "6", "--dt", "1e-9", "--t-end", "1"], "1e+09 fixed steps"),
     ("huge-samples", ["simulate", "6", "--samples-per-period", "1000000"], "output samples"),
@@ -112,6 +122,12 @@ def test_cli_bad_input_is_one_line_exit_2_nothing_written(workdir, capsys, argv,
     assert _listing(workdir) == before
 
 
+def _penalty():
+    from rftbench.formulations import get_formulation
+
+    return get_formulation("penalty")
+
+
 API_CASES = [
     ("simulate-n-bool", lambda: rftbench.simulate("6", n=True)),
     ("simulate-rtol-and-dt", lambda: rftbench.simulate("6", n=8, rtol=1e-6, dt=1e-3)),
@@ -123,6 +139,8 @@ API_CASES = [
     ("periodic-huge", lambda: rftbench.periodic_orbit("6", n=128, intervals=128)),
     ("optimize-huge", lambda: rftbench.optimal_forcing(n=96, intervals=96)),
     ("problem-gamma", lambda: rftbench.Problem.from_case("6").with_parameters(gamma=-2)),
+    ("penalty-with-beta-zero", lambda: _penalty().with_beta(0.0)),
+    ("penalty-with-beta-nan", lambda: _penalty().with_beta(float("nan"))),
 ]
 
 

@@ -87,3 +87,28 @@ def test_failure_returns_status_and_partial_samples():
                                                 t_eval=np.linspace(0.0, 0.17, 18), rtol=1e-9)
     assert tr.status == -1 and "IDAS failed" in tr.message
     assert 1 <= tr.t.size < 18 and tr.X.shape == (tr.t.size, 17, 2)
+
+
+def test_with_beta_is_the_modulus_of_its_instances_and_of_the_cli(capsys):
+    """``Penalty.with_beta`` (what ``--beta`` passes to the API): its instances default to
+    that modulus (the stretch max|T|/beta then scales like 1/beta: the penalty error is not
+    hidden by a default), the registry is untouched, and ``rftbench simulate --beta`` reports
+    the modulus it ran with."""
+    import json
+
+    from rftbench import simulate
+    from rftbench.cli import main
+    from rftbench.formulations import FORMULATIONS
+
+    cls = Penalty.with_beta(1e4)
+    c = get_case("6")
+    assert cls(8, c.params, c.forcing).beta == 1e4 and cls.name == "penalty"
+    assert FORMULATIONS["penalty"] is Penalty and Penalty.default_beta == BETA_DEFAULT
+    soft = simulate("6", cls, 8, t_end=0.5, rtol=1e-8).inextensibility_error_max
+    stiff = simulate("6", Penalty.with_beta(1e6), 8, t_end=0.5, rtol=1e-8).inextensibility_error_max
+    assert 50.0 < soft / stiff < 200.0                       # ~ 1/beta: 100
+    assert main(["simulate", "6", "--method", "penalty", "--beta", "1e4", "--n", "8",
+                 "--t-end", "0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["beta"] == 1e4 and out["method"] == "penalty"
+    assert abs(out["inextensibility_error_max"] / soft - 1.0) < 0.05   # rtol 1e-6 vs 1e-8

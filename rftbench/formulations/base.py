@@ -29,6 +29,11 @@ Registration: decorate the subclass with :func:`register`; tests are parametrise
 registers through the entry-point group ``rftbench.formulations`` (see
 :mod:`rftbench.formulations`).
 
+Optional: the matrix of the per-step linear (Newton) system, :meth:`Formulation.step_matrix`
+(for the conditioning study of the report): an IDAS formulation defines ``_idas_start(shape, t)
+-> (x, z)``, its consistent start, and gets IDAS' BDF1 iteration matrix of its ``_build()["dae"]``
+(:func:`idas_iteration_matrix`); a formulation with its own Newton overrides ``step_matrix``.
+
 Tuning: the resolutions, step sizes and tolerances at which the verification battery
 (:func:`rftbench.testing.check_formulation`) and the report run a formulation are declared data,
 the class attribute ``tuning`` (a :class:`Tuning`); without one, :meth:`Formulation.get_tuning`
@@ -54,7 +59,8 @@ from ..model import Forcing, Params, Shape, zero_forcing
 
 __all__ = ["WorkCounters", "RawSolution", "Trajectory", "Formulation", "SolverFailure",
            "FORMULATIONS", "register", "get_formulation", "step_grid", "Tuning", "STEP_MODES",
-           "idas_message", "formulation_fingerprint", "forcing_sx", "lru_get", "run_idas"]
+           "idas_message", "formulation_fingerprint", "forcing_sx", "lru_get", "run_idas",
+           "idas_iteration_matrix"]
 
 #: the step modes a formulation may declare: fixed step ``dt`` and tolerance-driven ``rtol``
 STEP_MODES = frozenset({"dt", "rtol"})
@@ -471,6 +477,19 @@ class Formulation(ABC):
         """Integrate and return samples at ``t_eval``; raise :class:`SolverFailure` on failure.
         To keep partial results, attach them: ``exc.partial = RawSolution(...)``."""
 
+    def step_matrix(self, shape: Shape, t: float = 0.0, h: float = 1e-3):
+        r"""The matrix of the linear system one time step of size ``h`` solves (its Newton
+        matrix), dense, at the consistent start of ``shape`` at time ``t``; ``None`` for a
+        formulation without one (or without the hook, module notes).  For an IDAS
+        formulation the BDF1 iteration matrix of its DAE (:func:`idas_iteration_matrix`):
+        IDAS factorises it at every Jacobian update, with :math:`h/\alpha` in place of h at
+        higher orders."""
+        start = getattr(self, "_idas_start", None)
+        if start is None:
+            return None
+        x, z = start(shape, t)
+        return idas_iteration_matrix(self._build()["dae"], x, z, t, h)
+
     @classmethod
     def is_spectral(cls) -> bool:
         r"""``space_order = inf``: the error decays geometrically in N (no algebraic order,
@@ -635,3 +654,24 @@ def run_idas(F, counters: WorkCounters, t_start: float, partial, **args):
     raise_if_interrupted()
     counters.add_idas_stats(F.stats())
     return res
+
+
+def idas_iteration_matrix(dae, x, z, t: float, h: float) -> np.ndarray:
+    r"""Dense Newton matrix of one BDF1 step of size ``h`` of the semi-explicit DAE ``dae``
+    (a CasADi DAE function, inputs ``x, z, t``, outputs ``ode`` :math:`=f`, ``alg``
+    :math:`=g`) at ``(x, z, t)``: the Jacobian of the step residual
+    :math:`(\mathbf x-\mathbf x^{n})/h-f(\mathbf x,\mathbf z,t),\ g(\mathbf x,\mathbf z,t)`,
+
+    .. math:: \mathsf J=\begin{pmatrix}h^{-1}\mathsf I-f_x & -f_z\\ g_x & g_z\end{pmatrix},
+
+    which IDAS factorises (its ``cj`` is :math:`\alpha/h`; unscaled, as IDAS solves it)."""
+    x = np.asarray(x, dtype=float).ravel()
+    z = np.asarray(z, dtype=float).ravel()
+    xs, zs = ca.MX.sym("x", x.size), ca.MX.sym("z", z.size)
+    out = dae(x=xs, z=zs, t=float(t), p=ca.DM(0, 1), u=ca.DM(0, 1))
+    w = ca.vertcat(xs, zs)
+    jac = ca.Function("step_jacobian", [xs, zs], [ca.jacobian(ca.vertcat(out["ode"], out["alg"]), w)])
+    J = -np.asarray(ca.DM(jac(x, z))).reshape(x.size + z.size, x.size + z.size)
+    J[x.size:] *= -1.0                          # the algebraic rows: + (g_x, g_z)
+    J[np.arange(x.size), np.arange(x.size)] += 1.0 / h
+    return J

@@ -226,6 +226,11 @@ class _MethodABase(Formulation):
     def _initial_x(self, shape: Shape) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def _idas_start(self, shape: Shape, t: float):
+        """Consistent ``(x, z)`` of ``shape`` at ``t`` (:meth:`Formulation.step_matrix`)."""
+        x = self._initial_x(shape)
+        return x, self.consistent_z(x, t)[0]
+
     def _theta_from_state(self, x: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Segment angles ``(nt, N)`` from differential/algebraic states ``(nx, nt)``, ``(nz, nt)``."""
         return x[2:2 + self.n, :].T

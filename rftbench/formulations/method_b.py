@@ -574,6 +574,14 @@ class MethodB(Formulation):
         return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "M": M,
                 "hist": hist, "c": c, "bend": bend}
 
+    def step_matrix(self, shape, t: float = 0.0, h: float = 1e-3):
+        r"""Newton matrix of the first step of size ``h`` from ``shape`` at ``t`` (dense; the
+        tension DAE's own Newton, :meth:`jacobian_sparse`, at the start positions and zero
+        tension; ``h`` replaces the step factor of :meth:`_context`)."""
+        X = np.asarray(shape.positions(self.s_nodes), dtype=float)
+        ctx = self._context(t + h, X, X, h / self.h)
+        return self.jacobian_sparse(self._pack(X, np.zeros(self.n)), ctx).toarray()
+
     def consistent_state(self, X0, t0):
         r"""Project initial positions onto the algebraic constraints of eq. ``method_b``.
 

@@ -450,14 +450,20 @@ class _MoreauBase(Formulation):
             return ca.integrator(self.name, "idas", b["dae"], float(t0), list(grid), opts)
         return lru_get(b["integrators"], key, make)
 
+    def _idas_start(self, shape, t: float):
+        r"""The DAE state :math:`x=(\mathbf X_0,\theta_1,\theta_k-\theta_1)` of ``shape`` and
+        its consistent rates :math:`z` at ``t`` (one banded solve, :meth:`rates`)."""
+        th = self._initial_theta(shape)
+        x = np.concatenate([np.asarray(shape.X0, dtype=float), th[:1], th[1:] - th[0]])
+        return x, self.rates(th, t, full=True)[2]
+
     def _solve_idas(self, shape, t0, t_eval, dt, rtol, atol):
         r"""Adaptive mode: IDAS (variable-order BDF 1-5) on the DAE of :meth:`_new_build` from
         the consistent start :math:`z(t_0)` (one banded solve, :meth:`rates`)."""
         b = self._build()
         atol = self.atol_factor * rtol if atol is None else atol
         th = self._initial_theta(shape)
-        x = np.concatenate([np.asarray(shape.X0, dtype=float), th[:1], th[1:] - th[0]])
-        z = self.rates(th, t0, full=True)[2]
+        x, z = self._idas_start(shape, t0)
         om = z[self._col("om", np.arange(1, self.n + 1))]
         xdot = np.concatenate([z[:2], om[:1], om[1:] - om[0]])
         t_out = np.asarray(t_eval, dtype=float)

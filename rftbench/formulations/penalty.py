@@ -305,6 +305,10 @@ class Penalty(Formulation):
         rel = self._relative_nodes(th[None, :], np.ones((1, self.n)))[0]
         return np.concatenate([np.asarray(shape.X0, dtype=float) + self._w @ rel, seg])
 
+    def _idas_start(self, shape, t: float):
+        """``(x, z)`` of ``shape`` (an ODE: no algebraic states; :meth:`Formulation.step_matrix`)."""
+        return self.initial_state(shape), np.zeros(0)
+
     # ---- solve -------------------------------------------------------------------------------
     def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
         b = self._build()

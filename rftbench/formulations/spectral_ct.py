@@ -244,6 +244,11 @@ class SpectralCT(Formulation):
         return np.concatenate([kb, [float(shape.theta(np.array([0.0]))[0])],
                                np.asarray(shape.X0, dtype=float)])
 
+    def _idas_start(self, shape, t: float):
+        """Consistent ``(x, z)`` of ``shape`` at ``t`` (:meth:`Formulation.step_matrix`)."""
+        x = self._initial_x(shape, t)
+        return x, self.consistent_z(x, t)[0]
+
     def consistent_z(self, x0: np.ndarray, t0: float) -> tuple[np.ndarray, np.ndarray]:
         r"""Shifted tension :math:`\bar\tau` and :math:`\dot x` consistent with ``x0`` at ``t0``
         (the algebraic equations are affine in :math:`\bar\tau`: one solve, then one Newton

@@ -112,3 +112,31 @@ def test_with_beta_is_the_modulus_of_its_instances_and_of_the_cli(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["beta"] == 1e4 and out["method"] == "penalty"
     assert abs(out["inextensibility_error_max"] / soft - 1.0) < 0.05   # rtol 1e-6 vs 1e-8
+
+
+def test_step_matrix_is_the_bdf1_iteration_matrix():
+    r"""``idas_iteration_matrix`` on a DAE with a known Jacobian, x' = -a x + z, 0 = z - b x:
+    [[1/h + a, -1], [-b, 1]]; and penalty's (an ODE) is (1/h) I - f_x, square of size 2N + 2."""
+    import casadi as ca
+
+    from rftbench.formulations.base import idas_iteration_matrix
+
+    a, b, h = 3.0, 5.0, 1e-2
+    x, z, t = ca.SX.sym("x"), ca.SX.sym("z"), ca.SX.sym("t")
+    dae = ca.Function("toy", [x, z, t, ca.SX.sym("p", 0), ca.SX.sym("u", 0)],
+                      [-a * x + z, z - b * x], ["x", "z", "t", "p", "u"], ["ode", "alg"])
+    J = idas_iteration_matrix(dae, [1.0], [2.0], 0.0, h)
+    assert np.allclose(J, [[1 / h + a, -1.0], [-b, 1.0]], rtol=1e-14, atol=0)
+    c = get_case("6")
+    P = Penalty(8, c.params, c.forcing)
+    J = P.step_matrix(c.shape, 0.0, h)
+    assert J.shape == (18, 18)
+    x0 = P.initial_state(c.shape)
+    f = P._build()["f"]
+    col = 5                                            # a tension state: stiff, beta N^2
+    e = np.zeros(18)
+    e[col] = 1e-3
+    fd = (np.asarray(f(x0 + e, 0.0)).ravel() - np.asarray(f(x0 - e, 0.0)).ravel()) / 2e-3
+    ref = -fd
+    ref[col] += 1.0 / h
+    assert np.allclose(J[:, col], ref, rtol=1e-6, atol=1e-6 * np.max(np.abs(ref)))

@@ -43,6 +43,10 @@ def test_renders_from_synthetic_data(tmp_path):
     d = {"case6": case6, "semi": semi, "semi_reference": 1.23, "semi_reference_uncertainty":
          1e-9, "within_1pct": {"a": 8, "b": 8, "c": None}, "robust": robust,
          "drift": {m: {"n": 32, "t_end": 10.0, "value": 1e-12} for m in "abc"},
+         "conditioning": {"a": {"n": [16, 32, 64], "cond": [1e5, 1.6e6, 2.6e7],
+                                "size": [50, 98, 194], "slope": 4.0},
+                          "b": {"n": [], "cond": [], "size": [], "slope": float("nan")}},
+         "cond_h": 1e-3,
          "penalty": None, "verdicts": ci._verdicts(case6, semi, robust), "d_ref": ci.D_REF,
          "steps": {m: {"rtol": 1e-9} for m in "abc"}, "ladders": {}}
     ctx = ReportContext(out=tmp_path, quick=True)
@@ -50,3 +54,21 @@ def test_renders_from_synthetic_data(tmp_path):
     assert md.startswith("## Formulations of inextensibility compared")
     assert "| large amplitude |" in md and "| c (" in md
     assert (tmp_path / "figures" / "inext_work_precision.png").is_file()
+    assert "| a | 16, 32, 64 | 50, 98, 194 | 1.0e+05, 1.6e+06, 2.6e+07 | 4 |" in md
+    assert "| b | — | — | no per-step system | — |" in md
+    assert (tmp_path / "figures" / "inext_conditioning.png").is_file()
+
+
+def test_step_condition_runner_and_slope(tmp_path):
+    """The conditioning runner on the cheapest per-step system (method_b_bdf2's Newton matrix,
+    N = 16, 32, 64, 128: the quick ladder): finite condition numbers growing with N, and the
+    fitted slope is the least-squares slope of the recorded values (no store: direct runs)."""
+    import numpy as np
+
+    ctx = ReportContext(out=tmp_path, quick=True)
+    out = ci._conditioning(ctx, {"method_b_bdf2": ci.formulations()["method_b_bdf2"]}, True)
+    r = out["method_b_bdf2"]
+    assert r["n"] == list(ci.COND_NS[0]) and r["size"] == [3 * n + 2 for n in r["n"]]
+    assert all(np.isfinite(r["cond"])) and all(b > a for a, b in zip(r["cond"], r["cond"][1:]))
+    assert abs(r["slope"] - np.polyfit(np.log(r["n"]), np.log(r["cond"]), 1)[0]) < 1e-12
+    assert 3.0 < r["slope"] < 7.0

@@ -17,7 +17,7 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   (quick: 128, 256; rtol 1e-10), same ladders.
 * **Robustness**: the largest forcing amplitude :math:`\varepsilon` of the ladder
   :data:`EPS` (case 6, :math:`\varepsilon\kappa_0`) a formulation integrates without a solver
-  failure (N = 64, 10 periods; quick: N = 16, one period, eps <= 16: at eps = 64 one period
+  failure (N = 64, 10 periods, eps up to 1024, until the first failure; quick: N = 16, one period, eps <= 16: at eps = 64 one period
   cost up to 18 s per formulation on the loaded machine, at eps = 256 up to 33 s), and the
   smallest N of the ladder at
   which case 6's D is within 1 % of :data:`D_REF`.  Quick mode runs the tolerance-driven
@@ -25,6 +25,11 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
 * **Inextensibility drift**: :math:`\max_{t,i}||\mathbf X_{i+1}-\mathbf X_i|N-1|` (the chain
   measure, or the formulation's own curve, ``RawSolution.stretch``) over case 6 from straight
   to t = 50 at N = 32 (quick: the 10-period runs above, said in the text).
+* **Conditioning** of the per-step linear (Newton) system: the 1-norm condition number of
+  :meth:`~rftbench.formulations.base.Formulation.step_matrix` (IDAS' BDF1 iteration matrix, or
+  the formulation's own Newton matrix) at the straight start of case 6, step h = 1e-3 (a
+  typical accepted step there), at N = 16..256 (quick: 16..128; a spectral method its declared
+  ladder), and its least-squares slope in N (runner ``_report_step_condition``).
 * **Penalty** (when ``penalty`` is registered): convergence to the inextensible limit in
   :math:`\beta` (LS rate), cost (IDAS steps, wall) against :math:`\beta`, and the best
   :math:`\beta` per N (the smallest meeting an accuracy target; larger ones cost the same until
@@ -44,7 +49,7 @@ from ...sweep.runners import RUNNERS, Param, register_runner
 from ..context import formulations, method_ns
 from ..status import ok
 
-__all__ = ["compute_inextensibility", "D_REF", "NS", "EPS", "VERDICTS"]
+__all__ = ["compute_inextensibility", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS", "COND_H"]
 
 #: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
 D_REF = -0.0845579
@@ -55,7 +60,10 @@ NS = ((8, 16, 32), (8, 16, 32, 64, 128, 256))
 #: and still 5-14 s at dt = 5e-3 (method_b, N = 8, 16) on the shared 2-core machine
 QUICK_SKIPS_FIXED_STEP = True
 #: forcing amplitudes of the robustness study
-EPS = ((1.0, 4.0, 16.0), (1.0, 4.0, 16.0, 64.0, 256.0))
+EPS = ((1.0, 4.0, 16.0), (1.0, 4.0, 16.0, 64.0, 256.0, 1024.0))
+#: N ladders of the conditioning study (quick, full) and its step
+COND_NS = ((16, 32, 64, 128), (16, 32, 64, 128, 256))
+COND_H = 1e-3
 #: accuracy targets (relative error) of the verdicts and of the best beta
 TARGETS = (1e-3, 1e-5)
 SEMI_T = 0.004
@@ -168,6 +176,62 @@ def _drift(ctx, meths, quick, case6):
                  **_step(cls, quick))
         out[m] = {"n": n, "t_end": 50.0,
                   "value": r.get("inextensibility_error_max") if ok(r) else None}
+    return out
+
+
+# ------------------------------------------------------------------------ conditioning
+def _run_step_condition(p):
+    r"""Runner ``_report_step_condition``: :math:`\kappa_1(\mathsf J)=\|\mathsf J\|_1
+    \|\mathsf J^{-1}\|_1` of the per-step matrix of formulation ``method`` at N = ``n``
+    (:meth:`~rftbench.formulations.base.Formulation.step_matrix`, the case's start shape at
+    t = 0, step ``h``); status ``failed`` without one (no per-step system)."""
+    import time
+
+    from ...formulations import get_formulation
+
+    c = get_case(p["case"])
+    t0 = time.perf_counter()
+    J = get_formulation(p["method"])(p["n"], c.params, c.forcing).step_matrix(c.shape, 0.0,
+                                                                             p["h"])
+    if J is None:
+        return {"status": "failed", "message": "no per-step linear system",
+                "wall_time_s": time.perf_counter() - t0}, None
+    cond = float(np.linalg.cond(J, 1))
+    return {"status": "success", "message": "", "cond_1": cond, "size": int(J.shape[0]),
+            "nnz": int(np.count_nonzero(J)), "wall_time_s": time.perf_counter() - t0}, None
+
+
+if "_report_step_condition" not in RUNNERS:
+    register_runner("_report_step_condition", params=(
+        Param("method", "str"),
+        Param("case", "str", "6"),
+        Param("n", "int", 32, minimum=4),
+        Param("h", "float", COND_H, minimum=0.0, exclusive=True),
+    ), description="report: 1-norm condition number of a formulation's per-step matrix "
+                   "(section inextensibility)")(_run_step_condition)
+
+
+def _conditioning(ctx, meths, quick):
+    """The conditioning study (module docstring): ``{method: {"n", "cond", "size",
+    "slope"}}``; the slope is the least-squares slope of log cond against log N over the
+    finite values (nan below 3)."""
+    out = {}
+    for m, cls in meths.items():
+        ns = method_ns(cls, COND_NS[0 if quick else 1], quick)
+        rows = []
+        for n in ns:
+            if n < cls.min_n:
+                continue
+            r, _ = ctx.compute("_report_step_condition", {"method": m, "case": "6", "n": n,
+                                                           "h": COND_H})
+            if not ok(r):
+                break
+            rows.append((n, r["cond_1"], r["size"]))
+        good = [(n, c) for n, c, _ in rows if math.isfinite(c) and c > 0]
+        slope = (float(np.polyfit(np.log([n for n, _ in good]), np.log([c for _, c in good]),
+                                  1)[0]) if len(good) >= 3 else float("nan"))
+        out[m] = {"n": [r[0] for r in rows], "cond": [r[1] for r in rows],
+                  "size": [r[2] for r in rows], "slope": slope}
     return out
 
 
@@ -312,6 +376,7 @@ def compute_inextensibility(ctx) -> dict:
         within[m] = hit
     robust = _robustness(ctx, meths, q)
     drift = _drift(ctx, meths, q, case6)
+    cond = _conditioning(ctx, every, q)
     pen = _penalty(ctx, q, semi_ref) if "penalty" in meths and semi_ref is not None else None
     # the finest run of every formulation converges to the common reference
     for m, pts in case6.items():
@@ -325,7 +390,7 @@ def compute_inextensibility(ctx) -> dict:
     verdicts = _verdicts(case6, semi, robust)
     data = {"skipped": [m for m in every if m not in meths], "case6": case6, "semi": semi, "semi_reference": semi_ref,
             "semi_reference_uncertainty": semi_unc, "semi_reference_ns": list(semi_ns), "within_1pct": within, "robust": robust,
-            "drift": drift, "penalty": pen, "verdicts": verdicts, "d_ref": D_REF,
+            "drift": drift, "conditioning": cond, "cond_h": COND_H, "penalty": pen, "verdicts": verdicts, "d_ref": D_REF,
             "steps": {m: _step(cls, q) for m, cls in meths.items()},
             "ladders": {m: _ladder(cls, q) for m, cls in meths.items()}}
     ctx.save_json("inextensibility.json", data)

@@ -51,6 +51,43 @@ def _wp_figure(ctx, d):
     save_figure(fig, ctx.figure_path("inext_work_precision.png"))
 
 
+def _cond_figure(ctx, cond, h):
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.6, 4.2), constrained_layout=True)
+    marks = marker_cycle(cond, "-")
+    for m, r in cond.items():
+        if r["n"]:
+            ax.loglog(r["n"], r["cond"], marks[m], ms=4,
+                      label=f"{m}: slope {_g(r['slope'])}")
+    ax.set_xlabel("N")
+    ax.set_ylabel("1-norm condition number")
+    ax.set_title(f"Per-step (Newton) matrix, case 6 straight start, h = {h:g}", fontsize=9)
+    ax.legend(fontsize=7)
+    save_figure(fig, ctx.figure_path("inext_conditioning.png"))
+
+
+def _cond_lines(ctx, d) -> list:
+    cond = d.get("conditioning")
+    if not cond:
+        return []
+    _cond_figure(ctx, cond, d["cond_h"])
+    out = ["", "### Conditioning of the per-step linear systems", "",
+           "1-norm condition number of the matrix each formulation factorises per step "
+           f"(`Formulation.step_matrix`: IDAS' BDF1 iteration matrix (1/h) I - f_x, -f_z; g_x, "
+           f"g_z of its DAE, or the tension DAE's own Newton matrix), at the straight start of "
+           f"case 6, t = 0, h = {d['cond_h']:g}; slope: least-squares fit of log cond against "
+           "log N (an ODE stiff like N^4 gives ~4 once h N^4 >> 1; algebraic rows add their own "
+           "scaling; the penalty's spring adds beta N^2).", "",
+           "| method | N | size | cond_1 | slope in N |", "|---|---|---|---|---|"]
+    for m, r in cond.items():
+        if not r["n"]:
+            out.append(f"| {m} | — | — | no per-step system | — |")
+            continue
+        out.append(f"| {m} | {', '.join(map(str, r['n']))} | {', '.join(map(str, r['size']))} "
+                   f"| {', '.join(_e(c, 1) for c in r['cond'])} | {_g(r['slope'])} |")
+    return out + ["", "![conditioning](figures/inext_conditioning.png)"]
+
+
 def _beta_figure(ctx, pen):
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0), constrained_layout=True)
@@ -152,7 +189,7 @@ def render_inextensibility(ctx, d) -> str:
     rb = next(iter(d["robust"].values()))
     out += [f"Case 6 with eps kappa0, eps in {list(EPS[0 if q else 1])} (larger ones are not "
             f"tried after a failure), N = {rb['n']}, t in [0, {rb['t_end']:g}]"
-            f"{' (quick mode; the full report runs N = 64 over 10 periods, eps up to 256)' if q else ''}"
+            f"{f' (quick mode; the full report runs N = 64 over 10 periods, eps up to {EPS[1][-1]:g})' if q else ''}"
             "; and the smallest N of the ladder whose D is within 1 % of D_ref:", "",
             "| method | largest eps survived | first failure | smallest N within 1 % |",
             "|---|---|---|---|"]
@@ -168,6 +205,7 @@ def render_inextensibility(ctx, d) -> str:
             "|---|---|---|---|"]
     for m, r in d["drift"].items():
         out.append(f"| {m} | {r['n']} | {r['t_end']:g} | {_e(r['value'])} |")
+    out += _cond_lines(ctx, d)
     if d["penalty"]:
         _beta_figure(ctx, d["penalty"])
         out += _penalty_lines(d["penalty"])

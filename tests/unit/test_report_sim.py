@@ -68,3 +68,39 @@ def test_report_rejects_bad_jobs(capsys):
     assert main(["report", "--quick", "--jobs", "0", "--out", "/nonexistent-dir/x"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--jobs" in err[0]
+
+
+def test_appendix_holds_further_formulations_against_method_a(tmp_path):
+    """Planted runs (no solves): moreau_links and penalty differ from method_a by 1/N^2 at every
+    node, moreau by 1/N (a wrong order): the Appendix computes their L-inf orders (2.00, 1.00),
+    passes the first two against min(declared) = 2 and fails moreau; the render lists them."""
+    import numpy as np
+
+    from rftbench.report.context import ReportContext
+    from rftbench.report.render.sim import render_appendix
+
+    power = {"method_a": None, "method_b_bdf2": 1.0, "method_b": 1.0, "moreau": 1.0,
+             "moreau_links": 2.0, "penalty": 2.0}
+
+    class Ctx(ReportContext):
+        def compute(self, command, params):
+            n, m = params["n"], params["method"]
+            X = np.zeros((2, n + 1, 2))
+            if power.get(m):
+                X[-1, :, 1] = 1.0 / n ** power[m]
+            t = np.linspace(0.0, params["t_end"], 2)
+            return {"status": "success"}, {"X": X, "t": t}
+
+    ctx = Ctx(out=tmp_path, quick=True)
+    d = ss.compute_appendix(ctx)
+    for t in d["tests"]:
+        o = t["others"]
+        assert o["moreau_links"]["slope"] == pytest.approx(2.0, abs=1e-9)
+        assert o["penalty"]["slope"] == pytest.approx(2.0, abs=1e-9)
+        assert o["moreau"]["slope"] == pytest.approx(1.0, abs=1e-9)
+    rows = {(r["subject"], r["check"].split(":")[0]): r["passed"] for r in ctx.matrix
+            if r["subject"].startswith("method_a vs m") or r["subject"] == "method_a vs penalty"}
+    assert rows[("method_a vs moreau_links", "wave")] and rows[("method_a vs penalty", "semicircle")]
+    assert not rows[("method_a vs moreau", "wave")]
+    md = render_appendix(ctx, d)
+    assert "| wave | penalty | 1.60e-03, 4.00e-04, 1.00e-04 | 2.00 | 2 |" in md

@@ -372,6 +372,10 @@ APPENDIX_TESTS = (("semicircle", 0.004, "fig:comparison1-2", "appendix_semicircl
 OVERLAY = {"semicircle": ([0.0005, 0.001, 0.002, 0.003, 0.004], 2000),
            "wave": ([0.17, 0.30, 0.49, 0.64, 0.86, 1.00], 100)}
 N_OVERLAY = 100
+#: further formulations held against ``method_a`` on the Appendix tests (adaptive, second
+#: order; measured cost of N = 25..200 on both tests: ~1.7 s CPU per formulation)
+APPENDIX_EXTRA = ("moreau", "moreau_links", "penalty")
+APPENDIX_WINDOW = 0.15     # the order of ||X_a - X_m|| within this of min(declared orders)
 
 
 def _order(Ns, err, ok_):
@@ -391,14 +395,29 @@ def compute_appendix(ctx) -> dict:
     for case, t_end, label, cid in APPENDIX_TESTS:
         dt = 1e-5 if case == "semicircle" else (2e-4 if ctx.quick else 1e-4)
         linf, l2 = [], []
+        extra = {m: [] for m in APPENDIX_EXTRA if m in meths}
         for n in Ns:
             ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
             rb, xb = sim(ctx, case, b, n, t_end, dt=dt)
+            for m in extra:
+                rm, xm = sim(ctx, case, m, n, t_end, rtol=1e-9)
+                extra[m].append(float(np.max(np.linalg.norm(xa["X"][-1] - xm["X"][-1], axis=1)))
+                                if xa is not None and xm is not None and ok(ra) and ok(rm)
+                                else np.nan)
             if xa is None or xb is None or not ok(ra) or not ok(rb):
                 linf.append(np.nan); l2.append(np.nan)
                 continue
             d = np.linalg.norm(xa["X"][-1] - xb["X"][-1], axis=1)
             linf.append(float(d.max())); l2.append(float(np.sqrt(np.mean(d**2))))
+        others = {}
+        for m, e in extra.items():
+            p = min(meths[a].space_order, meths[m].space_order)
+            sl = _order(Ns, e, np.isfinite(e))
+            others[m] = {"linf": e, "slope": sl, "declared": p}
+            ctx.check(f"{a} vs {m}", f"{case}: order of ||X_a - X_m|| in N (declared {p:g})", sl,
+                      bool(math.isfinite(sl) and abs(sl - p) <= APPENDIX_WINDOW),
+                      f"both rtol 1e-9, max over the nodes at t = {t_end:g}, N = {Ns}: "
+                      + ", ".join(f"{v:.2e}" for v in e) + f"; window +-{APPENDIX_WINDOW}")
         finite = np.isfinite(linf)
         slope, slope2 = _order(Ns, linf, finite), _order(Ns, l2, finite)
         ctx.claim(cid, slope, f"{a} (rtol 1e-9) vs {b} (dt {dt:g}), N = {Ns}", "reproduced"
@@ -416,5 +435,5 @@ def compute_appendix(ctx) -> dict:
             overlay = {"a": xa["X"][ia], "b": xb["X"][ib]}
         tests.append({"case": case, "t_end": t_end, "label": label, "linf": linf, "l2": l2,
                       "slope_linf": slope, "slope_l2": slope2, "overlay_times": t_ov,
-                      "overlay": overlay})
+                      "overlay": overlay, "others": others})
     return {"a": a, "b": b, "Ns": Ns, "tests": tests}

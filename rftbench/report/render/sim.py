@@ -161,6 +161,12 @@ def render_appendix(ctx, d) -> str:
         ax.set_title(f"{case}: X_a (blue) and X_b (red dashed), N = 100, t = {t['overlay_times']}", fontsize=7)
         text.append(f"| {case} | {t_end} | {', '.join(f'{v:.2e}' for v in t['linf'])} | {slope:.2f} | {slope2:.2f} |")
     save_figure(fig, ctx.figure_path("appendix.png"))
+    others = [f"| {t['case']} | {m} | {', '.join(f'{v:.2e}' for v in o['linf'])} | "
+              f"{o['slope']:.2f} | {o['declared']:g} |"
+              for t in d["tests"] for m, o in t.get("others", {}).items()]
+    more = ([f"Further formulations against `{a}` (both IDAS, rtol 1e-9), max node distance at "
+             "the final time:", "", "| test | formulation | L-inf difference per N | L-inf order "
+             "| declared (min of both) |", "|---|---|---|---|---|", *others, ""] if others else [])
     return "\n".join([
         "## Appendix: Method (a) vs Method (b) (`app:num`)",
         "",
@@ -168,5 +174,5 @@ def render_appendix(ctx, d) -> str:
         f"initial shape; norms over the N+1 nodes at the final time; N = {Ns}.",
         "",
         "| test | t | L-inf difference per N | L-inf order | L2 order |", "|---|---|---|---|---|",
-        *text, "", "![appendix](figures/appendix.png)",
+        *text, "", *more, "![appendix](figures/appendix.png)",
     ])

@@ -551,13 +551,68 @@ def _continuation_steps(target: float, first: float, ratio: float) -> list[float
     return out + [target]
 
 
+#: Default tolerance of the time-stepper verification of an optimum (relative to its speed).
+VERIFY_RTOL = 1e-3
+#: IDA ``rtol`` of the verification runs.  Measured (work-only optimum, k_max = 6, A = 1,
+#: N = K = 32, method_a at N = 128 ... 1024): with 1e-9 the successive differences of the
+#: speed were 7.4e-7, 2.0e-7, 1.8e-8 (time-integration noise at the 1e-8 level, 0.5 % of the
+#: nonlinear departure 4.1e-6); with 1e-11 7.36e-7, 1.81e-7, 4.54e-8 (ratios 4.06, 3.99: clean
+#: second order) and the Richardson value of 512/1024 is 3.9e-10 from the optimum.
+VERIFY_TIME_RTOL = 1e-11
+
+
+def _verdict(row: dict, rtol: float) -> None:
+    r"""Set ``row['verification']`` (``agrees``/``disagrees``/``not run``) and
+    ``row['verify_rtol']`` from :math:`|U_{ts}-\bar U|/|\bar U|` (``verified_relative_difference``);
+    a disagreeing step becomes ``failed`` (its ``solver_status`` says why)."""
+    rd = row.get("verified_relative_difference")
+    row["verify_rtol"] = rtol
+    if rd is None:
+        row["verification"] = "not run"
+        return
+    if rd <= rtol:
+        row["verification"] = "agrees"
+        return
+    row["verification"] = "disagrees"
+    row["status"] = Status.FAILED.value
+    row["solver_status"] = (f"{row['solver_status']}; rejected: time-stepper differs by {rd:.2g} "
+                            f"relative > verify_rtol {rtol:g}")
+
+
+def _optimum_status(converged: bool, steps: list, verify: bool, rtol: float) -> tuple:
+    """``(Status, message)`` of a continuation (:func:`optimal_forcing`): an optimum only if
+    IPOPT converged at every step and every verified step agrees with the time-stepper."""
+    bad = [r for r in steps if r.get("verification") == "disagrees"]
+    if bad:
+        r = bad[0]
+        return Status.FAILED, (
+            f"not an optimum of the model: at A = {r['amplitude']:.4g} the time-stepper speed "
+            f"{r['verified_mean_speed_extrapolated']:.6g} differs from the optimiser's "
+            f"{r['mean_speed']:.6g} by {r['verified_relative_difference']:.2g} relative "
+            f"(> verify_rtol {rtol:g}): the collocation grid does not resolve the optimum; refine "
+            f"n and intervals")
+    last = steps[-1]
+    if not converged:
+        return Status.FAILED, (f"continuation failed at A = {last['amplitude']:.4g}: "
+                               f"{last['return_status']}")
+    if not verify or any(r.get("verification") != "agrees" for r in steps):
+        return Status.ACCEPTABLE, ("every continuation step converged, not verified by a "
+                                   "time-stepper (verify=False)" if not verify else
+                                   "every continuation step converged; some not verified")
+    if all(Status.of(r["status"]) is Status.SUCCESS for r in steps):
+        return Status.SUCCESS, (f"every continuation step converged and agrees with the "
+                                f"time-stepper within verify_rtol {rtol:g}")
+    return Status.ACCEPTABLE, ("every continuation step converged (some at IPOPT's acceptable "
+                               f"level) and agrees with the time-stepper within {rtol:g}")
+
+
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitude=None,
                     work=None, norm_constraint: bool = True, degree: int = 3,
                     gamma: float = 1.0, omega: float = 2 * math.pi, first: float = 0.25,
                     ratio: float = 2.0, max_iter: int = 300, verify: bool = True,
-                    verify_n: int = 128, progress=None,
-                    allow_large: bool = False) -> OptimalForcingResult:
+                    verify_n: int = 128, verify_rtol: float = VERIFY_RTOL, progress=None,
+                    allow_large: bool = False, m_max: int = 1) -> OptimalForcingResult:
     r"""The nonlinear optimal stroke: maximise the periodic orbit's leftward mean speed.
 
     Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
@@ -570,9 +625,16 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     ``verify_n/2`` segments and Richardson-extrapolated with its declared space order
     (``verified_*``; ``verified_relative_difference`` against the optimum).
 
-    ``status`` is ``success`` only when every continuation step is ``success`` (IPOPT's
-    ``Solve_Succeeded`` with the constraints met), ``acceptable`` when some step stopped at
-    IPOPT's acceptable level, else ``failed`` (numbers kept, not an optimum).  Sizes above
+    ``status`` (:func:`_optimum_status`) is ``success`` only when every continuation step is
+    ``success`` (IPOPT's ``Solve_Succeeded`` with the constraints met) *and* its time-stepper
+    verification agrees, :math:`|U_{ts}-\bar U|\le` ``verify_rtol`` :math:`|\bar U|`;
+    ``acceptable`` when some step stopped at IPOPT's acceptable level or nothing was verified
+    (``verify=False``); ``failed`` when a step failed *or its verification disagrees* (then
+    the discrete optimum is not the model's: measured at N = K = 16, work only, W = 4.1e-4,
+    A = 1, the optimiser's speed was 7.7 % off the time-stepper's; at that grid the collocation
+    speed of the linear optimum's forcing is 4.6 % off N = K = 32's: the NLP exploits an
+    under-resolved grid).
+    Numbers are kept, never labelled optimal.  Sizes above
     the documented memory limit (:func:`collocation_cost`, ~2 GiB with the exact Hessian) are
     refused before anything is built unless ``allow_large``.
     """
@@ -585,6 +647,13 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     if not norm_constraint and work is None:
         raise InputError("give a work target (--work) or keep the norm constraint")
     verify_n = _int(verify_n, "verify_n", 16)
+    if isinstance(m_max, bool) or m_max != 1:
+        raise InputError(f"m_max must be 1, got {m_max!r}: the nonlinear optimiser forces one "
+                         "temporal harmonic (the paper's eq. optimization, m_max = 3, puts the "
+                         "optimum in m = 1; for m_max > 1 use optimize-linear)")
+    verify_rtol = finite_float(verify_rtol, "verify_rtol")
+    if not verify_rtol > 0:
+        raise InputError(f"verify_rtol must be > 0, got {verify_rtol!r}")
     sizes = (n, intervals, degree)
     if all(isinstance(v, (int, float, np.integer)) and not isinstance(v, bool) and math.isfinite(v)
            and v == int(v) and v >= 1 for v in sizes):        # else the solver's one-line error
@@ -622,9 +691,10 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
             if progress:
                 progress(f"verifying A = {s['amplitude']:g} with method_a at N = {verify_n}, "
                          f"{verify_n // 2} ...")
-            fine = verify_by_time_stepping(s["a"], s["b"], n=verify_n, gamma=gamma, omega=omega)
+            fine = verify_by_time_stepping(s["a"], s["b"], n=verify_n, gamma=gamma, omega=omega,
+                                           rtol=VERIFY_TIME_RTOL)
             coarse = verify_by_time_stepping(s["a"], s["b"], n=verify_n // 2, gamma=gamma,
-                                             omega=omega)
+                                             omega=omega, rtol=VERIFY_TIME_RTOL)
             row.update(verified_mean_speed=fine["mean_speed"],
                        verified_mean_speed_coarse=coarse["mean_speed"],
                        verify_status=Status.of(fine["status"]).value, verify_n=verify_n,
@@ -632,16 +702,12 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
             if fine["mean_speed"] is not None and coarse["mean_speed"] is not None:
                 ve = dg.richardson(coarse["mean_speed"], fine["mean_speed"], order)
                 row.update(verified_mean_speed_extrapolated=ve,
-                           verified_relative_difference=abs(ve - s["mean_speed"]) / abs(s["mean_speed"]))
+                           verified_relative_difference=abs(ve - s["mean_speed"]) / abs(s["mean_speed"]),
+                           verified_error_estimate=abs(ve - fine["mean_speed"]) / abs(s["mean_speed"]))
+            _verdict(row, verify_rtol)
         steps.append(row)
     last = steps[-1]
-    statuses = [Status.of(r["status"]) for r in steps]
-    if res.converged and all(st is Status.SUCCESS for st in statuses):
-        status = Status.SUCCESS
-    elif res.converged:
-        status = Status.ACCEPTABLE
-    else:
-        status = Status.FAILED
+    status, msg = _optimum_status(res.converged, steps, verify, verify_rtol)
     vals = {k: last[k] for k in last if k not in ("status", "amplitude", "wall_time_s",
                                                    "solver_status")}
     vals.update(iterations=res.iterations, amplitude=res.amplitude, n=n, intervals=intervals,
@@ -650,9 +716,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                 linear_b=lin["b"], linear_speed_unit=lin["U_unit"], linear_source=lin["source"],
                 linear_optimum_speed=res.steps[-1]["linear_optimum_speed"], steps=steps,
                 wall_time_s=res.wall_time_s,
-                verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps))
-    msg = ("every continuation step converged" if res.converged else
-           f"step A = {last['amplitude']:g}: {last['return_status']}")
+                verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps),
+                verify_rtol=verify_rtol if verify else None)
     arrays = {"amplitudes": np.array([r["amplitude"] for r in steps]),
               "a": np.array([r["a"] for r in steps]), "b": np.array([r["b"] for r in steps]),
               "linear_a": lin["a"], "linear_b": lin["b"]}

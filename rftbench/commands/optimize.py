@@ -25,6 +25,8 @@ def register(sub) -> None:
     add_collocation_grid(p, 16, 16)
     p.add_argument("--k-max", type=positive_int(1, "k_max"), default=6,
                    help="eigenmodes psi_1..psi_kmax (default 6)")
+    p.add_argument("--m-max", type=positive_int(1, "m_max"), default=1,
+                   help="temporal harmonics: only 1 (the optimum of eq. optimization is m = 1)")
     p.add_argument("--amplitude", type=positive_float("amplitude"), default=None,
                    help="A in sum a^2 = sum b^2 = A^2 (default 1; not with --no-norm-constraint)")
     p.add_argument("--work", type=positive_float("work"), default=None,
@@ -43,6 +45,9 @@ def register(sub) -> None:
                    help="IPOPT iterations per continuation step (default 300)")
     p.add_argument("--verify-n", type=positive_int(16, "verify_n"), default=128,
                    help="segments of the time-stepper verification, also run at half (default 128)")
+    p.add_argument("--verify-rtol", type=positive_float("verify_rtol"), default=1e-3,
+                   help="the optimum is 'success' only if the time-stepper's speed agrees to this "
+                        "relative tolerance (default 1e-3); a disagreement is 'failed'")
     p.add_argument("--no-verify", dest="verify", action="store_false",
                    help="skip the time-stepper verification")
     add_run_guards(p, large=True)
@@ -90,7 +95,8 @@ def run_optimize(args) -> int:
                           work=args.work, norm_constraint=args.norm_constraint,
                           degree=args.degree, gamma=args.gamma, omega=args.omega,
                           first=args.first, ratio=args.ratio, max_iter=args.max_iter,
-                          verify=args.verify, verify_n=args.verify_n, progress=progress,
+                          verify=args.verify, verify_n=args.verify_n,
+                          verify_rtol=args.verify_rtol, m_max=args.m_max, progress=progress,
                           allow_large=args.allow_large)
     emit(res.to_dict(), args.json, _human)
     return strict_exit(args, res)

@@ -376,6 +376,8 @@ def _run_periodic(p):
     Param("max_iter", "int", 300, minimum=1, help="IPOPT iterations per continuation step"),
     Param("verify", "bool", True, help="time-step every converged step (method_a, straight start)"),
     Param("verify_n", "int", 128, minimum=16, help="segments of the verification (and n/2)"),
+    Param("verify_rtol", "float", 1e-3, minimum=0.0, exclusive=True,
+          help="relative tolerance of the verification (a disagreement fails the point)"),
 ), description="nonlinear optimal forcing by IPOPT with amplitude continuation (rftbench optimize)",
    validate=lambda p: _check_optimize(p))
 def _run_optimize(p):
@@ -385,7 +387,7 @@ def _run_optimize(p):
                                   work=p["work"], norm_constraint=norm, degree=p["degree"],
                                   gamma=p["gamma"], omega=p["omega"], first=p["first"],
                                   ratio=p["ratio"], max_iter=p["max_iter"], verify=p["verify"],
-                                  verify_n=p["verify_n"]))
+                                  verify_n=p["verify_n"], verify_rtol=p["verify_rtol"]))
 
 
 @register_runner("_selftest", params=(

@@ -115,5 +115,148 @@ def compute_nonlinear_optimum(ctx) -> dict:
             f"norm, N = {n}, K = {K}")
     ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref})
     conv = [s for s in res["steps"] if ok(s)]
-    return {"grids": grids, "result": res, "reference_steps": ref_steps if ref is not None else None,
+    work = compute_work_optimum(ctx)
+    ctx.save_json("nonlinear_optimum_work.json", work)
+    return {"work": work, "grids": grids, "result": res, "reference_steps": ref_steps if ref is not None else None,
             "converged": conv, "coefficients": _coefficients(res, conv[-1]) if conv else None}
+
+
+# ------------------------------------------------------------------ the work-constrained optimum
+#: The nonlinear analogue of eq. ``optimization`` (maximise the speed at fixed work per period):
+#: m_max = 1 (the paper's m_max = 3 optimum forces m = 1 only; the optimiser forces one
+#: harmonic) and k_max = W_K_MAX (the paper's 10 needs N >= 20 for the linear rates alone and
+#: puts the optimum on psi_8..psi_10: beyond the ladder this report can afford).
+W_K_MAX = 6
+#: Work per period W* of the ladder per mode (quick, full): the linear optimum's amplitude is
+#: 0.99 (steps A = 0.25, 0.5, 0.99) and 1.98 (A = 0.25, 0.5, 1, 1.98).
+W_TARGET = {True: 4e-4, False: 1.6e-3}
+#: N = K of the grid ladder per mode (quick: two grids; full: four).  N = 20 does not resolve
+#: the optimum at A = 1 (measured: its time-stepper differs by 3e-3): it is shown flagged.
+#: N = K = 16 is left out: at W = 1.6e-3 its step A = 2 runs into IPOPT's iteration limit.
+W_LADDER = {True: (20, 24), False: (20, 24, 28, 32)}
+#: Smallest amplitude whose verification is held to DEPARTURE_FRACTION: at A = 0.25 and 0.5
+#: the departure is 2.4e-4 and 9.5e-4 of U, and 1e-3 of it (2e-7, 1e-6 relative) is below the
+#: time-stepper's resolution at N = 512 (its values are shown, not checked).
+W_VERIFY_MIN_A = 0.9
+#: Segments of the time-stepper verification (and half of it, Richardson).
+W_VERIFY_N = 512
+#: The verification and the last grid change must resolve the nonlinear departure
+#: |U_opt - U_lin| to this fraction.
+DEPARTURE_FRACTION = 1e-3
+#: Built-in sweeps of the optimal stroke (rftbench/data/*.toml; full mode only).
+SWEEPS = ("nlopt_work", "nlopt_gamma", "nlopt_amplitude")
+
+
+def work_point(n: int, **kw) -> dict:
+    """Parameters of the ``optimize`` runner for the work-constrained ladder at N = K = ``n``."""
+    return {"n": n, "intervals": n, "degree": 3, "k_max": W_K_MAX, "amplitude": None,
+            "constraint": "work", "work": W_TARGET[False], "first": 0.25, "ratio": 2.0, "max_iter": 300,
+            "verify": True, "verify_n": W_VERIFY_N, **kw}
+
+
+def departure(s) -> float:
+    r"""The nonlinear departure :math:`|U_{opt}-U_{lin}|` of one step (``U_lin``: the linear
+    optimum at the same constraint)."""
+    return abs(s["mean_speed"] - s["linear_mean_speed"])
+
+
+def ladder_table(results: dict) -> list[dict]:
+    r"""Per grid and continuation amplitude: the speed, its change against the finest grid and
+    the time-stepper difference, both in units of the departure (:func:`departure` on the
+    finest grid)."""
+    ns = sorted(results)
+    fin = {round(s["amplitude"], 12): s for s in results[ns[-1]].get("steps", [])}
+    rows = []
+    for n in ns:
+        for s in results[n].get("steps", []):
+            f = fin.get(round(s["amplitude"], 12))
+            dep = departure(f) if f is not None and ok(f) else math.nan
+            good = ok(s) or s.get("verification") == "disagrees"
+            ts = s.get("verified_mean_speed_extrapolated")
+            rows.append({"n": n, "amplitude": s["amplitude"], "status": s["status"],
+                         "verification": s.get("verification"), "mean_speed": s["mean_speed"],
+                         "linear_mean_speed": s["linear_mean_speed"], "departure": dep,
+                         "change_vs_finest": (abs(s["mean_speed"] - f["mean_speed"]) / dep
+                                              if good and n != ns[-1] and f is not None else math.nan),
+                         "verified": ts, "verify_vs_departure": (abs(ts - s["mean_speed"]) / dep
+                                                                 if ts is not None else math.nan),
+                         "work_per_period": s["work_per_period"]})
+    return rows
+
+
+def _work_checks(ctx, results: dict, rows: list, work: float) -> None:
+    ns = sorted(results)
+    fine = results[ns[-1]]
+    tag = f"work only, W = {work:g}, k_max = {W_K_MAX}"
+    for n in ns:
+        r = results[n]
+        bad = [s for s in r.get("steps", []) if s.get("verification") == "disagrees" and ok(s)]
+        ctx.check("nonlinear optimum (work)", f"{tag}, N = K = {n}: no step labelled optimal whose "
+                  f"time-stepper disagrees", r.get("status"), not bad and (r.get("status") != "success"
+                                                                           or all(s.get("verification") == "agrees"
+                                                                                  for s in r["steps"])),
+                  f"status {r.get('status')}: {r.get('message')}")
+    ctx.check("nonlinear optimum (work)", f"{tag}, N = K = {ns[-1]}: continuation verified and converged",
+              fine.get("status"), fine.get("status") == "success", str(fine.get("message")))
+    last = fine.get("steps", [{}])[-1]
+    if ok(last):
+        e = abs(last["work_per_period"] / work - 1)
+        ctx.check("nonlinear optimum (work)", f"{tag}, N = K = {ns[-1]}: W = W* (relative)", e, e <= 1e-8,
+                  "the work constraint of the NLP (W > 0 by it at every accepted point)")
+    for s in (x for x in rows if x["n"] == ns[-1] and ok(x) and x["amplitude"] >= W_VERIFY_MIN_A):
+        v = s["verify_vs_departure"]
+        ctx.check("nonlinear optimum (work) vs method_a",
+                  f"{tag}, N = K = {ns[-1]}, A = {s['amplitude']:.3g}: |U_ts - U_opt| / |U_opt - U_lin|", v,
+                  v <= DEPARTURE_FRACTION,
+                  f"method_a from straight, window [2, 4], N = {W_VERIFY_N}, {W_VERIFY_N // 2}, IDA rtol 1e-11, "
+                  f"Richardson (order 2); departure |U_opt - U_lin| = {s['departure']:.3g}; required <= "
+                  f"{DEPARTURE_FRACTION:g}")
+    amps = sorted({x["amplitude"] for x in rows if x["n"] == ns[-1] and ok(x)})
+    for A in amps:
+        ch = [(x["n"], x["change_vs_finest"]) for x in rows if x["amplitude"] == A and x["n"] != ns[-1]]
+        ch = [(n, c) for n, c in ch if math.isfinite(c)]
+        if len(ch) < 2:
+            continue
+        falling = all(b < a for (_, a), (_, b) in zip(ch, ch[1:]))
+        ctx.check("nonlinear optimum (work)", f"{tag}, A = {A:.3g}: |U_N - U_{ns[-1]}| / departure at the "
+                  f"second-finest N = {ch[-1][0]}", ch[-1][1], falling and ch[-1][1] <= DEPARTURE_FRACTION,
+                  "ladder N = K = " + ", ".join(f"{n}: {c:.2g}" for n, c in ch) +
+                  f"; required: falling, and <= {DEPARTURE_FRACTION:g} at the last step")
+
+
+def _sweep_rows(ctx, name) -> dict:
+    """One built-in sweep (:data:`SWEEPS`): its axis, and per point the final step's numbers."""
+    from ...sweep import load_spec
+
+    spec = load_spec(name)
+    (axis, values), = spec.axes
+    ctx.prefetch(spec.command, dict(spec.fixed), {axis: list(values)})
+    pts = []
+    for v in values:
+        r = ctx.compute(spec.command, {**spec.fixed, axis: v})[0]
+        s = r.get("steps", [{}])[-1]
+        good = ok(r)
+        pts.append({axis: v, "status": r.get("status"), "message": r.get("message"),
+                    "mean_speed": r.get("mean_speed") if good else None,
+                    "linear_mean_speed": s.get("linear_mean_speed"),
+                    "work_per_period": r.get("work_per_period") if good else None,
+                    "linear_work": s.get("linear_work"), "amplitude": r.get("amplitude"),
+                    "verified": s.get("verified_mean_speed_extrapolated"),
+                    "a": s.get("a"), "b": s.get("b"), "linear_a": r.get("linear_a"),
+                    "linear_b": r.get("linear_b"), "gamma": r.get("gamma")})
+    fails = [p for p in pts if not ok(p)]
+    ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: every point converged and verified",
+              len(fails), not fails, "; ".join(f"{axis} = {p[axis]:g}: {p['message']}" for p in fails)
+              or f"{len(pts)} points, status success (IPOPT and time-stepper within 1e-3)")
+    return {"name": name, "axis": axis, "description": spec.description, "points": pts}
+
+
+def compute_work_optimum(ctx) -> dict:
+    """The work-constrained ladder (:data:`W_LADDER`) and, in full mode, the sweeps."""
+    q = bool(ctx.quick)
+    ns, work = W_LADDER[q], W_TARGET[q]
+    results = {n: ctx.compute("optimize", work_point(n, work=work))[0] for n in ns}
+    rows = ladder_table(results)
+    _work_checks(ctx, results, rows, work)
+    sweeps = [] if q else [_sweep_rows(ctx, nm) for nm in SWEEPS]
+    return {"ladder": ns, "work": work, "results": results, "rows": rows, "sweeps": sweeps}

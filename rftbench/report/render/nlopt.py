@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import FINE, K_MAX
+from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, W_VERIFY_MIN_A,
+                             W_VERIFY_N)
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok
@@ -99,9 +100,130 @@ def render_nonlinear_optimum(ctx, d) -> str:
         *rows, "",
         summary, "",
         "Not reported: A > 2 on N = K = 16 (the step to A = 2.5 ended 'acceptable' at W < 0, impossible on a periodic "
-        "orbit, and A = 3 diverged; N = K = 32 reaches A = 3) and the work-only variant (analogue of `optimization`; "
-        "at N = K = 16, W = 0.01, its optimum at the continuation step A = 1 differs from the time-stepper by 7.7 % "
-        "and the step to A = 2 failed (iteration limit, at W < 0): not resolved on a grid the report can afford).",
+        "orbit, and A = 3 diverged; N = K = 32 reaches A = 3).",
         "",
         "![nonlinear optimum](figures/nonlinear_optimum.png)",
+        "", render_work_optimum(ctx, d["work"]) if d.get("work") else "",
     ])
+
+
+# ------------------------------------------------------------------ the work-constrained optimum
+def _kappa0(a, b, s, t, omega=2 * np.pi):
+    r""":math:`\kappa_0(s,t)=\sum_k(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)` (eq. ``kap0_form``, m = 1)."""
+    from ...model import Eigenmode
+
+    psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
+    return np.cos(omega * t) * (psi @ np.asarray(a)) - np.sin(omega * t) * (psi @ np.asarray(b))
+
+
+def _work_figure(ctx, w, name) -> None:
+    """Ladder convergence, speed and efficiency vs amplitude, and the stroke kappa0(s, t)."""
+    plt = pyplot()
+    rows, ns = w["rows"], w["ladder"]
+    fig, axes = plt.subplots(1, 4, figsize=(14, 3.2), constrained_layout=True)
+    ax = axes[0]
+    for A in sorted({r["amplitude"] for r in rows}):
+        pts = [(r["n"], r["change_vs_finest"]) for r in rows if r["amplitude"] == A and np.isfinite(r["change_vs_finest"])]
+        if pts:
+            ax.plot(*zip(*pts), "o-", label=f"A = {A:.3g}")
+    ax.axhline(W_FRACTION, color="gray", lw=1, ls=":")
+    if any(np.isfinite(r["change_vs_finest"]) and r["change_vs_finest"] > 0 for r in rows):
+        ax.set_yscale("log")
+    ax.set_xlabel("N = K"); ax.set_title(f"|U_N - U_{ns[-1]}| / |U_opt - U_lin|", fontsize=8); ax.legend(fontsize=6)
+    fin = [r for r in rows if r["n"] == ns[-1] and ok(r)]
+    sw = {s["name"]: s for s in w.get("sweeps", [])}
+    A = np.array([r["amplitude"] for r in fin])
+    ax = axes[1]
+    ax.plot(A, [r["mean_speed"] / r["linear_mean_speed"] for r in fin], "o-", label=f"ladder N = K = {ns[-1]}")
+    ax.plot(A, [r["verified"] / r["linear_mean_speed"] if r["verified"] is not None else np.nan for r in fin], "k+",
+            ms=10, label="time-stepper")
+    if "nlopt_work" in sw:
+        p = [q for q in sw["nlopt_work"]["points"] if q["mean_speed"] is not None]
+        ax.plot([q["amplitude"] for q in p], [q["mean_speed"] / q["linear_mean_speed"] for q in p], "s--",
+                label="sweep nlopt_work (N = K = 24)")
+    ax.set_xlabel("A (linear optimum at W*)"); ax.set_title("U_opt / U_lin at the same work", fontsize=8)
+    ax.legend(fontsize=6)
+    ax = axes[2]
+    ax.plot(A, [r["mean_speed"] ** 2 / r["work_per_period"] for r in fin], "o-", label="nonlinear optimum")
+    ax.plot(A, [r["linear_mean_speed"] ** 2 / r["work_per_period"] for r in fin], "s--", label="linear theory")
+    ax.set_xlabel("A"); ax.set_title("efficiency U^2 / W", fontsize=8); ax.legend(fontsize=6)
+    ax = axes[3]
+    res = w["results"][ns[-1]]
+    st = res.get("steps", [])
+    if st and ok(st[-1]):
+        s = np.linspace(0, 1, 101)
+        sc = st[-1]["amplitude"] / res["amplitude"]
+        for j, t in enumerate((0.0, 0.125, 0.25, 0.375)):
+            col = f"C{j}"
+            ax.plot(s, _kappa0(st[-1]["a"], st[-1]["b"], s, t), color=col, label=f"t = {t:g} T")
+            ax.plot(s, _kappa0(np.asarray(res["linear_a"]) * sc, np.asarray(res["linear_b"]) * sc, s, t),
+                    color=col, ls=":")
+        ax.set_xlabel("s"); ax.legend(fontsize=6)
+        ax.set_title(f"kappa0(s, t), A = {st[-1]['amplitude']:.3g} (dotted: linear optimum)", fontsize=7)
+    save_figure(fig, ctx.figure_path(name))
+
+
+def _sweeps_figure(ctx, sweeps, name) -> None:
+    """Per sweep: U_opt / U_lin and the efficiency U^2 / W against the swept parameter."""
+    plt = pyplot()
+    fig, axes = plt.subplots(2, len(sweeps), figsize=(4 * len(sweeps), 5.5), constrained_layout=True, squeeze=False)
+    for j, sw in enumerate(sweeps):
+        p = [q for q in sw["points"] if q["mean_speed"] is not None]
+        x = [q[sw["axis"]] for q in p]
+        ax = axes[0, j]
+        ax.plot(x, [q["mean_speed"] / q["linear_mean_speed"] for q in p], "o-", label="nonlinear optimum")
+        ax.plot(x, [q["verified"] / q["linear_mean_speed"] if q["verified"] is not None else np.nan for q in p],
+                "k+", ms=10, label="time-stepper")
+        ax.set_title(f"{sw['name']}: U_opt / U_lin", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+        ax = axes[1, j]
+        ax.plot(x, [q["mean_speed"] ** 2 / q["work_per_period"] for q in p], "o-", label="nonlinear optimum")
+        ax.plot(x, [q["linear_mean_speed"] ** 2 / q["linear_work"] for q in p], "s--", label="linear optimum")
+        ax.set_title(f"{sw['name']}: efficiency U^2 / W", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+    save_figure(fig, ctx.figure_path(name))
+
+
+def render_work_optimum(ctx, w) -> str:
+    """Markdown of the work-constrained optimum: the ladder table, figure, and the sweeps."""
+    ns = w["ladder"]
+    rows = ["| N = K | status | A | U_opt | U_lin (same W) | departure 1 - U_opt/U_lin | |U_N - U_fin| / dep. | "
+            "U_ts | |U_ts - U_opt| / dep. | W |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in w["rows"]:
+        rows.append(f"| {r['n']} | {r['status']} | {r['amplitude']:.3g} | {fmt(r['mean_speed'], 9)} | "
+                    f"{fmt(r['linear_mean_speed'], 9)} | {fmt(1 - r['mean_speed'] / r['linear_mean_speed'], 3)} | "
+                    f"{fmt(r['change_vs_finest'], 2)} | {fmt(r['verified'], 9)} | {fmt(r['verify_vs_departure'], 2)} | "
+                    f"{fmt(r['work_per_period'], 6)} |")
+    msgs = [f"- N = K = {n}: **{w['results'][n].get('status')}** — {w['results'][n].get('message')}" for n in ns]
+    _work_figure(ctx, w, "nonlinear_optimum_work.png")
+    out = [f"### Work-constrained optimum (analogue of `optimization`): W = {w['work']:g}, k_max = {W_K_MAX}, m_max = 1", "",
+           f"Maximise the leftward speed over a_k, b_k (k <= {W_K_MAX}, one temporal harmonic) at nonlinear work "
+           f"per period W = {w['work']:g} (a constraint of the NLP, so W > 0 at every accepted point; the time shift "
+           "is fixed by sum a^2 = sum b^2), continued in the amplitude from the work-constrained linear optimum. "
+           "m_max = 1: the paper's `optimization` with m_max = 3 puts the optimum in m = 1; k_max = 6, not the "
+           "paper's 10, because its optimum lives on psi_8..psi_10 and is resolved only far beyond this ladder. "
+           f"Grid ladder N = K = {', '.join(map(str, ns))} (Radau d = 3); 'dep.' = |U_opt - U_lin| on the finest grid. "
+           f"Verification: method_a from a straight fibre, window [2, 4], N = {W_VERIFY_N} and {W_VERIFY_N // 2}, "
+           f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required: the last grid change within {W_FRACTION:g} "
+           f"of the departure, and the time-stepper too for A >= {W_VERIFY_MIN_A:g} (below, 1e-3 of the departure is "
+           "< 1e-6 of U, beyond the time-stepper's resolution at this N: shown, not checked). Status: 'success' only when IPOPT converged *and* the time-stepper "
+           "agrees within 1e-3 relative; a grid that does not resolve the optimum is 'failed', with the numbers kept.",
+           "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
+    if w.get("sweeps"):
+        _sweeps_figure(ctx, w["sweeps"], "nonlinear_optimum_sweeps.png")
+        out += ["", "#### Optimal stroke vs work, gamma and amplitude (built-in sweeps, `rftbench sweep run NAME`)", ""]
+        for sw in w["sweeps"]:
+            out += [f"*{sw['name']}*: {sw['description']}.", "",
+                    f"| {sw['axis']} | status | A | U_opt | U_lin | U_opt/U_lin | U_ts | W | U^2/W | U_lin^2/W_lin |",
+                    "|---|---|---|---|---|---|---|---|---|---|"]
+            for q in sw["points"]:
+                g = q["mean_speed"] is not None
+                out.append(f"| {q[sw['axis']]:g} | {q['status']} | {fmt(q['amplitude'], 4)} | {fmt(q['mean_speed'], 8)} | "
+                           f"{fmt(q['linear_mean_speed'], 8)} | {fmt(q['mean_speed'] / q['linear_mean_speed'] if g else None, 6)} | "
+                           f"{fmt(q['verified'], 8)} | {fmt(q['work_per_period'], 6)} | "
+                           f"{fmt(q['mean_speed'] ** 2 / q['work_per_period'] if g else None, 6)} | "
+                           f"{fmt(q['linear_mean_speed'] ** 2 / q['linear_work'] if q['linear_work'] else None, 6)} |")
+            out.append("")
+        out += ["![optimal stroke sweeps](figures/nonlinear_optimum_sweeps.png)"]
+    else:
+        out += ["", "Quick mode: the sweeps vs work, gamma and amplitude (`nlopt_work`, `nlopt_gamma`, "
+                "`nlopt_amplitude`) run in the full report."]
+    return "\n".join(out)

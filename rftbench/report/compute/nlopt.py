@@ -138,6 +138,9 @@ W_LADDER = {True: (20, 24), False: (20, 24, 28, 32)}
 #: the departure is 2.4e-4 and 9.5e-4 of U, and 1e-3 of it (2e-7, 1e-6 relative) is below the
 #: time-stepper's resolution at N = 512 (its values are shown, not checked).
 W_VERIFY_MIN_A = 0.9
+#: Quick mode: one continuation step (from the linear optimum at A = 0.99) and the
+#: verification at N = 256, 128 (measured under load: the full-mode settings cost 114 s there).
+W_QUICK = {"first": 1.0, "verify_n": 256}
 #: Segments of the time-stepper verification (and half of it, Richardson).
 W_VERIFY_N = 512
 #: The verification and the last grid change must resolve the nonlinear departure
@@ -184,7 +187,7 @@ def ladder_table(results: dict) -> list[dict]:
     return rows
 
 
-def _work_checks(ctx, results: dict, rows: list, work: float) -> None:
+def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_VERIFY_N) -> None:
     ns = sorted(results)
     fine = results[ns[-1]]
     tag = f"work only, W = {work:g}, k_max = {W_K_MAX}"
@@ -208,7 +211,7 @@ def _work_checks(ctx, results: dict, rows: list, work: float) -> None:
         ctx.check("nonlinear optimum (work) vs method_a",
                   f"{tag}, N = K = {ns[-1]}, A = {s['amplitude']:.3g}: |U_ts - U_opt| / |U_opt - U_lin|", v,
                   v <= DEPARTURE_FRACTION,
-                  f"method_a from straight, window [2, 4], N = {W_VERIFY_N}, {W_VERIFY_N // 2}, IDA rtol 1e-11, "
+                  f"method_a from straight, window [2, 4], N = {verify_n}, {verify_n // 2}, IDA rtol 1e-11, "
                   f"Richardson (order 2); departure |U_opt - U_lin| = {s['departure']:.3g}; required <= "
                   f"{DEPARTURE_FRACTION:g}")
     amps = sorted({x["amplitude"] for x in rows if x["n"] == ns[-1] and ok(x)})
@@ -255,8 +258,10 @@ def compute_work_optimum(ctx) -> dict:
     """The work-constrained ladder (:data:`W_LADDER`) and, in full mode, the sweeps."""
     q = bool(ctx.quick)
     ns, work = W_LADDER[q], W_TARGET[q]
-    results = {n: ctx.compute("optimize", work_point(n, work=work))[0] for n in ns}
+    kw = W_QUICK if q else {}
+    results = {n: ctx.compute("optimize", work_point(n, work=work, **kw))[0] for n in ns}
     rows = ladder_table(results)
-    _work_checks(ctx, results, rows, work)
+    _work_checks(ctx, results, rows, work, kw.get("verify_n", W_VERIFY_N))
     sweeps = [] if q else [_sweep_rows(ctx, nm) for nm in SWEEPS]
-    return {"ladder": ns, "work": work, "results": results, "rows": rows, "sweeps": sweeps}
+    return {"ladder": ns, "work": work, "verify_n": kw.get("verify_n", W_VERIFY_N), "results": results,
+            "rows": rows, "sweeps": sweeps}

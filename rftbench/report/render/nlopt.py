@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, W_VERIFY_MIN_A,
-                             W_VERIFY_N)
+from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, W_VERIFY_MIN_A
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok
@@ -201,7 +200,7 @@ def render_work_optimum(ctx, w) -> str:
            "m_max = 1: the paper's `optimization` with m_max = 3 puts the optimum in m = 1; k_max = 6, not the "
            "paper's 10, because its optimum lives on psi_8..psi_10 and is resolved only far beyond this ladder. "
            f"Grid ladder N = K = {', '.join(map(str, ns))} (Radau d = 3); 'dep.' = |U_opt - U_lin| on the finest grid. "
-           f"Verification: method_a from a straight fibre, window [2, 4], N = {W_VERIFY_N} and {W_VERIFY_N // 2}, "
+           f"Verification: method_a from a straight fibre, window [2, 4], N = {w['verify_n']} and {w['verify_n'] // 2}, "
            f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required: the last grid change within {W_FRACTION:g} "
            f"of the departure, and the time-stepper too for A >= {W_VERIFY_MIN_A:g} (below, 1e-3 of the departure is "
            "< 1e-6 of U, beyond the time-stepper's resolution at this N: shown, not checked). Status: 'success' only when IPOPT converged *and* the time-stepper "
@@ -224,6 +223,8 @@ def render_work_optimum(ctx, w) -> str:
             out.append("")
         out += ["![optimal stroke sweeps](figures/nonlinear_optimum_sweeps.png)"]
     else:
-        out += ["", "Quick mode: the sweeps vs work, gamma and amplitude (`nlopt_work`, `nlopt_gamma`, "
-                "`nlopt_amplitude`) run in the full report."]
+        out += ["", "Quick mode: one continuation step from the linear optimum, two grids, the time-stepper at "
+                f"N = {w['verify_n']}, {w['verify_n'] // 2}; the full report runs the ladder N = K = 20 ... 32 at "
+                "W = 1.6e-3 (A up to 1.98) and the sweeps vs work, gamma and amplitude (`nlopt_work`, `nlopt_gamma`, "
+                "`nlopt_amplitude`)."]
     return "\n".join(out)

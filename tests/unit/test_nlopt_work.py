@@ -108,7 +108,7 @@ def test_work_section_checks_and_render(tmp_path, monkeypatch, fine_off, rate, p
     monkeypatch.setattr(ctx, "compute", lambda command, p: (_planted(p["n"], fine_off, rate), None))
     w = cn.compute_work_optimum(ctx)
     ver = [m for m in ctx.matrix if m["subject"].endswith("vs method_a")]
-    assert len(ver) == 1 and all(m["passed"] is passes for m in ver)   # A >= 0.9
+    assert len(ver) == 3 and all(m["passed"] is passes for m in ver)
     lad = [m for m in ctx.matrix if "second-finest" in m["check"]]
     assert len(lad) == 3 and all(m["passed"] is converged for m in lad)
     # in units of the finest grid's departure dep (1 + exp(-16 / rate))

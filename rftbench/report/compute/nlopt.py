@@ -134,17 +134,16 @@ W_TARGET = {True: 4e-4, False: 1.6e-3}
 #: the optimum at A = 1 (measured: its time-stepper differs by 3e-3): it is shown flagged.
 #: N = K = 16 is left out: at W = 1.6e-3 its step A = 2 runs into IPOPT's iteration limit.
 W_LADDER = {True: (20, 24), False: (20, 24, 28, 32)}
-#: Smallest amplitude whose verification is held to DEPARTURE_FRACTION: at A = 0.25 and 0.5
-#: the departure is 2.4e-4 and 9.5e-4 of U, and 1e-3 of it (2e-7, 1e-6 relative) is below the
-#: time-stepper's resolution at N = 512 (its values are shown, not checked).
-W_VERIFY_MIN_A = 0.9
 #: Quick mode: one continuation step (from the linear optimum at A = 0.99) and the
 #: verification at N = 256, 128 (measured under load: the full-mode settings cost 114 s there).
 W_QUICK = {"first": 1.0, "verify_n": 256}
 #: Segments of the time-stepper verification (and half of it, Richardson).
 W_VERIFY_N = 512
 #: The verification and the last grid change must resolve the nonlinear departure
-#: |U_opt - U_lin| to this fraction.
+#: |U_opt - U_lin| to this fraction.  Measured (full ladder, W = 1.6e-3, N = K = 32,
+#: verification at N = 512, 256, IDA rtol 1e-11): 2.5e-5, 4.8e-4, 8e-5, 2.1e-4 at A = 0.25, 0.5,
+#: 1, 1.98 (departure 2.4e-4 ... 1.4e-2 of U); with IDA rtol 1e-9 the time-stepper's noise was
+#: ~1e-2 of the departure at A <= 0.5.
 DEPARTURE_FRACTION = 1e-3
 #: Built-in sweeps of the optimal stroke (rftbench/data/*.toml; full mode only).
 SWEEPS = ("nlopt_work", "nlopt_gamma", "nlopt_amplitude")
@@ -206,7 +205,7 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
         e = abs(last["work_per_period"] / work - 1)
         ctx.check("nonlinear optimum (work)", f"{tag}, N = K = {ns[-1]}: W = W* (relative)", e, e <= 1e-8,
                   "the work constraint of the NLP (W > 0 by it at every accepted point)")
-    for s in (x for x in rows if x["n"] == ns[-1] and ok(x) and x["amplitude"] >= W_VERIFY_MIN_A):
+    for s in (x for x in rows if x["n"] == ns[-1] and ok(x)):
         v = s["verify_vs_departure"]
         ctx.check("nonlinear optimum (work) vs method_a",
                   f"{tag}, N = K = {ns[-1]}, A = {s['amplitude']:.3g}: |U_ts - U_opt| / |U_opt - U_lin|", v,

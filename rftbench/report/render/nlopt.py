@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, W_VERIFY_MIN_A
+from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok
@@ -201,9 +201,9 @@ def render_work_optimum(ctx, w) -> str:
            "paper's 10, because its optimum lives on psi_8..psi_10 and is resolved only far beyond this ladder. "
            f"Grid ladder N = K = {', '.join(map(str, ns))} (Radau d = 3); 'dep.' = |U_opt - U_lin| on the finest grid. "
            f"Verification: method_a from a straight fibre, window [2, 4], N = {w['verify_n']} and {w['verify_n'] // 2}, "
-           f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required: the last grid change within {W_FRACTION:g} "
-           f"of the departure, and the time-stepper too for A >= {W_VERIFY_MIN_A:g} (below, 1e-3 of the departure is "
-           "< 1e-6 of U, beyond the time-stepper's resolution at this N: shown, not checked). Status: 'success' only when IPOPT converged *and* the time-stepper "
+           f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required on the finest grid: the time-stepper and the "
+           f"change against the second-finest grid within {W_FRACTION:g} of the departure (the changes falling along "
+           "the ladder). Status: 'success' only when IPOPT converged *and* the time-stepper "
            "agrees within 1e-3 relative; a grid that does not resolve the optimum is 'failed', with the numbers kept.",
            "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
     if w.get("sweeps"):

@@ -574,6 +574,89 @@ def test_method_a_banded_matches_dense(cls):
             assert np.max(np.abs(dense - xdot)) <= 1e-10 * np.max(np.abs(dense)) * n**2
 
 
+def _dense_velocity_printed(xs: np.ndarray, t: float, forcing: Forcing, gamma: float):
+    r"""``method_a_printed``'s rates assembled densely from the printed equations, written
+    out without the DAE's auxiliary unknowns (node velocities, running sums) and solved with
+    ``numpy.linalg.solve``.
+
+    ``xs = (x_0, y_0, theta_1..theta_{N-1})`` (the differential state).  With :math:`h=1/N`,
+    :math:`\mathbf e_{n,i}=(-\sin\theta_i,\cos\theta_i)`, :math:`\kappa_{0,j}`,
+    :math:`(\kappa_0)_{s,j}` at the midpoints :math:`s_{j-1/2}` (reading 1 of
+    :class:`MethodAPrinted`):
+
+    * eq. ``our_disc0``: :math:`\theta_N=\theta_{N-1}+\kappa_{0,N}/N-(\kappa_0)_{s,N}/(2N^2)`,
+      and its time derivative :math:`\dot\theta_N=\dot\theta_{N-1}+\partial_t\kappa_{0,N}/N
+      -\partial_t(\kappa_0)_{s,N}/(2N^2)` (reading 5);
+    * midpoint velocities :math:`\dot{\mathbf X}_{i-1/2}=\dot{\mathbf X}_0+h\sum_{k<i}
+      \mathbf e_{n,k}\dot\theta_k+\tfrac h2\mathbf e_{n,i}\dot\theta_i` (reading 3: the
+      derivative of eq. ``Xparam``);
+    * eq. ``our_disc1_1``: :math:`h\,\mathbf e_{n,1}\cdot\mathsf M_1\dot{\mathbf X}_{1/2}
+      =-N^2(2\theta_2-2\theta_1)+2N\kappa_{0,1}`;
+    * eq. ``our_disc1``, :math:`j=2..N-1`: :math:`h\,\mathbf e_{n,j}\cdot\sum_{i\le j}
+      \mathsf M_i\dot{\mathbf X}_{i-1/2}=-N^2(\theta_{j-1}-2\theta_j+\theta_{j+1})
+      +(\kappa_0)_{s,j}`;
+    * eq. ``our_disc2`` over :math:`i=1..N` (reading 4): :math:`h\sum_i\mathsf M_i
+      \dot{\mathbf X}_{i-1/2}=0`,
+
+    with :math:`\mathsf M_i=\mathsf I-\tfrac{\gamma}{1+\gamma}\mathbf e_{t,i}\mathbf e_{t,i}^T`
+    (eq. ``h_solve``) as a 2x2 matrix.  :math:`N+1` equations, affine in the :math:`N+1`
+    unknowns :math:`u=(\dot x_0,\dot y_0,\dot\theta_1..\dot\theta_{N-1})`: the columns are
+    the images of the unit vectors, the constant part (the :math:`\dot\theta_N` forcing) the
+    image of 0.  Returns ``(theta_N, u)``."""
+    n = xs.size - 1
+    h = 1.0 / n
+    mid = (np.arange(n) + 0.5) * h
+    k0, k0s = forcing.kappa0(mid, t), forcing.kappa0(mid, t, 1)
+    th = np.append(xs[2:], xs[-1] + k0[-1] / n - k0s[-1] / (2 * n * n))
+    om_n = (forcing.kappa0_t(mid[-1], t) / n
+            - forcing.kappa0_t(mid[-1], t, 1) / (2 * n * n))      # omega_N - omega_{N-1}
+    en = np.stack([-np.sin(th), np.cos(th)], axis=1)
+    et = np.stack([np.cos(th), np.sin(th)], axis=1)
+    M = np.eye(2) - gamma / (1 + gamma) * np.einsum("ia,ib->iab", et, et)
+
+    def lhs(u, const):
+        om = np.append(u[2:], u[-1] + const)       # omega_N = omega_{N-1} + const
+        lhs_rows = np.empty(n + 1)
+        Q = np.zeros(2)
+        v = u[:2].copy()                       # X_0 + h sum_{k<i} e_k om_k
+        for i in range(n):
+            Q = Q + M[i] @ (v + 0.5 * h * en[i] * om[i])
+            v = v + h * en[i] * om[i]
+            if i < n - 1:
+                lhs_rows[i] = h * en[i] @ Q
+        lhs_rows[n - 1:] = h * Q
+        return lhs_rows
+
+    rhs = np.empty(n + 1)
+    rhs[0] = -n * n * (2 * th[1] - 2 * th[0]) + 2 * n * k0[0]
+    j = np.arange(1, n - 1)
+    rhs[1:n - 1] = -n * n * (th[j - 1] - 2 * th[j] + th[j + 1]) + k0s[j]
+    rhs[n - 1:] = 0.0
+    b0 = lhs(np.zeros(n + 1), om_n)
+    A = np.stack([lhs(e, 0.0) for e in np.eye(n + 1)], axis=1)
+    return th[-1], np.linalg.solve(A, rhs - b0)
+
+
+def test_method_a_printed_matches_its_printed_equations():
+    """``method_a_printed``'s banded DAE (CasADi residual with node-velocity and running-sum
+    unknowns, sparse LU) against the dense assembly of eqs. ``our_disc0``-``our_disc2``
+    (:func:`_dense_velocity_printed`: the printed sums written out, no shared code) at a
+    perturbed state of the wave test, N = 8 and 64: the algebraic angle theta_N and the rates
+    agree to 1e-10 relative times N^2 (the rows carry factors N^2; measured 6.9e-15 at N = 8,
+    3.3e-13 at N = 64; theta_N to 3e-18).  The dense assembly with the printed midpoint sum
+    (``1.5 h`` for the own segment) or 0.9 (kappa_0)_s in ``our_disc1`` fails it (0.99, 9.6e-3)."""
+    c = get_case("wave")
+    rng = np.random.default_rng(11)
+    for n in (8, 64):
+        F = MethodAPrinted(n, c.params, c.forcing)
+        x = F._initial_x(c.shape) + 0.05 * rng.standard_normal(F._build()["nx"])
+        z, xdot = F.consistent_z(x, 0.3)
+        thN, u = _dense_velocity_printed(x, 0.3, c.forcing, c.params.gamma)
+        assert abs(thN - z[0]) <= 1e-13 * max(1.0, abs(thN)), (n, thN, z[0])
+        err = np.max(np.abs(u - xdot)) / np.max(np.abs(u))
+        assert err <= 1e-10 * n**2, (n, err)
+
+
 def test_method_a_variants_share_their_limit():
     """The printed and the consistent variant converge to the same limit: their difference
     shrinks at first order (the printed variant's order), least squares over N = 16..128 within

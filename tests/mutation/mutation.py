@@ -65,6 +65,21 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
 DESELECT = ["tests/unit/test_sweep_keys.py::test_one_edited_source_byte_changes_the_code_version",
             "tests/unit/test_sweep_store.py::test_sigkill_during_writes_leaves_only_complete_records"]
 
+#: module -> slow tests trimmed from that module's per-mutant subset (each took > 5 s alone on
+#: an idle core, hypothesis property tests under the CI profile; measured with ``--durations``
+#: on 2026-12-17).  Their properties stay in CI; a survivor is checked against them by hand
+#: before it is listed as equivalent.
+SLOW: dict[str, list[str]] = {
+    "linear_theory": [
+        "tests/properties/test_linear_properties.py::test_reflection_reverses_speed_and_keeps_work",
+        "tests/properties/test_linear_properties.py::test_quadratic_scaling_in_amplitude",
+        "tests/properties/test_linear_properties.py::test_time_shift_invariance",
+        "tests/properties/test_linear_properties.py::"
+        "test_work_positive_for_forcings_outside_the_modal_basis",
+        "tests/properties/test_linear_properties.py::test_lambda_term_and_mean_speed",
+    ],
+}
+
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 
 
@@ -75,7 +90,8 @@ def _toml_list(items) -> str:
 def mutmut_section(module: str) -> str:
     """The ``[tool.mutmut]`` section of a module's work folder."""
     files, tests = MODULES[module]
-    args = PYTEST_ARGS + [a for d in DESELECT for a in ("--deselect", d)]
+    args = PYTEST_ARGS + [a for d in DESELECT + SLOW.get(module, [])
+                          for a in ("--deselect", d)]
     return ("[tool.mutmut]\n"
             'source_paths = ["rftbench/"]\n'
             f"only_mutate = {_toml_list(files)}\n"

@@ -62,9 +62,11 @@ Checks (GUIDE Sec. 4 conventions: orders by least-squares over >= 4 refinements 
     Case 6 with :math:`\varepsilon\kappa_0`, :math:`\varepsilon=0.4,\dots,0.025` (halving): the
     mean speed over :math:`t\in[0.1,1.1]` divided by :math:`\varepsilon^2` tends to the linear
     :math:`\langle U\rangle` (Thm. ``thm:swimming``) with remainder exponent 2 +- 0.15 (LS fit of
-    the four successive differences, which must have one sign); the
-    extrapolated value agrees within 3x the estimated discretisation error (of the amplitude-1
-    runs below: N vs N/2, and dt vs 2dt for fixed step) plus 1e-4 relative.
+    the four successive differences, which must have one sign); the Richardson value agrees
+    with the intercept of the least-squares fit :math:`a+C\varepsilon^2+D\varepsilon^4` within
+    ``RICHARDSON_AGREE`` of its own step (:func:`_linear_limit_check`), and with the linear
+    theory within 3x the estimated discretisation error (of the amplitude-1 runs below: N vs
+    N/2, and dt vs 2dt for fixed step) plus 1e-4 relative.
 ``periodic orbit``, ``method_a converged``
     Case 6: the mean swimming speed over :math:`t\in[0.1,1.1]` (after the transient), Richardson-
     extrapolated in N with the declared order (N/2, N = ``Tuning.n_swim``, quick
@@ -635,6 +637,51 @@ def _method_a_converged() -> tuple:
     return v, est
 
 
+#: the eps -> 0 Richardson value must agree with the intercept of the least-squares fit
+#: U/eps^2 = a + C eps^2 + D eps^4 (five amplitudes) within this fraction of its own step
+#: (R_5 - R_4)/3: the two differ by the eps^4 term, 4 D eps_5^4, a fraction 4 (D/C) eps_5^2 of
+#: the step (measured for the eight built-ins: <= 1.0 % at N = 16 (spectral_ct 24), <= 2.1 % at
+#: N = 64 (32), against 200 % for the step with its sign flipped)
+RICHARDSON_AGREE = 0.1
+
+
+def _linear_limit_check(R, eps, U_lin, est, head) -> Check:
+    r"""The linear-limit row from the scaled mean speeds :math:`R_i=\bar U(\varepsilon_i)/
+    \varepsilon_i^2` at the halving amplitudes ``eps`` (:data:`LINEAR_EPS`).
+
+    :math:`R(\varepsilon)=\langle U\rangle_{\rm lin}+C\varepsilon^2+D\varepsilon^4+\dots`
+    (Thm. ``thm:swimming``; the speed is even in :math:`\varepsilon`).  Required: the four
+    successive differences have one sign and decay with least-squares exponent 2
+    +- ``ORDER_WINDOW``; the Richardson value :math:`a=R_5+(R_5-R_4)/3` (exponent 2, ratio 2)
+    agrees with the intercept :math:`a_{\rm fit}` of the least-squares fit of
+    :math:`a+C\varepsilon^2+D\varepsilon^4` to all five within ``RICHARDSON_AGREE`` times the
+    step :math:`|R_5-R_4|/3` (a wrong extrapolation, e.g. the step's sign flipped, misses by
+    about twice the step, which the last test's tolerance -- the discretisation error of
+    :math:`\bar U` -- would not see); and :math:`|a-\langle U\rangle_{\rm lin}|\le 3\,{\rm est}
+    +10^{-4}|\langle U\rangle_{\rm lin}|` (``est``: the discretisation error estimate of the
+    amplitude-1 runs, eps-independent to leading order)."""
+    R, e = np.asarray(R, float), np.asarray(eps, float)
+    d = np.diff(R)
+    q = dg.fit_order(e[:-1], d, floor=0.0) if np.all(d != 0) else float("nan")
+    one_sign = bool(np.all(d > 0) or np.all(d < 0))
+    step = (R[-1] - R[-2]) / 3.0
+    a_n = R[-1] + step                           # Richardson with the exponent 2 (ratio 2)
+    a_fit = float(np.linalg.lstsq(np.stack([np.ones_like(e), e ** 2, e ** 4], axis=1), R,
+                                  rcond=None)[0][0])
+    agree = abs(a_n - a_fit) <= RICHARDSON_AGREE * abs(step)
+    dev, tol = abs(a_n - U_lin), 3 * est + 1e-4 * abs(U_lin)
+    ok = math.isfinite(q) and one_sign and abs(q - 2.0) <= ORDER_WINDOW and agree and dev <= tol
+    return Check("linear limit U/eps^2 -> <U>_lin", (a_n - U_lin) / abs(U_lin), bool(ok),
+                 f"{head}: U/eps^2 = {_gs(R, 7)} at eps = {_gs(e)}, remainder exponent {q:.3g} "
+                 f"(LS fit of the successive differences, one sign: "
+                 f"{'yes' if one_sign else 'no'}; required 2 +- {ORDER_WINDOW}); eps -> 0 limit "
+                 f"(Richardson, exponent 2) {a_n:.9g}, step {step:.2e}, vs the LS intercept of "
+                 f"a + C eps^2 + D eps^4 {a_fit:.9g}: |diff| {abs(a_n - a_fit):.1e} (required "
+                 f"<= {RICHARDSON_AGREE:g} x |step|); vs <U>_lin = {U_lin:.7g}: |diff| "
+                 f"{dev:.2e}, required <= 3 x error estimate {est:.2e} (of the eps = 1 runs) + "
+                 f"1e-4 |<U>_lin|")
+
+
 def _check_swimming(cls, tun, quick, state):
     """Linear limit, periodic orbit and method_a agreement, from one set of case 6 runs: the
     amplitude-1 runs at N, N/2 (and 2 dt) give the error estimate that the linear limit also
@@ -649,21 +696,7 @@ def _check_swimming(cls, tun, quick, state):
     kw_lin = {"rtol": 1e-11} if "rtol" in kw else kw
     R = [_swim_speed(cls, n, c.forcing.scaled(e), c.params, c.shape, kw_lin) / e ** 2
          for e in eps]
-    # U/eps^2 = <U>_lin + C eps^2 + O(eps^4): successive differences ~ eps^2, one sign
-    d = np.diff(R)
-    q = dg.fit_order(eps[:-1], d, floor=0.0) if np.all(d != 0) else float("nan")
-    one_sign = bool(np.all(d > 0) or np.all(d < 0))
-    a_n = R[-1] + (R[-1] - R[-2]) / 3.0          # Richardson with the exponent 2 (ratio 2)
-    dev, tol = abs(a_n - U_lin), 3 * est + 1e-4 * abs(U_lin)
-    rows.append(Check("linear limit U/eps^2 -> <U>_lin", (a_n - U_lin) / abs(U_lin),
-                      bool(math.isfinite(q) and one_sign and abs(q - 2.0) <= ORDER_WINDOW
-                           and dev <= tol),
-                      f"case 6, N = {n}, {_ctrl(kw_lin)}: U/eps^2 = {_gs(R, 7)} at eps = "
-                      f"{_gs(eps)}, remainder exponent {q:.3g} (LS fit of the successive "
-                      f"differences, one sign: {'yes' if one_sign else 'no'}; required 2 +- "
-                      f"{ORDER_WINDOW}); eps -> 0 limit (Richardson, exponent 2) {a_n:.7g} vs "
-                      f"<U>_lin = {U_lin:.7g}: |diff| {dev:.2e}, required <= 3 x error estimate "
-                      f"{est:.2e} (of the eps = 1 runs) + 1e-4 |<U>_lin|"))
+    rows.append(_linear_limit_check(R, eps, U_lin, est, f"case 6, N = {n}, {_ctrl(kw_lin)}"))
     # -- periodic orbit by collocation
     orb, orb_unc = _orbit_speed(16, 24)
     dev = abs(v - orb)

@@ -5,6 +5,7 @@ Usage (repository root, the venv active, ``pip install -e .[test,mutation]``)::
     python tests/mutation/mutation.py diagnostics            # mutate, run, print the table
     python tests/mutation/mutation.py diagnostics --before   # the same, hiding tests/unit/test_mutants_*
     python tests/mutation/mutation.py diagnostics --rerun-survivors   # after adding tests
+    python tests/mutation/mutation.py diagnostics --recorded-survivors  # scores.json's, fresh folder
     python tests/mutation/mutation.py --list
 
 Each module gets a work folder ``mutants-work/<module>/`` (git-ignored) holding a copy of
@@ -126,12 +127,26 @@ def survivors(work: Path) -> list[str]:
     return [n for names in res["survivors"].values() for n in names]
 
 
+def recorded_survivors(module: str) -> list[str]:
+    """The survivors ``reference/mutation/scores.json`` records for ``module`` (its
+    ``remaining_survivors``), for a rerun in a fresh work folder: mutmut 3 numbers the mutants
+    of a function deterministically, so the names hold while the module's source is unchanged
+    since the recorded run (check ``git log`` of the module against the scores' commit)."""
+    import json
+
+    dotted = MODULES[module][0][0][:-len(".py")].replace("/", ".")
+    scores = json.loads((ROOT / "reference" / "mutation" / "scores.json").read_text())
+    return list(scores["modules"][dotted].get("remaining_survivors", []))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("module", nargs="?", choices=sorted(MODULES))
     ap.add_argument("--before", action="store_true",
                     help="hide the module's tests/unit/test_mutants_*.py")
     ap.add_argument("--rerun-survivors", action="store_true")
+    ap.add_argument("--recorded-survivors", action="store_true",
+                    help="rerun the survivors scores.json records (fresh work folder)")
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--list", action="store_true")
     a = ap.parse_args(argv)
@@ -142,8 +157,9 @@ def main(argv=None) -> int:
     work = prepare(a.module, a.before)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["CI"] = "true"
-    names = survivors(work) if a.rerun_survivors else []
-    if a.rerun_survivors and not names:
+    names = (survivors(work) if a.rerun_survivors
+             else recorded_survivors(a.module) if a.recorded_survivors else [])
+    if (a.rerun_survivors or a.recorded_survivors) and not names:
         print("no survivors to rerun")
     else:
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children),

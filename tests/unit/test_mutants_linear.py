@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from rftbench.linear.theory import modal_coefficients, project
-from rftbench.model import Eigenmode, Forcing, Harmonic, ZERO
+from rftbench.linear.theory import (LinearPeriodicSolution, linear_summary, mean_speed_modal,
+                                    modal_coefficients, project, speed_modal,
+                                    work_modal)
+from rftbench.model import Eigenmode, Forcing, Harmonic, Params, ZERO
 
 
 def test_truncation_error_of_a_known_tail():
@@ -37,3 +39,96 @@ def test_truncation_errors_of_two_harmonics_with_one_m_add_in_quadrature():
     assert a.shape == (2, K)
     np.testing.assert_allclose(a[1], [0.0, 1.0, 0.0, 0.0], atol=1e-13)
     np.testing.assert_allclose(tr, [[0.0, 0.0], [1.0, 0.0]], atol=1e-12)
+
+
+def _summary_forcing(K):
+    r""":math:`A_1=\psi_1+0.5\psi_{K+1}`, :math:`B_1=0.3\psi_{K+2}` at :math:`\omega=\pi`
+    (period 2, so a displacement per period is not the speed)."""
+    return Forcing((Harmonic(1, Eigenmode(1) + 0.5 * Eigenmode(K + 1), 0.3 * Eigenmode(K + 2)),),
+                   math.pi)
+
+
+def test_linear_summary_fields_from_their_definitions():
+    r"""Every field of :func:`linear_summary` against the function it is documented to come
+    from, at :math:`\gamma=0.7` (the direct solution gets the same :math:`\gamma`), period 2,
+    a known projection tail (:math:`\sqrt{0.5^2+0.3^2}`) and :math:`k_{max}=6`."""
+    K, gamma = 6, 0.7
+    f = _summary_forcing(K)
+    out = linear_summary(f, Params(gamma=gamma), K)
+    a, b, _ = modal_coefficients(f, K)
+    direct = LinearPeriodicSolution(f, gamma)
+    U_k, W_k = mean_speed_modal(a, b, f.omega, gamma), work_modal(a, b, f.omega)
+    assert set(out) == {"k_max", "m_max", "mean_speed", "work", "mean_speed_converged",
+                        "work_converged", "truncation_error", "work_truncation_error",
+                        "projection_truncation_error", "displacement_per_period", "a", "b",
+                        "n_cheb", "method"}
+    assert (out["k_max"], out["m_max"], out["n_cheb"]) == (K, 1, 96)
+    assert out["mean_speed"] == U_k and out["work"] == W_k
+    assert out["mean_speed_converged"] == pytest.approx(direct.mean_speed, rel=1e-13)
+    assert out["work_converged"] == pytest.approx(direct.work, rel=1e-13)
+    assert out["truncation_error"] == pytest.approx(abs(U_k - direct.mean_speed), rel=1e-9)
+    assert out["work_truncation_error"] == pytest.approx(abs(W_k - direct.work), rel=1e-9)
+    assert 0 < out["work_truncation_error"] < 0.5 * direct.work   # |W_k - W|, not W_k + W
+    assert out["projection_truncation_error"] == pytest.approx(math.hypot(0.5, 0.3), rel=1e-10)
+    assert out["displacement_per_period"] == pytest.approx(2.0 * direct.mean_speed, rel=1e-13)
+    assert out["a"] == a.tolist() and out["b"] == b.tolist()
+    assert out["method"] == ("modal sum eq. swim_speed2/work at k_max; converged value by "
+                             "Chebyshev BVP")
+    # gamma enters U only (eq. swim_speed1), linearly
+    out1 = linear_summary(f, Params(gamma=1.0), K)
+    assert out["mean_speed_converged"] == pytest.approx(0.7 * out1["mean_speed_converged"],
+                                                        rel=1e-12)
+    assert out["work_converged"] == pytest.approx(out1["work_converged"], rel=1e-13)
+
+
+def test_linear_summary_default_kmax_and_zero_forcing():
+    """The default truncation is k_max = 12; no harmonic gives exact zeros (not a stand-in)."""
+    assert linear_summary(_summary_forcing(12), Params())["k_max"] == 12
+    out = linear_summary(Forcing((), 3.0), Params(), 5)
+    assert (out["m_max"], out["mean_speed"], out["work"]) == (0, 0.0, 0.0)
+    assert out["truncation_error"] == 0.0 and out["projection_truncation_error"] == 0.0
+
+
+def _two_harmonics():
+    r"""Harmonics m = 1 and m = 2 in the span of :math:`\psi_1..\psi_3` (the modal sums are
+    then exact at :math:`k_{max}=3`)."""
+    return Forcing((Harmonic(1, Eigenmode(1), 0.4 * Eigenmode(2)),
+                    Harmonic(2, 0.5 * Eigenmode(3), -0.7 * Eigenmode(1))), 2 * math.pi)
+
+
+def test_speed_history_of_two_harmonics_modal_equals_direct():
+    r"""U(t) (eq. ``swim_speed1``) with two harmonics, each at its own frequency
+    :math:`\omega m` and both summed: the modal history at :math:`k_{max}=3` equals the direct
+    Chebyshev solve to 1e-12 of its scale (the cross terms m = 1, 2 oscillate at
+    :math:`\omega` and :math:`3\omega`, so one harmonic alone, or m -> 1/m, differs at O(1))."""
+    f = _two_harmonics()
+    t = np.linspace(0.0, 1.0, 13)
+    direct = LinearPeriodicSolution(f, 0.8).speed(t)
+    modal = speed_modal(f, 0.8, 3, t)
+    np.testing.assert_allclose(modal, direct, rtol=0, atol=1e-12 * np.max(np.abs(direct)))
+    single = speed_modal(Forcing(f.harmonics[:1], f.omega), 0.8, 3, t)
+    assert np.max(np.abs(single - direct)) > 0.05 * np.max(np.abs(direct))
+
+
+def test_speed_history_at_integer_times_is_not_truncated():
+    """Times given as integers (t = 1, 2 at omega = 1) give the float history: the output
+    array is float, not the integer dtype of t (whose accumulation would truncate |U| < 1
+    to 0)."""
+    f = Forcing(_two_harmonics().harmonics, 1.0)
+    u_int = speed_modal(f, 1.0, 3, [1, 2])
+    u_flt = speed_modal(f, 1.0, 3, [1.0, 2.0])
+    assert u_int.dtype == np.float64
+    np.testing.assert_allclose(u_int, u_flt, rtol=1e-14)
+    assert np.min(np.abs(u_flt)) > 1e-3
+
+
+def test_kappa_bar_shape_is_the_broadcast_of_s_and_t_even_without_harmonics():
+    """With no harmonic the lag is identically zero, with the broadcast shape of (s, t) (the
+    same shape as with harmonics: a caller's array arithmetic must not depend on the forcing)."""
+    s, t = np.linspace(0.0, 1.0, 5), np.array([[0.1], [0.2], [0.3]])
+    for f in (Forcing((), 2 * math.pi), _two_harmonics()):
+        sol = LinearPeriodicSolution(f)
+        assert sol.kappa_bar(s, 0.3).shape == (5,)
+        assert sol.kappa_bar(0.5, t[:, 0]).shape == (3,)
+        assert sol.kappa_bar(s, t, deriv=1).shape == (3, 5)
+    assert np.all(LinearPeriodicSolution(Forcing((), 2 * math.pi)).kappa_bar(s, t) == 0.0)

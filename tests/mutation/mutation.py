@@ -17,8 +17,12 @@ slow mutant on a loaded 2-core machine).  CI=true selects hypothesis' derandomis
 
 ``--before`` replaces the sharper test file of the module (``tests/unit/test_mutants_*.py``)
 by an empty module of the same name, so that the score of the pre-existing tests is measured
-with the same test selection; a later run without it sees the added tests as new and
-``--rerun-survivors`` re-runs the surviving mutants against them.
+with the same test selection.  ``--rerun-survivors`` re-runs the surviving mutants that are
+not accepted equivalents in ``mutants-work/<module>-rerun``, whose selection leaves out
+:data:`RERUN_SKIP` (tests the survivors already survived: on a 2-core machine shared by other
+sessions a survivor otherwise costs its whole test subset again), and copies their verdicts
+into ``mutants-work/<module>``.  ``--recorded-survivors`` does the same for the survivors
+``reference/mutation/scores.json`` records (a fresh clone has no ``mutants-work``).
 """
 from __future__ import annotations
 
@@ -81,6 +85,16 @@ SLOW: dict[str, list[str]] = {
     ],
 }
 
+#: module -> tests left out of a rerun of survivors only: the survivors already survived them
+#: in the recorded run (hypothesis property files, minutes per mutant on the loaded machine)
+RERUN_SKIP: dict[str, list[str]] = {
+    "diagnostics": ["tests/properties/test_diagnostics_properties.py"],
+    "store": ["tests/properties/test_store_properties.py"],
+    "linear_theory": ["tests/unit/test_linear_theory.py",
+                      "tests/properties/test_linear_properties.py"],
+    "linear_optimize": ["tests/unit/test_linear_optimize.py"],
+}
+
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 
 
@@ -88,11 +102,12 @@ def _toml_list(items) -> str:
     return "[" + ", ".join(f'"{x}"' for x in items) + "]"
 
 
-def mutmut_section(module: str) -> str:
-    """The ``[tool.mutmut]`` section of a module's work folder."""
+def mutmut_section(module: str, rerun: bool = False) -> str:
+    """The ``[tool.mutmut]`` section of a module's work folder (``rerun``: survivors only,
+    without :data:`RERUN_SKIP`)."""
     files, tests = MODULES[module]
-    args = PYTEST_ARGS + [a for d in DESELECT + SLOW.get(module, [])
-                          for a in ("--deselect", d)]
+    skip = DESELECT + SLOW.get(module, []) + (RERUN_SKIP.get(module, []) if rerun else [])
+    args = PYTEST_ARGS + [a for d in skip for a in ("--deselect", d)]
     return ("[tool.mutmut]\n"
             'source_paths = ["rftbench/"]\n'
             f"only_mutate = {_toml_list(files)}\n"
@@ -100,10 +115,12 @@ def mutmut_section(module: str) -> str:
             f"pytest_add_cli_args_test_selection = {_toml_list(tests)}\n")
 
 
-def prepare(module: str, before: bool = False) -> Path:
+def prepare(module: str, before: bool = False, rerun: bool = False) -> Path:
     """Create or refresh ``mutants-work/<module>`` (copies keep mtimes, so mutmut does not
-    regenerate unchanged mutants)."""
-    work = ROOT / "mutants-work" / module
+    regenerate unchanged mutants); ``rerun``: ``mutants-work/<module>-rerun``, whose selection
+    leaves out :data:`RERUN_SKIP` (a changed pytest selection makes mutmut reset every result
+    of a folder, so a rerun with another selection gets its own)."""
+    work = ROOT / "mutants-work" / (module + ("-rerun" if rerun else ""))
     work.mkdir(parents=True, exist_ok=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(ROOT / "rftbench", work / "rftbench", dirs_exist_ok=True, ignore=ignore)
@@ -114,7 +131,7 @@ def prepare(module: str, before: bool = False) -> Path:
                 (work / t).write_text('"""Hidden for the --before run."""\n')
     text = (ROOT / "pyproject.toml").read_text()
     text = re.sub(r"(?ms)^\[tool\.mutmut\].*?(?=^\[|\Z)", "", text)
-    (work / "pyproject.toml").write_text(text.rstrip() + "\n\n" + mutmut_section(module))
+    (work / "pyproject.toml").write_text(text.rstrip() + "\n\n" + mutmut_section(module, rerun))
     return work
 
 
@@ -125,6 +142,34 @@ def survivors(work: Path) -> list[str]:
 
     res = collect(work / "mutants")
     return [n for names in res["survivors"].values() for n in names]
+
+
+def accepted_equivalents() -> set[str]:
+    """Names listed in ``reference/mutation/equivalents.json`` (not rerun: their reason
+    stands whatever the tests)."""
+    import json
+
+    path = ROOT / "reference" / "mutation" / "equivalents.json"
+    return set(json.loads(path.read_text())["equivalents"]) if path.exists() else set()
+
+
+def merge_rerun(work: Path, rerun: Path, names) -> int:
+    """Copy the verdicts of ``names`` from the rerun folder's ``.meta`` files into the work
+    folder's (whose other verdicts stand); returns how many were copied."""
+    import json
+
+    names, n = set(names), 0
+    for meta in sorted((rerun / "mutants").rglob("*.py.meta")):
+        target = work / "mutants" / meta.relative_to(rerun / "mutants")
+        if not target.exists():
+            continue
+        new, old = json.loads(meta.read_text()), json.loads(target.read_text())
+        for name, code in new["exit_code_by_key"].items():
+            if name in names and code is not None:
+                old["exit_code_by_key"][name] = code
+                n += 1
+        target.write_text(json.dumps(old, indent=4))
+    return n
 
 
 def recorded_survivors(module: str) -> list[str]:
@@ -154,17 +199,24 @@ def main(argv=None) -> int:
         for m, (files, tests) in MODULES.items():
             print(f"{m:18s} {' '.join(files)}  <-  {' '.join(tests)}")
         return 0
-    work = prepare(a.module, a.before)
+    rerun = a.rerun_survivors or a.recorded_survivors
+    work = ROOT / "mutants-work" / a.module if rerun else prepare(a.module, a.before)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["CI"] = "true"
     names = (survivors(work) if a.rerun_survivors
              else recorded_survivors(a.module) if a.recorded_survivors else [])
-    if (a.rerun_survivors or a.recorded_survivors) and not names:
+    names = [n for n in names if n not in accepted_equivalents()]
+    if rerun and not names:
         print("no survivors to rerun")
     else:
+        folder = prepare(a.module, rerun=True) if rerun else work
         cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(a.max_children),
                *names]
-        subprocess.run(cmd, cwd=work, env=env, check=False)
+        subprocess.run(cmd, cwd=folder, env=env, check=False)
+        if a.rerun_survivors:
+            print(f"merged {merge_rerun(work, folder, names)} verdicts into {work}")
+        elif a.recorded_survivors:
+            work = folder
     subprocess.run([sys.executable, str(ROOT / "tests" / "mutation" / "mutation_summary.py"),
                     "--root", str(work / "mutants"),
                     "--equivalents", str(ROOT / "reference" / "mutation" / "equivalents.json")],

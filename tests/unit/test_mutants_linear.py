@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from rftbench.linear.theory import (LinearPeriodicSolution, linear_summary, mean_speed_modal,
-                                    modal_coefficients, project, speed_modal,
+                                    modal_coefficients, project, quadratic_forms, speed_modal,
                                     work_modal)
-from rftbench.model import Eigenmode, Forcing, Harmonic, Params, ZERO
+from rftbench.model import Eigenmode, Forcing, Harmonic, Params, ZERO, eigenmode_forcing
 
 
 def test_truncation_error_of_a_known_tail():
@@ -132,3 +132,37 @@ def test_kappa_bar_shape_is_the_broadcast_of_s_and_t_even_without_harmonics():
         assert sol.kappa_bar(0.5, t[:, 0]).shape == (3,)
         assert sol.kappa_bar(s, t, deriv=1).shape == (3, 5)
     assert np.all(LinearPeriodicSolution(Forcing((), 2 * math.pi)).kappa_bar(s, t) == 0.0)
+
+
+def test_quadratic_forms_reproduce_the_modal_sums():
+    r"""``quadratic_forms`` (the matrices the linear optimisation uses) for random
+    coefficients, m_max = 2, k_max = 5, :math:`\omega=3`, :math:`\gamma=0.6` (seed 3): the
+    forcing :math:`\sum a_{m,k}\psi_k\cos+\dots` lies in the span of :math:`\psi_1..\psi_5`,
+    so :math:`x^TQx` is its exact mean speed, checked against the direct Chebyshev solve
+    (:math:`x^TQx` is ``mean_speed_modal`` by construction), and :math:`x^TDx` equals
+    ``work_modal`` (an independent sum) and the direct work; Q symmetric, D diagonal, > 0."""
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((2, 5)), rng.standard_normal((2, 5))
+    Q, D = quadratic_forms(2, 5, 3.0, 0.6)
+    x = np.concatenate([a.ravel(), b.ravel()])
+    direct = LinearPeriodicSolution(eigenmode_forcing(a, b, 3.0), 0.6)
+    assert x @ Q @ x == pytest.approx(direct.mean_speed, rel=1e-10)
+    assert x @ D @ x == pytest.approx(work_modal(a, b, 3.0), rel=1e-13)
+    assert x @ D @ x == pytest.approx(direct.work, rel=1e-10)
+    np.testing.assert_array_equal(Q, Q.T)
+    assert np.all(np.diag(D) > 0) and np.count_nonzero(D - np.diag(np.diag(D))) == 0
+
+
+def test_modal_coefficients_sum_same_m_harmonics_and_skip_only_those_above_m_max():
+    r"""Two harmonics with m = 2 whose in-span parts differ (:math:`A=\psi_1` and
+    :math:`A=0.5\psi_2`, :math:`B=\psi_3` and :math:`B=-\psi_3`) add their coefficients; with
+    ``m_max = 2`` a harmonic m = 3 listed *first* is skipped and the ones after it still
+    count."""
+    K = 4
+    f = Forcing((Harmonic(3, Eigenmode(4), ZERO), Harmonic(2, Eigenmode(1), Eigenmode(3)),
+                 Harmonic(1, ZERO, 2.0 * Eigenmode(2)),
+                 Harmonic(2, 0.5 * Eigenmode(2), -1.0 * Eigenmode(3))))
+    a, b, tr = modal_coefficients(f, K, m_max=2)
+    np.testing.assert_allclose(a, [[0, 0, 0, 0], [1, 0.5, 0, 0]], atol=1e-13)
+    np.testing.assert_allclose(b, [[0, 2, 0, 0], [0, 0, 0, 0]], atol=1e-13)
+    np.testing.assert_allclose(tr, 0.0, atol=1e-12)

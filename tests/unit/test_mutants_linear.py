@@ -166,3 +166,26 @@ def test_modal_coefficients_sum_same_m_harmonics_and_skip_only_those_above_m_max
     np.testing.assert_allclose(a, [[0, 0, 0, 0], [1, 0.5, 0, 0]], atol=1e-13)
     np.testing.assert_allclose(b, [[0, 2, 0, 0], [0, 0, 0, 0]], atol=1e-13)
     np.testing.assert_allclose(tr, 0.0, atol=1e-12)
+
+
+def test_direct_solve_satisfies_its_collocation_equations_when_underresolved():
+    r"""The Chebyshev solve (``_solve_bvp``) at a deliberately low degree, ``n_cheb = 8``, for
+    :math:`\hat F=\psi_3+0.5i\,\psi_2`: the collocation solution satisfies
+    :math:`\hat K''''+i\omega m\hat K=-i\omega m\hat F` at its n + 1 Gauss-Chebyshev nodes
+    and :math:`\hat K=\hat K'=0` at both ends to round-off (1e-9 of the largest term and 1e-12
+    of max|K|; measured 1.0e-15 and 2.5e-13), although it is 1e-3 (relative) off the converged
+    lag (every coefficient counts: a dropped or an added one breaks the equations)."""
+    from rftbench.linear.theory import _cheb_system
+
+    f = Forcing((Harmonic(1, Eigenmode(3), 0.5 * Eigenmode(2)),), 2 * math.pi)
+    sol = LinearPeriodicSolution(f, n_cheb=8)
+    (h, wm, K), = sol.modes
+    s = _cheb_system(8)[0]
+    F = h.A(s) + 1j * h.B(s)
+    res = K(s, 4) + 1j * wm * K(s) + 1j * wm * F
+    scale = np.max(np.abs(K(s, 4)))
+    assert np.max(np.abs(res)) <= 1e-9 * scale
+    ends = np.array([K(0.0), K(1.0), K(0.0, 1), K(1.0, 1)])
+    assert np.max(np.abs(ends)) <= 1e-12 * np.max(np.abs(K(s)))
+    fine = LinearPeriodicSolution(f).modes[0][2]
+    assert np.max(np.abs(fine(s) - K(s))) > 1e-6 * np.max(np.abs(fine(s)))

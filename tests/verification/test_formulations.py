@@ -532,6 +532,17 @@ def test_linear_limit_method_a(cls):
     assert abs(a_n - U_lin) <= 3 * est + 1e-4 * abs(U_lin), (cls.name, a_n, U_lin, est)
 
 
+def _perturbed_states(cls, seed):
+    """``(n, F, x, z, xdot)`` at N = 8 and 64: the wave test's initial state plus 0.05 times
+    seeded normal noise, with the banded DAE's consistent algebraic state and rates at t = 0.3."""
+    c = get_case("wave")
+    rng = np.random.default_rng(seed)
+    for n in (8, 64):
+        F = cls(n, c.params, c.forcing)
+        x = F._initial_x(c.shape) + 0.05 * rng.standard_normal(F._build()["nx"])
+        yield (n, F, x, *F.consistent_z(x, 0.3))
+
+
 @pytest.mark.parametrize("cls", METHOD_A, ids=[c.name for c in METHOD_A])
 def test_method_a_banded_matches_dense(cls):
     """The banded DAE's consistent algebraic state equals a dense solve of the same residual
@@ -558,11 +569,7 @@ def test_method_a_banded_matches_dense(cls):
         return z
 
     c = get_case("wave")
-    rng = np.random.default_rng(7)
-    for n in (8, 64):
-        F = cls(n, c.params, c.forcing)
-        x = F._initial_x(c.shape) + 0.05 * rng.standard_normal(F._build()["nx"])
-        z, xdot = F.consistent_z(x, 0.3)
+    for n, F, x, z, xdot in _perturbed_states(cls, 7):
         g, J = F._build()["g"](x, z, 0.3)
         assert J.nnz() <= 20 * F._build()["nz"]
         assert np.max(np.abs(np.asarray(g))) <= 1e-9 * n**2
@@ -646,11 +653,7 @@ def test_method_a_printed_matches_its_printed_equations():
     3.3e-13 at N = 64; theta_N to 3e-18).  The dense assembly with the printed midpoint sum
     (``1.5 h`` for the own segment) or 0.9 (kappa_0)_s in ``our_disc1`` fails it (0.99, 9.6e-3)."""
     c = get_case("wave")
-    rng = np.random.default_rng(11)
-    for n in (8, 64):
-        F = MethodAPrinted(n, c.params, c.forcing)
-        x = F._initial_x(c.shape) + 0.05 * rng.standard_normal(F._build()["nx"])
-        z, xdot = F.consistent_z(x, 0.3)
+    for n, F, x, z, xdot in _perturbed_states(MethodAPrinted, 11):
         thN, u = _dense_velocity_printed(x, 0.3, c.forcing, c.params.gamma)
         assert abs(thN - z[0]) <= 1e-13 * max(1.0, abs(thN)), (n, thN, z[0])
         err = np.max(np.abs(u - xdot)) / np.max(np.abs(u))

@@ -325,6 +325,25 @@ def test_time_derivative_small_and_shifted_samples():
     assert np.max(np.abs(d - 4 * tj**3)) > 1e-3              # gradient is not exact for t^4
 
 
+def test_time_derivative_five_uniform_samples_are_fourth_order():
+    """Exactly five uniform samples already take the fourth-order five-point formulas (exact
+    for quartics: 4 t^3 to round-off), not the second-order fallback (off by ~0.3 for t^4 on
+    this grid)."""
+    t = np.linspace(0.0, 1.0, 5)
+    np.testing.assert_allclose(dg.time_derivative(t**4, t), 4 * t**3, rtol=0, atol=1e-13)
+
+
+def test_time_derivative_of_two_dimensional_samples_on_a_nonuniform_grid():
+    r"""Samples ``(nt, m)`` on a non-uniform grid: the fallback differentiates along axis 0
+    only, column by column (:math:`y_{k,j}=(j+1)t_k^2`, exact for quadratics): the result has
+    the shape of y and equals :math:`2(j+1)t_k`."""
+    t = np.array([0.0, 0.1, 0.3, 0.35, 0.6, 1.0])
+    y = t[:, None] ** 2 * np.arange(1, 4)[None, :]
+    d = dg.time_derivative(y, t)
+    assert d.shape == (6, 3)
+    np.testing.assert_allclose(d, 2 * t[:, None] * np.arange(1, 4)[None, :], atol=1e-13)
+
+
 def test_dissipation_of_a_rigid_rotation_about_node_zero():
     r"""A straight rod rotating about its first node at rate :math:`\Omega`: the velocity
     :math:`\Omega s\,\mathbf e_n` is normal and linear in s, so the segment rule is exact,

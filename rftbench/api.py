@@ -38,7 +38,8 @@ import numpy as np
 
 from . import diagnostics as dg
 from ._util import InputError, Status, finite_float, interruptible, jsonable, quiet_c_output
-from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
+from .collocation import (Collocation, PeriodicCollocation, PeriodicFilamentProblem,
+                          cached_transcription, collocation_method)
 from .collocation.floquet import period_map_exponents
 from .collocation.transcription import SCHEMES, SOLVERS
 from .eigen import K_MAX_SUPPORTED, eigenvalues
@@ -474,10 +475,11 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
     sigma = _rms(p.forcing)
     unit = p.forcing if sigma == 1.0 else p.forcing.scaled(1.0 / sigma)
     t_start = time.perf_counter()
-    method = Collocation(intervals, degree, scheme)
-    prob = PeriodicFilamentProblem(unit, p.params, n)
+    method = collocation_method(intervals, degree, scheme)
     with quiet_c_output():        # MUMPS prints a banner when its instance is destroyed
-        pc = PeriodicCollocation(prob, method)
+        # built once per discretisation, gamma and omega; the forcing is data (a sweep over
+        # amplitudes or forcings does not rebuild it)
+        pc = cached_transcription(unit, p.params, n, method)
         sol = pc.solve(solver, amplitude=sigma, max_iter=max_iter, progress=progress)
         n_unknowns = pc.nw
         rates = pc.decay_rates(sol.w, sigma) if decay_rate else None
@@ -554,7 +556,7 @@ def _continuation_steps(target: float, first: float, ratio: float) -> list[float
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
 def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitude=None,
                     work=None, norm_constraint: bool = True, degree: int = 3,
-                    gamma: float = 1.0, omega: float = 2 * math.pi, first: float = 0.25,
+                    gamma: float = 1.0, omega: float = 2 * math.pi, first: float | None = None,
                     ratio: float = 2.0, max_iter: int = 300, verify: bool = True,
                     verify_n: int = 128, progress=None,
                     allow_large: bool = False) -> OptimalForcingResult:
@@ -565,7 +567,9 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     ``optimization2``) and/or the nonlinear work per period :math:`W=W^*` (``work``; without
     the norm constraint the analogue of eq. ``optimization``), by IPOPT on the collocation NLP
     (:func:`rftbench.optimize.solve_nonlinear_optimum`), continued in the amplitude from the
-    linear optimum (``first``, ``first*ratio``, ..., target).  With ``verify`` every converged
+    linear optimum (``first``, ``first*ratio``, ..., target; ``first=None``, the default: one step
+    straight to the target, the sequence from 0.25 only if that step fails — ``amplitudes=
+    'adaptive'`` of :func:`~rftbench.optimize.solve_nonlinear_optimum`).  With ``verify`` every converged
     step is re-simulated from a straight fibre by ``method_a`` at ``verify_n`` and
     ``verify_n/2`` segments and Richardson-extrapolated with its declared space order
     (``verified_*``; ``verified_relative_difference`` against the optimum).
@@ -596,7 +600,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                       amplitude=amplitude, work=work,
                                       norm_constraint=norm_constraint, max_iter=max_iter,
                                       gamma=gamma, omega=omega, progress=progress,
-                                      amplitudes=_continuation_steps(lin["amplitude"], first, ratio))
+                                      amplitudes="adaptive" if first is None else
+                                      _continuation_steps(lin["amplitude"], first, ratio))
     order = get_formulation("method_a").space_order
     steps = []
     for s in res.steps:

@@ -114,8 +114,10 @@ kept but flagged (``status != optimal/acceptable``); they are never an optimum.
 """
 from __future__ import annotations
 
+import atexit
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -128,7 +130,8 @@ from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
-           "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift"]
+           "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -141,6 +144,9 @@ GAUGES = ("norm", "phase")
 MODE_RTOL = 1e-2
 #: Statuses reported as optima.
 CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
+#: IPOPT iterations allowed to the direct step of ``amplitudes='adaptive'`` before it falls
+#: back to the continuation sequence (measured 13 at N = K = 32, k_max = 12, A = 1).
+ADAPTIVE_MAX_ITER = 60
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -292,6 +298,45 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
             "source": src, "Q": Q, "D": D}
 
 
+#: Most NLPs kept by :func:`cached_nlp` (least recently used dropped first); one N = K = 32,
+#: k_max = 12 instance with its solvers holds ~0.3 GB.
+NLP_CACHE_SIZE = 3
+_NLP_CACHE: "OrderedDict[tuple, OptimalForcingNLP]" = OrderedDict()
+
+
+def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
+               omega=2 * math.pi) -> "OptimalForcingNLP":
+    r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
+
+    Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
+    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega` — and reset to ``c_ref``
+    (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
+    parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
+    built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
+    (LRU).  :func:`clear_nlp_cache` empties it.
+    """
+    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega))
+    nlp = _NLP_CACHE.pop(key, None)
+    if nlp is None:
+        nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref, gamma, omega)
+    else:
+        nlp.reset(c_ref)
+    _NLP_CACHE[key] = nlp
+    while len(_NLP_CACHE) > NLP_CACHE_SIZE:
+        with quiet_c_output():        # MUMPS prints a banner on stdout when an instance dies
+            _NLP_CACHE.popitem(last=False)
+    return nlp
+
+
+def clear_nlp_cache() -> None:
+    """Drop every NLP kept by :func:`cached_nlp` (MUMPS' banner on stdout silenced)."""
+    with quiet_c_output():
+        _NLP_CACHE.clear()
+
+
+atexit.register(clear_nlp_cache)
+
+
 class OptimalForcingNLP:
     r"""The collocation NLP with the forcing coefficients as decision variables.
 
@@ -325,8 +370,24 @@ class OptimalForcingNLP:
         Pc, Ps = prob.forcing_basis([Eigenmode(j + 1) for j in range(k)])
         self.M = np.vstack([np.hstack([Pc(t), -Ps(t)]) for t in pc.t_coll])
         self.c_ref = c_ref
-        self._nlp_solvers = {}
+        self._nlp_solvers, self._nlp_fns = {}, {}
         self._build_functionals()
+
+    def reset(self, c_ref) -> "OptimalForcingNLP":
+        r"""Re-use this NLP (built once) for another reference forcing ``c_ref``.
+
+        Nothing symbolic depends on ``c_ref``: the amplitude, work target, objective scale and
+        the row equilibration of the transcription are NLP *parameters*.  This replaces the
+        numeric state a fresh instance would have — the problem's forcing (its linear-theory
+        guess) and the row scaling (set again by the next :meth:`newton_orbit` at the same
+        point) — so a solve through a reset instance repeats a fresh one's arithmetic.
+        """
+        k = self.k_max
+        c_ref = np.asarray(c_ref, dtype=float)
+        self.pc.set_forcing(eigenmode_forcing(c_ref[None, :k], c_ref[None, k:],
+                                              self.problem.forcing.omega))
+        self.c_ref = c_ref
+        return self
 
     # -------------------------------------------------------------------------------------
     def params_of(self, c) -> np.ndarray:
@@ -410,6 +471,7 @@ class OptimalForcingNLP:
         v = ca.vertcat(xs, zs, cc)
         H = ca.triu(ca.hessian(phi, v)[0])
         fh = ca.Function("hess_block", [xs, zs, cc, cs, sn, nu, mu], [H])
+        self._hblk_single = fh
         sp = H.sparsity()
         self._hblk = (fh.map(self.pc.K * self.pc.d), sp)
         return self._hblk
@@ -443,7 +505,7 @@ class OptimalForcingNLP:
         S = pc.newton_solver(tol=tol * 0.1, max_iter=max_iter)
         p = self.params_of(c)
         with quiet_c_output():
-            w = np.asarray(S(guess, p)).ravel()
+            w = np.asarray(S(guess, p, pc.row_scale)).ravel()
         raise_if_interrupted()              # CasADi swallows Ctrl-C: stop, not a failure
         st = S.stats()
         r = np.asarray(pc.residual(w, p)).ravel() * pc.row_scale
@@ -475,52 +537,15 @@ class OptimalForcingNLP:
         if gauge not in GAUGES:
             raise InputError(f"gauge must be one of {', '.join(GAUGES)}, got {gauge!r}")
         key = (norm_constraint, work_constraint,
-               tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")),
-               id(opts.get("iteration_callback")))
-        if key in self._nlp_solvers:
+               tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")))
+        # a solver with a progress callback is built per call (not kept: the instance may be
+        # cached beyond the callback's lifetime); the functions it is built from are cached
+        keep = opts.get("iteration_callback") is None
+        if keep and key in self._nlp_solvers:
             return self._nlp_solvers[key]
 
-        pc, k, prob = self.pc, self.k_max, self.problem
-        nw, T = pc.nw, prob.period
-        g_scaled = pc.scaled_residual_function()
-        w, c = self._w, self._c
-        aux = ca.MX.sym("aux", 3)
-        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0))
-        A2, Wt, fs = q[0], q[1], q[2]
-        a, b = c[:k], c[k:]
-        integ = self._integ
-        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c)),
-                aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
-        if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
-            if norm_constraint:
-                cons += [ca.dot(c, c) / (2 * A2) - 1]
-            cons += [ca.dot(q[3:], c)]
-        elif norm_constraint:
-            cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
-        else:
-            cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
-        if work_constraint:
-            cons += [self._Wk / Wt - 1]
-        g = ca.vertcat(*cons)
-        x = ca.vertcat(w, c, aux)
-        f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
-        nlp = {"x": x, "p": q, "f": f, "g": g}
-        # explicit constraint Jacobian: CasADi's automatic one colours the dense functional rows
-        # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
-        # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
-        # each dense row is one reverse sweep (casadi.gradient).
-        pw, pp, Jw, Jp = pc.scaled_jacobian_expressions()
-        jfun = ca.Function("coll_jac", [pw, pp], [Jw, Jp])
-        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c))
-        Jc = ca.mtimes(Jp_, ca.DM(self.M))
-        rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
-        for r in cons[1:]:
-            for i in range(r.numel()):
-                rows.append(ca.gradient(r[i], x).T)
-        J = ca.vertcat(*rows)
-        o_jac = ca.Function("nlp_jac_g", [x, q], [g, J], ["x", "p"], ["g", "jac_g_x"])
-        self._last_nlp = nlp
         hessian = opts.get("hessian", "exact")
+        nlp, o_jac, hess_lag = self._nlp_functions(norm_constraint, work_constraint, gauge, hessian)
         o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
              "ipopt.sb": "yes", "ipopt.nlp_scaling_method": "none",
              "ipopt.tol": float(opts.get("tol", 1e-8)),
@@ -536,8 +561,7 @@ class OptimalForcingNLP:
             o["ipopt.hessian_approximation"] = "limited-memory"
             o["ipopt.limited_memory_max_history"] = int(opts.get("lbfgs_history", 20))
         else:
-            o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel(),
-                                                    gauge)
+            o["hess_lag"] = hess_lag
         if opts.get("polish"):        # from a point next to the optimum, multipliers by least squares
             # acceptable_iter 10 (3 elsewhere): starting next to the optimum, three successive
             # "acceptable" iterates came before the first "optimal" one (N = K = 32,
@@ -552,8 +576,59 @@ class OptimalForcingNLP:
         if opts.get("iteration_callback") is not None:
             o["iteration_callback"] = opts["iteration_callback"]
         S = ca.nlpsol("optimal_forcing", "ipopt", nlp, o)
-        self._nlp_solvers[key] = S
+        if keep:
+            self._nlp_solvers[key] = S
         return S
+
+    def _nlp_functions(self, norm_constraint, work_constraint, gauge, hessian):
+        """The symbolic NLP of :meth:`nlp_solver`, its explicit constraint Jacobian and (exact
+        ``hessian``) the Lagrangian Hessian, built once per constraint set and gauge."""
+        key = (norm_constraint, work_constraint, gauge, hessian)
+        if key in self._nlp_fns:
+            return self._nlp_fns[key]
+        pc, k, prob = self.pc, self.k_max, self.problem
+        nw, T = pc.nw, prob.period
+        g_scaled = pc.scaled_residual_function()
+        w, c = self._w, self._c
+        aux = ca.MX.sym("aux", 3)
+        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
+        a, b = c[:k], c[k:]
+        integ = self._integ
+        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c), rs),
+                aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
+        if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
+            if norm_constraint:
+                cons += [ca.dot(c, c) / (2 * A2) - 1]
+            cons += [ca.dot(q[3:3 + 2 * k], c)]
+        elif norm_constraint:
+            cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
+        else:
+            cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
+        if work_constraint:
+            cons += [self._Wk / Wt - 1]
+        g = ca.vertcat(*cons)
+        x = ca.vertcat(w, c, aux)
+        f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
+        nlp = {"x": x, "p": q, "f": f, "g": g}
+        # explicit constraint Jacobian: CasADi's automatic one colours the dense functional rows
+        # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
+        # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
+        # each dense row is one reverse sweep (casadi.gradient).
+        pw, pp, ps, Jw, Jp = pc.scaled_jacobian_expressions()
+        jfun = ca.Function("coll_jac", [pw, pp, ps], [Jw, Jp])
+        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c), rs)
+        Jc = ca.mtimes(Jp_, ca.DM(self.M))
+        rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
+        for r in cons[1:]:
+            for i in range(r.numel()):
+                rows.append(ca.gradient(r[i], x).T)
+        J = ca.vertcat(*rows)
+        o_jac = ca.Function("nlp_jac_g", [x, q], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        hess = (self._hess_lag_function(norm_constraint, work_constraint, g.numel(), gauge)
+                if hessian != "limited-memory" else None)
+        self._nlp_fns[key] = (nlp, o_jac, hess)
+        return self._nlp_fns[key]
 
     def _hess_lag_function(self, norm_constraint, work_constraint, ng, gauge="norm"):
         """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
@@ -592,18 +667,20 @@ class OptimalForcingNLP:
         sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
 
         x = ca.MX.sym("x", nv)
-        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0))
+        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0) + nw)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", ng)
-        A2, Wt, fs = q[0], q[1], q[2]
+        A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
         w, c, aux = x[:nw], x[nw:nw + 2 * k], x[nw + 2 * k:]
         Wm = ca.reshape(w, nb, K)
         Xs = ca.horzcat(*[Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)])
         Zs = ca.horzcat(*[Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)])
         # multipliers of the pointwise rows: rows base + loc (equations ordered like variables)
         rows = (base[:, None] + np.arange(nx + nz)[None, :]).T          # (nx+nz, npt)
-        sc = pc.row_scale[rows] * np.where(np.arange(nx + nz) < nx, -pc.h, 1.0)[:, None]
-        lg_pts = ca.reshape(lg[rows.ravel(order="F").tolist()], nx + nz, npt) * ca.DM(sc)
+        # the pointwise rows' multipliers times their row scale (an NLP parameter) and -h
+        sc = np.repeat(np.where(np.arange(nx + nz) < nx, -pc.h, 1.0)[:, None], npt, axis=1)
+        ri = rows.ravel(order="F").tolist()
+        lg_pts = ca.reshape(lg[ri] * rs[ri], nx + nz, npt) * ca.DM(sc)
         i0 = nw                                   # aux constraints
         wq = ca.DM(self.wq).T
         icons = nw + 3
@@ -724,7 +801,8 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``."""
     ev0 = nlp.evaluate(w0, c0)
     aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
-    args = {"x0": np.concatenate([w0, c0, aux0]), "p": q, "lbg": 0, "ubg": 0,
+    args = {"x0": np.concatenate([w0, c0, aux0]), "p": np.concatenate([q, nlp.pc.row_scale]),
+            "lbg": 0, "ubg": 0,
             "lbx": lbx, "ubx": -lbx}
     if lam is not None:
         args["lam_g0"], args["lam_x0"] = lam
@@ -757,7 +835,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             constraint_tol: float = 1e-9, gamma: float = 1.0,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
-                            lbfgs_history: int = 20, gauge: str = "auto") -> NonlinearOptimum:
+                            lbfgs_history: int = 20, gauge: str = "auto",
+                            cache: bool = True) -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -777,7 +856,12 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         Continuation amplitudes :math:`A_j` of the coefficients (default
         :func:`continuation_amplitudes`), absolute: the last is replaced by the target
         amplitude (without the norm constraint, the amplitude of the linear optimum at the work
-        target; the work target of step j is scaled by :math:`(A_j/A)^2`).
+        target; the work target of step j is scaled by :math:`(A_j/A)^2`).  ``"adaptive"``:
+        one step straight to the target from the scaled linear optimum (at most
+        ``ADAPTIVE_MAX_ITER`` IPOPT iterations per stage); only if that step is not an optimum,
+        the default sequence from the start (``details['adaptive']`` records the direct attempt).
+        Measured (same run, CPU): N = K = 32, k_max = 12, A = 1: 13 + 2 iterations instead of
+        46 over [0.25, 0.5, 1].
     max_iter, tol, constraint_tol
         IPOPT ``max_iter`` (per step), ``tol`` (relative: objective scaled by
         :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
@@ -802,6 +886,24 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         gauge = "phase" if norm_constraint else "norm"
     if gauge not in GAUGES:
         raise InputError(f"gauge must be one of auto, {', '.join(GAUGES)}, got {gauge!r}")
+    if isinstance(amplitudes, str):
+        if amplitudes != "adaptive":
+            raise InputError(f"amplitudes must be a list of floats or 'adaptive', got {amplitudes!r}")
+        t0 = time.perf_counter()
+        kw = dict(n=n, intervals=intervals, k_max=k_max, amplitude=amplitude, work=work,
+                  norm_constraint=norm_constraint, degree=degree, scheme=scheme, tol=tol,
+                  constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
+                  verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
+                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache)
+        direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
+                                         **kw)
+        attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
+                   "return_status": direct.return_status, "iterations": direct.iterations,
+                   "fallback": not direct.converged}
+        res = direct if direct.converged else solve_nonlinear_optimum(max_iter=max_iter, **kw)
+        res.details["adaptive"] = attempt
+        res.wall_time_s = time.perf_counter() - t0
+        return res
     t_start = time.perf_counter()
     lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
     A_target = lin["amplitude"]
@@ -814,7 +916,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         amps[-1] = A_target
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
-    nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_lin, gamma, omega)
+    nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
+                                                       gamma, omega)
     Q = lin["Q"]
     steps = []
     c_prev = w_prev = lam_g = lam_x = lam_phase = None

@@ -8,7 +8,9 @@
 from .spectral import ChebyshevSpace, clenshaw_curtis, lobatto_nodes
 from .problem import PeriodicFilamentProblem
 from .transcription import (Collocation, PeriodicCollocation, PeriodicSolution, SCHEMES,
-                            SOLVERS)
+                            SOLVERS, cached_transcription, clear_transcription_cache,
+                            collocation_method)
 
 __all__ = ["ChebyshevSpace", "clenshaw_curtis", "lobatto_nodes", "PeriodicFilamentProblem",
-           "Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS"]
+           "Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
+           "cached_transcription", "clear_transcription_cache", "collocation_method"]

@@ -93,9 +93,12 @@ AMF (2) 31.5 s.
 """
 from __future__ import annotations
 
+import atexit
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -104,7 +107,8 @@ from .._util import InputError, Status, quiet_c_output, raise_if_interrupted
 from .problem import PeriodicFilamentProblem
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
-           "IPOPT_HESSIANS"]
+           "IPOPT_HESSIANS", "cached_transcription", "clear_transcription_cache", "collocation_method",
+           "TRANSCRIPTION_CACHE_SIZE"]
 
 SCHEMES = ("legendre", "radau")
 SOLVERS = ("newton", "ipopt")
@@ -237,10 +241,26 @@ class PeriodicCollocation:
         # times of the collocation points, j-major order (column (j-1)*K + k)
         self.t_coll = np.concatenate([(np.arange(K) + method.tau[j]) * self.h for j in range(1, d + 1)])
         self.t_start = np.arange(K) * self.h
-        self._P1 = problem.forcing_data(self.t_coll)        # unit-amplitude forcing data
         self._build()
-        self.row_scale = None
         self._solvers = {}
+        self.set_forcing(problem.forcing)
+
+    def set_forcing(self, forcing) -> None:
+        r"""Use the transcription (built once) for another forcing of the same period.
+
+        The symbolic graph depends on the discretisation, :math:`\gamma` and :math:`\omega`
+        only: the forcing enters as the parameter vector :meth:`parameters` and the row
+        equilibration as a runtime input, so this resets only numeric data — the unit forcing
+        data at the collocation times, the linear-theory guess and the row scaling (set again
+        by the next :meth:`equilibrate`, at the same point a fresh instance would choose).
+        """
+        if not math.isclose(forcing.omega, self.problem.params.omega, rel_tol=1e-12):
+            raise InputError(f"forcing.omega={forcing.omega} differs from the transcription's "
+                             f"omega={self.problem.params.omega}")
+        self.problem.forcing = forcing
+        self._P1 = self.problem.forcing_data(self.t_coll)   # unit-amplitude forcing data
+        self._lin = None
+        self.row_scale = None
 
     @staticmethod
     def block_size(nx: int, nz: int, degree: int) -> int:
@@ -276,6 +296,7 @@ class PeriodicCollocation:
             rows += [coll, alg[:, (j - 1) * K:j * K]]
         G = ca.reshape(ca.vertcat(*rows), self.nw, 1)
         self._w, self._p, self._G = w, pv, G
+        self._s = ca.MX.sym("s", self.nw)          # row scaling, a runtime input
         self.residual = ca.Function("periodic_residual", [w, pv], [G])
         self._end_rigid = ca.Function("end_rigid", [w], [Xend[m:nx, K - 1]])
         self._dae_map = F
@@ -360,8 +381,10 @@ class PeriodicCollocation:
         self._struct = (jb, out)
         return self._struct
 
-    def _jacobians(self, row_scale):
-        """(dG/dw, dG/dp) with rows scaled by ``row_scale``, as MX expressions of (w, p)."""
+    def _jacobians(self, row_scale=None):
+        r"""(dG/dw, dG/dp) as MX expressions of (w, p) and, with ``row_scale=None``, of the
+        row-scale symbol :math:`s` (rows multiplied by :math:`s_i`; :attr:`_s`); with
+        ``row_scale`` given (numbers), by those constants."""
         jb, parts = self._structure()
         K, d, nx, nz = self.K, self.d, self.nx, self.nz
         if not hasattr(self, "_blocks"):
@@ -374,9 +397,12 @@ class PeriodicCollocation:
                             for B, (sp, M, rows) in zip((Bxz, Bq), parts)]
         outs = []
         for nzv, (sp, M, rows) in zip(self._blocks, parts):
+            if row_scale is None:
+                outs.append(ca.MX(sp, self._s[rows.tolist()] * nzv))
+                continue
             scale = np.asarray(row_scale, dtype=float)[rows]
             outs.append(ca.MX(sp, nzv if np.all(scale == 1.0) else ca.DM(scale) * nzv))
-        fw = ca.Function("periodic_jac", [self._w, self._p], [outs[0]])
+        fw = ca.Function("periodic_jac", [self._w, self._p], [outs[0]]) if row_scale is not None else None
         return fw, (self._w, self._p, outs[0], outs[1])
 
     def parameters(self, amplitude: float = 1.0) -> np.ndarray:
@@ -501,8 +527,9 @@ class PeriodicCollocation:
         r"""Fix the row equilibration at ``(w, p)`` unless it is already set; return it.
 
         ``row_scale[i]`` is 1 / (:math:`\infty`-norm of row :math:`i` of :math:`\partial G/\partial w`
-        at ``(w, p)``; 1 for an empty row).  The scaling is set once per instance: the scaled
-        functions and solvers built from it are cached.
+        at ``(w, p)``; 1 for an empty row).  The scaling is set once per forcing
+        (:meth:`set_forcing` clears it); it is a runtime input :math:`s` of the scaled
+        functions and solvers, so they are built once per discretisation and reused.
         """
         if self.row_scale is None:
             import scipy.sparse as sps
@@ -511,8 +538,6 @@ class PeriodicCollocation:
             rn = np.asarray(abs(Jsp).max(axis=1).todense()).ravel()
             rn[rn == 0.0] = 1.0
             self.row_scale = 1.0 / rn
-            self._scaled = None
-            self._solvers = {}
         return self.row_scale
 
     def _require_scale(self):
@@ -520,39 +545,38 @@ class PeriodicCollocation:
             raise RuntimeError("row scaling not set: call equilibrate(w, p) (or solve) first")
 
     def scaled_residual_function(self) -> ca.Function:
-        """``g_scaled(w, p)``: the row-scaled residual, carrying its exact sparse Jacobian as
-        ``custom_jacobian`` (so nlpsol/rootfinder and compositions such as ``g_scaled(w, M c)``
-        differentiate it without AD of the mapped residual).  Requires :meth:`equilibrate`."""
+        """``g_scaled(w, p, s)``: the residual with rows multiplied by ``s`` (pass
+        :attr:`row_scale`), carrying its exact sparse Jacobian as ``custom_jacobian`` (so
+        nlpsol/rootfinder and compositions such as ``g_scaled(w, M c, s)`` differentiate it
+        without AD of the mapped residual).  Built once per discretisation."""
         return self._scaled_functions()[0]
 
     def scaled_jacobian_expressions(self):
-        r"""``(w, p, Jw, Jp)``: the MX symbols and the row-scaled sparse Jacobians
-        :math:`S\,\partial G/\partial w`, :math:`S\,\partial G/\partial p` as expressions of
-        them (assembled from the pointwise blocks, :meth:`_structure`).  Requires
-        :meth:`equilibrate`."""
-        self._require_scale()
-        return self._jacobians(self.row_scale)[1]
+        r"""``(w, p, s, Jw, Jp)``: the MX symbols and the row-scaled sparse Jacobians
+        :math:`\mathrm{diag}(s)\,\partial G/\partial w`, :math:`\mathrm{diag}(s)\,\partial G/\partial p`
+        as expressions of them (assembled from the pointwise blocks, :meth:`_structure`)."""
+        _, (w, p, Jw, Jp) = self._jacobians()
+        return w, p, self._s, Jw, Jp
 
     def newton_solver(self, tol: float = 1e-11, max_iter: int = 50, **opts) -> ca.Function:
-        """The cached ``rootfinder('newton')`` of the scaled system, ``S(w0, p) -> w``
-        (``S.stats()`` after a call: ``success``, ``iter_count``).  ``opts`` as for
-        :meth:`solve` (``linear_solver``, ``line_search``, ``verbose``).  Requires
-        :meth:`equilibrate`."""
+        """The cached ``rootfinder('newton')`` of the scaled system, ``S(w0, p, s) -> w``
+        (``s``: :attr:`row_scale`; ``S.stats()`` after a call: ``success``, ``iter_count``).
+        ``opts`` as for :meth:`solve` (``linear_solver``, ``line_search``, ``verbose``)."""
         return self._get_solver("newton", dict(opts, tol=tol, max_iter=max_iter))
 
     def _scaled_functions(self):
-        """Scaled residual ``g_scaled(w, p)`` carrying its exact sparse Jacobian
-        (``custom_jacobian``, used by IPOPT) and the Newton Jacobian ``[dg/dw, g]``."""
-        self._require_scale()
+        """Scaled residual ``g_scaled(w, p, s)`` carrying its exact sparse Jacobian
+        (``custom_jacobian``, used by IPOPT) and the Newton Jacobian ``[dg/dw, g]``; the row
+        scale ``s`` is an input (built once per instance)."""
         if getattr(self, "_scaled", None) is None:
-            S = ca.DM(self.row_scale)
-            Gs = S * self._G
-            _, (w, p, Jw, Jp) = self._jacobians(self.row_scale)
+            Gs = self._s * self._G
+            w, p, s, Jw, Jp = self.scaled_jacobian_expressions()
             gnom = ca.MX.sym("g", self.nw)
-            jac = ca.Function("jac_g_scaled", [w, p, gnom], [Jw, Jp])
-            g = ca.Function("g_scaled", [w, p], [Gs], {"custom_jacobian": jac,
-                                                        "jac_penalty": 0})
-            newton_jac = ca.Function("g_scaled_jac", [w, p], [Jw, Gs])
+            Js = ca.MX(ca.Sparsity.diag(self.nw), self._G)          # d(s G)/ds = diag(G)
+            jac = ca.Function("jac_g_scaled", [w, p, s, gnom], [Jw, Jp, Js])
+            g = ca.Function("g_scaled", [w, p, s], [Gs], {"custom_jacobian": jac,
+                                                           "jac_penalty": 0})
+            newton_jac = ca.Function("g_scaled_jac", [w, p, s], [Jw, Gs])
             self._scaled = (g, newton_jac)
         return self._scaled
 
@@ -572,7 +596,7 @@ class PeriodicCollocation:
         then takes exactly Newton's step, with its filter line search.
         """
         x, lam_g = ca.MX.sym("x", self.nw), ca.MX.sym("lam_g", self.nw)
-        p, lam_f = ca.MX.sym("p", self._p.numel()), ca.MX.sym("lam_f")
+        p, lam_f = ca.MX.sym("p", self._p.numel() + self.nw), ca.MX.sym("lam_f")
         return ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [ca.MX(self.nw, self.nw)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
@@ -594,7 +618,8 @@ class PeriodicCollocation:
                     raise InputError(f"hessian must be one of {', '.join(IPOPT_HESSIANS)}, "
                                      f"got {hessian!r}")
                 wv, pv = ca.MX.sym("w", self.nw), ca.MX.sym("p", self._p.numel())
-                nlp = {"x": wv, "p": pv, "f": 0, "g": g(wv, pv)}
+                sv = ca.MX.sym("s", self.nw)
+                nlp = {"x": wv, "p": ca.vertcat(pv, sv), "f": 0, "g": g(wv, pv, sv)}
                 o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
                      "ipopt.sb": "yes", "ipopt.nlp_scaling_method": "none",
                      "ipopt.tol": opts.get("tol", 1e-11),
@@ -702,14 +727,14 @@ class PeriodicCollocation:
         t0 = time.perf_counter()
         if solver == "newton":
             with quiet_c_output(not opts.get("verbose", False)):
-                w = np.asarray(S(w0, p)).ravel()
+                w = np.asarray(S(w0, p, self.row_scale)).ravel()
             raise_if_interrupted()          # CasADi swallows Ctrl-C: stop, not a failure
             st = S.stats()
             ret = str(st.get("return_status", ""))
             ok = bool(st.get("success", False))
             it = int(st.get("iter_count", st.get("n_iter", -1)))
         else:
-            sol = S(x0=w0, p=p, lbg=0, ubg=0)
+            sol = S(x0=w0, p=np.concatenate([p, self.row_scale]), lbg=0, ubg=0)
             raise_if_interrupted()          # IPOPT stops on Ctrl-C as a "failure": re-raise
             w = np.asarray(sol["x"]).ravel()
             st = S.stats()
@@ -833,3 +858,48 @@ class PeriodicCollocation:
         return {"t": t[order], "s": self.problem.space.s_interior.copy(),
                 "kappa_bar": X[:m, order], "theta0": X[m, order], "X0": X[m + 1:m + 3, order].T,
                 "t_coll": tz[oz], "tau_bar": Z[:, oz]}
+
+
+#: Most transcriptions kept by :func:`cached_transcription` (least recently used dropped first).
+TRANSCRIPTION_CACHE_SIZE = 4
+_TRANSCRIPTIONS: "OrderedDict[tuple, PeriodicCollocation]" = OrderedDict()
+
+
+@lru_cache(maxsize=32)
+def collocation_method(intervals: int, degree: int = 3, scheme: str = "radau") -> Collocation:
+    """:class:`Collocation` (immutable) built once per ``(intervals, degree, scheme)``."""
+    return Collocation(intervals, degree, scheme)
+
+
+def cached_transcription(forcing, params, n: int, method: Collocation) -> PeriodicCollocation:
+    r"""The :class:`PeriodicCollocation` of this discretisation, built once per process.
+
+    Keyed on what changes the symbolic graph: Chebyshev ``n``, ``method`` (K, d, scheme),
+    :math:`\gamma` and :math:`\omega` (``params``); the forcing is data
+    (:meth:`PeriodicCollocation.set_forcing`: the parameter vector, the linear guess and the
+    row scaling, a runtime input), so a sweep over amplitudes or forcings reuses the built
+    residual, Jacobian and Newton solver.  At most :data:`TRANSCRIPTION_CACHE_SIZE` entries
+    (LRU); :func:`clear_transcription_cache` empties it.
+    """
+    key = (int(n), method.intervals, method.degree, method.scheme, float(params.gamma),
+           float(params.omega))
+    pc = _TRANSCRIPTIONS.pop(key, None)
+    if pc is None:
+        with quiet_c_output():
+            pc = PeriodicCollocation(PeriodicFilamentProblem(forcing, params, int(n)), method)
+    else:
+        pc.set_forcing(forcing)
+    _TRANSCRIPTIONS[key] = pc
+    while len(_TRANSCRIPTIONS) > TRANSCRIPTION_CACHE_SIZE:
+        with quiet_c_output():        # MUMPS prints a banner on stdout when an instance dies
+            _TRANSCRIPTIONS.popitem(last=False)
+    return pc
+
+
+def clear_transcription_cache() -> None:
+    """Drop every transcription kept by :func:`cached_transcription` (MUMPS' banner silenced)."""
+    with quiet_c_output():
+        _TRANSCRIPTIONS.clear()
+
+
+atexit.register(clear_transcription_cache)

@@ -35,8 +35,9 @@ def register(sub) -> None:
                    help="drag anisotropy gamma > -1 (default 1)")
     p.add_argument("--omega", type=positive_float("omega"), default=2 * math.pi,
                    help="angular frequency (default 2 pi)")
-    p.add_argument("--first", type=positive_float("first"), default=0.25,
-                   help="first continuation amplitude (default 0.25)")
+    p.add_argument("--first", type=positive_float("first"), default=None,
+                   help="first continuation amplitude (default: one step straight to the target, "
+                        "the sequence 0.25, 0.5, ... only if that step fails)")
     p.add_argument("--ratio", type=positive_float("ratio"), default=2.0,
                    help="continuation ratio A_j+1 / A_j > 1 (default 2)")
     p.add_argument("--max-iter", type=positive_int(1, "max_iter"), default=300,

@@ -125,3 +125,50 @@ def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
     assert r["status"] == "success", r["solver_status"]
     assert r["iterations"] <= IPOPT_ITER_BUDGET, r["iterations"]
     assert rel <= IPOPT_REL_TOL, rel
+
+
+SWEEP_AMPLITUDES = (1.0, 0.8, 0.6)
+SWEEP_REL = 1e-12       # cached vs fresh: the same arithmetic (measured bitwise equal)
+
+
+def test_bench_periodic_cached_sweep(benchmark):
+    """An amplitude sweep of case 6 at 16 x 16 through the built-once transcription
+    (:func:`rftbench.collocation.cached_transcription`) against fresh builds in the same run:
+    CPU seconds per solve (``time.process_time``; ``cpu_ratio_cached_vs_fresh``) recorded; gated
+    on equal speeds (``SWEEP_REL``), equal iterations and the cache being hit (one build)."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+    from rftbench.collocation import transcription as tr
+
+    def sweep(fresh):
+        out = []
+        for a in SWEEP_AMPLITUDES:
+            if fresh:
+                clear_transcription_cache()
+            t = time.process_time()
+            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", amplitude=a)
+            out.append((time.process_time() - t, r))
+        return out
+
+    fresh = sweep(True)
+    clear_transcription_cache()
+    res = {}
+
+    def run():
+        res["cached"] = sweep(False)
+        return res["cached"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    cached = res["cached"]
+    assert len(tr._TRANSCRIPTIONS) == 1
+    for (tc, rc), (tf, rf) in zip(cached, fresh):
+        assert rc.status == rf.status == "success"
+        assert rc.iterations == rf.iterations
+        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
+    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
+    cpu_f = [t for t, _ in fresh]
+    benchmark.extra_info.update({
+        "amplitudes": list(SWEEP_AMPLITUDES), "cpu_fresh_s": cpu_f,
+        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})

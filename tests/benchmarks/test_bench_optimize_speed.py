@@ -76,3 +76,70 @@ def test_bench_optimum_gauge(benchmark, name, gauge):
                           old["return_status_per_step"]):
         if ro == "Solve_Succeeded":
             assert un == pytest.approx(uo, rel=REL_TOL)
+
+
+# ------------------------------------------------------------------------------------------
+# built-once NLP and adaptive continuation (issue 14 section 1, "build once" and "fewer steps")
+# ------------------------------------------------------------------------------------------
+#: variant -> solve_nonlinear_optimum options, run in this order in one process:
+#: ``before`` = main's method (fresh build, the sequence 0.25, 0.5, ...), ``after_cold`` = the
+#: new defaults of the CLI (adaptive continuation through the NLP cache, built in this call),
+#: ``after_warm`` = the same again at 0.9 of the amplitude (a sweep point: the cache is hit).
+VARIANTS = {"before": dict(cache=False, amplitudes=None),
+            "after_cold": dict(cache=True, amplitudes="adaptive"),
+            "after_warm": dict(cache=True, amplitudes="adaptive", amplitude_factor=0.9)}
+#: speeds of two solves that both end Solve_Succeeded agree to this (measured 2e-12)
+SPEED_REL = 1e-9
+_CACHE_RUNS: dict = {}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+@pytest.mark.parametrize("name", list(FULL))
+def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
+    """In-run ratios of CPU time (``time.process_time``) and wall time of ``after_cold`` and
+    ``after_warm`` against ``before``; gated on statuses, iteration counts, equal speeds and the
+    cache being hit by ``after_warm`` (no new build), never on time."""
+    from rftbench import optimize as opt
+
+    if benchmark.disabled and name not in SMOKE:
+        pytest.skip("heavy: runs only with benchmarking enabled")
+    cfg = dict(FULL[name])
+    o = dict(VARIANTS[variant])
+    cfg["amplitude"] = cfg["amplitude"] * o.pop("amplitude_factor", 1.0)
+    if variant == "after_cold":
+        opt.clear_nlp_cache()
+    built = dict(opt._NLP_CACHE)
+    out = {}
+
+    def run():
+        t, w = time.process_time(), time.perf_counter()
+        out["res"] = solve_nonlinear_optimum(**cfg, **o)
+        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
+        return out["res"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    res = out["res"]
+    rec = {"config": name, "variant": variant, "amplitude": cfg["amplitude"],
+           "status": str(res.status), "iterations": res.iterations,
+           "steps": [s["amplitude"] for s in res.steps],
+           "return_status_per_step": [s["return_status"] for s in res.steps],
+           "mean_speed": res.mean_speed, "cpu_s": out["cpu"], "wall_s": out["wall"],
+           "adaptive": res.details.get("adaptive")}
+    _CACHE_RUNS[name, variant] = rec
+    benchmark.extra_info.update(rec)
+    assert res.status == "success", rec
+    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
+    if variant == "before":
+        return
+    base = _CACHE_RUNS.get((name, "before"))
+    if base is None:
+        pytest.skip("the 'before' run of this configuration did not run first (selected alone?)")
+    benchmark.extra_info.update({"cpu_ratio_vs_before": rec["cpu_s"] / base["cpu_s"],
+                                 "wall_ratio_vs_before": rec["wall_s"] / base["wall_s"],
+                                 "iter_ratio_vs_before": rec["iterations"] / base["iterations"]})
+    if variant == "after_cold":
+        assert rec["iterations"] <= base["iterations"], (rec, base)
+        assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=SPEED_REL)
+    else:       # the warm call reuses the cold call's NLP object: nothing rebuilt
+        key = next(iter(built))
+        assert len(built) == 1 and opt._NLP_CACHE.get(key) is built[key]

@@ -1,0 +1,117 @@
+"""Issue 14 section 1: the built-once caches of the collocation transcription and the optimum's NLP.
+
+:func:`rftbench.collocation.cached_transcription` (used by :func:`rftbench.api.periodic_orbit`)
+and :func:`rftbench.optimize.cached_nlp` (used by :func:`solve_nonlinear_optimum`) keep the
+symbolic functions and solvers per discretisation; forcings, amplitudes, work targets and row
+scalings are runtime parameters.  Correctness: a solve through a cached object repeats the
+arithmetic of a fresh build (periodic orbit: speeds equal to 1e-12 relative, measured bitwise
+equal; NLP: 1e-10, see ``NLP_REL``), a changed
+discretisation does not hit the cache, and the caches are bounded (LRU).  Small grids: ~8 s.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rftbench import optimize as opt
+from rftbench.api import periodic_orbit
+from rftbench.collocation import transcription as tr
+from rftbench.collocation import cached_transcription, clear_transcription_cache, collocation_method
+from rftbench.model import Params, eigenmode_forcing
+
+REL = 1e-12
+#: Two *fresh* builds of the NLP in one process already differ by up to 5.8e-12 in the speed
+#: (measured: IPOPT's iterates amplify round-off that depends on the memory layout of the
+#: arrays, e.g. numpy's SIMD reductions), so the NLP comparisons use 1e-10 relative, the
+#: agreement required between solves that both succeed (IPOPT tol 1e-7 on the scaled
+#: objective; speeds of the two gauges agree to 2e-12).
+NLP_REL = 1e-10
+SMALL = dict(n=12, intervals=8, k_max=4)
+
+
+def test_periodic_orbit_through_the_cache_equals_fresh_builds():
+    clear_transcription_cache()
+    warm = {a: periodic_orbit("6", 12, 8, amplitude=a) for a in (1.0, 0.6)}   # 0.6 reuses 1.0's build
+    assert len(tr._TRANSCRIPTIONS) == 1
+    for a in (0.6, 1.0):
+        clear_transcription_cache()
+        fresh = periodic_orbit("6", 12, 8, amplitude=a)
+        assert warm[a].status == fresh.status == "success"
+        assert warm[a].mean_speed == pytest.approx(fresh.mean_speed, rel=REL, abs=0)
+        assert warm[a].iterations == fresh.iterations
+
+
+def test_transcription_cache_keys_and_bound():
+    clear_transcription_cache()
+    f1 = eigenmode_forcing(np.array([[0.3, 0.1]]), np.array([[0.0, 0.2]]))
+    f2 = eigenmode_forcing(np.array([[0.1, -0.2]]), np.array([[0.3, 0.0]]))
+    p = Params()
+    a = cached_transcription(f1, p, 12, collocation_method(8))
+    b = cached_transcription(f2, p, 12, collocation_method(8))
+    assert a is b and b.problem.forcing is f2 and b.row_scale is None      # reset, not rebuilt
+    assert cached_transcription(f1, p, 12, collocation_method(10)) is not a   # K changed
+    assert cached_transcription(f1, Params(gamma=0.5), 12, collocation_method(8)) is not a
+    for n in range(14, 14 + tr.TRANSCRIPTION_CACHE_SIZE + 2):
+        cached_transcription(f1, p, n, collocation_method(8))
+    assert len(tr._TRANSCRIPTIONS) == tr.TRANSCRIPTION_CACHE_SIZE
+    clear_transcription_cache()
+
+
+def test_nonlinear_optimum_through_the_cache_equals_fresh_builds():
+    """Two amplitudes through one cached NLP (the second reuses the first's functions and IPOPT
+    instances) against fresh builds (``cache=False``): same speeds, statuses and iterations."""
+    opt.clear_nlp_cache()
+    warm = [opt.solve_nonlinear_optimum(amplitude=A, **SMALL) for A in (0.5, 0.4)]
+    assert len(opt._NLP_CACHE) == 1
+    for res in warm:
+        fresh = opt.solve_nonlinear_optimum(amplitude=res.amplitude, cache=False, **SMALL)
+        assert res.status == fresh.status == "success"
+        assert [s["return_status"] for s in res.steps] == [s["return_status"] for s in fresh.steps]
+        assert res.iterations == fresh.iterations
+        for s, f in zip(res.steps, fresh.steps):
+            assert s["mean_speed"] == pytest.approx(f["mean_speed"], rel=NLP_REL, abs=0)
+        # at an optimum the speed is flat in c: a coefficient change dc moves U by O(dc^2), so
+        # the coefficients agree to ~sqrt(NLP_REL) (measured 8.7e-7 = 2.2e-6 A at A = 0.4)
+        dc = np.max(np.abs(np.concatenate([res.a - fresh.a, res.b - fresh.b])))
+        assert dc <= 1e-5 * res.amplitude, dc
+
+
+def test_nlp_cache_keys_and_bound():
+    opt.clear_nlp_cache()
+    c4 = np.array([0.3, 0.1, 0.0, 0.1, 0.0, 0.2, 0.1, 0.0])
+    a = opt.cached_nlp(12, 8, 3, "radau", 4, c4)
+    assert opt.cached_nlp(12, 8, 3, "radau", 4, 2 * c4) is a and np.all(a.c_ref == 2 * c4)
+    assert opt.cached_nlp(12, 10, 3, "radau", 4, c4) is not a          # K changed
+    assert opt.cached_nlp(12, 8, 3, "radau", 3, c4[[0, 1, 2, 4, 5, 6]]) is not a   # k_max
+    assert opt.cached_nlp(12, 8, 3, "radau", 4, c4, gamma=0.5) is not a
+    for n in range(14, 14 + opt.NLP_CACHE_SIZE + 1):
+        opt.cached_nlp(n, 8, 3, "radau", 4, c4)
+    assert len(opt._NLP_CACHE) == opt.NLP_CACHE_SIZE
+    opt.clear_nlp_cache()
+
+
+def test_adaptive_continuation_one_step_same_optimum():
+    """``amplitudes='adaptive'`` goes straight to the target when the scaled linear optimum is
+    a good start: one step, and the same optimum as the continuation [0.25, 0.5] (IPOPT's
+    tolerance: relative 1e-9; measured 1e-12)."""
+    seq = opt.solve_nonlinear_optimum(amplitude=0.5, **SMALL)
+    ada = opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes="adaptive", **SMALL)
+    assert ada.status == "success" and len(ada.steps) == 1
+    assert ada.details["adaptive"]["fallback"] is False
+    assert ada.steps[0]["return_status"] == "Solve_Succeeded"
+    assert ada.mean_speed == pytest.approx(seq.mean_speed, rel=1e-9)
+
+
+def test_adaptive_falls_back_to_the_sequence(monkeypatch):
+    """A direct step that is not an optimum (here: its iteration cap forced to 1) is followed by
+    the default sequence, and the record says so."""
+    monkeypatch.setattr(opt, "ADAPTIVE_MAX_ITER", 1)
+    ada = opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes="adaptive", **SMALL)
+    assert ada.details["adaptive"]["fallback"] is True
+    assert ada.details["adaptive"]["status"] == "failed"
+    assert ada.status == "success" and [s["amplitude"] for s in ada.steps] == [0.25, 0.5]
+
+
+def test_amplitudes_word_validated():
+    with pytest.raises(opt.InputError, match="adaptive"):
+        opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes="sometimes", **SMALL)

@@ -35,7 +35,7 @@ __all__ = ["InputError", "Status", "finite_float", "jsonable", "dumps", "atomic_
            "atomic_write_text", "atomic_write_json", "atomic_write_npz", "atomic_path", "quiet_c_output",
            "redirect_fd1", "redirect_fd1_for_good",
            "check_writable", "capture_fd2", "interruptible", "raise_if_interrupted",
-           "interrupt_pending"]
+           "interrupt_pending", "SolverCache"]
 
 
 class InputError(ValueError):
@@ -374,3 +374,39 @@ def interruptible():
                 signal.signal(signal.SIGINT, previous if previous is not None
                               else signal.default_int_handler)
             _SIGINT["pending"] = False
+
+
+class SolverCache:
+    """A bounded (least recently used dropped first) cache of built solver objects.
+
+    ``get(key, build, reuse)`` returns the entry of ``key`` after ``reuse(entry)`` (re-point it
+    at new numeric data), or ``build()``'s new one; ``clear()`` empties it.  Entries are dropped
+    with C-level stdout silenced (MUMPS prints a banner when an instance dies), also at exit.
+    """
+
+    def __init__(self, maxsize: int):
+        from collections import OrderedDict
+        import atexit
+
+        self.maxsize = int(maxsize)
+        self.entries: "OrderedDict" = OrderedDict()
+        atexit.register(self.clear)
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    def get(self, key, build, reuse):
+        obj = self.entries.pop(key, None)
+        if obj is None:
+            obj = build()
+        else:
+            reuse(obj)
+        self.entries[key] = obj
+        while len(self.entries) > self.maxsize:
+            with quiet_c_output():
+                self.entries.popitem(last=False)
+        return obj
+
+    def clear(self) -> None:
+        with quiet_c_output():
+            self.entries.clear()

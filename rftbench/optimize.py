@@ -103,6 +103,23 @@ is 4x too large, :math:`\lambda_{10}` 31 % off): IPOPT drove the objective to 10
 optimum through infeasible iterates and stopped after 230 iterations with
 ``Error_In_Step_Computation``.
 
+Build once; where the time goes (issue 14 section 1).  Nothing symbolic depends on the
+forcing: amplitude, work target, objective scale and the transcription's row equilibration
+are NLP parameters, so :func:`cached_nlp` keeps one :class:`OptimalForcingNLP` (functions and
+IPOPT instances) per discretisation, :math:`k_{max}`, :math:`\gamma`, :math:`\omega` (LRU,
+:data:`NLP_CACHE_SIZE`), and ``amplitudes='adaptive'`` goes straight to the target when the
+scaled linear optimum is a good start.  Measured (CPU seconds, ``time.process_time``, 2 cores
+shared with 8-10 other jobs; IPOPT's timing statistics): N = K = 32, k_max = 12, A = 1, main's
+method 80.9 s in the solver (46 iterations; the Lagrangian Hessian 0.55 s and the Jacobian
+0.16 s per evaluation, MUMPS ~0.5 s per iteration, symbolic builds ~8 s), end to end from the
+CLI 75.5 s (user); adaptive (tol 1e-9, :data:`ADAPTIVE_TOL_FACTOR`): 13 + 5 iterations,
+31.1 s in the solver, 1.6e-8 faster (at tol 1e-7: 13 + 2, CLI 26.2 s, but 6.9e-7 slower; see
+``tests/benchmarks/test_bench_optimize_speed.py``).  N = K = 16,
+k_max = 6: CLI 6.6 s -> 3.8 s (user); a second call through the cache skips ~0.8 s of builds.
+What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluation, 164k SX
+instructions per collocation point for a 45 x 45 block) is half of it; CasADi's JIT of that
+block ran 5.6x faster (-O1) but took 68-82 s to compile, so it is not used.
+
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
@@ -114,10 +131,8 @@ kept but flagged (``status != optimal/acceptable``); they are never an optimum.
 """
 from __future__ import annotations
 
-import atexit
 import math
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -125,13 +140,14 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from ._util import InputError, Status, quiet_c_output, raise_if_interrupted
+from ._util import InputError, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
-           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER"]
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER",
+           "ADAPTIVE_TOL_FACTOR"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -147,6 +163,12 @@ CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
 #: IPOPT iterations allowed to the direct step of ``amplitudes='adaptive'`` before it falls
 #: back to the continuation sequence (measured 13 at N = K = 32, k_max = 12, A = 1).
 ADAPTIVE_MAX_ITER = 60
+#: ``tol`` of that direct step relative to the caller's.  Measured at N = K = 32, k_max = 12,
+#: A = 1 (speeds relative to the direct step at tol 1e-9, 13 + 5 iterations): direct at tol
+#: 1e-7 (13 + 2) stopped 6.9e-7 short, the continuation [0.25, 0.5, 1] at 1e-7 1.6e-8 short
+#: (the objective is flat along the time-shift orbit: a small KKT error does not bound the
+#: speed as tightly from a far start).
+ADAPTIVE_TOL_FACTOR = 1e-2
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -301,7 +323,7 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
 #: Most NLPs kept by :func:`cached_nlp` (least recently used dropped first); one N = K = 32,
 #: k_max = 12 instance with its solvers holds ~0.3 GB.
 NLP_CACHE_SIZE = 3
-_NLP_CACHE: "OrderedDict[tuple, OptimalForcingNLP]" = OrderedDict()
+_NLP_CACHE = SolverCache(NLP_CACHE_SIZE)
 
 
 def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
@@ -316,25 +338,14 @@ def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
     (LRU).  :func:`clear_nlp_cache` empties it.
     """
     key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega))
-    nlp = _NLP_CACHE.pop(key, None)
-    if nlp is None:
-        nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref, gamma, omega)
-    else:
-        nlp.reset(c_ref)
-    _NLP_CACHE[key] = nlp
-    while len(_NLP_CACHE) > NLP_CACHE_SIZE:
-        with quiet_c_output():        # MUMPS prints a banner on stdout when an instance dies
-            _NLP_CACHE.popitem(last=False)
-    return nlp
+    return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
+                                                         gamma, omega),
+                          lambda nlp: nlp.reset(c_ref))
 
 
 def clear_nlp_cache() -> None:
     """Drop every NLP kept by :func:`cached_nlp` (MUMPS' banner on stdout silenced)."""
-    with quiet_c_output():
-        _NLP_CACHE.clear()
-
-
-atexit.register(clear_nlp_cache)
+    _NLP_CACHE.clear()
 
 
 class OptimalForcingNLP:
@@ -471,7 +482,6 @@ class OptimalForcingNLP:
         v = ca.vertcat(xs, zs, cc)
         H = ca.triu(ca.hessian(phi, v)[0])
         fh = ca.Function("hess_block", [xs, zs, cc, cs, sn, nu, mu], [H])
-        self._hblk_single = fh
         sp = H.sparsity()
         self._hblk = (fh.map(self.pc.K * self.pc.d), sp)
         return self._hblk
@@ -858,10 +868,11 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         amplitude (without the norm constraint, the amplitude of the linear optimum at the work
         target; the work target of step j is scaled by :math:`(A_j/A)^2`).  ``"adaptive"``:
         one step straight to the target from the scaled linear optimum (at most
-        ``ADAPTIVE_MAX_ITER`` IPOPT iterations per stage); only if that step is not an optimum,
-        the default sequence from the start (``details['adaptive']`` records the direct attempt).
-        Measured (same run, CPU): N = K = 32, k_max = 12, A = 1: 13 + 2 iterations instead of
-        46 over [0.25, 0.5, 1].
+        ``ADAPTIVE_MAX_ITER`` IPOPT iterations per stage, ``tol * ADAPTIVE_TOL_FACTOR``); only
+        if that step is not an optimum, the default sequence from the start at ``tol``
+        (``details['adaptive']`` records the direct attempt).  Measured: N = K = 32,
+        k_max = 12, A = 1: 13 + 5 iterations (31 s CPU) instead of 46 over [0.25, 0.5, 1]
+        (81 s), 1.6e-8 faster (the continuation's point is that far from converged).
     max_iter, tol, constraint_tol
         IPOPT ``max_iter`` (per step), ``tol`` (relative: objective scaled by
         :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
@@ -891,16 +902,16 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             raise InputError(f"amplitudes must be a list of floats or 'adaptive', got {amplitudes!r}")
         t0 = time.perf_counter()
         kw = dict(n=n, intervals=intervals, k_max=k_max, amplitude=amplitude, work=work,
-                  norm_constraint=norm_constraint, degree=degree, scheme=scheme, tol=tol,
+                  norm_constraint=norm_constraint, degree=degree, scheme=scheme,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
                   hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
-                                         **kw)
+                                         tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
                    "return_status": direct.return_status, "iterations": direct.iterations,
                    "fallback": not direct.converged}
-        res = direct if direct.converged else solve_nonlinear_optimum(max_iter=max_iter, **kw)
+        res = direct if direct.converged else solve_nonlinear_optimum(max_iter=max_iter, tol=tol, **kw)
         res.details["adaptive"] = attempt
         res.wall_time_s = time.perf_counter() - t0
         return res

@@ -93,17 +93,15 @@ AMF (2) 31.5 s.
 """
 from __future__ import annotations
 
-import atexit
 import math
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-from .._util import InputError, Status, quiet_c_output, raise_if_interrupted
+from .._util import InputError, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .problem import PeriodicFilamentProblem
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
@@ -862,7 +860,7 @@ class PeriodicCollocation:
 
 #: Most transcriptions kept by :func:`cached_transcription` (least recently used dropped first).
 TRANSCRIPTION_CACHE_SIZE = 4
-_TRANSCRIPTIONS: "OrderedDict[tuple, PeriodicCollocation]" = OrderedDict()
+_TRANSCRIPTIONS = SolverCache(TRANSCRIPTION_CACHE_SIZE)
 
 
 @lru_cache(maxsize=32)
@@ -881,25 +879,15 @@ def cached_transcription(forcing, params, n: int, method: Collocation) -> Period
     residual, Jacobian and Newton solver.  At most :data:`TRANSCRIPTION_CACHE_SIZE` entries
     (LRU); :func:`clear_transcription_cache` empties it.
     """
+    def build():
+        with quiet_c_output():
+            return PeriodicCollocation(PeriodicFilamentProblem(forcing, params, int(n)), method)
+
     key = (int(n), method.intervals, method.degree, method.scheme, float(params.gamma),
            float(params.omega))
-    pc = _TRANSCRIPTIONS.pop(key, None)
-    if pc is None:
-        with quiet_c_output():
-            pc = PeriodicCollocation(PeriodicFilamentProblem(forcing, params, int(n)), method)
-    else:
-        pc.set_forcing(forcing)
-    _TRANSCRIPTIONS[key] = pc
-    while len(_TRANSCRIPTIONS) > TRANSCRIPTION_CACHE_SIZE:
-        with quiet_c_output():        # MUMPS prints a banner on stdout when an instance dies
-            _TRANSCRIPTIONS.popitem(last=False)
-    return pc
+    return _TRANSCRIPTIONS.get(key, build, lambda pc: pc.set_forcing(forcing))
 
 
 def clear_transcription_cache() -> None:
     """Drop every transcription kept by :func:`cached_transcription` (MUMPS' banner silenced)."""
-    with quiet_c_output():
-        _TRANSCRIPTIONS.clear()
-
-
-atexit.register(clear_transcription_cache)
+    _TRANSCRIPTIONS.clear()

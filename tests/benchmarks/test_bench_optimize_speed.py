@@ -88,8 +88,11 @@ def test_bench_optimum_gauge(benchmark, name, gauge):
 VARIANTS = {"before": dict(cache=False, amplitudes=None),
             "after_cold": dict(cache=True, amplitudes="adaptive"),
             "after_warm": dict(cache=True, amplitudes="adaptive", amplitude_factor=0.9)}
-#: speeds of two solves that both end Solve_Succeeded agree to this (measured 2e-12)
+#: one-sided slack of "after_cold at least as fast as before" (measured: 1.6e-8 faster at
+#: N = K = 32, k_max = 12)
 SPEED_REL = 1e-9
+#: IPOPT ``tol`` of the ``before`` solve (objective scaled by the linear optimum's speed)
+BEFORE_TOL = 1e-7
 _CACHE_RUNS: dict = {}
 
 
@@ -108,7 +111,7 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
     cfg["amplitude"] = cfg["amplitude"] * o.pop("amplitude_factor", 1.0)
     if variant == "after_cold":
         opt.clear_nlp_cache()
-    built = dict(opt._NLP_CACHE)
+    built = dict(opt._NLP_CACHE.entries)
     out = {}
 
     def run():
@@ -138,8 +141,12 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
                                  "wall_ratio_vs_before": rec["wall_s"] / base["wall_s"],
                                  "iter_ratio_vs_before": rec["iterations"] / base["iterations"]})
     if variant == "after_cold":
+        # the direct step is solved at tol / 100 (ADAPTIVE_TOL_FACTOR): at least as fast as
+        # the continuation's point (up to SPEED_REL) and within that solve's tolerance
+        U = abs(base["mean_speed"])
         assert rec["iterations"] <= base["iterations"], (rec, base)
-        assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=SPEED_REL)
+        assert rec["mean_speed"] <= base["mean_speed"] + SPEED_REL * U, (rec, base)
+        assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=BEFORE_TOL)
     else:       # the warm call reuses the cold call's NLP object: nothing rebuilt
         key = next(iter(built))
-        assert len(built) == 1 and opt._NLP_CACHE.get(key) is built[key]
+        assert len(built) == 1 and opt._NLP_CACHE.entries.get(key) is built[key]

@@ -92,14 +92,17 @@ def test_nlp_cache_keys_and_bound():
 
 def test_adaptive_continuation_one_step_same_optimum():
     """``amplitudes='adaptive'`` goes straight to the target when the scaled linear optimum is
-    a good start: one step, and the same optimum as the continuation [0.25, 0.5] (IPOPT's
-    tolerance: relative 1e-9; measured 1e-12)."""
+    a good start: one step, solved at ``tol * ADAPTIVE_TOL_FACTOR``, at least as fast as the
+    continuation [0.25, 0.5] at ``tol`` (up to 1e-12) and within that solve's tolerance
+    (IPOPT ``tol`` = 1e-7 on the objective scaled by the linear optimum)."""
     seq = opt.solve_nonlinear_optimum(amplitude=0.5, **SMALL)
     ada = opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes="adaptive", **SMALL)
     assert ada.status == "success" and len(ada.steps) == 1
     assert ada.details["adaptive"]["fallback"] is False
     assert ada.steps[0]["return_status"] == "Solve_Succeeded"
-    assert ada.mean_speed == pytest.approx(seq.mean_speed, rel=1e-9)
+    U = abs(seq.mean_speed)
+    assert ada.mean_speed <= seq.mean_speed + 1e-12 * U          # leftward = negative
+    assert ada.mean_speed == pytest.approx(seq.mean_speed, rel=1e-7)
 
 
 def test_adaptive_falls_back_to_the_sequence(monkeypatch):

@@ -24,6 +24,12 @@ ratio to the Newton solve of the same run; it gates the IPOPT iteration budget
 ``SMOKE_OF`` (16 x 16, 20 x 20, 20 x 16, 16 x 20, 20 x 24; IPOPT at 16 x 16 and 20 x 20) with
 the same gates against the 24 x 24 reference (measured: 3 Newton / 2 IPOPT iterations at every
 smoke size, 5e-8 .. 7e-10 from the reference, IPOPT within 1e-13 of Newton), ~1.5 s each.
+
+``test_bench_periodic_cached_sweep`` (both modes, 16 x 16): an amplitude sweep through the
+built-once transcription against fresh builds in the same run.  Measured CPU per solve
+0.17-0.18 s cached vs 0.25-0.47 s fresh (ratio 0.51) on the loaded machine; with
+``OPENBLAS_NUM_THREADS=1`` 0.086-0.094 s cached vs 0.22 s fresh (the mean speed at 16 x 16 is
+5.3e-8 from 32 x 32).
 """
 from __future__ import annotations
 

@@ -17,6 +17,16 @@ Gates (work counters and statuses, never wall time):
 stable under load) and wall seconds of the solve, ``cpu_ratio_vs_norm``, ``iter_ratio_vs_norm``.
 
 ``--benchmark-disable`` (CI smoke): N = 12, K = 8, k_max = 4, A = 0.5 only (~4 s CPU for both).
+
+``test_bench_optimum_cache_and_adaptive``: main's method (``before``: fresh build, the sequence
+0.25, 0.5, ...) against the CLI's new defaults (``after_cold``: adaptive continuation through
+the NLP cache, built in this call; ``after_warm``: 0.9 of the amplitude, the cache hit), in one
+run.  Gated on statuses, ``after_cold`` iterations <= ``before``'s, its speed at least as fast
+(slack ``SPEED_REL``) and within ``before``'s IPOPT tol, and ``after_warm`` building nothing.
+Measured (CPU s, 2 cores shared with ~10 jobs): N = K = 16, k_max = 6, A = 1: 4.38 / 2.86 /
+1.94 (ratios 0.65 / 0.44), 22 / 18 / 16 iterations, speeds equal to 2e-12; smoke size 1.22 /
+0.79 / 0.52.  N = K = 32, k_max = 12, A = 1 (separate runs): 80.9 s (46 iterations) / 31.1 s
+(13 + 5), the adaptive optimum 1.6e-8 faster.
 """
 from __future__ import annotations
 

@@ -113,7 +113,7 @@ shared with 8-10 other jobs; IPOPT's timing statistics): N = K = 32, k_max = 12,
 method 80.9 s in the solver (46 iterations; the Lagrangian Hessian 0.55 s and the Jacobian
 0.16 s per evaluation, MUMPS ~0.5 s per iteration, symbolic builds ~8 s), end to end from the
 CLI 75.5 s (user); adaptive (tol 1e-9, :data:`ADAPTIVE_TOL_FACTOR`): 13 + 5 iterations,
-31.1 s in the solver, 1.6e-8 faster (at tol 1e-7: 13 + 2, CLI 26.2 s, but 6.9e-7 slower; see
+31.1 s in the solver, CLI 32.2 s (user) with its verification, 1.3e-8 - 1.6e-8 faster (at tol 1e-7: 13 + 2, CLI 26.2 s, but 6.9e-7 slower; see
 ``tests/benchmarks/test_bench_optimize_speed.py``).  N = K = 16,
 k_max = 6: CLI 6.6 s -> 3.8 s (user); a second call through the cache skips ~0.8 s of builds.
 What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluation, 164k SX

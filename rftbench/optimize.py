@@ -103,6 +103,23 @@ is 4x too large, :math:`\lambda_{10}` 31 % off): IPOPT drove the objective to 10
 optimum through infeasible iterates and stopped after 230 iterations with
 ``Error_In_Step_Computation``.
 
+Build once; where the time goes (issue 14 section 1).  Nothing symbolic depends on the
+forcing: amplitude, work target, objective scale and the transcription's row equilibration
+are NLP parameters, so :func:`cached_nlp` keeps one :class:`OptimalForcingNLP` (functions and
+IPOPT instances) per discretisation, :math:`k_{max}`, :math:`\gamma`, :math:`\omega` (LRU,
+:data:`NLP_CACHE_SIZE`), and ``amplitudes='adaptive'`` goes straight to the target when the
+scaled linear optimum is a good start.  Measured (CPU seconds, ``time.process_time``, 2 cores
+shared with 8-10 other jobs; IPOPT's timing statistics): N = K = 32, k_max = 12, A = 1, main's
+method 80.9 s in the solver (46 iterations; the Lagrangian Hessian 0.55 s and the Jacobian
+0.16 s per evaluation, MUMPS ~0.5 s per iteration, symbolic builds ~8 s), end to end from the
+CLI 75.5 s (user); adaptive (tol 1e-9, :data:`ADAPTIVE_TOL_FACTOR`): 13 + 5 iterations,
+31.1 s in the solver, CLI 32.2 s (user) with its verification, 1.3e-8 - 1.6e-8 faster (at tol 1e-7: 13 + 2, CLI 26.2 s, but 6.9e-7 slower; see
+``tests/benchmarks/test_bench_optimize_speed.py``).  N = K = 16,
+k_max = 6: CLI 6.6 s -> 3.8 s (user); a second call through the cache skips ~0.8 s of builds.
+What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluation, 164k SX
+instructions per collocation point for a 45 x 45 block) is half of it; CasADi's JIT of that
+block ran 5.6x faster (-O1) but took 68-82 s to compile, so it is not used.
+
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
@@ -123,12 +140,14 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from ._util import InputError, Status, quiet_c_output, raise_if_interrupted
+from ._util import InputError, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
-           "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift"]
+           "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER",
+           "ADAPTIVE_TOL_FACTOR"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -141,6 +160,15 @@ GAUGES = ("norm", "phase")
 MODE_RTOL = 1e-2
 #: Statuses reported as optima.
 CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
+#: IPOPT iterations allowed to the direct step of ``amplitudes='adaptive'`` before it falls
+#: back to the continuation sequence (measured 13 at N = K = 32, k_max = 12, A = 1).
+ADAPTIVE_MAX_ITER = 60
+#: ``tol`` of that direct step relative to the caller's.  Measured at N = K = 32, k_max = 12,
+#: A = 1 (speeds relative to the direct step at tol 1e-9, 13 + 5 iterations): direct at tol
+#: 1e-7 (13 + 2) stopped 6.9e-7 short, the continuation [0.25, 0.5, 1] at 1e-7 1.6e-8 short
+#: (the objective is flat along the time-shift orbit: a small KKT error does not bound the
+#: speed as tightly from a far start).
+ADAPTIVE_TOL_FACTOR = 1e-2
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -292,6 +320,34 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
             "source": src, "Q": Q, "D": D}
 
 
+#: Most NLPs kept by :func:`cached_nlp` (least recently used dropped first); one N = K = 32,
+#: k_max = 12 instance with its solvers holds ~0.3 GB.
+NLP_CACHE_SIZE = 3
+_NLP_CACHE = SolverCache(NLP_CACHE_SIZE)
+
+
+def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
+               omega=2 * math.pi) -> "OptimalForcingNLP":
+    r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
+
+    Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
+    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega` — and reset to ``c_ref``
+    (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
+    parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
+    built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
+    (LRU).  :func:`clear_nlp_cache` empties it.
+    """
+    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega))
+    return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
+                                                         gamma, omega),
+                          lambda nlp: nlp.reset(c_ref))
+
+
+def clear_nlp_cache() -> None:
+    """Drop every NLP kept by :func:`cached_nlp` (MUMPS' banner on stdout silenced)."""
+    _NLP_CACHE.clear()
+
+
 class OptimalForcingNLP:
     r"""The collocation NLP with the forcing coefficients as decision variables.
 
@@ -325,8 +381,24 @@ class OptimalForcingNLP:
         Pc, Ps = prob.forcing_basis([Eigenmode(j + 1) for j in range(k)])
         self.M = np.vstack([np.hstack([Pc(t), -Ps(t)]) for t in pc.t_coll])
         self.c_ref = c_ref
-        self._nlp_solvers = {}
+        self._nlp_solvers, self._nlp_fns = {}, {}
         self._build_functionals()
+
+    def reset(self, c_ref) -> "OptimalForcingNLP":
+        r"""Re-use this NLP (built once) for another reference forcing ``c_ref``.
+
+        Nothing symbolic depends on ``c_ref``: the amplitude, work target, objective scale and
+        the row equilibration of the transcription are NLP *parameters*.  This replaces the
+        numeric state a fresh instance would have — the problem's forcing (its linear-theory
+        guess) and the row scaling (set again by the next :meth:`newton_orbit` at the same
+        point) — so a solve through a reset instance repeats a fresh one's arithmetic.
+        """
+        k = self.k_max
+        c_ref = np.asarray(c_ref, dtype=float)
+        self.pc.set_forcing(eigenmode_forcing(c_ref[None, :k], c_ref[None, k:],
+                                              self.problem.forcing.omega))
+        self.c_ref = c_ref
+        return self
 
     # -------------------------------------------------------------------------------------
     def params_of(self, c) -> np.ndarray:
@@ -443,7 +515,7 @@ class OptimalForcingNLP:
         S = pc.newton_solver(tol=tol * 0.1, max_iter=max_iter)
         p = self.params_of(c)
         with quiet_c_output():
-            w = np.asarray(S(guess, p)).ravel()
+            w = np.asarray(S(guess, p, pc.row_scale)).ravel()
         raise_if_interrupted()              # CasADi swallows Ctrl-C: stop, not a failure
         st = S.stats()
         r = np.asarray(pc.residual(w, p)).ravel() * pc.row_scale
@@ -475,52 +547,15 @@ class OptimalForcingNLP:
         if gauge not in GAUGES:
             raise InputError(f"gauge must be one of {', '.join(GAUGES)}, got {gauge!r}")
         key = (norm_constraint, work_constraint,
-               tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")),
-               id(opts.get("iteration_callback")))
-        if key in self._nlp_solvers:
+               tuple(sorted((k, str(v)) for k, v in opts.items() if k != "iteration_callback")))
+        # a solver with a progress callback is built per call (not kept: the instance may be
+        # cached beyond the callback's lifetime); the functions it is built from are cached
+        keep = opts.get("iteration_callback") is None
+        if keep and key in self._nlp_solvers:
             return self._nlp_solvers[key]
 
-        pc, k, prob = self.pc, self.k_max, self.problem
-        nw, T = pc.nw, prob.period
-        g_scaled = pc.scaled_residual_function()
-        w, c = self._w, self._c
-        aux = ca.MX.sym("aux", 3)
-        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0))
-        A2, Wt, fs = q[0], q[1], q[2]
-        a, b = c[:k], c[k:]
-        integ = self._integ
-        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c)),
-                aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
-        if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
-            if norm_constraint:
-                cons += [ca.dot(c, c) / (2 * A2) - 1]
-            cons += [ca.dot(q[3:], c)]
-        elif norm_constraint:
-            cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
-        else:
-            cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
-        if work_constraint:
-            cons += [self._Wk / Wt - 1]
-        g = ca.vertcat(*cons)
-        x = ca.vertcat(w, c, aux)
-        f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
-        nlp = {"x": x, "p": q, "f": f, "g": g}
-        # explicit constraint Jacobian: CasADi's automatic one colours the dense functional rows
-        # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
-        # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
-        # each dense row is one reverse sweep (casadi.gradient).
-        pw, pp, Jw, Jp = pc.scaled_jacobian_expressions()
-        jfun = ca.Function("coll_jac", [pw, pp], [Jw, Jp])
-        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c))
-        Jc = ca.mtimes(Jp_, ca.DM(self.M))
-        rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
-        for r in cons[1:]:
-            for i in range(r.numel()):
-                rows.append(ca.gradient(r[i], x).T)
-        J = ca.vertcat(*rows)
-        o_jac = ca.Function("nlp_jac_g", [x, q], [g, J], ["x", "p"], ["g", "jac_g_x"])
-        self._last_nlp = nlp
         hessian = opts.get("hessian", "exact")
+        nlp, o_jac, hess_lag = self._nlp_functions(norm_constraint, work_constraint, gauge, hessian)
         o = {"ipopt.print_level": 5 if opts.get("verbose") else 0, "print_time": False,
              "ipopt.sb": "yes", "ipopt.nlp_scaling_method": "none",
              "ipopt.tol": float(opts.get("tol", 1e-8)),
@@ -536,8 +571,7 @@ class OptimalForcingNLP:
             o["ipopt.hessian_approximation"] = "limited-memory"
             o["ipopt.limited_memory_max_history"] = int(opts.get("lbfgs_history", 20))
         else:
-            o["hess_lag"] = self._hess_lag_function(norm_constraint, work_constraint, g.numel(),
-                                                    gauge)
+            o["hess_lag"] = hess_lag
         if opts.get("polish"):        # from a point next to the optimum, multipliers by least squares
             # acceptable_iter 10 (3 elsewhere): starting next to the optimum, three successive
             # "acceptable" iterates came before the first "optimal" one (N = K = 32,
@@ -552,8 +586,59 @@ class OptimalForcingNLP:
         if opts.get("iteration_callback") is not None:
             o["iteration_callback"] = opts["iteration_callback"]
         S = ca.nlpsol("optimal_forcing", "ipopt", nlp, o)
-        self._nlp_solvers[key] = S
+        if keep:
+            self._nlp_solvers[key] = S
         return S
+
+    def _nlp_functions(self, norm_constraint, work_constraint, gauge, hessian):
+        """The symbolic NLP of :meth:`nlp_solver`, its explicit constraint Jacobian and (exact
+        ``hessian``) the Lagrangian Hessian, built once per constraint set and gauge."""
+        key = (norm_constraint, work_constraint, gauge, hessian)
+        if key in self._nlp_fns:
+            return self._nlp_fns[key]
+        pc, k, prob = self.pc, self.k_max, self.problem
+        nw, T = pc.nw, prob.period
+        g_scaled = pc.scaled_residual_function()
+        w, c = self._w, self._c
+        aux = ca.MX.sym("aux", 3)
+        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
+        a, b = c[:k], c[k:]
+        integ = self._integ
+        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c), rs),
+                aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
+        if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
+            if norm_constraint:
+                cons += [ca.dot(c, c) / (2 * A2) - 1]
+            cons += [ca.dot(q[3:3 + 2 * k], c)]
+        elif norm_constraint:
+            cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
+        else:
+            cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
+        if work_constraint:
+            cons += [self._Wk / Wt - 1]
+        g = ca.vertcat(*cons)
+        x = ca.vertcat(w, c, aux)
+        f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
+        nlp = {"x": x, "p": q, "f": f, "g": g}
+        # explicit constraint Jacobian: CasADi's automatic one colours the dense functional rows
+        # in forward mode (one sweep per unknown: 0.5 s per evaluation at N = K = 16).  Here the
+        # collocation rows use the transcription's assembled blocks, (dG/dp) M for dG/dc, and
+        # each dense row is one reverse sweep (casadi.gradient).
+        pw, pp, ps, Jw, Jp = pc.scaled_jacobian_expressions()
+        jfun = ca.Function("coll_jac", [pw, pp, ps], [Jw, Jp])
+        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c), rs)
+        Jc = ca.mtimes(Jp_, ca.DM(self.M))
+        rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
+        for r in cons[1:]:
+            for i in range(r.numel()):
+                rows.append(ca.gradient(r[i], x).T)
+        J = ca.vertcat(*rows)
+        o_jac = ca.Function("nlp_jac_g", [x, q], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        hess = (self._hess_lag_function(norm_constraint, work_constraint, g.numel(), gauge)
+                if hessian != "limited-memory" else None)
+        self._nlp_fns[key] = (nlp, o_jac, hess)
+        return self._nlp_fns[key]
 
     def _hess_lag_function(self, norm_constraint, work_constraint, ng, gauge="norm"):
         """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
@@ -592,18 +677,20 @@ class OptimalForcingNLP:
         sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
 
         x = ca.MX.sym("x", nv)
-        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0))
+        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0) + nw)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", ng)
-        A2, Wt, fs = q[0], q[1], q[2]
+        A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
         w, c, aux = x[:nw], x[nw:nw + 2 * k], x[nw + 2 * k:]
         Wm = ca.reshape(w, nb, K)
         Xs = ca.horzcat(*[Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)])
         Zs = ca.horzcat(*[Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)])
         # multipliers of the pointwise rows: rows base + loc (equations ordered like variables)
         rows = (base[:, None] + np.arange(nx + nz)[None, :]).T          # (nx+nz, npt)
-        sc = pc.row_scale[rows] * np.where(np.arange(nx + nz) < nx, -pc.h, 1.0)[:, None]
-        lg_pts = ca.reshape(lg[rows.ravel(order="F").tolist()], nx + nz, npt) * ca.DM(sc)
+        # the pointwise rows' multipliers times their row scale (an NLP parameter) and -h
+        sc = np.repeat(np.where(np.arange(nx + nz) < nx, -pc.h, 1.0)[:, None], npt, axis=1)
+        ri = rows.ravel(order="F").tolist()
+        lg_pts = ca.reshape(lg[ri] * rs[ri], nx + nz, npt) * ca.DM(sc)
         i0 = nw                                   # aux constraints
         wq = ca.DM(self.wq).T
         icons = nw + 3
@@ -724,7 +811,8 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``."""
     ev0 = nlp.evaluate(w0, c0)
     aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
-    args = {"x0": np.concatenate([w0, c0, aux0]), "p": q, "lbg": 0, "ubg": 0,
+    args = {"x0": np.concatenate([w0, c0, aux0]), "p": np.concatenate([q, nlp.pc.row_scale]),
+            "lbg": 0, "ubg": 0,
             "lbx": lbx, "ubx": -lbx}
     if lam is not None:
         args["lam_g0"], args["lam_x0"] = lam
@@ -757,7 +845,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             constraint_tol: float = 1e-9, gamma: float = 1.0,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
-                            lbfgs_history: int = 20, gauge: str = "auto") -> NonlinearOptimum:
+                            lbfgs_history: int = 20, gauge: str = "auto",
+                            cache: bool = True) -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -777,7 +866,13 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         Continuation amplitudes :math:`A_j` of the coefficients (default
         :func:`continuation_amplitudes`), absolute: the last is replaced by the target
         amplitude (without the norm constraint, the amplitude of the linear optimum at the work
-        target; the work target of step j is scaled by :math:`(A_j/A)^2`).
+        target; the work target of step j is scaled by :math:`(A_j/A)^2`).  ``"adaptive"``:
+        one step straight to the target from the scaled linear optimum (at most
+        ``ADAPTIVE_MAX_ITER`` IPOPT iterations per stage, ``tol * ADAPTIVE_TOL_FACTOR``); only
+        if that step is not an optimum, the default sequence from the start at ``tol``
+        (``details['adaptive']`` records the direct attempt).  Measured: N = K = 32,
+        k_max = 12, A = 1: 13 + 5 iterations (31 s CPU) instead of 46 over [0.25, 0.5, 1]
+        (81 s), 1.6e-8 faster (the continuation's point is that far from converged).
     max_iter, tol, constraint_tol
         IPOPT ``max_iter`` (per step), ``tol`` (relative: objective scaled by
         :math:`|U^{lin}_{opt}|`), and the max scaled violation accepted for an optimum.
@@ -802,6 +897,24 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         gauge = "phase" if norm_constraint else "norm"
     if gauge not in GAUGES:
         raise InputError(f"gauge must be one of auto, {', '.join(GAUGES)}, got {gauge!r}")
+    if isinstance(amplitudes, str):
+        if amplitudes != "adaptive":
+            raise InputError(f"amplitudes must be a list of floats or 'adaptive', got {amplitudes!r}")
+        t0 = time.perf_counter()
+        kw = dict(n=n, intervals=intervals, k_max=k_max, amplitude=amplitude, work=work,
+                  norm_constraint=norm_constraint, degree=degree, scheme=scheme,
+                  constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
+                  verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
+                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache)
+        direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
+                                         tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
+        attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
+                   "return_status": direct.return_status, "iterations": direct.iterations,
+                   "fallback": not direct.converged}
+        res = direct if direct.converged else solve_nonlinear_optimum(max_iter=max_iter, tol=tol, **kw)
+        res.details["adaptive"] = attempt
+        res.wall_time_s = time.perf_counter() - t0
+        return res
     t_start = time.perf_counter()
     lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
     A_target = lin["amplitude"]
@@ -814,7 +927,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         amps[-1] = A_target
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
-    nlp = OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_lin, gamma, omega)
+    nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
+                                                       gamma, omega)
     Q = lin["Q"]
     steps = []
     c_prev = w_prev = lam_g = lam_x = lam_phase = None

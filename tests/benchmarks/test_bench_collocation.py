@@ -24,6 +24,12 @@ ratio to the Newton solve of the same run; it gates the IPOPT iteration budget
 ``SMOKE_OF`` (16 x 16, 20 x 20, 20 x 16, 16 x 20, 20 x 24; IPOPT at 16 x 16 and 20 x 20) with
 the same gates against the 24 x 24 reference (measured: 3 Newton / 2 IPOPT iterations at every
 smoke size, 5e-8 .. 7e-10 from the reference, IPOPT within 1e-13 of Newton), ~1.5 s each.
+
+``test_bench_periodic_cached_sweep`` (both modes, 16 x 16): an amplitude sweep through the
+built-once transcription against fresh builds in the same run.  Measured CPU per solve
+0.17-0.18 s cached vs 0.25-0.47 s fresh (ratio 0.51) on the loaded machine; with
+``OPENBLAS_NUM_THREADS=1`` 0.086-0.094 s cached vs 0.22 s fresh (the mean speed at 16 x 16 is
+5.3e-8 from 32 x 32).
 """
 from __future__ import annotations
 
@@ -125,3 +131,50 @@ def test_bench_periodic_ipopt_vs_newton(benchmark, n, k):
     assert r["status"] == "success", r["solver_status"]
     assert r["iterations"] <= IPOPT_ITER_BUDGET, r["iterations"]
     assert rel <= IPOPT_REL_TOL, rel
+
+
+SWEEP_AMPLITUDES = (1.0, 0.8, 0.6)
+SWEEP_REL = 1e-12       # cached vs fresh: the same arithmetic (measured bitwise equal)
+
+
+def test_bench_periodic_cached_sweep(benchmark):
+    """An amplitude sweep of case 6 at 16 x 16 through the built-once transcription
+    (:func:`rftbench.collocation.cached_transcription`) against fresh builds in the same run:
+    CPU seconds per solve (``time.process_time``; ``cpu_ratio_cached_vs_fresh``) recorded; gated
+    on equal speeds (``SWEEP_REL``), equal iterations and the cache being hit (one build)."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+    from rftbench.collocation import transcription as tr
+
+    def sweep(fresh):
+        out = []
+        for a in SWEEP_AMPLITUDES:
+            if fresh:
+                clear_transcription_cache()
+            t = time.process_time()
+            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", amplitude=a)
+            out.append((time.process_time() - t, r))
+        return out
+
+    fresh = sweep(True)
+    clear_transcription_cache()
+    res = {}
+
+    def run():
+        res["cached"] = sweep(False)
+        return res["cached"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    cached = res["cached"]
+    assert len(tr._TRANSCRIPTIONS) == 1
+    for (tc, rc), (tf, rf) in zip(cached, fresh):
+        assert rc.status == rf.status == "success"
+        assert rc.iterations == rf.iterations
+        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
+    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
+    cpu_f = [t for t, _ in fresh]
+    benchmark.extra_info.update({
+        "amplitudes": list(SWEEP_AMPLITUDES), "cpu_fresh_s": cpu_f,
+        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})

@@ -52,6 +52,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rftbench._util import Status
 from rftbench.formulations import get_formulation
 from rftbench.optimize import (CONVERGED_STATUSES, OptimalForcingNLP, solve_nonlinear_optimum,
                                verify_by_time_stepping)
@@ -142,7 +143,7 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
     # re-verification from a straight fibre
     order = get_formulation("method_a").space_order
     ver = [verify_by_time_stepping(res.a, res.b, n=n) for n in VERIFY_N]
-    assert all(v["status"] == "ok" for v in ver), [v["status"] for v in ver]
+    assert all(Status.of(v["status"]).ok for v in ver), [str(v["status"]) for v in ver]
     vs = [v["mean_speed"] for v in ver]
     extrap = [richardson(vs[i], vs[i + 1], order) for i in range(len(vs) - 1)]
     rel_ver = abs(extrap[-1] - U) / abs(U)

@@ -51,12 +51,16 @@ def _checks(ctx, res, ref, label) -> None:
     is given, the resolution change; tolerances relative to the nonlinear departure
     (``VERIFY_FRACTION``)."""
     steps = res["steps"]
-    ctx.check("nonlinear optimum", f"{label}: continuation to A = {res['amplitude']:g} converged",
-              res["solver_status"], ok(res),
-              "every step IPOPT Solve_Succeeded/Solved_To_Acceptable_Level with scaled constraint violation <= 1e-9")
+    # the run's status is rftbench.api's: IPOPT converged at every step *and* the time-stepper
+    # agrees within verify_rtol; its message says which of the two failed
+    ctx.check("nonlinear optimum", f"{label}: continuation to A = {res['amplitude']:g} converged "
+              "and verified", res["solver_status"], ok(res),
+              "every step IPOPT Solve_Succeeded/Solved_To_Acceptable_Level with scaled constraint "
+              "violation <= 1e-9 and the time-stepper within verify_rtol"
+              + ("" if ok(res) else f"; here: {res.get('message', res['solver_status'])}"))
     for s in steps:
-        if not ok(s):
-            continue
+        if not ok(s) and s.get("verification") != "disagrees":
+            continue            # IPOPT failed: no optimum to check (a disagreeing one is shown)
         tag = f"{label}, A = {s['amplitude']:.4g}"
         rd = s.get("verified_relative_difference")
         if rd is not None:

@@ -12,7 +12,9 @@ TITLE = "## Nonlinear optimal forcing (beyond the paper; analogue of `optimizati
 
 
 def _row(s, ref=None) -> str:
-    good = ok(s)
+    # numbers of a converged step are shown also when its verification disagrees (status
+    # 'failed': the grid does not resolve it), never of a step IPOPT did not finish
+    good = ok(s) or s.get("verification") == "disagrees"
     ratio = s["mean_speed"] / s["linear_mean_speed"] if good else None
     dres = None
     if ref is not None and good and ok(ref):

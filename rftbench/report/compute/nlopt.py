@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..status import ok
+from ..status import ok, solved
 
 K_MAX = 6
 #: (N, K) of the collocation: quick mode runs the coarse grid only; the full report runs the
@@ -59,7 +59,7 @@ def _checks(ctx, res, ref, label) -> None:
               "violation <= 1e-9 and the time-stepper within verify_rtol"
               + ("" if ok(res) else f"; here: {res.get('message', res['solver_status'])}"))
     for s in steps:
-        if not ok(s) and s.get("verification") != "disagrees":
+        if not solved(s):
             continue            # IPOPT failed: no optimum to check (a disagreeing one is shown)
         tag = f"{label}, A = {s['amplitude']:.4g}"
         rd = s.get("verified_relative_difference")
@@ -177,7 +177,7 @@ def ladder_table(results: dict) -> list[dict]:
         for s in results[n].get("steps", []):
             f = fin.get(round(s["amplitude"], 12))
             dep = departure(f) if f is not None and ok(f) else math.nan
-            good = ok(s) or s.get("verification") == "disagrees"
+            good = solved(s)
             ts = s.get("verified_mean_speed_extrapolated")
             rows.append({"n": n, "amplitude": s["amplitude"], "status": s["status"],
                          "verification": s.get("verification"), "mean_speed": s["mean_speed"],

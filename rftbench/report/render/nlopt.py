@@ -6,15 +6,13 @@ import numpy as np
 from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX
 from ..context import fmt
 from ..io import pyplot, save_figure
-from ..status import ok
+from ..status import ok, solved
 
 TITLE = "## Nonlinear optimal forcing (beyond the paper; analogue of `optimization2`)"
 
 
 def _row(s, ref=None) -> str:
-    # numbers of a converged step are shown also when its verification disagrees (status
-    # 'failed': the grid does not resolve it), never of a step IPOPT did not finish
-    good = ok(s) or s.get("verification") == "disagrees"
+    good = solved(s)        # shown also when only its verification disagrees
     ratio = s["mean_speed"] / s["linear_mean_speed"] if good else None
     dres = None
     if ref is not None and good and ok(ref):

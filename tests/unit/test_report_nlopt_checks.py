@@ -23,7 +23,7 @@ def _step(A, status="success", verification="agrees", rd=1e-5):
             "linear_mean_speed": U_lin, "work_per_period": 0.04 * A ** 2, "linear_work": 0.04 * A ** 2,
             "nonlinear_speed_of_linear_optimum": U * 0.999, "coefficient_overlap_modulo_shift": 0.99,
             "verified_mean_speed": U, "verified_mean_speed_extrapolated": U * (1 + rd),
-            "verified_relative_difference": rd, "verification": verification}
+            "verified_relative_difference": rd, "verification": verification, "verify_rtol": 1e-3}
 
 
 MSG = "not an optimum of the model: at A = 2 the time-stepper speed differs by 0.0031 relative"
@@ -60,3 +60,54 @@ def test_a_step_ipopt_did_not_finish_has_no_rows_and_no_numbers():
     _checks(ctx, ok_res, None, "lbl")
     run = [r for r in ctx.rows if "converged and verified" in r[1]][0]
     assert run[3] is True and "here:" not in run[4]
+
+
+def test_the_verification_row_is_never_looser_than_the_api():
+    """One rule: a row passes only if the step also meets the API's verify_rtol.  Planted: the
+    departure d = 0.12 at A = 2, so 0.1 d = 0.012 alone would pass rd = 3.1e-3; the API's 1e-3
+    fails it.  rd = 5e-4 passes both; at A = 0.5 (d = 0.0075, 0.1 d = 7.5e-4 < 1e-3) the
+    departure decides: rd = 9e-4 fails."""
+    steps = [_step(0.5, rd=9e-4), _step(1.0, rd=5e-4), _step(2.0, "failed", "disagrees", 3.1e-3)]
+    res = {"steps": steps, "amplitude": 2.0, "status": "failed", "solver_status": "Solve_Succeeded",
+           "message": MSG}
+    ctx = _Ctx()
+    _checks(ctx, res, None, "lbl")
+    ver = {r[1].split(":")[0]: r for r in ctx.rows if "U_ts" in r[1]}
+    assert ver["lbl, A = 2"][3] is False and "verify_rtol 0.001" in ver["lbl, A = 2"][4]
+    assert ver["lbl, A = 1"][3] is True
+    assert ver["lbl, A = 0.5"][3] is False
+
+
+def _wstep(A, U, U_lin, ts, verification="agrees", status="success"):
+    return {"amplitude": A, "status": status, "mean_speed": U, "linear_mean_speed": U_lin,
+            "verified_mean_speed_extrapolated": ts, "verification": verification,
+            "work_per_period": 1.6e-3}
+
+
+def test_work_ladder_rows_on_planted_grids():
+    """The work-constrained ladder's rows (``_work_checks``): the verification in units of the
+    departure |U_opt - U_lin| (planted 1e-2) and the API's verdict; the grid change falling and
+    below DEPARTURE_FRACTION at the second-finest grid."""
+    from rftbench.report.compute.nlopt import DEPARTURE_FRACTION, _work_checks, ladder_table
+
+    U_lin, U = -0.10, -0.09                      # departure 1e-2
+    fine = lambda ts, v="agrees": {"status": "success", "message": "m",
+                                   "steps": [_wstep(1.98, U, U_lin, ts, v)]}
+    grid = lambda dU: {"status": "success", "message": "m",
+                       "steps": [_wstep(1.98, U + dU, U_lin, U + dU)]}
+    for ts, verdict, passes in ((U + 5e-6, "agrees", True),       # 5e-4 of the departure
+                                (U + 2e-5, "agrees", False),      # 2e-3 > DEPARTURE_FRACTION
+                                (U + 5e-6, "disagrees", False)):  # the API's verdict decides too
+        results = {20: grid(8e-5), 24: grid(6e-6), 28: fine(ts, verdict)}
+        ctx = _Ctx()
+        _work_checks(ctx, results, ladder_table(results), 1.6e-3)
+        row = [r for r in ctx.rows if "|U_ts - U_opt| / |U_opt - U_lin|" in r[1]]
+        assert len(row) == 1 and row[0][3] is passes, (ts, verdict, row)
+        assert abs(row[0][2] - abs(ts - U) / 1e-2) < 1e-12
+        lad = [r for r in ctx.rows if "second-finest N = 24" in r[1]][0]
+        assert lad[3] is True and abs(lad[2] - 6e-4) < 1e-12 and 6e-4 <= DEPARTURE_FRACTION
+    # a grid change that does not fall fails the ladder row
+    results = {20: grid(5e-6), 24: grid(6e-6), 28: fine(U + 5e-6)}
+    ctx = _Ctx()
+    _work_checks(ctx, results, ladder_table(results), 1.6e-3)
+    assert [r for r in ctx.rows if "second-finest" in r[1]][0][3] is False

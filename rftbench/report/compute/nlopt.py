@@ -6,7 +6,8 @@ analogue of eq. ``optimization2``, whose linear optimum is case 8), continued in
 linear optimum and every step re-verified by the time-stepper ``method_a`` from a straight
 fibre.  What the section measures is the nonlinear departure
 :math:`d(A)=1-U_{opt}/(A^2U_{lin})`, which is :math:`O(A^2)`; a verification or a resolution
-change counts only if it resolves that departure (``VERIFY_FRACTION``).  Results come from the
+change counts only if it resolves that departure (``VERIFY_FRACTION``), and a verification
+only if it also meets the API's ``verify_rtol`` (one rule with the run's status).  Results come from the
 ``optimize`` runner through the sweep store (``ctx.compute``).
 """
 from __future__ import annotations
@@ -31,6 +32,21 @@ A_MAX = {COARSE: 2.0, FINE: 3.0}
 VERIFY_FRACTION = 0.1
 
 
+def verify_tolerance(departure: float, verify_rtol: float | None) -> tuple[float, str]:
+    r"""Tolerance of :math:`|U_{ts}-U_{opt}|/|U_{opt}|` for one step, and how it was set.
+
+    One rule with :func:`rftbench.api.optimal_forcing`'s status: the smaller of the API's
+    ``verify_rtol`` (what a step must meet to be labelled an optimum) and ``VERIFY_FRACTION``
+    :math:`\times|d(A)|` (the verification resolves the departure the section measures), so a
+    row that passes is a step the API accepts.  ``verify_rtol = None`` (a run stored before
+    the API had one): the fraction alone."""
+    frac = VERIFY_FRACTION * departure
+    text = f"{VERIFY_FRACTION:g} x the nonlinear departure |1 - U_opt/(A^2 U_lin)| = {departure:.2g}"
+    if verify_rtol is None:
+        return frac, text
+    return min(verify_rtol, frac), f"min(the API's verify_rtol {verify_rtol:g}, {text})"
+
+
 def _point(n, K) -> dict:
     return {"n": n, "intervals": K, "degree": 3, "k_max": K_MAX, "amplitude": A_MAX[n, K], "constraint": "norm",
             "first": 0.25, "ratio": 2.0, "max_iter": 300, "verify": True, "verify_n": 128}
@@ -48,8 +64,8 @@ def small_amplitude_exponent(steps) -> tuple[float, list]:
 
 def _checks(ctx, res, ref, label) -> None:
     """Verification-matrix rows of one continuation ``res`` and, if ``ref`` (a coarser grid)
-    is given, the resolution change; tolerances relative to the nonlinear departure
-    (``VERIFY_FRACTION``)."""
+    is given, the resolution change; the verification's tolerance by :func:`verify_tolerance`,
+    the resolution change relative to the nonlinear departure (``VERIFY_FRACTION``)."""
     steps = res["steps"]
     # the run's status is rftbench.api's: IPOPT converged at every step *and* the time-stepper
     # agrees within verify_rtol; its message says which of the two failed
@@ -65,11 +81,10 @@ def _checks(ctx, res, ref, label) -> None:
         rd = s.get("verified_relative_difference")
         if rd is not None:
             dep = abs(1.0 - s["mean_speed"] / s["linear_mean_speed"])
-            tol = VERIFY_FRACTION * dep
+            tol, why = verify_tolerance(dep, s.get("verify_rtol", res.get("verify_rtol")))
             ctx.check("nonlinear optimum vs method_a", f"{tag}: |U_ts - U_opt| / |U_opt|", rd, rd <= tol,
                       f"U_ts: method_a from straight, window [2, 4], N = 64, 128 Richardson (order 2); "
-                      f"tol {tol:.2g} = {VERIFY_FRACTION:g} x the nonlinear departure "
-                      f"|1 - U_opt/(A^2 U_lin)| = {dep:.2g} (the verification resolves the effect measured)")
+                      f"tol {tol:.2g} = {why}")
         ctx.check("nonlinear optimum", f"{tag}: energy identity W > 0", s["work_per_period"], s["work_per_period"] > 0,
                   "on a periodic orbit W = dissipation >= 0")
         gain = s["mean_speed"] - s["nonlinear_speed_of_linear_optimum"]
@@ -213,10 +228,11 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
         v = s["verify_vs_departure"]
         ctx.check("nonlinear optimum (work) vs method_a",
                   f"{tag}, N = K = {ns[-1]}, A = {s['amplitude']:.3g}: |U_ts - U_opt| / |U_opt - U_lin|", v,
-                  v <= DEPARTURE_FRACTION,
+                  v <= DEPARTURE_FRACTION and s["verification"] == "agrees",
                   f"method_a from straight, window [2, 4], N = {verify_n}, {verify_n // 2}, IDA rtol 1e-11, "
                   f"Richardson (order 2); departure |U_opt - U_lin| = {s['departure']:.3g}; required <= "
-                  f"{DEPARTURE_FRACTION:g}")
+                  f"{DEPARTURE_FRACTION:g}, and the API's verification '{s['verification']}' (within "
+                  f"verify_rtol of the speed)")
     amps = sorted({x["amplitude"] for x in rows if x["n"] == ns[-1] and ok(x)})
     for A in amps:
         ch = [(x["n"], x["change_vs_finest"]) for x in rows if x["amplitude"] == A and x["n"] != ns[-1]]

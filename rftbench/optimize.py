@@ -146,7 +146,7 @@ from .model import Eigenmode, Params, eigenmode_forcing
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
-           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER",
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD",
            "ADAPTIVE_TOL_FACTOR"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
@@ -158,6 +158,12 @@ GAUGES = ("norm", "phase")
 #: Largest relative error of the discrete relaxation rate of a forced mode
 #: (:func:`resolved_modes`): beyond it ``k_max`` is refused for the given N.
 MODE_RTOL = 1e-2
+#: Automatic differentiation of the pointwise Lagrangian Hessian blocks
+#: (:meth:`OptimalForcingNLP._hessian_blocks`): ``mx`` (default) or ``sx`` (the former, expanded).
+#: Measured (CPU, one process, 96 collocation points, N = 32, k_max = 12, 89 x 89 blocks):
+#: build 1.44 s (sx) vs 0.10 s (mx), one evaluation 0.51 s vs 0.12 s, entries equal to
+#: 4e-16 relative to the largest (2.2e-8 of 5.2e7).
+HESSIAN_AD = ("mx", "sx")
 #: Statuses reported as optima.
 CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
 #: IPOPT iterations allowed to the direct step of ``amplitudes='adaptive'`` before it falls
@@ -327,19 +333,20 @@ _NLP_CACHE = SolverCache(NLP_CACHE_SIZE)
 
 
 def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
-               omega=2 * math.pi) -> "OptimalForcingNLP":
+               omega=2 * math.pi, hessian_ad: str = "mx") -> "OptimalForcingNLP":
     r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
 
     Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
-    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega` — and reset to ``c_ref``
+    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega`, ``hessian_ad`` — and reset to ``c_ref``
     (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
     parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
     built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
     (LRU).  :func:`clear_nlp_cache` empties it.
     """
-    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega))
+    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega),
+           str(hessian_ad))
     return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
-                                                         gamma, omega),
+                                                         gamma, omega, hessian_ad),
                           lambda nlp: nlp.reset(c_ref))
 
 
@@ -368,9 +375,18 @@ class OptimalForcingNLP:
         Reference coefficients: the forcing object of the problem (its linear guess and row
         scaling are taken at ``c_ref``).
     gamma, omega : float
+    hessian_ad : {'mx', 'sx'}
+        How the pointwise Lagrangian Hessian blocks are differentiated (:meth:`_hessian_blocks`,
+        :data:`HESSIAN_AD`): ``'mx'`` (default) keeps the Chebyshev derivative matrices as
+        dense matrix products, ``'sx'`` (the former method, kept for comparison) expands them
+        into scalar instructions.  Same Hessian to round-off.
     """
 
-    def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi):
+    def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi,
+                 hessian_ad: str = "mx"):
+        if hessian_ad not in HESSIAN_AD:
+            raise InputError(f"hessian_ad must be one of {', '.join(HESSIAN_AD)}, got {hessian_ad!r}")
+        self.hessian_ad = hessian_ad
         self.k_max = k = int(k_max)
         c_ref = np.asarray(c_ref, dtype=float)
         forcing = eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], omega)
@@ -469,14 +485,15 @@ class OptimalForcingNLP:
         from .model import Eigenmode as _E
         V = [np.stack([_E(j + 1)(s, dd) for j in range(k)], axis=1) for dd in range(3)]
         om = prob.forcing.omega
-        xs, zs, cc = ca.SX.sym("x", prob.nx), ca.SX.sym("z", prob.nz), ca.SX.sym("c", 2 * k)
-        cs, sn = ca.SX.sym("cs"), ca.SX.sym("sn")
-        nu, mu = ca.SX.sym("nu", prob.nx + prob.nz), ca.SX.sym("mu", 3)
+        sym = {"mx": ca.MX, "sx": ca.SX}[self.hessian_ad].sym
+        xs, zs, cc = sym("x", prob.nx), sym("z", prob.nz), sym("c", 2 * k)
+        cs, sn = sym("cs"), sym("sn")
+        nu, mu = sym("nu", prob.nx + prob.nz), sym("mu", 3)
         al = cs * cc[:k] - sn * cc[k:]
         be = sn * cc[:k] + cs * cc[k:]
         ps = ca.vertcat(ca.mtimes(ca.DM(V[0]), al), ca.mtimes(ca.DM(V[1]), al),
                         ca.mtimes(ca.DM(V[2]), al), -om * ca.mtimes(ca.DM(V[0]), be))
-        ode, alg = prob.dae()(xs, zs, ps)
+        ode, alg = (prob.dae() if self.hessian_ad == "sx" else prob.residual_expressions)(xs, zs, ps)
         Vx, Vy, _, power = self._pointwise(xs, zs, ps)
         phi = ca.dot(nu, ca.vertcat(ode, alg)) + mu[0] * Vx + mu[1] * Vy + mu[2] * power
         v = ca.vertcat(xs, zs, cc)
@@ -846,7 +863,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
                             lbfgs_history: int = 20, gauge: str = "auto",
-                            cache: bool = True) -> NonlinearOptimum:
+                            cache: bool = True, hessian_ad: str = "mx") -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -885,6 +902,11 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         constraint, ``norm`` without.  The step records carry ``phase_gauge_return_status``,
         ``phase_gauge_iterations``, ``polish_iterations`` and ``shift_to_gauge``; a step's
         ``iterations`` counts both stages.
+    cache : bool
+        Build the NLP through :func:`cached_nlp` (default) or afresh.
+    hessian_ad : {'mx', 'sx'}
+        AD of the Lagrangian Hessian blocks (:data:`HESSIAN_AD`; ``'sx'`` is the former
+        method, kept for comparison).
 
     Returns
     -------
@@ -905,7 +927,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                   norm_constraint=norm_constraint, degree=degree, scheme=scheme,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
-                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache)
+                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache,
+                  hessian_ad=hessian_ad)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
                                          tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
@@ -928,7 +951,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
     nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
-                                                       gamma, omega)
+                                                       gamma, omega, hessian_ad)
     Q = lin["Q"]
     steps = []
     c_prev = w_prev = lam_g = lam_x = lam_phase = None

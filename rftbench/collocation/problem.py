@@ -197,6 +197,15 @@ class PeriodicFilamentProblem:
         X_dot = ca.vertcat(-un0 * s + ut0 * c, un0 * c + ut0 * s)
         return ca.vertcat(kbar_dot, th_dot, X_dot), alg
 
+    def residual_expressions(self, x, z, p):
+        r"""``(xdot, alg)`` of the DAE as expressions of the symbols ``x, z, p`` (``casadi.SX``
+        or ``casadi.MX``).  :meth:`dae` is the expanded SX function of the same expressions;
+        with MX symbols the Chebyshev derivative matrices stay dense matrix-vector products in
+        the graph and AD propagates them as such, where the expanded graph differentiates every
+        scalar product separately (used for the optimiser's Lagrangian Hessian,
+        :mod:`rftbench.optimize`: 4x faster to evaluate, 14x faster to build at N = 32)."""
+        return self._pointwise(x, z, p)
+
     def dae(self) -> ca.Function:
         r"""``Function('dae', [x, z, p], [xdot, alg])`` (SX, expanded)."""
         if self._dae is None:

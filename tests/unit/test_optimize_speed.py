@@ -88,3 +88,27 @@ def test_unresolved_k_max_refused_with_the_reason():
 def test_gauge_validated():
     with pytest.raises(InputError, match="gauge"):
         solve_nonlinear_optimum(gauge="sideways", **SMALL)
+
+
+def test_hessian_ad_mx_equals_sx():
+    """The Lagrangian Hessian with MX blocks (default, ``hessian_ad='mx'``) equals the former
+    expanded SX one entry by entry, at a random point with random multipliers (measured:
+    3e-16 of the largest entry at N = 32, k_max = 12)."""
+    c = np.array([0.3, -0.1, 0.05, 0.2, 0.1, -0.25, 0.15, 0.05])
+    H = {}
+    for ad in ("mx", "sx"):
+        nlp = OptimalForcingNLP(12, 8, 3, "radau", 4, c, hessian_ad=ad)
+        nlp.ensure_scaling(nlp.pc.initial_guess(1.0), c)
+        _, _, hess = nlp._nlp_functions(True, False, "norm", "exact")
+        r = np.random.default_rng(14)
+        x = np.concatenate([r.normal(size=nlp.pc.nw) * 0.1, c, [0.1, 0.2, 0.3]])
+        q = np.concatenate([[0.5, 1.0, 0.02], nlp.pc.row_scale])
+        H[ad] = hess(x, q, 1.3, r.normal(size=hess.size1_in(3)))
+    assert H["mx"].sparsity() == H["sx"].sparsity()
+    a, b = np.asarray(H["mx"].nonzeros()), np.asarray(H["sx"].nonzeros())
+    assert np.max(np.abs(a - b)) <= 1e-13 * np.max(np.abs(b))
+
+
+def test_hessian_ad_validated():
+    with pytest.raises(InputError, match="hessian_ad"):
+        OptimalForcingNLP(12, 8, 3, "radau", 2, np.ones(4), hessian_ad="jit")

@@ -146,7 +146,7 @@ from .model import Eigenmode, Params, eigenmode_forcing
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
-           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD",
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD", "START_MU_INIT",
            "ADAPTIVE_TOL_FACTOR"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
@@ -175,6 +175,14 @@ ADAPTIVE_MAX_ITER = 60
 #: (the objective is flat along the time-shift orbit: a small KKT error does not bound the
 #: speed as tightly from a far start).
 ADAPTIVE_TOL_FACTOR = 1e-2
+#: IPOPT ``mu_init`` of the phase-gauge stage of a step started cold (IPOPT's default 0.1 is
+#: the former setting, ``start_mu=None``).  The only bounds are the inactive safeguard box,
+#: so the barrier path from 0.1 costs iterations and nothing else.  Measured (CPU, same
+#: code otherwise): N = K = 16, k_max = 6, A = 1: stage 1 15 -> 10 iterations (1e-3: 12),
+#: speeds equal to 2e-15; N = K = 32, k_max = 12, A = 1: 13 -> 10 (+ 3 polish), 26.8 ->
+#: 18.7 s in the solver, speed 6e-10 - 7e-9 relative from the runs at 0.1 (the spread of the
+#: direct step's own tolerance, see ``ADAPTIVE_TOL_FACTOR``).
+START_MU_INIT = 1e-5
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -583,6 +591,8 @@ class OptimalForcingNLP:
              "ipopt.max_iter": int(opts.get("max_iter", 200)),
              "ipopt.mumps_pivot_order": 5,
              "error_on_fail": False}
+        if opts.get("mu_init") is not None:
+            o["ipopt.mu_init"] = float(opts["mu_init"])
         o["jac_g"] = o_jac
         if hessian == "limited-memory":
             o["ipopt.hessian_approximation"] = "limited-memory"
@@ -825,7 +835,7 @@ def _ipopt_iterations_callback(progress, every=10):
 
 def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     """One IPOPT solve of ``S`` from the orbit ``w0`` at ``c0`` (auxiliary scalars evaluated
-    there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``."""
+    there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``, ``t_proc_*``."""
     ev0 = nlp.evaluate(w0, c0)
     aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
     args = {"x0": np.concatenate([w0, c0, aux0]), "p": np.concatenate([q, nlp.pc.row_scale]),
@@ -838,7 +848,7 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     raise_if_interrupted()              # IPOPT stops on Ctrl-C as a "failure": re-raise
     st = S.stats()
     for tk, tv in st.items():
-        if tk.startswith("t_wall_"):
+        if tk.startswith(("t_wall_", "t_proc_")):
             timing[tk] = timing.get(tk, 0.0) + float(tv)
     return sol, st
 
@@ -863,7 +873,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
                             lbfgs_history: int = 20, gauge: str = "auto",
-                            cache: bool = True, hessian_ad: str = "mx") -> NonlinearOptimum:
+                            cache: bool = True, hessian_ad: str = "mx",
+                            start_mu: float | None = START_MU_INIT) -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -907,6 +918,9 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     hessian_ad : {'mx', 'sx'}
         AD of the Lagrangian Hessian blocks (:data:`HESSIAN_AD`; ``'sx'`` is the former
         method, kept for comparison).
+    start_mu : float or None
+        IPOPT ``mu_init`` of the phase-gauge stage of a cold step (:data:`START_MU_INIT`;
+        ``None``: IPOPT's default 0.1, the former setting).
 
     Returns
     -------
@@ -928,7 +942,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
                   hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache,
-                  hessian_ad=hessian_ad)
+                  hessian_ad=hessian_ad, start_mu=start_mu)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
                                          tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
@@ -1005,7 +1019,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
             tph = np.concatenate([-c0[k_max:], c0[:k_max]])
             S1 = nlp.nlp_solver(norm_constraint, work_constraint,
-                                dict(opts, gauge="phase", warm=lam_phase is not None))
+                                dict(opts, gauge="phase", warm=lam_phase is not None,
+                                     mu_init=start_mu if lam_phase is None else None))
             sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
                                    verbose, timing)
             x1 = np.asarray(sol1["x"]).ravel()

@@ -21,7 +21,8 @@ stable under load) and wall seconds of the solve, ``cpu_ratio_vs_norm``, ``iter_
 ``test_bench_optimum_cache_and_adaptive``: main's method (``before``: fresh build, the sequence
 0.25, 0.5, ...) against the CLI's new defaults (``after_cold``: adaptive continuation through
 the NLP cache, built in this call; ``after_warm``: 0.9 of the amplitude, the cache hit), in one
-run.  Gated on statuses, ``after_cold`` iterations <= ``before``'s, its speed at least as fast
+run.  Gated on statuses, ``after_cold`` phase-gauge iterations <= ``before``'s (the polish
+moves with round-off), its speed at least as fast
 (slack ``SPEED_REL``) and within ``before``'s IPOPT tol, and ``after_warm`` building nothing.
 Measured (CPU s, 2 cores shared with ~10 jobs): N = K = 16, k_max = 6, A = 1: 4.38 / 2.86 /
 1.94 (ratios 0.65 / 0.44), 22 / 18 / 16 iterations, speeds equal to 2e-12; smoke size 1.22 /
@@ -136,6 +137,7 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
            "status": str(res.status), "iterations": res.iterations,
            "steps": [s["amplitude"] for s in res.steps],
            "return_status_per_step": [s["return_status"] for s in res.steps],
+           "phase_gauge_iterations": sum(s.get("phase_gauge_iterations", 0) for s in res.steps),
            "mean_speed": res.mean_speed, "cpu_s": out["cpu"], "wall_s": out["wall"],
            "adaptive": res.details.get("adaptive")}
     _CACHE_RUNS[name, variant] = rec
@@ -154,9 +156,80 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
         # the direct step is solved at tol / 100 (ADAPTIVE_TOL_FACTOR): at least as fast as
         # the continuation's point (up to SPEED_REL) and within that solve's tolerance
         U = abs(base["mean_speed"])
-        assert rec["iterations"] <= base["iterations"], (rec, base)
+        # the phase-gauge stages (the method); the polish from the shifted point moves with
+        # round-off (3-9 iterations at the smoke size, test_bench_optimum_hessian_ad_and_start_mu)
+        assert rec["phase_gauge_iterations"] <= base["phase_gauge_iterations"], (rec, base)
         assert rec["mean_speed"] <= base["mean_speed"] + SPEED_REL * U, (rec, base)
         assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=BEFORE_TOL)
     else:       # the warm call reuses the cold call's NLP object: nothing rebuilt
         key = next(iter(built))
         assert len(built) == 1 and opt._NLP_CACHE.entries.get(key) is built[key]
+
+
+# ------------------------------------------------------------------------------------------
+# MX Hessian blocks and a small initial barrier parameter (issue 14 section 1, "the remaining
+# factor"): the former settings (``hessian_ad='sx'``, ``start_mu=None``) against the new
+# defaults, both through the CLI's path (adaptive direct step, fresh NLP), in one run.
+# ------------------------------------------------------------------------------------------
+#: variant -> solve_nonlinear_optimum options; ``former`` runs first, ``now`` compares with it
+HESSIAN_VARIANTS = {"former": dict(hessian_ad="sx", start_mu=None),
+                    "now": dict(hessian_ad="mx")}
+#: relative agreement of the speeds (measured: 2e-15 at N = K = 16, 5.9e-10 at N = K = 32,
+#: k_max = 12, where the direct step's own tol 1e-9 spreads repeated solves by up to 7e-9)
+HESSIAN_REL_TOL = 1e-8
+_HESS_RUNS: dict = {}
+
+
+@pytest.mark.parametrize("variant", list(HESSIAN_VARIANTS))
+@pytest.mark.parametrize("name", list(FULL))
+def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
+    """In-run ratios (CPU ``time.process_time``, wall) of ``now`` against ``former``; gated
+    on statuses, ``Solve_Succeeded`` at both stages, ``now`` taking no more phase-gauge
+    iterations (measured 9 -> 6 at the smoke size) and equal speeds (``HESSIAN_REL_TOL``),
+    never on time.
+    ``extra_info`` also carries IPOPT's CPU seconds in the Hessian, Jacobian and in total.
+    Measured (CPU s, 2 cores shared with 3-4 other jobs, separate processes): N = K = 32,
+    k_max = 12, A = 1: 33.7 -> 18.7 (13 + 5 -> 10 + 3 iterations; Hessian 0.52 -> 0.2-0.3 s per
+    evaluation); N = K = 16, k_max = 6: 4.25 -> 2.91 (15 + 3 -> 10 + 3)."""
+    if benchmark.disabled and name not in SMOKE:
+        pytest.skip("heavy: runs only with benchmarking enabled")
+    cfg = FULL[name]
+    out = {}
+
+    def run():
+        t, w = time.process_time(), time.perf_counter()
+        out["res"] = solve_nonlinear_optimum(**cfg, amplitudes="adaptive", cache=False,
+                                             **HESSIAN_VARIANTS[variant])
+        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
+        return out["res"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    res = out["res"]
+    tm = res.details["ipopt_timing_s"]
+    rec = {"config": name, "variant": variant, "status": str(res.status),
+           "iterations": res.iterations,
+           "return_status_per_step": [s["return_status"] for s in res.steps],
+           "phase_gauge_return_status_per_step": [s.get("phase_gauge_return_status") for s in res.steps],
+           "phase_gauge_iterations_per_step": [s.get("phase_gauge_iterations") for s in res.steps],
+           "mean_speed": res.mean_speed, "cpu_s": out["cpu"], "wall_s": out["wall"],
+           "ipopt_cpu_hessian_s": tm.get("t_proc_nlp_hess_l"),
+           "ipopt_cpu_jacobian_s": tm.get("t_proc_nlp_jac_g"),
+           "ipopt_cpu_total_s": tm.get("t_proc_total")}
+    _HESS_RUNS[name, variant] = rec
+    benchmark.extra_info.update(rec)
+    assert res.status == "success", rec
+    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
+    assert all(r == "Solve_Succeeded" for r in rec["phase_gauge_return_status_per_step"]), rec
+    if variant == "former":
+        return
+    base = _HESS_RUNS.get((name, "former"))
+    if base is None:
+        pytest.skip("the 'former' run of this configuration did not run first (selected alone?)")
+    benchmark.extra_info.update({"cpu_ratio_vs_former": rec["cpu_s"] / base["cpu_s"],
+                                 "wall_ratio_vs_former": rec["wall_s"] / base["wall_s"],
+                                 "iter_ratio_vs_former": rec["iterations"] / base["iterations"]})
+    # start_mu acts on the phase-gauge stage: gate its iterations; the polish from the shifted
+    # point moves with round-off (3-9 iterations at the smoke size over hessian_ad x start_mu)
+    assert (sum(rec["phase_gauge_iterations_per_step"])
+            <= sum(base["phase_gauge_iterations_per_step"])), (rec, base)
+    assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=HESSIAN_REL_TOL)

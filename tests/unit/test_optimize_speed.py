@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -21,7 +22,10 @@ SMALL = dict(n=12, intervals=8, k_max=4, amplitude=0.5)
 
 @pytest.fixture(scope="module")
 def both():
-    return {g: solve_nonlinear_optimum(gauge=g, **SMALL) for g in ("phase", "norm")}
+    # tol 1e-9 (the adaptive direct step's): at the default 1e-7 the stated gauge pins the
+    # coefficients only to ~4e-5 (measured: the polish of A = 0.5 stopped 4.0e-5 along the
+    # weak time-shift direction, speed 2.7e-11 off; at 1e-9 all runs agree to 1e-10)
+    return {g: solve_nonlinear_optimum(gauge=g, tol=1e-9, **SMALL) for g in ("phase", "norm")}
 
 
 def test_phase_gauge_every_step_solve_succeeded_and_fewer_iterations(both):
@@ -29,12 +33,12 @@ def test_phase_gauge_every_step_solve_succeeded_and_fewer_iterations(both):
     assert new.status == Status.SUCCESS
     assert [s["return_status"] for s in new.steps] == ["Solve_Succeeded"] * len(new.steps)
     assert all(s["phase_gauge_return_status"] == "Solve_Succeeded" for s in new.steps)
-    # measured 19 vs 39 (both gauges, same run)
+    # measured 15 vs 40 (both gauges, same run; 23 vs 40 with start_mu=None)
     assert new.iterations <= 0.75 * old.iterations, (new.iterations, old.iterations)
 
 
 def test_phase_gauge_same_optimum(both):
-    """Same speeds (relative 1e-9: measured 1.3e-12) and the same coefficients up to a shift
+    """Same speeds (relative 1e-9: measured 7e-12) and the same coefficients up to a shift
     by a multiple of a quarter period (the four points of a shift orbit on the gauge; the new
     method takes the smallest shift from the step's start, the old one wherever IPOPT's path
     ended: here a quarter period apart, at N = K = 16, k_max = 6 the same point)."""
@@ -112,3 +116,41 @@ def test_hessian_ad_mx_equals_sx():
 def test_hessian_ad_validated():
     with pytest.raises(InputError, match="hessian_ad"):
         OptimalForcingNLP(12, 8, 3, "radau", 2, np.ones(4), hessian_ad="jit")
+
+
+@pytest.fixture(scope="module")
+def fd_nlp():
+    c = np.array([0.3, -0.1, 0.05, 0.2, 0.1, -0.25, 0.15, 0.05])
+    nlp = OptimalForcingNLP(12, 8, 3, "radau", 4, c)
+    w, ok, _, _ = nlp.newton_orbit(c)
+    assert ok
+    return nlp, w, c
+
+
+@pytest.mark.parametrize("norm_constraint, work_constraint, gauge",
+                         [(True, False, "phase"), (True, False, "norm"), (False, True, "norm"),
+                          (True, True, "norm")])
+def test_exact_hessian_matches_finite_differences(fd_nlp, norm_constraint, work_constraint, gauge):
+    r"""The assembled Lagrangian Hessian against central differences of the Lagrangian
+    gradient :math:`\lambda_f\nabla f+J^T\lambda_g` (the explicit Jacobian), along random
+    directions at a random point with random multipliers: IPOPT's quadratic convergence rests
+    on it.  Measured relative error 1e-11 - 4e-11 (difference step 1e-5: truncation ~1e-10)."""
+    nlp, w, c = fd_nlp
+    d, jac, hess = nlp._nlp_functions(norm_constraint, work_constraint, gauge, "exact")
+    grad_f = ca.Function("grad_f", [d["x"], d["p"]], [ca.gradient(d["f"], d["x"])])
+    r = np.random.default_rng(14)
+    x0 = np.concatenate([w, c, [0.1, 0.2, 0.3]])
+    nq = d["p"].numel() - 3 - nlp.pc.nw
+    q = np.concatenate([[0.5, 0.01, 0.02], r.normal(size=nq), nlp.pc.row_scale])
+    lg, lf = r.normal(size=hess.size1_in(3)), 1.3
+
+    def grad_lag(x):
+        _, J = jac(x, q)
+        return lf * np.asarray(grad_f(x, q)).ravel() + np.asarray(J.T @ ca.DM(lg)).ravel()
+    H = np.asarray(ca.densify(hess(x0, q, lf, lg)))
+    H = H + np.triu(H, 1).T
+    for _ in range(3):
+        e = r.normal(size=x0.size)
+        e /= np.linalg.norm(e)
+        fd = (grad_lag(x0 + 1e-5 * e) - grad_lag(x0 - 1e-5 * e)) / 2e-5
+        assert np.linalg.norm(fd - H @ e) <= 1e-8 * np.linalg.norm(H @ e)

@@ -59,12 +59,17 @@ def test_transcription_cache_keys_and_bound():
 
 def test_nonlinear_optimum_through_the_cache_equals_fresh_builds():
     """Two amplitudes through one cached NLP (the second reuses the first's functions and IPOPT
-    instances) against fresh builds (``cache=False``): same speeds, statuses and iterations."""
+    instances) against fresh builds (``cache=False``): same speeds, statuses and iterations.
+
+    At IPOPT tol 1e-9 (the adaptive direct step's): at the default 1e-7 the polish on the
+    weakly pinned stated gauge stops wherever round-off leads it (measured, MX Hessian: 13 vs
+    12 iterations, speeds 3.2e-10 apart at A = 0.4; the former SX Hessian 5.8e-12); at 1e-9 the
+    same iterations, speeds within 1.5e-11, coefficients within 1e-10."""
     opt.clear_nlp_cache()
-    warm = [opt.solve_nonlinear_optimum(amplitude=A, **SMALL) for A in (0.5, 0.4)]
+    warm = [opt.solve_nonlinear_optimum(amplitude=A, tol=1e-9, **SMALL) for A in (0.5, 0.4)]
     assert len(opt._NLP_CACHE) == 1
     for res in warm:
-        fresh = opt.solve_nonlinear_optimum(amplitude=res.amplitude, cache=False, **SMALL)
+        fresh = opt.solve_nonlinear_optimum(amplitude=res.amplitude, cache=False, tol=1e-9, **SMALL)
         assert res.status == fresh.status == "success"
         assert [s["return_status"] for s in res.steps] == [s["return_status"] for s in fresh.steps]
         assert res.iterations == fresh.iterations
@@ -93,15 +98,17 @@ def test_nlp_cache_keys_and_bound():
 def test_adaptive_continuation_one_step_same_optimum():
     """``amplitudes='adaptive'`` goes straight to the target when the scaled linear optimum is
     a good start: one step, solved at ``tol * ADAPTIVE_TOL_FACTOR``, at least as fast as the
-    continuation [0.25, 0.5] at ``tol`` (up to 1e-12) and within that solve's tolerance
-    (IPOPT ``tol`` = 1e-7 on the objective scaled by the linear optimum)."""
+    continuation [0.25, 0.5] at ``tol`` (up to ``constraint_tol`` = 1e-9 relative: a point
+    feasible to 1e-9 may beat the exact optimum by that much; measured 2.6e-11 the other way,
+    the continuation's polish ending 4e-5 along the weak gauge direction) and within that
+    solve's tolerance (IPOPT ``tol`` = 1e-7 on the objective scaled by the linear optimum)."""
     seq = opt.solve_nonlinear_optimum(amplitude=0.5, **SMALL)
     ada = opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes="adaptive", **SMALL)
     assert ada.status == "success" and len(ada.steps) == 1
     assert ada.details["adaptive"]["fallback"] is False
     assert ada.steps[0]["return_status"] == "Solve_Succeeded"
     U = abs(seq.mean_speed)
-    assert ada.mean_speed <= seq.mean_speed + 1e-12 * U          # leftward = negative
+    assert ada.mean_speed <= seq.mean_speed + 1e-9 * U           # leftward = negative
     assert ada.mean_speed == pytest.approx(seq.mean_speed, rel=1e-7)
 
 

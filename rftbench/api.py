@@ -561,6 +561,15 @@ VERIFY_RTOL = 1e-3
 #: nonlinear departure 4.1e-6); with 1e-11 7.36e-7, 1.81e-7, 4.54e-8 (ratios 4.06, 3.99: clean
 #: second order) and the Richardson value of 512/1024 is 3.9e-10 from the optimum.
 VERIFY_TIME_RTOL = 1e-11
+#: Averaging window of the verification runs, in periods: :math:`[T, 2T]` from a straight
+#: fibre (the transient decays like :math:`e^{-\lambda_1t}`, :math:`\lambda_1\approx500`:
+#: :math:`e^{-500}` after one period).  Formerly :math:`[2, 4]` in time units (two periods
+#: at :math:`\omega=2\pi`, and an ``InputError`` after the whole optimisation for an
+#: :math:`\omega` with :math:`2/T` not an integer).  Measured on the N = K = 16, k_max = 6,
+#: A = 1 optimum (CPU, method_a at N = 128 and 64, IDA rtol 1e-11): 1.68 s -> 0.67 s; the
+#: N = 128 speed moves by 1.9e-8 relative, the Richardson value's difference from the optimum
+#: 4.65699e-4 -> 4.65725e-4 (``verify_rtol`` 1e-3).
+VERIFY_WINDOW_PERIODS = (1, 2)
 
 
 def _verdict(row: dict, rtol: float) -> None:
@@ -626,7 +635,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     straight to the target, the sequence from 0.25 only if that step fails — ``amplitudes=
     'adaptive'`` of :func:`~rftbench.optimize.solve_nonlinear_optimum`).  With ``verify`` every converged
     step is re-simulated from a straight fibre by ``method_a`` at ``verify_n`` and
-    ``verify_n/2`` segments and Richardson-extrapolated with its declared space order
+    ``verify_n/2`` segments, averaged over the periods ``VERIFY_WINDOW_PERIODS`` (the second)
+    and Richardson-extrapolated with its declared space order
     (``verified_*``; ``verified_relative_difference`` against the optimum).
 
     ``status`` (:func:`_optimum_status`) is ``success`` only when every continuation step is
@@ -672,6 +682,7 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                       amplitudes="adaptive" if first is None else
                                       _continuation_steps(lin["amplitude"], first, ratio))
     order = get_formulation("method_a").space_order
+    window = tuple(k * 2 * math.pi / omega for k in VERIFY_WINDOW_PERIODS)
     steps = []
     for s in res.steps:
         c = np.concatenate([s["a"], s["b"]])
@@ -697,12 +708,13 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                 progress(f"verifying A = {s['amplitude']:g} with method_a at N = {verify_n}, "
                          f"{verify_n // 2} ...")
             fine = verify_by_time_stepping(s["a"], s["b"], n=verify_n, gamma=gamma, omega=omega,
-                                           rtol=VERIFY_TIME_RTOL)
+                                           rtol=VERIFY_TIME_RTOL, window=window)
             coarse = verify_by_time_stepping(s["a"], s["b"], n=verify_n // 2, gamma=gamma,
-                                             omega=omega, rtol=VERIFY_TIME_RTOL)
+                                             omega=omega, rtol=VERIFY_TIME_RTOL, window=window)
             row.update(verified_mean_speed=fine["mean_speed"],
                        verified_mean_speed_coarse=coarse["mean_speed"],
                        verify_status=Status.of(fine["status"]).value, verify_n=verify_n,
+                       verify_window=list(window),
                        verify_wall_time_s=fine["wall_time_s"] + coarse["wall_time_s"])
             if fine["mean_speed"] is not None and coarse["mean_speed"] is not None:
                 ve = dg.richardson(coarse["mean_speed"], fine["mean_speed"], order)

@@ -154,3 +154,17 @@ def test_exact_hessian_matches_finite_differences(fd_nlp, norm_constraint, work_
         e /= np.linalg.norm(e)
         fd = (grad_lag(x0 + 1e-5 * e) - grad_lag(x0 - 1e-5 * e)) / 2e-5
         assert np.linalg.norm(fd - H @ e) <= 1e-8 * np.linalg.norm(H @ e)
+
+
+def test_optimal_forcing_verifies_over_whole_periods_of_any_omega():
+    """The verification window is whole periods of the forcing (``VERIFY_WINDOW_PERIODS``):
+    at omega = 3 (T = 2.09) the former window [2, 4] in time units raised ``InputError``
+    after the whole optimisation."""
+    from rftbench import api
+
+    r = api.optimal_forcing(12, 8, 4, amplitude=0.5, omega=3.0)
+    T = 2 * math.pi / 3.0
+    step = r.values["steps"][-1]
+    assert step["verification"] == "agrees", r.message
+    assert step["verify_window"] == pytest.approx([T, 2 * T], rel=1e-15)
+    assert r.status == Status.SUCCESS

@@ -107,6 +107,26 @@ BEFORE_TOL = 1e-7
 _CACHE_RUNS: dict = {}
 
 
+def _against_baseline(benchmark, runs, res, rec, variant, baseline):
+    """Record ``rec`` (``runs[config, variant]``, ``extra_info``), gate the status and
+    ``Solve_Succeeded`` at every step, and return the ``baseline`` run's record of the same
+    configuration with the in-run ratios (CPU, wall, iterations) added to ``extra_info``
+    (``None`` for the baseline itself; skip if the baseline did not run first)."""
+    runs[rec["config"], variant] = rec
+    benchmark.extra_info.update(rec)
+    assert res.status == "success", rec
+    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
+    if variant == baseline:
+        return None
+    base = runs.get((rec["config"], baseline))
+    if base is None:
+        pytest.skip(f"the {baseline!r} run of this configuration did not run first (selected alone?)")
+    benchmark.extra_info.update({f"cpu_ratio_vs_{baseline}": rec["cpu_s"] / base["cpu_s"],
+                                 f"wall_ratio_vs_{baseline}": rec["wall_s"] / base["wall_s"],
+                                 f"iter_ratio_vs_{baseline}": rec["iterations"] / base["iterations"]})
+    return base
+
+
 @pytest.mark.parametrize("variant", list(VARIANTS))
 @pytest.mark.parametrize("name", list(FULL))
 def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
@@ -140,18 +160,9 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
            "phase_gauge_iterations": sum(s.get("phase_gauge_iterations", 0) for s in res.steps),
            "mean_speed": res.mean_speed, "cpu_s": out["cpu"], "wall_s": out["wall"],
            "adaptive": res.details.get("adaptive")}
-    _CACHE_RUNS[name, variant] = rec
-    benchmark.extra_info.update(rec)
-    assert res.status == "success", rec
-    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
-    if variant == "before":
-        return
-    base = _CACHE_RUNS.get((name, "before"))
+    base = _against_baseline(benchmark, _CACHE_RUNS, res, rec, variant, "before")
     if base is None:
-        pytest.skip("the 'before' run of this configuration did not run first (selected alone?)")
-    benchmark.extra_info.update({"cpu_ratio_vs_before": rec["cpu_s"] / base["cpu_s"],
-                                 "wall_ratio_vs_before": rec["wall_s"] / base["wall_s"],
-                                 "iter_ratio_vs_before": rec["iterations"] / base["iterations"]})
+        return
     if variant == "after_cold":
         # the direct step is solved at tol / 100 (ADAPTIVE_TOL_FACTOR): at least as fast as
         # the continuation's point (up to SPEED_REL) and within that solve's tolerance
@@ -215,19 +226,10 @@ def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
            "ipopt_cpu_hessian_s": tm.get("t_proc_nlp_hess_l"),
            "ipopt_cpu_jacobian_s": tm.get("t_proc_nlp_jac_g"),
            "ipopt_cpu_total_s": tm.get("t_proc_total")}
-    _HESS_RUNS[name, variant] = rec
-    benchmark.extra_info.update(rec)
-    assert res.status == "success", rec
-    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
     assert all(r == "Solve_Succeeded" for r in rec["phase_gauge_return_status_per_step"]), rec
-    if variant == "former":
-        return
-    base = _HESS_RUNS.get((name, "former"))
+    base = _against_baseline(benchmark, _HESS_RUNS, res, rec, variant, "former")
     if base is None:
-        pytest.skip("the 'former' run of this configuration did not run first (selected alone?)")
-    benchmark.extra_info.update({"cpu_ratio_vs_former": rec["cpu_s"] / base["cpu_s"],
-                                 "wall_ratio_vs_former": rec["wall_s"] / base["wall_s"],
-                                 "iter_ratio_vs_former": rec["iterations"] / base["iterations"]})
+        return
     # start_mu acts on the phase-gauge stage: gate its iterations; the polish from the shifted
     # point moves with round-off (3-9 iterations at the smoke size over hessian_ad x start_mu)
     assert (sum(rec["phase_gauge_iterations_per_step"])

@@ -120,6 +120,26 @@ What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluatio
 instructions per collocation point for a 45 x 45 block) is half of it; CasADi's JIT of that
 block ran 5.6x faster (-O1) but took 68-82 s to compile, so it is not used.
 
+The remaining factor (second pass; CPU seconds, ``time.process_time`` and IPOPT's timing
+statistics, N = K = 32, k_max = 12, A = 1, 2 cores at load 4-8).  Before: CLI 34.5 s
+(user + sys); in ``api.optimal_forcing`` 38.3 s = IPOPT 30.6 (phase stage 13 iterations:
+Hessian 6.8 = 13 x 0.52, Jacobian 1.4, MUMPS 7.3 of which symbolic 0.95; polish 5 iterations
+9.4: Hessian 2.6, MUMPS 4.8) + builds 3.4 (the SX Hessian blocks 2.0) + Newton start 2.0
+(row equilibration 1.0) + verification 1.3 + resolution check 0.5 + imports 1.0.  Two
+changes: the Hessian blocks by MX AD (:data:`HESSIAN_AD`: 0.2-0.3 s per evaluation, build
+0.1 s) and the phase stage started at :data:`START_MU_INIT` (10 iterations instead of 13).
+After: CLI 20.0 s; in the API 22.1 s = IPOPT 16.1 (phase stage 10 iterations 9.9: Hessian 3.1,
+Jacobian 1.0, MUMPS 4.6 of which symbolic 0.7; polish 3 iterations 6.2: Hessian 1.0, MUMPS 3.4
+of which a second symbolic analysis 1.0, least-squares multipliers 1.3) + builds 1.4 + Newton
+start 2.5 + verification ~0.5 (``api.VERIFY_WINDOW_PERIODS``) + the rest.  Speed 5.9e-10
+relative from before (both "Solve_Succeeded", tol 1e-9).  What is left above the 10 s target
+is the full-space KKT factorisation (~0.35 s each, ~17 per run; the dense coupling of the
+2 k_max coefficients to every collocation point is intrinsic to this formulation), the
+polish's own symbolic analysis and multiplier start, and the Hessian (a hand-assembled
+:math:`L^TH_uL` from pointwise node fields would be ~10x cheaper than MX AD).  Single-threaded
+OpenBLAS (``OPENBLAS_NUM_THREADS=1``) saved ~7 % CPU but moved the speed by 3e-9 (round-off
+in MUMPS' BLAS), so it is not set.
+
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is

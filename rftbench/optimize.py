@@ -120,6 +120,26 @@ What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluatio
 instructions per collocation point for a 45 x 45 block) is half of it; CasADi's JIT of that
 block ran 5.6x faster (-O1) but took 68-82 s to compile, so it is not used.
 
+The remaining factor (second pass; CPU seconds, ``time.process_time`` and IPOPT's timing
+statistics, N = K = 32, k_max = 12, A = 1, 2 cores at load 4-8).  Before: CLI 34.5 s
+(user + sys); in ``api.optimal_forcing`` 38.3 s = IPOPT 30.6 (phase stage 13 iterations:
+Hessian 6.8 = 13 x 0.52, Jacobian 1.4, MUMPS 7.3 of which symbolic 0.95; polish 5 iterations
+9.4: Hessian 2.6, MUMPS 4.8) + builds 3.4 (the SX Hessian blocks 2.0) + Newton start 2.0
+(row equilibration 1.0) + verification 1.3 + resolution check 0.5 + imports 1.0.  Two
+changes: the Hessian blocks by MX AD (:data:`HESSIAN_AD`: 0.2-0.3 s per evaluation, build
+0.1 s) and the phase stage started at :data:`START_MU_INIT` (10 iterations instead of 13).
+After: CLI 20.0 s; in the API 22.1 s = IPOPT 16.1 (phase stage 10 iterations 9.9: Hessian 3.1,
+Jacobian 1.0, MUMPS 4.6 of which symbolic 0.7; polish 3 iterations 6.2: Hessian 1.0, MUMPS 3.4
+of which a second symbolic analysis 1.0, least-squares multipliers 1.3) + builds 1.4 + Newton
+start 2.5 + verification ~0.5 (``api.VERIFY_WINDOW_PERIODS``) + the rest.  Speed 5.9e-10
+relative from before (both "Solve_Succeeded", tol 1e-9).  What is left above the 10 s target
+is the full-space KKT factorisation (~0.35 s each, ~17 per run; the dense coupling of the
+2 k_max coefficients to every collocation point is intrinsic to this formulation), the
+polish's own symbolic analysis and multiplier start, and the Hessian (a hand-assembled
+:math:`L^TH_uL` from pointwise node fields would be ~10x cheaper than MX AD).  Single-threaded
+OpenBLAS (``OPENBLAS_NUM_THREADS=1``) saved ~7 % CPU but moved the speed by 3e-9 (round-off
+in MUMPS' BLAS), so it is not set.
+
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
 (``Solved_To_Acceptable_Level``) only if in addition its max scaled constraint violation is
@@ -146,7 +166,7 @@ from .model import Eigenmode, Params, eigenmode_forcing
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
-           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER",
+           "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD", "START_MU_INIT",
            "ADAPTIVE_TOL_FACTOR"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
@@ -158,6 +178,12 @@ GAUGES = ("norm", "phase")
 #: Largest relative error of the discrete relaxation rate of a forced mode
 #: (:func:`resolved_modes`): beyond it ``k_max`` is refused for the given N.
 MODE_RTOL = 1e-2
+#: Automatic differentiation of the pointwise Lagrangian Hessian blocks
+#: (:meth:`OptimalForcingNLP._hessian_blocks`): ``mx`` (default) or ``sx`` (the former, expanded).
+#: Measured (CPU, one process, 96 collocation points, N = 32, k_max = 12, 89 x 89 blocks):
+#: build 1.44 s (sx) vs 0.10 s (mx), one evaluation 0.51 s vs 0.12 s, entries equal to
+#: 4e-16 relative to the largest (2.2e-8 of 5.2e7).
+HESSIAN_AD = ("mx", "sx")
 #: Statuses reported as optima.
 CONVERGED_STATUSES = (Status.SUCCESS, Status.ACCEPTABLE)
 #: IPOPT iterations allowed to the direct step of ``amplitudes='adaptive'`` before it falls
@@ -169,6 +195,14 @@ ADAPTIVE_MAX_ITER = 60
 #: (the objective is flat along the time-shift orbit: a small KKT error does not bound the
 #: speed as tightly from a far start).
 ADAPTIVE_TOL_FACTOR = 1e-2
+#: IPOPT ``mu_init`` of the phase-gauge stage of a step started cold (IPOPT's default 0.1 is
+#: the former setting, ``start_mu=None``).  The only bounds are the inactive safeguard box,
+#: so the barrier path from 0.1 costs iterations and nothing else.  Measured (CPU, same
+#: code otherwise): N = K = 16, k_max = 6, A = 1: stage 1 15 -> 10 iterations (1e-3: 12),
+#: speeds equal to 2e-15; N = K = 32, k_max = 12, A = 1: 13 -> 10 (+ 3 polish), 26.8 ->
+#: 18.7 s in the solver, speed 6e-10 - 7e-9 relative from the runs at 0.1 (the spread of the
+#: direct step's own tolerance, see ``ADAPTIVE_TOL_FACTOR``).
+START_MU_INIT = 1e-5
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -327,19 +361,20 @@ _NLP_CACHE = SolverCache(NLP_CACHE_SIZE)
 
 
 def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
-               omega=2 * math.pi) -> "OptimalForcingNLP":
+               omega=2 * math.pi, hessian_ad: str = "mx") -> "OptimalForcingNLP":
     r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
 
     Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
-    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega` — and reset to ``c_ref``
+    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega`, ``hessian_ad`` — and reset to ``c_ref``
     (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
     parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
     built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
     (LRU).  :func:`clear_nlp_cache` empties it.
     """
-    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega))
+    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega),
+           str(hessian_ad))
     return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
-                                                         gamma, omega),
+                                                         gamma, omega, hessian_ad),
                           lambda nlp: nlp.reset(c_ref))
 
 
@@ -368,9 +403,18 @@ class OptimalForcingNLP:
         Reference coefficients: the forcing object of the problem (its linear guess and row
         scaling are taken at ``c_ref``).
     gamma, omega : float
+    hessian_ad : {'mx', 'sx'}
+        How the pointwise Lagrangian Hessian blocks are differentiated (:meth:`_hessian_blocks`,
+        :data:`HESSIAN_AD`): ``'mx'`` (default) keeps the Chebyshev derivative matrices as
+        dense matrix products, ``'sx'`` (the former method, kept for comparison) expands them
+        into scalar instructions.  Same Hessian to round-off.
     """
 
-    def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi):
+    def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi,
+                 hessian_ad: str = "mx"):
+        if hessian_ad not in HESSIAN_AD:
+            raise InputError(f"hessian_ad must be one of {', '.join(HESSIAN_AD)}, got {hessian_ad!r}")
+        self.hessian_ad = hessian_ad
         self.k_max = k = int(k_max)
         c_ref = np.asarray(c_ref, dtype=float)
         forcing = eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], omega)
@@ -469,14 +513,15 @@ class OptimalForcingNLP:
         from .model import Eigenmode as _E
         V = [np.stack([_E(j + 1)(s, dd) for j in range(k)], axis=1) for dd in range(3)]
         om = prob.forcing.omega
-        xs, zs, cc = ca.SX.sym("x", prob.nx), ca.SX.sym("z", prob.nz), ca.SX.sym("c", 2 * k)
-        cs, sn = ca.SX.sym("cs"), ca.SX.sym("sn")
-        nu, mu = ca.SX.sym("nu", prob.nx + prob.nz), ca.SX.sym("mu", 3)
+        sym = {"mx": ca.MX, "sx": ca.SX}[self.hessian_ad].sym
+        xs, zs, cc = sym("x", prob.nx), sym("z", prob.nz), sym("c", 2 * k)
+        cs, sn = sym("cs"), sym("sn")
+        nu, mu = sym("nu", prob.nx + prob.nz), sym("mu", 3)
         al = cs * cc[:k] - sn * cc[k:]
         be = sn * cc[:k] + cs * cc[k:]
         ps = ca.vertcat(ca.mtimes(ca.DM(V[0]), al), ca.mtimes(ca.DM(V[1]), al),
                         ca.mtimes(ca.DM(V[2]), al), -om * ca.mtimes(ca.DM(V[0]), be))
-        ode, alg = prob.dae()(xs, zs, ps)
+        ode, alg = (prob.dae() if self.hessian_ad == "sx" else prob.residual_expressions)(xs, zs, ps)
         Vx, Vy, _, power = self._pointwise(xs, zs, ps)
         phi = ca.dot(nu, ca.vertcat(ode, alg)) + mu[0] * Vx + mu[1] * Vy + mu[2] * power
         v = ca.vertcat(xs, zs, cc)
@@ -566,6 +611,8 @@ class OptimalForcingNLP:
              "ipopt.max_iter": int(opts.get("max_iter", 200)),
              "ipopt.mumps_pivot_order": 5,
              "error_on_fail": False}
+        if opts.get("mu_init") is not None:
+            o["ipopt.mu_init"] = float(opts["mu_init"])
         o["jac_g"] = o_jac
         if hessian == "limited-memory":
             o["ipopt.hessian_approximation"] = "limited-memory"
@@ -808,7 +855,7 @@ def _ipopt_iterations_callback(progress, every=10):
 
 def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     """One IPOPT solve of ``S`` from the orbit ``w0`` at ``c0`` (auxiliary scalars evaluated
-    there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``."""
+    there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``, ``t_proc_*``."""
     ev0 = nlp.evaluate(w0, c0)
     aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
     args = {"x0": np.concatenate([w0, c0, aux0]), "p": np.concatenate([q, nlp.pc.row_scale]),
@@ -821,7 +868,7 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     raise_if_interrupted()              # IPOPT stops on Ctrl-C as a "failure": re-raise
     st = S.stats()
     for tk, tv in st.items():
-        if tk.startswith("t_wall_"):
+        if tk.startswith(("t_wall_", "t_proc_")):
             timing[tk] = timing.get(tk, 0.0) + float(tv)
     return sol, st
 
@@ -846,7 +893,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             omega: float = 2 * math.pi, progress=None, verbose: bool = False,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
                             lbfgs_history: int = 20, gauge: str = "auto",
-                            cache: bool = True) -> NonlinearOptimum:
+                            cache: bool = True, hessian_ad: str = "mx",
+                            start_mu: float | None = START_MU_INIT) -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
 
     Parameters
@@ -885,6 +933,14 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         constraint, ``norm`` without.  The step records carry ``phase_gauge_return_status``,
         ``phase_gauge_iterations``, ``polish_iterations`` and ``shift_to_gauge``; a step's
         ``iterations`` counts both stages.
+    cache : bool
+        Build the NLP through :func:`cached_nlp` (default) or afresh.
+    hessian_ad : {'mx', 'sx'}
+        AD of the Lagrangian Hessian blocks (:data:`HESSIAN_AD`; ``'sx'`` is the former
+        method, kept for comparison).
+    start_mu : float or None
+        IPOPT ``mu_init`` of the phase-gauge stage of a cold step (:data:`START_MU_INIT`;
+        ``None``: IPOPT's default 0.1, the former setting).
 
     Returns
     -------
@@ -905,7 +961,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                   norm_constraint=norm_constraint, degree=degree, scheme=scheme,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
-                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache)
+                  hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache,
+                  hessian_ad=hessian_ad, start_mu=start_mu)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
                                          tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
@@ -928,7 +985,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
     nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
-                                                       gamma, omega)
+                                                       gamma, omega, hessian_ad)
     Q = lin["Q"]
     steps = []
     c_prev = w_prev = lam_g = lam_x = lam_phase = None
@@ -982,7 +1039,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
             tph = np.concatenate([-c0[k_max:], c0[:k_max]])
             S1 = nlp.nlp_solver(norm_constraint, work_constraint,
-                                dict(opts, gauge="phase", warm=lam_phase is not None))
+                                dict(opts, gauge="phase", warm=lam_phase is not None,
+                                     mu_init=start_mu if lam_phase is None else None))
             sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
                                    verbose, timing)
             x1 = np.asarray(sol1["x"]).ravel()

@@ -111,3 +111,15 @@ def test_work_ladder_rows_on_planted_grids():
     ctx = _Ctx()
     _work_checks(ctx, results, ladder_table(results), 1.6e-3)
     assert [r for r in ctx.rows if "second-finest" in r[1]][0][3] is False
+
+
+def test_the_rows_state_the_recorded_verification_window():
+    """The window is the one the API recorded (``verify_window``), [2, 4] for older records."""
+    from rftbench.report.compute.nlopt import window_text
+
+    steps = [_step(0.5), dict(_step(1.0), verify_window=[1.0, 2.0])]
+    assert window_text(steps) == "[1, 2]" and window_text(steps[:1]) == "[2, 4]"
+    ctx = _Ctx()
+    _checks(ctx, {"steps": steps[1:], "amplitude": 1.0, "status": "success",
+                  "solver_status": "Solve_Succeeded", "message": "m"}, None, "lbl")
+    assert any("window [1, 2]" in r[4] for r in ctx.rows if "U_ts" in r[1])

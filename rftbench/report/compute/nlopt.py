@@ -47,6 +47,14 @@ def verify_tolerance(departure: float, verify_rtol: float | None) -> tuple[float
     return min(verify_rtol, frac), f"min(the API's verify_rtol {verify_rtol:g}, {text})"
 
 
+def window_text(steps) -> str:
+    """The verification's averaging window as recorded by :func:`rftbench.api.optimal_forcing`
+    (``verify_window`` of the first verified step; runs stored before it was recorded used
+    [2, 4])."""
+    w = next((s["verify_window"] for s in steps if s.get("verify_window")), None)
+    return "[2, 4]" if w is None else f"[{w[0]:.4g}, {w[1]:.4g}]"
+
+
 def _point(n, K) -> dict:
     return {"n": n, "intervals": K, "degree": 3, "k_max": K_MAX, "amplitude": A_MAX[n, K], "constraint": "norm",
             "first": 0.25, "ratio": 2.0, "max_iter": 300, "verify": True, "verify_n": 128}
@@ -83,7 +91,7 @@ def _checks(ctx, res, ref, label) -> None:
             dep = abs(1.0 - s["mean_speed"] / s["linear_mean_speed"])
             tol, why = verify_tolerance(dep, s.get("verify_rtol", res.get("verify_rtol")))
             ctx.check("nonlinear optimum vs method_a", f"{tag}: |U_ts - U_opt| / |U_opt|", rd, rd <= tol,
-                      f"U_ts: method_a from straight, window [2, 4], N = 64, 128 Richardson (order 2); "
+                      f"U_ts: method_a from straight, window {window_text([s])}, N = 128, 64, Richardson (order 2); "
                       f"tol {tol:.2g} = {why}")
         ctx.check("nonlinear optimum", f"{tag}: energy identity W > 0", s["work_per_period"], s["work_per_period"] > 0,
                   "on a periodic orbit W = dissipation >= 0")
@@ -195,7 +203,8 @@ def ladder_table(results: dict) -> list[dict]:
             good = solved(s)
             ts = s.get("verified_mean_speed_extrapolated")
             rows.append({"n": n, "amplitude": s["amplitude"], "status": s["status"],
-                         "verification": s.get("verification"), "mean_speed": s["mean_speed"],
+                         "verification": s.get("verification"), "verify_window": s.get("verify_window"),
+                         "mean_speed": s["mean_speed"],
                          "linear_mean_speed": s["linear_mean_speed"], "departure": dep,
                          "change_vs_finest": (abs(s["mean_speed"] - f["mean_speed"]) / dep
                                               if good and n != ns[-1] and f is not None else math.nan),
@@ -229,7 +238,7 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
         ctx.check("nonlinear optimum (work) vs method_a",
                   f"{tag}, N = K = {ns[-1]}, A = {s['amplitude']:.3g}: |U_ts - U_opt| / |U_opt - U_lin|", v,
                   v <= DEPARTURE_FRACTION and s["verification"] == "agrees",
-                  f"method_a from straight, window [2, 4], N = {verify_n}, {verify_n // 2}, IDA rtol 1e-11, "
+                  f"method_a from straight, window {window_text([s])}, N = {verify_n}, {verify_n // 2}, IDA rtol 1e-11, "
                   f"Richardson (order 2); departure |U_opt - U_lin| = {s['departure']:.3g}; required <= "
                   f"{DEPARTURE_FRACTION:g}, and the API's verification '{s['verification']}' (within "
                   f"verify_rtol of the speed)")

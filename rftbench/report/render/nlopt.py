@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX
+from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, window_text
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok, solved
@@ -93,8 +93,8 @@ def render_nonlinear_optimum(ctx, d) -> str:
         "linear optimum (closed form). 'U_nonlin(linear opt.)': the nonlinear orbit of the scaled linear optimum's "
         "forcing (case 8 at A = 1). 'overlap mod shift': max over time shifts of the cosine between the nonlinear and "
         "the linear coefficient vectors (the raw cosine, in the JSON, drifts: the norm constraint fixes the phase only "
-        "weakly). Verification: `method_a` from a straight fibre, window [2, 4], N = 64 and 128, Richardson-extrapolated "
-        "with its declared order 2; 'rel. diff' = |U_ts,extrap - U_nonlin| / |U_nonlin|. " + res_note,
+        f"weakly). Verification: `method_a` from a straight fibre, window {window_text(res['steps'])}, N = 128 and 64, "
+        "Richardson-extrapolated with its declared order 2; 'rel. diff' = |U_ts,extrap - U_nonlin| / |U_nonlin|. " + res_note,
         "",
         *rows, "",
         summary, "",
@@ -200,7 +200,9 @@ def render_work_optimum(ctx, w) -> str:
            "m_max = 1: the paper's `optimization` with m_max = 3 puts the optimum in m = 1; k_max = 6, not the "
            "paper's 10, because its optimum lives on psi_8..psi_10 and is resolved only far beyond this ladder. "
            f"Grid ladder N = K = {', '.join(map(str, ns))} (Radau d = 3); 'dep.' = |U_opt - U_lin| on the finest grid. "
-           f"Verification: method_a from a straight fibre, window [2, 4], N = {w['verify_n']} and {w['verify_n'] // 2}, "
+           f"Verification: method_a from a straight fibre, window "
+           f"{window_text([s for r in w['results'].values() for s in r.get('steps', [])])}, N = {w['verify_n']} and "
+           f"{w['verify_n'] // 2}, "
            f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required on the finest grid: the time-stepper and the "
            f"change against the second-finest grid within {W_FRACTION:g} of the departure (the changes falling along "
            "the ladder). Status: 'success' only when IPOPT converged *and* the time-stepper "

@@ -16,7 +16,7 @@ from pathlib import Path
 from ..diagnostics import richardson  # noqa: F401  (re-exported: tests import it from here)
 from .context import ClaimResult, ReportContext
 from .contents import SECTIONS
-from .._util import atomic_write_text
+from .._util import InputError, atomic_write_text
 from .io import write_json
 from .paper import paper_claims
 
@@ -96,18 +96,174 @@ EXPECTED_FAILURES = {
 }
 
 
+#: Section wall times (s) measured on main at bdfdb4f (quick: from scratch, idle 2-core
+#: machine; full: load 6-14, so ~2-3x inflated, inextensibility's own worktree estimate).
+#: Only the order in which :func:`_run_parallel` hands sections to its workers (longest
+#: first, so the workers finish together) depends on them: no number of the report does.
+COST_HINT = {
+    True: {"verify_orders": 72.5, "performance": 37.3, "periodic": 21.9,
+           "verify_energy": 21.7, "nonlinear_optimum": 21.1, "inextensibility": 16.0,
+           "appendix": 12.8, "table": 9.8, "swimmers": 6.9, "amplitude": 4.9,
+           "linear_optimisation": 1.6, "eigenpairs": 1.2, "intterm": 0.8, "linear": 0.4},
+    False: {"swimmers": 2489.0, "inextensibility": 1882.0, "table": 982.0,
+            "verify_orders": 199.0, "performance": 163.0, "periodic": 127.0, "battery": 113.0,
+            "nonlinear_optimum": 67.0, "verify_energy": 47.0},
+}
+
+
+def _section(ctx: ReportContext, sec) -> str:
+    """Compute and render one section on ``ctx``; its wall time into ``ctx.timings``."""
+    t0 = time.perf_counter()
+    ctx.section = sec.key
+    md = sec.render(ctx, sec.compute(ctx))
+    ctx.timings[sec.key] = round(time.perf_counter() - t0, 3)
+    return md
+
+
+def _select(keys) -> tuple:
+    """The sections of :data:`SECTIONS` named by ``keys``, in the report's order."""
+    known = {s.key for s in SECTIONS}
+    bad = [k for k in keys if k not in known]
+    if bad:
+        raise InputError(f"unknown report section(s) {', '.join(map(repr, bad))}; known: "
+                         f"{', '.join(s.key for s in SECTIONS)}")
+    return tuple(s for s in SECTIONS if s.key in set(keys))
+
+
+def _run_serial(ctx: ReportContext, secs, progress: bool, log) -> list:
+    """The sections ``secs`` in order, in this process."""
+    parts, bar = [], None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(secs), desc="report", unit="section", disable=None)
+    for i, sec in enumerate(secs, 1):
+        if bar is not None:
+            bar.set_postfix_str(sec.key)
+        parts.append(_section(ctx, sec))
+        if bar is not None:
+            bar.update(1)
+        if log is not None:
+            log(f"section {i}/{len(secs)} {sec.key}: {ctx.timings[sec.key]:.1f} s")
+    if bar is not None:
+        bar.close()
+    return parts
+
+
+_LOG_QUEUE = None
+
+
+def _init_section_worker(queue) -> None:
+    global _LOG_QUEUE
+    _LOG_QUEUE = queue
+
+
+def _section_job(sec, out: str, quick: bool, store, jobs: int) -> dict:
+    """In a worker process: section ``sec`` (pickled by reference to its module-level
+    functions) on a fresh context with the same output folder and store; returns its
+    Markdown, wall time, claims and verification rows."""
+    from ..sweep import ResultStore
+
+    key = sec.key
+    log = None if _LOG_QUEUE is None else _LOG_QUEUE.put
+    ctx = ReportContext(out=Path(out), quick=quick, jobs=jobs, log=log)
+    ctx.store = ResultStore(Path(store)) if store is not None else None
+    try:
+        md = _section(ctx, sec)
+    finally:
+        if ctx.store is not None:
+            ctx.store.close()
+    return {"md": md, "time": ctx.timings[key], "claims": ctx.claims, "matrix": ctx.matrix}
+
+
+def _run_parallel(ctx: ReportContext, secs, jobs: int, progress: bool, log) -> list:
+    """The sections ``secs`` in a pool of ``jobs`` worker processes, handed out longest first
+    (:data:`COST_HINT`); their claims, verification rows and Markdown are merged in the
+    order of ``secs``, so the report is the one :func:`_run_serial` writes.
+
+    Sections share results only through the store (SQLite, safe across processes); each
+    section's own prefetches still use a pool of ``jobs`` (``ctx.jobs``), so a section of
+    many long runs (the full report's swimmers) is not serialised.  Item lines of
+    :meth:`ReportContext.items` reach ``log`` through a queue as they happen.
+
+    The workers keep this process's BLAS threading (no ``OMP_NUM_THREADS=1`` as in the
+    sweep's pools), so their arithmetic is that of :func:`_run_serial` bit for bit: pinned to
+    one thread, the round-off-zero linear speeds of the parity non-swimmers changed (|<U>|
+    <= 4.0e-17 printed as 3.7e-17, measured)."""
+    import multiprocessing
+    import threading
+
+    from ..sweep.executors import children_ignore_sigint, process_pool, terminate_workers
+
+    hint = COST_HINT[bool(ctx.quick)]
+    order = sorted(secs, key=lambda s: -hint.get(s.key, 0.0))
+    queue = multiprocessing.get_context("spawn").Queue() if log is not None else None
+    drain = None
+    if queue is not None:
+        def pump():
+            for line in iter(queue.get, None):
+                log(line)
+        drain = threading.Thread(target=pump, daemon=True)
+        drain.start()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(secs), desc="report", unit="section", disable=None)
+    done = {}
+    store_path = str(ctx.store.path) if ctx.store is not None else None
+    try:
+        pool = process_pool(min(jobs, len(secs)), _init_section_worker, (queue,))
+        try:
+            with children_ignore_sigint():
+                futs = {pool.submit(_section_job, s, str(ctx.out), ctx.quick,
+                                    store_path, jobs): s.key for s in order}
+            from concurrent.futures import as_completed
+
+            for fut in as_completed(futs):
+                key = futs[fut]
+                done[key] = fut.result()
+                if bar is not None:
+                    bar.set_postfix_str(key)
+                    bar.update(1)
+                if log is not None:
+                    log(f"section {len(done)}/{len(secs)} {key}: "
+                        f"{done[key]['time']:.1f} s")
+        except BaseException:
+            terminate_workers(pool)
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    finally:
+        if queue is not None:
+            queue.put(None)
+            drain.join(timeout=5)
+        if bar is not None:
+            bar.close()
+    parts = []
+    for sec in secs:
+        r = done[sec.key]
+        ctx.claims.update(r["claims"])
+        ctx.matrix.extend(r["matrix"])
+        ctx.timings[sec.key] = r["time"]
+        parts.append(r["md"])
+    return parts
+
+
 def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
-                 jobs: int | None = 1, store=None, log=None) -> dict:
+                 jobs: int | None = 1, store=None, log=None, sections=None) -> dict:
     """Build the report into ``out_dir`` (``index.md``, ``figures/``, ``data/``).
 
-    ``jobs`` > 1 computes the heavy simulation sets of a section in a process pool first
-    (:meth:`ReportContext.prefetch`); the numbers do not depend on it.  ``store``: the result
+    ``jobs`` > 1 runs the sections in a pool of ``jobs`` worker processes (longest first,
+    merged in reading order: :func:`_run_parallel`), and a section's heavy simulation sets
+    in a pool of its own (:meth:`ReportContext.prefetch`); the numbers do not depend on it.  ``store``: the result
     store folder (default ``out_dir/store``; the CLI passes a shared user cache, so reports
     to several folders reuse results).  ``log(line)``: called once per finished section and
     per item of a long section's loop (:meth:`ReportContext.items`); the CLI prints these
-    lines when stderr is not a terminal (``progress``: tqdm bars instead, the sections' and a
-    nested one per long loop).  Provenance (git commit and
-    whether the tree is dirty) is taken before anything is written.
+    lines when stderr is not a terminal (``progress``: tqdm bars instead, the sections' and,
+    with ``jobs == 1``, a nested one per long loop).  Provenance (git commit and
+    whether the tree is dirty) is taken before anything is written.  ``sections``: the keys
+    of the sections to build (default: all of :data:`SECTIONS`, in their order).
 
     Returns a summary dict (wall times, verdict counts, failed checks).
     """
@@ -120,26 +276,12 @@ def build_report(out_dir="reports", quick: bool = True, progress: bool = False,
         ctx.store = ResultStore(Path(store) if store is not None else out / "store")
     except ImportError:
         ctx.store = None
+    secs = SECTIONS if sections is None else _select(sections)
     t_start = time.perf_counter()
-    parts = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(SECTIONS), desc="report", unit="section", disable=None)
-    for i, sec in enumerate(SECTIONS, 1):
-        t0 = time.perf_counter()
-        ctx.section = sec.key
-        if bar is not None:
-            bar.set_postfix_str(sec.key)
-        parts.append(sec.render(ctx, sec.compute(ctx)))
-        ctx.timings[sec.key] = round(time.perf_counter() - t0, 3)
-        if bar is not None:
-            bar.update(1)
-        if log is not None:
-            log(f"section {i}/{len(SECTIONS)} {sec.key}: {ctx.timings[sec.key]:.1f} s")
-    if bar is not None:
-        bar.close()
+    if (jobs or 1) > 1 and len(secs) > 1:
+        parts = _run_parallel(ctx, secs, int(jobs), progress, log)
+    else:
+        parts = _run_serial(ctx, secs, progress, log)
     summary, claims_md, counts = _claims_table(ctx)
     total = time.perf_counter() - t_start
     head = [

@@ -35,6 +35,7 @@ from .._util import (InputError, Status, interruptible, jsonable, raise_if_inter
                      redirect_fd1, redirect_fd1_for_good)
 
 __all__ = ["execute_point", "SerialExecutor", "PoolExecutor", "DaskExecutor", "make_executor",
+           "process_pool", "single_threaded_workers", "terminate_workers", "children_ignore_sigint",
            "crashed_outcome"]
 
 
@@ -167,7 +168,7 @@ def _ignore_sigint() -> None:
 
 
 @contextlib.contextmanager
-def _children_ignore_sigint():
+def children_ignore_sigint():
     """Start processes with SIGINT ignored: a process inherits the *ignored* disposition through
     exec and Python keeps it, so a worker is immune to the terminal's Ctrl-C (sent to the
     whole process group) from its first instruction -- no window before its initializer runs.
@@ -183,7 +184,7 @@ def _children_ignore_sigint():
         signal.signal(signal.SIGINT, old)
 
 
-def _terminate_workers(pool) -> None:
+def terminate_workers(pool) -> None:
     """End the worker processes of a ``ProcessPoolExecutor`` now (an interrupted sweep must not
     wait for their current points: interpreter exit would join them)."""
     for proc in list((getattr(pool, "_processes", None) or {}).values()):
@@ -205,6 +206,44 @@ def _watch_parent(ppid: int) -> None:
     threading.Thread(target=loop, daemon=True).start()
 
 
+def _worker_init(ppid: int, init=None, initargs=()) -> None:
+    """Worker initializer of :func:`process_pool`: :func:`_watch_parent`, then ``init``."""
+    _watch_parent(ppid)
+    if init is not None:
+        init(*initargs)
+
+
+def process_pool(n: int, initializer=None, initargs=()) -> ProcessPoolExecutor:
+    """A ``spawn`` process pool of ``n`` workers set up as the sweep's: stdout to stderr,
+    SIGINT ignored, exit with the parent; then ``initializer(*initargs)`` (a module-level
+    function) in each worker.  Open it inside :func:`single_threaded_workers`."""
+    return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init,
+                               initargs=(os.getpid(), initializer, tuple(initargs)))
+
+
+#: Thread-pool variables pinned to 1 in pool workers (unless already set), as Dask's nanny
+#: does: J workers each running a multi-threaded BLAS would oversubscribe the cores.
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_threaded_workers():
+    """Set :data:`THREAD_VARS` to 1 (where unset) while the block runs: workers are spawned
+    lazily, so the variables must stay set while a pool is open."""
+    saved = {v: os.environ.get(v) for v in THREAD_VARS}
+    for v in THREAD_VARS:
+        os.environ.setdefault(v, "1")
+    try:
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
 class PoolExecutor:
     """A local process pool (``spawn`` start method: fresh interpreters, no inherited state).
 
@@ -216,24 +255,19 @@ class PoolExecutor:
 
     name = "pool"
 
-    #: Thread-pool variables pinned to 1 in the workers (unless already set), as Dask's nanny
-    #: does: J workers each running a multi-threaded BLAS would oversubscribe the cores.
-    THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    THREAD_VARS = THREAD_VARS
 
     def __init__(self, jobs: int):
         self.workers = int(jobs)
         self._pool = None
-        self._saved_env = {}
+        self._env = None
 
     def _new_pool(self, n):
-        return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_watch_parent, initargs=(os.getpid(),))
+        return process_pool(n)
 
     def __enter__(self):
-        # workers are spawned lazily, so the variables stay set while the executor is open
-        self._saved_env = {v: os.environ.get(v) for v in self.THREAD_VARS}
-        for v in self.THREAD_VARS:
-            os.environ.setdefault(v, "1")
+        self._env = single_threaded_workers()
+        self._env.__enter__()
         self._pool = self._new_pool(self.workers)
         return self
 
@@ -241,22 +275,20 @@ class PoolExecutor:
         try:
             if self._pool is not None:
                 if exc[0] is not None:            # Ctrl-C or an error: stop the workers now
-                    _terminate_workers(self._pool)
+                    terminate_workers(self._pool)
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
         finally:
-            for v, old in self._saved_env.items():
-                if old is None:
-                    os.environ.pop(v, None)
-                else:
-                    os.environ[v] = old
+            env, self._env = self._env, None
+            if env is not None:
+                env.__exit__(None, None, None)
         return False
 
     def _isolated(self, func, params) -> dict:
         pool = self._new_pool(1)
         done = False
         try:
-            with _children_ignore_sigint():
+            with children_ignore_sigint():
                 fut = pool.submit(execute_point, func, params)
             out = fut.result()
             done = True
@@ -266,7 +298,7 @@ class PoolExecutor:
             return crashed_outcome("worker process died while running this point")
         finally:
             if not done:
-                _terminate_workers(pool)
+                terminate_workers(pool)
             pool.shutdown(wait=True)
 
     def run(self, func, tasks):
@@ -278,7 +310,7 @@ class PoolExecutor:
             broken = False
             while pending and len(inflight) < limit:
                 try:
-                    with _children_ignore_sigint():
+                    with children_ignore_sigint():
                         fut = self._pool.submit(execute_point, func, pending[-1][1])
                 except BrokenProcessPool:  # died before any of its futures told us
                     broken = True

@@ -1,0 +1,43 @@
+"""The report's sections in a process pool (``build_report(jobs > 1)``) write the report that
+the serial build writes: the same Markdown (apart from the wall-time line), the same claims
+and the same verification rows in the same order, and a line per finished section.  Two
+cheap real sections (linear theory, and the swimming integrand, which runs simulations
+through the store)."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from rftbench._util import InputError
+from rftbench.report import build
+
+KEYS = ("linear", "intterm")
+
+
+def _report(tmp_path, jobs):
+    lines = []
+    res = build.build_report(tmp_path / f"out{jobs}", quick=True, jobs=jobs,
+                             store=tmp_path / f"store{jobs}", sections=KEYS, log=lines.append)
+    md = (tmp_path / f"out{jobs}" / "index.md").read_text().splitlines()
+    md = [ln for ln in md if not ln.startswith("Section wall times")]
+    data = tmp_path / f"out{jobs}" / "data"
+    return (res, md, json.loads((data / "verification_matrix.json").read_text()),
+            json.loads((data / "claims.json").read_text()), lines)
+
+
+def test_parallel_sections_write_the_serial_report(tmp_path, monkeypatch):
+    monkeypatch.setattr(build, "provenance", lambda: {"git_dirty": False})
+    r1, md1, m1, c1, log1 = _report(tmp_path, 1)
+    r2, md2, m2, c2, log2 = _report(tmp_path, 2)
+    assert md1 == md2
+    assert m1 == m2 and len(m1) == r1["checks"] > 0
+    assert c1 == c2 and c1
+    assert list(r2["section_times_s"]) == list(KEYS)          # the report's order
+    done = sorted(ln.split()[2].rstrip(":") for ln in log2 if ln.startswith("section "))
+    assert done == sorted(KEYS) and len(log1) == len(KEYS)
+
+
+def test_unknown_section_is_a_one_line_input_error(tmp_path):
+    with pytest.raises(InputError, match="unknown report section"):
+        build.build_report(tmp_path / "o", sections=("eigenpairs", "nope"))

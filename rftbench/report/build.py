@@ -154,8 +154,16 @@ _LOG_QUEUE = None
 
 
 def _init_section_worker(queue) -> None:
+    """Section worker set-up: the log queue; at exit, file descriptor 1 to ``/dev/null`` (the
+    solvers cached in the worker print MUMPS banners when destroyed at interpreter exit,
+    after the section's output is returned)."""
+    import atexit
+
+    from .._util import redirect_fd1_for_good
+
     global _LOG_QUEUE
     _LOG_QUEUE = queue
+    atexit.register(redirect_fd1_for_good, "devnull")
 
 
 def _section_job(sec, out: str, quick: bool, store, jobs: int) -> dict:

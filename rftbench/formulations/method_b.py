@@ -91,9 +91,10 @@ Notes on the implementation
   Measured against the previous assembly (COO values summed by ``bincount``, then
   ``solve_banded``): identical iterates (bitwise equal outputs on case 6, N = 50..400, both
   schemes) in 1.7-2.1 times less time per step (case 6, dt = 1e-3, same process; timings on
-  a shared machine).  ``simplified_newton=True`` (one factorisation per step, opt-in because
-  its iterates differ from exact Newton's at round-off-to-``newton_tol`` level) saves another
-  factor 1.3-1.7.
+  a shared machine).  Simplified Newton (one factorisation per step; its iterates differ
+  from exact Newton's at round-off-to-``newton_tol`` level) saves another factor 1.3-1.7
+  (1.65 at N = 100, dt = 5e-4: 3.0 iterations per step either way, one LU instead of three):
+  the default in runs of at least ``LONG_RUN_STEPS`` steps (``simplified_newton=None``).
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual
@@ -178,6 +179,10 @@ from .base import Formulation, RawSolution, SolverFailure, Tuning, register, ste
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
 #: this factor of the tolerance (see :meth:`MethodB._roundoff_or_fail`).
 ROUNDOFF_BAND = 10.0
+#: Runs of at least this many steps use simplified Newton by default (``simplified_newton``):
+#: the report's 50-unit swimmers (1e5 backward-Euler steps) and its Table runs (4e4); the
+#: convergence studies (at most 1e4 steps) keep exact Newton's iterates
+LONG_RUN_STEPS = 20_000
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "discrete_energy", "discrete_dissipation"]
@@ -296,12 +301,18 @@ class MethodB(Formulation):
         Project the initial positions onto the algebraic constraints first
         (:meth:`consistent_state`); default False here (the printed scheme), True for
         ``method_b_bdf2``.
-    simplified_newton : bool, optional
+    simplified_newton : bool or None, optional
         Factorise the Jacobian once per step (at the Newton guess) and reuse the LU factors
         in the later iterations (``gbtrs``).  Same equations and stopping rule, hence the same
-        solution to ``newton_tol``, but not the same iterates: results differ from the
-        default (exact Newton, a factorisation per iteration) at the level of ``newton_tol``.
-        Default False.
+        solution to ``newton_tol``, but not the same iterates: results differ from exact
+        Newton (a factorisation per iteration) at the level of ``newton_tol``.  Default
+        ``None``: simplified in a run of at least :data:`LONG_RUN_STEPS` steps (the report's
+        50-unit swimmers, 1e5 steps), exact Newton otherwise (every shorter run, the
+        convergence studies among them, keeps its iterates).  Measured on the report's
+        50-unit swimmer run of case 6 (N = 100, dt = 5e-4, backward Euler, 1e5 steps): centroid
+        displacement x(50) - x(5) = -0.7498759877 both ways (difference 1.1e-15), final
+        positions within 2.6e-15, 3.0 iterations per step both ways, 1e5 instead of 3e5 LU
+        factorisations, 1.73x less CPU (93 s vs 161 s on the loaded shared machine).
 
     Notes
     -----
@@ -334,9 +345,10 @@ class MethodB(Formulation):
 
     def __init__(self, n, params=None, forcing=None, *, newton_tol: float = 1e-10,
                  max_newton: int = 25, consistent_start: bool | None = None,
-                 simplified_newton: bool = False):
+                 simplified_newton: bool | None = None):
         super().__init__(n, params, forcing)
-        self.simplified_newton = bool(simplified_newton)
+        self.simplified_newton = None if simplified_newton is None else bool(simplified_newton)
+        self._simplified = bool(simplified_newton)      # this run's choice (_solve_impl)
         self.consistent_start = (self._consistent_default if consistent_start is None
                                  else bool(consistent_start))
         if not (newton_tol > 0 and math.isfinite(newton_tol)):
@@ -631,7 +643,7 @@ class MethodB(Formulation):
                 # LAPACK gbsv on the preallocated band array (what solve_banded calls, minus
                 # its validation and the copy into a fresh work array)
                 lub, piv, dz, info = self._gbsv(lo, up, ab, -r, overwrite_ab=1, overwrite_b=1)
-                if self.simplified_newton and info == 0:
+                if self._simplified and info == 0:
                     lu = (lub, piv)
             else:                                   # simplified Newton: reuse the factors
                 dz, info = self._gbtrs(lu[0], lo, up, -r, lu[1], overwrite_b=1)
@@ -689,6 +701,8 @@ class MethodB(Formulation):
     def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
         N, h = self.n, self.h
         nsteps, dte = step_grid(t0, t_end, t_eval, dt)
+        self._simplified = (nsteps >= LONG_RUN_STEPS if self.simplified_newton is None
+                            else self.simplified_newton)
         X = np.asarray(shape.positions(self.s_nodes), dtype=float)
         if self.consistent_start:
             X = self.consistent_state(X, t0)

@@ -310,6 +310,33 @@ def test_simplified_newton_reaches_the_same_solution(name):
     assert k.newton_iterations <= 2 * a.counters.newton_iterations
 
 
+@pytest.mark.parametrize("name", METHODS)
+def test_simplified_newton_is_the_default_of_long_runs_only(name, monkeypatch):
+    """``simplified_newton=None`` (the default) chooses by the run's step count: exact Newton
+    (a factorisation per iteration) below ``LONG_RUN_STEPS``, simplified (one per step) from
+    it on; an explicit True/False overrides.  The threshold is lowered to 50 steps here."""
+    import rftbench.formulations.method_b as mb
+
+    monkeypatch.setattr(mb, "LONG_RUN_STEPS", 50)
+    c = get_case("wave")
+    cls = get_formulation(name)
+    start = name == "method_b_bdf2"            # its consistent start: one more factorisation
+
+    def counters(steps, **kw):
+        f = cls(16, c.params, c.forcing, **kw)
+        r = f.solve(c.shape, (0.0, 0.17), dt=0.17 / steps, t_eval=[0.0, 0.17])
+        assert r.success, r.message
+        return r.counters
+
+    short, long_ = counters(49), counters(50)
+    assert short.lu_factorizations == short.newton_iterations > short.steps
+    assert long_.lu_factorizations == long_.steps + start < long_.newton_iterations
+    forced = counters(49, simplified_newton=True)
+    assert forced.lu_factorizations == forced.steps + start
+    exact = counters(50, simplified_newton=False)
+    assert exact.lu_factorizations == exact.newton_iterations
+
+
 # ------------------------------------------------------------------------------ energy
 @pytest.mark.parametrize("name", METHODS)
 def test_discrete_energy_identity_and_end_half_cells(name):

@@ -194,14 +194,17 @@ def _run_parallel(ctx: ReportContext, secs, jobs: int, progress: bool, log) -> l
     many long runs (the full report's swimmers) is not serialised.  Item lines of
     :meth:`ReportContext.items` reach ``log`` through a queue as they happen.
 
-    The workers keep this process's BLAS threading (no ``OMP_NUM_THREADS=1`` as in the
-    sweep's pools), so their arithmetic is that of :func:`_run_serial` bit for bit: pinned to
-    one thread, the round-off-zero linear speeds of the parity non-swimmers changed (|<U>|
-    <= 4.0e-17 printed as 3.7e-17, measured)."""
+    The workers run single-threaded BLAS (``OMP_NUM_THREADS=1`` etc., as the sweep's pools):
+    with OpenBLAS' own threads the periodic section alone took 49 s of CPU instead of 26 s
+    (serial, loaded 2-core machine, measured), and two workers would oversubscribe the cores.
+    Another summation order changes round-off: values agree with the serial build's to
+    ~1e-13 relative, and values that are zero up to round-off (the parity non-swimmers'
+    speeds, e.g. linear |<U>| <= 4.0e-17 vs 3.7e-17) print other noise digits."""
     import multiprocessing
     import threading
 
-    from ..sweep.executors import children_ignore_sigint, process_pool, terminate_workers
+    from ..sweep.executors import (children_ignore_sigint, process_pool,
+                                   single_threaded_workers, terminate_workers)
 
     hint = COST_HINT[bool(ctx.quick)]
     order = sorted(secs, key=lambda s: -hint.get(s.key, 0.0))
@@ -221,27 +224,28 @@ def _run_parallel(ctx: ReportContext, secs, jobs: int, progress: bool, log) -> l
     done = {}
     store_path = str(ctx.store.path) if ctx.store is not None else None
     try:
-        pool = process_pool(min(jobs, len(secs)), _init_section_worker, (queue,))
-        try:
-            with children_ignore_sigint():
-                futs = {pool.submit(_section_job, s, str(ctx.out), ctx.quick,
-                                    store_path, jobs): s.key for s in order}
-            from concurrent.futures import as_completed
+        with single_threaded_workers():   # workers spawn lazily: set while the pool is open
+            pool = process_pool(min(jobs, len(secs)), _init_section_worker, (queue,))
+            try:
+                with children_ignore_sigint():
+                    futs = {pool.submit(_section_job, s, str(ctx.out), ctx.quick,
+                                        store_path, jobs): s.key for s in order}
+                from concurrent.futures import as_completed
 
-            for fut in as_completed(futs):
-                key = futs[fut]
-                done[key] = fut.result()
-                if bar is not None:
-                    bar.set_postfix_str(key)
-                    bar.update(1)
-                if log is not None:
-                    log(f"section {len(done)}/{len(secs)} {key}: "
-                        f"{done[key]['time']:.1f} s")
-        except BaseException:
-            terminate_workers(pool)
-            raise
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+                for fut in as_completed(futs):
+                    key = futs[fut]
+                    done[key] = fut.result()
+                    if bar is not None:
+                        bar.set_postfix_str(key)
+                        bar.update(1)
+                    if log is not None:
+                        log(f"section {len(done)}/{len(secs)} {key}: "
+                            f"{done[key]['time']:.1f} s")
+            except BaseException:
+                terminate_workers(pool)
+                raise
+            finally:
+                pool.shutdown(wait=True, cancel_futures=True)
     finally:
         if queue is not None:
             queue.put(None)

@@ -312,7 +312,9 @@ class MethodB(Formulation):
         50-unit swimmer run of case 6 (N = 100, dt = 5e-4, backward Euler, 1e5 steps): centroid
         displacement x(50) - x(5) = -0.7498759877 both ways (difference 1.1e-15), final
         positions within 2.6e-15, 3.0 iterations per step both ways, 1e5 instead of 3e5 LU
-        factorisations, 1.73x less CPU (93 s vs 161 s on the loaded shared machine).
+        factorisations, 1.73x less CPU (93 s vs 161 s on the loaded shared machine); case 9:
+        x(50) - x(5) = -1.063457768 both ways (difference 2.4e-15), positions within
+        9.3e-15, 1.26x less CPU (the load varied during the pair).
 
     Notes
     -----

@@ -32,8 +32,9 @@ def register(sub) -> None:
                    help="with --problem: override its omega (default: the file's)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.add_argument("--jobs", type=positive_int(1, "--jobs"), default=None,
-                   help="worker processes for the heavy simulation sets (default: CPU count; "
-                        "1 = serial; results are identical)")
+                   help="worker processes for the sections and their heavy simulation sets "
+                        "(default: CPU count; 1 = serial; the numbers agree to round-off: "
+                        "workers use single-threaded BLAS)")
     p.set_defaults(func=run)
 
 

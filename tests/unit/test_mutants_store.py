@@ -210,3 +210,370 @@ def test_scalar():
 
     assert _scalar(None) and _scalar("s") and _scalar(1) and _scalar(1.5) and _scalar(True)
     assert not _scalar([1]) and not _scalar({"a": 1}) and not _scalar(np.zeros(2))
+
+
+# --------------------------------------------------------------------------------------------
+# put, the row it writes, lookup's preference and chunking, verify's messages (the survivors
+# of the 2026-12-17 store run)
+# --------------------------------------------------------------------------------------------
+def _row(st, key):
+    """The raw SQLite row of a record (the schema's columns, not the Record built from it)."""
+    cur = st._conn.execute("SELECT status, message, wall_time, result, arrays, arrays_sha256 "
+                           "FROM results WHERE key = ?", (key,))
+    return cur.fetchone()
+
+
+def test_put_writes_the_documented_columns_and_returns_its_record(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        doc = {"value": 1.0, "status": "Success ", "message": "fine", "wall_time": 0.5}
+        rec = st.put("cmd", {"b": 1, "a": 2}, doc)
+        assert rec.point_key == point_key("cmd", {"a": 2, "b": 1}) and rec.command == "cmd"
+        assert rec.key == record_key(rec.point_key, "v1") and not rec.cached
+        # the status normalised in place, nothing else added or renamed
+        assert rec.result == {"value": 1.0, "status": "success", "message": "fine",
+                              "wall_time": 0.5}
+        status, message, wall, text, arrays, sha = _row(st, rec.key)
+        assert (status, message, wall, arrays, sha) == ("success", "fine", 0.5, None, None)
+        # the JSON text is canonical (sorted keys), so equal documents give equal rows
+        assert text == json.dumps(rec.result, sort_keys=True)
+        rec2 = st.put("cmd", {"b": 1, "a": 3}, {"status": "failed"})
+        status, message, wall, text, arrays, sha = _row(st, rec2.key)
+        assert (status, message, wall) == ("failed", "", 0.0)   # missing message / wall time
+        assert rec2.arrays_file is None and rec2.arrays_sha256 is None
+    with ResultStore(tmp_path / "s", version="v1", readonly=True) as ro:
+        got = ro.get("cmd", {"a": 3, "b": 1})
+        assert got.arrays_file is None and got.arrays_sha256 is None and got.arrays is None
+
+
+def test_put_refusals_are_one_exact_line(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        with pytest.raises(ValueError, match=r"^a stored result needs a status$"):
+            st.put("c", {}, {"value": 1})
+        st.put("c", {}, {"status": "success"})
+    with ResultStore(tmp_path / "s", readonly=True) as ro:
+        with pytest.raises(ValueError, match=r"^store opened read-only$"):
+            ro.put("c", {}, {"status": "success"})
+        with pytest.raises(ValueError, match=r"^store opened read-only$"):
+            ro.gc()
+
+
+def test_read_records_keep_hash_and_creation_time(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        put = st.put("c", {"x": 1}, {"status": "success"}, {"u": np.arange(4.0)})
+        data = (tmp_path / "s" / "arrays" / put.arrays_file).read_bytes()
+        assert put.arrays_sha256 == hashlib.sha256(data).hexdigest()
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        got = st.get("c", {"x": 1})
+        assert got.cached and got.arrays_file == put.arrays_file
+        assert got.arrays_sha256 == put.arrays_sha256 and got.created == put.created
+        assert got.arrays["u"].tolist() == [0.0, 1.0, 2.0, 3.0]
+
+
+def test_replacing_a_record_deletes_its_old_arrays_file(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        first = st.put("c", {"x": 1}, {"status": "success"}, {"u": np.zeros(2)})
+        second = st.put("c", {"x": 1}, {"status": "success"}, {"u": np.ones(2)})
+        assert first.key == second.key and first.arrays_file != second.arrays_file
+        files = sorted(f.name for f in (tmp_path / "s" / "arrays").iterdir())
+        assert files == [second.arrays_file]
+        assert st.verify() == []
+
+
+def test_durable_is_opt_in_and_reaches_the_file_write_and_the_commit(tmp_path, monkeypatch):
+    import rftbench.sweep.store as store_mod
+    from rftbench.sweep import ResultStore
+
+    seen = []
+    real = store_mod.atomic_write_bytes
+
+    def spy(path, data, **kw):
+        seen.append(kw.get("durable", "missing"))
+        return real(path, data, **kw)
+
+    monkeypatch.setattr(store_mod, "atomic_write_bytes", spy)
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        sync = lambda: st._conn.execute("PRAGMA synchronous").fetchone()[0]   # noqa: E731
+        st.put("c", {"x": 1}, {"status": "success"}, {"u": np.zeros(2)})
+        assert seen == [False] and sync() == 1                  # NORMAL by default
+        st.put("c", {"x": 2}, {"status": "success"}, {"u": np.zeros(2)}, durable=True)
+        assert seen == [False, True] and sync() == 2            # FULL from then on
+        assert st._durable is True
+
+
+def test_exit_does_not_swallow_exceptions(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with pytest.raises(KeyError):
+        with ResultStore(tmp_path / "s", version="v1"):
+            raise KeyError("inside")
+
+
+def test_flat_leaves_out_null_counters():
+    from rftbench.sweep.store import Record
+
+    row = Record("k", "p", "c", {}, "v", {"status": "success", "counters": None}).flat()
+    assert not any(k.endswith("counters") for k in row)
+
+
+def _versions(tmp_path, order):
+    """One point stored under the code versions ``order`` (in that order); a later put is a
+    newer record."""
+    from rftbench.sweep import ResultStore
+
+    for v in order:
+        with ResultStore(tmp_path / "s", version=v) as st:
+            st.put("c", {"x": 1}, {"status": "success", "by": v})
+
+
+@pytest.mark.parametrize("order, current, want", [
+    (["now", "old"], "now", "now"),     # the current version's record, though older
+    (["old", "now"], "now", "now"),
+    (["v1", "v2"], "now", "v2"),        # no current record: the newest stale one
+    (["v2", "v1"], "now", "v1"),
+])
+def test_lookup_and_records_prefer_current_then_newest_stale(tmp_path, order, current, want):
+    from rftbench.sweep import ResultStore
+
+    _versions(tmp_path, order)
+    with ResultStore(tmp_path / "s", version=current) as st:
+        got = st.get("c", {"x": 1})
+        assert got.result["by"] == want and got.stale == (want != current)
+        assert [r.result["by"] for r in st.records()] == [want]
+        assert [r.result["by"] for r in st.records(all_versions=True)] == order
+
+
+def test_lookup_of_many_keys_spans_chunks(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        pks = []
+        for i in range(1203):
+            pks.append(st.put("c", {"i": i}, {"status": "success", "i": i}).point_key)
+        got = st.lookup(pks[::-1] + pks[:5])            # order and repeats do not matter
+        assert len(got) == 1203
+        assert all(got[pk].result["i"] == i for i, pk in enumerate(pks))
+
+
+def test_verify_names_every_problem_with_its_key_prefix(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        recs = [st.put("c", {"x": i}, {"status": "success"}, {"u": np.full(2, i)})
+                for i in range(7)]
+        k = [r.key for r in recs]
+        ex = st._conn.execute
+        ex("UPDATE results SET result = '{bad' WHERE key IN (?, ?)", (k[0], k[1]))
+        ex("UPDATE results SET params = '{\"x\": 99}' WHERE key = ?", (k[2],))  # pk, not key
+        ex("UPDATE results SET result = '{\"status\": \"bogus\"}' WHERE key = ?", (k[3],))
+        for r in recs[4:6]:
+            (tmp_path / "s" / "arrays" / r.arrays_file).unlink()
+        (tmp_path / "s" / "arrays" / recs[6].arrays_file).write_bytes(b"changed")
+        problems = sorted(st.verify())
+    assert len(problems) == 7 and all(isinstance(p, str) for p in problems)
+    want = sorted([f"{k[0][:12]}: bad JSON", f"{k[1][:12]}: bad JSON",
+                   f"{k[2][:12]}: key does not match its parameters",
+                   f"{k[3][:12]}: result with status 'bogus'",
+                   f"{k[4][:12]}: missing arrays file {recs[4].arrays_file}",
+                   f"{k[5][:12]}: missing arrays file {recs[5].arrays_file}",
+                   f"{k[6][:12]}: arrays file {recs[6].arrays_file} does not match its hash"])
+    by_key = {p[:12]: p for p in problems}
+    for w in want:
+        p = by_key[w[:12]]
+        assert p.startswith(w) and p[12] == ":"
+
+
+def test_verify_reports_a_failed_integrity_check(tmp_path, monkeypatch):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        real = st._conn
+
+        class Conn:                        # sqlite3.Connection's execute cannot be patched
+            def execute(self, q, *a):
+                if "integrity_check" in q.lower():
+                    return real.execute("SELECT 'page 3: broken'")
+                return real.execute(q, *a)
+
+        st._conn = Conn()
+        try:
+            assert st.verify() == ["sqlite integrity_check: page 3: broken"]
+        finally:
+            st._conn = real
+
+
+# --------------------------------------------------------------------------------------------
+# opening a store: every refusal names its path; the read-only connection
+# --------------------------------------------------------------------------------------------
+def _msg(exc_info) -> str:
+    return str(exc_info.value)
+
+
+def test_every_refusal_is_one_line_naming_its_path(tmp_path, monkeypatch):
+    import sqlite3
+
+    import rftbench.sweep.store as store_mod
+    from rftbench.sweep import ResultStore
+
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ValueError) as e:
+        ResultStore(f)
+    assert _msg(e) == f"store path {str(f)!r} exists and is not a directory"
+    d = tmp_path / "d"
+    (d / "results.sqlite").mkdir(parents=True)
+    with pytest.raises(ValueError) as e:
+        ResultStore(d)
+    assert _msg(e) == f"store database {str(d / 'results.sqlite')!r} is not a file"
+    g = tmp_path / "g"
+    g.mkdir()
+    (g / "results.sqlite").write_bytes(b"garbage" * 10)
+    with pytest.raises(ValueError) as e:
+        ResultStore(g)
+    assert _msg(e) == f"{str(g / 'results.sqlite')!r} is not an rftbench result store (not SQLite)"
+    with pytest.raises(ValueError) as e:
+        ResultStore(tmp_path / "none", readonly=True)
+    assert _msg(e) == f"no result store at {str(tmp_path / 'none')!r} (missing results.sqlite)"
+    with pytest.raises(ValueError) as e:
+        ResultStore(f / "sub")                        # a parent is a file
+    assert _msg(e) == f"cannot create store {str(f / 'sub')!r}: Not a directory"
+    # an SQLite file of another program; a broken SQLite file
+    o = tmp_path / "o"
+    o.mkdir()
+    con = sqlite3.connect(o / "results.sqlite")
+    con.execute("CREATE TABLE t(x)")
+    con.commit()
+    con.close()
+    with pytest.raises(ValueError) as e:
+        ResultStore(o)
+    assert _msg(e) == (f"{str(o / 'results.sqlite')!r} is an SQLite database but not an "
+                       "rftbench result store")
+    b = tmp_path / "b"
+    b.mkdir()
+    (b / "results.sqlite").write_bytes(b"SQLite format 3\x00" + b"\xff" * 200)
+    with pytest.raises(ValueError) as e:
+        ResultStore(b)
+    assert _msg(e).startswith(f"cannot open store {str(b)!r}: ") and "\n" not in _msg(e)
+
+    real_open = open
+
+    def no_read(path, *a, **kw):
+        if str(path).endswith("results.sqlite"):
+            raise PermissionError(13, "Permission denied")
+        return real_open(path, *a, **kw)
+
+    ResultStore(tmp_path / "p").close()
+    monkeypatch.setattr(store_mod, "open", no_read, raising=False)
+    with pytest.raises(ValueError) as e:
+        ResultStore(tmp_path / "p")
+    assert _msg(e) == (f"cannot read store database {str(tmp_path / 'p' / 'results.sqlite')!r}: "
+                       "Permission denied")
+
+
+@pytest.mark.parametrize("denied", ["store", "arrays"])
+def test_a_store_or_its_arrays_folder_not_writable_is_refused(tmp_path, monkeypatch, denied):
+    import os
+
+    from rftbench.sweep import ResultStore
+
+    path = tmp_path / "s"
+    bad = path if denied == "store" else path / "arrays"
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: False if (os.fspath(p) == os.fspath(bad)
+                                                              and mode == os.W_OK)
+                        else real(p, mode))
+    with pytest.raises(ValueError) as e:
+        ResultStore(path)
+    assert _msg(e) == f"store {str(path)!r} is not writable"
+
+
+def test_schema_rows_missing_or_newer(tmp_path):
+    import sqlite3
+
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v7") as st:
+        meta = dict(st._conn.execute("SELECT key, value FROM meta"))
+    assert meta == {"schema_version": "1", "created_by": "v7"}
+    con = sqlite3.connect(tmp_path / "s" / "results.sqlite")
+    con.execute("DELETE FROM meta WHERE key = 'schema_version'")
+    con.commit()
+    con.close()
+    with pytest.raises(ValueError) as e:
+        ResultStore(tmp_path / "s")
+    assert _msg(e) == (f"store {str(tmp_path / 's')!r} has schema version ?; this rftbench "
+                       "reads 1")
+
+
+def test_close_twice_and_a_failed_connect_are_clean(tmp_path, monkeypatch):
+    import sqlite3
+
+    import rftbench.sweep.store as store_mod
+    from rftbench.sweep import ResultStore
+
+    st = ResultStore(tmp_path / "s", version="v1")
+    st.close()
+    st.close()
+    assert st._conn is None
+
+    def refuse(*a, **kw):
+        raise sqlite3.OperationalError("unable to open database file")
+
+    monkeypatch.setattr(store_mod.sqlite3, "connect", refuse)
+    with pytest.raises(ValueError) as e:
+        ResultStore(tmp_path / "t", version="v1")
+    assert _msg(e) == (f"cannot open store {str(tmp_path / 't')!r}: unable to open database "
+                       "file")
+
+
+def _stored(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        st.put("c", {"x": 1}, {"status": "success", "v": 2})
+    return tmp_path / "s"
+
+
+def test_readonly_reads_the_store_and_leaves_no_side_files(tmp_path, monkeypatch):
+    from rftbench.sweep import ResultStore
+
+    path = _stored(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with ResultStore(path, version="v1", readonly=True) as ro:
+        assert [r.result["v"] for r in ro.records()] == [2] and len(ro) == 1
+    assert sorted(p.name for p in path.iterdir()) == ["arrays", "results.sqlite"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == before   # nothing created in cwd
+
+
+def test_readonly_falls_back_to_mode_ro(tmp_path, monkeypatch):
+    """A read-only file system refuses ``mode=rw``: the store is then read through ``mode=ro``
+    (simulated by refusing ``mode=rw`` URIs)."""
+    import sqlite3
+
+    import rftbench.sweep.store as store_mod
+    from rftbench.sweep import ResultStore
+
+    path = _stored(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    real = sqlite3.connect
+    seen = []
+
+    def connect(target, *a, **kw):
+        seen.append(str(target))
+        if "mode=rw" in str(target):
+            raise sqlite3.OperationalError("attempt to write a readonly database")
+        return real(target, *a, **kw)
+
+    monkeypatch.setattr(store_mod.sqlite3, "connect", connect)
+    with ResultStore(path, version="v1", readonly=True) as ro:
+        assert [r.result["v"] for r in ro.records()] == [2]
+    assert [s.rsplit("?", 1)[-1] for s in seen] == ["mode=rw", "mode=ro"]
+    assert not any(p.name.startswith("file:") for p in tmp_path.iterdir())

@@ -27,6 +27,7 @@ into ``mutants-work/<module>``.  ``--recorded-survivors`` does the same for the 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import shutil
@@ -62,6 +63,9 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                  ["tests/properties/test_formulation_properties.py",
                   "tests/unit/test_spectral_ct.py"]),
     "method_b": (["rftbench/formulations/method_b.py"], ["tests/unit/test_method_b.py"]),
+    "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
+    "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
+    "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without
@@ -75,6 +79,14 @@ DESELECT = ["tests/unit/test_sweep_keys.py::test_one_edited_source_byte_changes_
 #: on 2026-12-17).  Their properties stay in CI; a survivor is checked against them by hand
 #: before it is listed as equivalent.
 SLOW: dict[str, list[str]] = {
+    # formulations (measured 2026-12-17, load average ~5 on 2 cores, --durations): > 2 s each
+    **{m: ["tests/unit/test_method_b.py::test_discrete_energy_identity_and_end_half_cells",
+           "tests/unit/test_method_b.py::test_space_order",
+           "tests/unit/test_spectral_ct.py::test_semicircle_relaxation_agrees_with_method_a",
+           "tests/unit/test_spectral_ct.py::test_agrees_with_periodic_orbit_by_collocation",
+           "tests/unit/test_moreau.py::test_battery_rejects_a_false_exactness_declaration"]
+       for m in ("formulations_base", "method_a", "method_b", "moreau", "penalty",
+                 "spectral_ct")},
     "linear_theory": [
         "tests/properties/test_linear_properties.py::test_reflection_reverses_speed_and_keeps_work",
         "tests/properties/test_linear_properties.py::test_quadratic_scaling_in_amplitude",
@@ -184,6 +196,91 @@ def recorded_survivors(module: str) -> list[str]:
     return list(scores["modules"][dotted].get("remaining_survivors", []))
 
 
+_GENERATE = """
+import os, re, shutil, sys, tempfile
+from pathlib import Path
+from mutmut.__main__ import create_mutants_for_file   # reads the work folder's configuration
+src = Path(sys.argv[1])
+with tempfile.TemporaryDirectory() as tmp:        # mutmut writes mutants/<src>.meta under cwd
+    (Path(tmp) / src).parent.mkdir(parents=True)
+    (Path(tmp) / "mutants" / src).parent.mkdir(parents=True)
+    shutil.copy2(src, Path(tmp) / src)
+    os.chdir(tmp)
+    res = create_mutants_for_file(src, Path("mutants") / src)
+    if res.error:
+        raise res.error
+    text = (Path("mutants") / src).read_text()
+    os.chdir("/")
+for name in re.findall(r"^[ \\t]*def (x\\S*?__mutmut_\\d+)\\(", text, re.M):
+    print(name)
+"""
+
+
+def mutant_names(module: str, work: Path) -> list[str]:
+    """Every mutant name of ``module`` (its one file), sorted: mutmut 3 generates the mutated
+    file into a scratch folder (``work`` holds the configuration); the names are mutmut's
+    deterministic ``<dotted module>.x<function>__mutmut_<n>``."""
+    (path,) = MODULES[module][0]
+    dotted = path[:-len(".py")].replace("/", ".")
+    out = subprocess.run([sys.executable, "-c", _GENERATE, path], cwd=work, check=True,
+                         capture_output=True, text=True).stdout
+    return sorted(f"{dotted}.{n}" for n in out.split())
+
+
+def sample_names(names: list[str], size: int, seed: int) -> list[str]:
+    """``size`` names drawn without replacement by ``random.Random(seed)`` from the sorted
+    ``names`` (all of them if there are fewer), returned sorted."""
+    import random
+
+    pool = sorted(names)
+    return sorted(random.Random(seed).sample(pool, min(size, len(pool))))
+
+
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    r"""95 % Wilson score interval of a binomial proportion :math:`k/n`:
+    :math:`\frac{\hat p+z^2/2n \pm z\sqrt{\hat p(1-\hat p)/n+z^2/4n^2}}{1+z^2/n}`."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def record_sample(module: str, seed: int, population: int, names: list[str]) -> Path:
+    """Write the drawn sample to ``reference/mutation/samples.json`` (module -> seed,
+    population, names), so that the sample can be rerun and checked."""
+    import json
+
+    path = ROOT / "reference" / "mutation" / "samples.json"
+    data = json.loads(path.read_text()) if path.exists() else {}
+    data[module] = {"seed": seed, "population": population, "size": len(names),
+                    "files": MODULES[module][0], "names": names}
+    path.write_text(json.dumps(data, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
+    return path
+
+
+def sample_score(work: Path, names) -> dict:
+    """Verdicts of the sampled ``names`` in ``work/mutants`` and the sample score with its
+    Wilson interval (accepted equivalents left out, as in the full score)."""
+    import json
+
+    sys.path.insert(0, str(ROOT / "tests" / "mutation"))
+    from mutation_summary import _STATUS
+
+    names, eq, counts = set(names), accepted_equivalents(), {}
+    for meta in (work / "mutants").rglob("*.py.meta"):
+        for name, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            if name in names:
+                st = _STATUS.get(code, "suspicious")
+                st = "equivalent" if st == "survived" and name in eq else st
+                counts[st] = counts.get(st, 0) + 1
+    caught = counts.get("killed", 0) + counts.get("timeout", 0)
+    n = caught + counts.get("survived", 0) + counts.get("no tests", 0)
+    lo, hi = wilson_interval(caught, n)
+    return {"counts": counts, "score": caught / n if n else None, "wilson95": [lo, hi]}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("module", nargs="?", choices=sorted(MODULES))
@@ -192,12 +289,29 @@ def main(argv=None) -> int:
     ap.add_argument("--rerun-survivors", action="store_true")
     ap.add_argument("--recorded-survivors", action="store_true",
                     help="rerun the survivors scores.json records (fresh work folder)")
+    ap.add_argument("--sample", type=int, metavar="N",
+                    help="run a seeded random sample of N of the module's mutants")
+    ap.add_argument("--seed", type=int, default=13, help="seed of --sample (default 13)")
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--list", action="store_true")
     a = ap.parse_args(argv)
     if a.list or not a.module:
         for m, (files, tests) in MODULES.items():
             print(f"{m:18s} {' '.join(files)}  <-  {' '.join(tests)}")
+        return 0
+    if a.sample:
+        work = prepare(a.module, a.before)
+        population = mutant_names(a.module, work)
+        names = sample_names(population, a.sample, a.seed)
+        print(f"sample of {len(names)} of {len(population)} mutants (seed {a.seed}) recorded in "
+              f"{record_sample(a.module, a.seed, len(population), names)}")
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env["CI"] = "true"
+        subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
+                        str(a.max_children), *names], cwd=work, env=env, check=False)
+        res = sample_score(work, names)
+        print(f"sample verdicts {res['counts']}; sample score {res['score']}, 95 % Wilson "
+              f"interval {res['wilson95']} (an estimate, not the module's full score)")
         return 0
     rerun = a.rerun_survivors or a.recorded_survivors
     work = ROOT / "mutants-work" / a.module if rerun else prepare(a.module, a.before)

@@ -577,3 +577,13 @@ def test_readonly_falls_back_to_mode_ro(tmp_path, monkeypatch):
         assert [r.result["v"] for r in ro.records()] == [2]
     assert [s.rsplit("?", 1)[-1] for s in seen] == ["mode=rw", "mode=ro"]
     assert not any(p.name.startswith("file:") for p in tmp_path.iterdir())
+
+
+def test_put_returns_a_fresh_record_bound_to_the_store(tmp_path):
+    from rftbench.sweep import ResultStore
+
+    with ResultStore(tmp_path / "s", version="v1") as st:
+        rec = st.put("c", {"x": 1}, {"status": "success"}, {"u": np.arange(2.0)})
+    assert rec.cached is False and rec.stale is False
+    assert rec.store_path == tmp_path / "s"
+    assert rec.arrays["u"].tolist() == [0.0, 1.0]

@@ -59,7 +59,8 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                          "tests/unit/test_mutants_linear_optimize.py"]),
     "formulations_base": (["rftbench/formulations/base.py"],
                           ["tests/unit/test_method_b.py",
-                           "tests/properties/test_formulation_properties.py"]),
+                           "tests/properties/test_formulation_properties.py",
+                           "tests/unit/test_plugins.py"]),
     "method_a": (["rftbench/formulations/method_a.py"],
                  ["tests/properties/test_formulation_properties.py",
                   "tests/unit/test_spectral_ct.py"]),
@@ -168,7 +169,9 @@ def accepted_equivalents() -> set[str]:
 
 def merge_rerun(work: Path, rerun: Path, names) -> int:
     """Copy the verdicts of ``names`` from the rerun folder's ``.meta`` files into the work
-    folder's (whose other verdicts stand); returns how many were copied."""
+    folder's (whose other verdicts stand); returns how many were copied.  A survivor that no
+    test of the rerun selection reaches stays a survivor (its tests are in
+    :data:`RERUN_SKIP`), not "no tests"."""
     import json
 
     names, n = set(names), 0
@@ -178,6 +181,8 @@ def merge_rerun(work: Path, rerun: Path, names) -> int:
             continue
         new, old = json.loads(meta.read_text()), json.loads(target.read_text())
         for name, code in new["exit_code_by_key"].items():
+            if code in (5, 33) and old["exit_code_by_key"].get(name) == 0:
+                continue      # "no tests" here: the tests that reach it are in RERUN_SKIP
             if name in names and code is not None:
                 old["exit_code_by_key"][name] = code
                 n += 1

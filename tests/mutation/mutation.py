@@ -6,6 +6,7 @@ Usage (repository root, the venv active, ``pip install -e .[test,mutation]``)::
     python tests/mutation/mutation.py diagnostics --before   # the same, hiding tests/unit/test_mutants_*
     python tests/mutation/mutation.py diagnostics --rerun-survivors   # after adding tests
     python tests/mutation/mutation.py diagnostics --recorded-survivors  # scores.json's, fresh folder
+    python tests/mutation/mutation.py method_a --sample 80 --seed 13   # a seeded random sample
     python tests/mutation/mutation.py --list
 
 Each module gets a work folder ``mutants-work/<module>/`` (git-ignored) holding a copy of
@@ -23,6 +24,9 @@ not accepted equivalents in ``mutants-work/<module>-rerun``, whose selection lea
 sessions a survivor otherwise costs its whole test subset again), and copies their verdicts
 into ``mutants-work/<module>``.  ``--recorded-survivors`` does the same for the survivors
 ``reference/mutation/scores.json`` records (a fresh clone has no ``mutants-work``).
+``--sample N --seed S`` runs only N mutants drawn by ``random.Random(S)`` from the sorted
+names of all the module's mutants, records them in ``reference/mutation/samples.json`` and
+prints the sample score with its 95 % Wilson interval (an estimate, not a full score).
 """
 from __future__ import annotations
 

@@ -575,7 +575,31 @@ class MoreauPrinted(_MoreauBase):
     :math:`\int\kappa^2(0.004)` 6.3e-2 vs 1.6e-2 at N = 10).  Hence no separate
     "consistent" variant: the consistent enforcement of the torque-free end is the joint form,
     ``moreau_links``.
+
+    Parity of N (a property of this closure, not a coding error: the banded solve equals the
+    dense assembly of the same rows at odd N, ``tests/unit/test_moreau.py``).  The interior
+    row :math:`k` holds :math:`(\theta_{k+1}-\theta_{k-1})/2h`: its stencil skips link
+    :math:`k`, so the elastic operator splits the links into the odd- and the even-numbered
+    sub-chains (spacing :math:`2h`), coupled elastically only by the two end rows
+    (:math:`k=1`: :math:`\theta_2-\theta_1`, :math:`k=N`: :math:`\theta_N-\theta_{N-1}`).
+    For even :math:`N` rows 1 and :math:`N` have opposite parity: each sub-chain receives the
+    torque-free data :math:`\kappa_0(0,t)` or :math:`\kappa_0(1,t)` of one end.  For odd
+    :math:`N` both end rows are odd rows, equations of the even sub-chain: the odd sub-chain
+    (links :math:`1,3,..,N`, which holds both end links) gets no end row of its own.  Both
+    parities converge at second order, with different constants (measured, rtol 1e-9):
+    case 6's :math:`D=x_0(10)-x_0(5)` relative error 6.2e-2, 1.50e-2, 3.7e-3 at N = 12, 24,
+    48 (:math:`\approx 8.7/N^2`) and 1.29, 0.314, 0.079 at N = 13, 25, 49
+    (:math:`\approx 200/N^2`, 23 times larger); :math:`\lambda_1` 6.1e-3, 2.7e-3, 1.5e-3 at
+    N = 16, 24, 32 and 2.7e-2, 9.8e-3, 6.4e-3 at N = 15, 25, 31 (4 times larger; the
+    eigenvalue errors pair up, :math:`(\lambda_1,\lambda_2),(\lambda_3,\lambda_4),..` at
+    odd N and :math:`(\lambda_2,\lambda_3),..` at even N, the two sub-chains).  A ladder
+    mixing parities therefore measures the jump between the two constants, not an order:
+    :attr:`n_parity` declares the parity of a consistent ladder, and the report's order checks
+    use it (the odd-N numbers beside them).
     """
+
+    #: the parity of N of a ladder that measures this formulation's order (class notes)
+    n_parity = "even"
 
     name = "moreau"
     description = ("Moreau form as printed: eq. moreau at the N midpoints + Fbalance0; exact "

@@ -162,18 +162,52 @@ def test_linearised_lambda1_converges_at_second_order(cls):
     lam1 = float(eigenvalues(1)[0])
     errs = []
     for n in (16, 32, 64):
-        F = cls(n, Params(), zero_forcing(2 * math.pi))
-        th0, e = np.zeros(n), 1e-6
-        J = np.empty((n, n))
-        for i in range(n):
-            d = np.zeros(n)
-            d[i] = e
-            J[:, i] = (F.rates(th0 + d, 0.0)[1] - F.rates(th0 - d, 0.0)[1]) / (2 * e)
-        ev = np.sort(np.linalg.eigvals(J).real)[::-1]
+        ev = _linearised_rates(cls, n)
         assert abs(ev[0]) <= 1e-6 * abs(ev[1]) and ev[1] < 0, ev[:3]
         errs.append(abs(-ev[1] / lam1 - 1.0))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders >= 1.8) and abs(orders[-1] - 2.0) <= 0.2, (cls.name, errs, orders)
+
+
+def _linearised_rates(cls, n):
+    """Eigenvalues (real parts, descending) of the finite-difference Jacobian of the angle
+    rates about a straight fibre, kappa0 = 0."""
+    F = cls(n, Params(), zero_forcing(2 * math.pi))
+    th0, e = np.zeros(n), 1e-6
+    J = np.empty((n, n))
+    for i in range(n):
+        d = np.zeros(n)
+        d[i] = e
+        J[:, i] = (F.rates(th0 + d, 0.0)[1] - F.rates(th0 - d, 0.0)[1]) / (2 * e)
+    return np.sort(np.linalg.eigvals(J).real)[::-1]
+
+
+def test_printed_closure_error_constant_depends_on_the_parity_of_n():
+    r"""``moreau``'s midpoint rows split the links into two sub-chains (class notes): both
+    parities converge at second order, odd N with a larger constant, and the class declares
+    the parity its order ladders must use (``n_parity``, read by the report's Appendix
+    check, which fitted N = 25, 50, 100 before: LS orders 3.74 semicircle, 5.11 wave, quick
+    report, instead of 2).  Measured
+    :math:`N^2\,|\lambda_1^N/\lambda_1-1|`: 1.55, 1.55 at N = 16, 32; 6.05, 6.15 at N = 15,
+    31; ``moreau_links`` has no such split (its ratio odd/even is 1 within 10 %)."""
+    from rftbench.eigen import eigenvalues
+    from rftbench.report.compute.sim import _parity_n
+
+    lam1 = float(eigenvalues(1)[0])
+
+    def const(cls, n):
+        return n * n * abs(-_linearised_rates(cls, n)[1] / lam1 - 1.0)
+
+    even = [const(MoreauPrinted, n) for n in (16, 32)]
+    odd = [const(MoreauPrinted, n) for n in (15, 31)]
+    # second order within each parity: the constant is flat to 10 %
+    assert abs(even[1] / even[0] - 1) < 0.1 and abs(odd[1] / odd[0] - 1) < 0.1, (even, odd)
+    assert odd[0] > 3 * even[0], (even, odd)
+    links = [const(MoreauLinks, n) for n in (31, 32)]
+    assert abs(links[0] / links[1] - 1) < 0.1, links
+    assert MoreauPrinted.n_parity == "even" and getattr(MoreauLinks, "n_parity", None) is None
+    assert [_parity_n(MoreauPrinted, n) for n in (25, 50, 100, 200)] == [26, 50, 100, 200]
+    assert [_parity_n(MoreauLinks, n) for n in (25, 50)] == [25, 50]
 
 
 def _energy_rates_residual(cls, n):

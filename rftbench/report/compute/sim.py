@@ -384,6 +384,16 @@ def _order(Ns, err, ok_):
     return -fit_order(np.array(Ns)[ok_], np.array(err)[ok_])
 
 
+def _parity_n(cls, n: int) -> int:
+    """``n``, or ``n + 1`` where the formulation declares ``n_parity`` and ``n`` has the other
+    parity (:attr:`rftbench.formulations.moreau.MoreauPrinted.n_parity`: an error constant
+    that depends on the parity of N, so that only a one-parity ladder measures its order)."""
+    want = getattr(cls, "n_parity", None)
+    if want is None or (n % 2 == 0) == (want == "even"):
+        return n
+    return n + 1
+
+
 def compute_appendix(ctx) -> dict:
     """fig:comparison1-4: Method (a) vs Method (b) on the Appendix tests."""
     meths = formulations()
@@ -396,14 +406,18 @@ def compute_appendix(ctx) -> dict:
         dt = 1e-5 if case == "semicircle" else (2e-4 if ctx.quick else 1e-4)
         linf, l2 = [], []
         extra = {m: [] for m in APPENDIX_EXTRA if m in meths}
+        def distance(m, n):
+            """max node distance of ``m`` from ``a`` at N = ``n`` (nan if either failed)."""
+            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
+            rm, xm = sim(ctx, case, m, n, t_end, rtol=1e-9)
+            return (float(np.max(np.linalg.norm(xa["X"][-1] - xm["X"][-1], axis=1)))
+                    if xa is not None and xm is not None and ok(ra) and ok(rm) else np.nan)
+
         for n in Ns:
             ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
             rb, xb = sim(ctx, case, b, n, t_end, dt=dt)
             for m in extra:
-                rm, xm = sim(ctx, case, m, n, t_end, rtol=1e-9)
-                extra[m].append(float(np.max(np.linalg.norm(xa["X"][-1] - xm["X"][-1], axis=1)))
-                                if xa is not None and xm is not None and ok(ra) and ok(rm)
-                                else np.nan)
+                extra[m].append(distance(m, _parity_n(meths[m], n)))
             if xa is None or xb is None or not ok(ra) or not ok(rb):
                 linf.append(np.nan); l2.append(np.nan)
                 continue
@@ -412,12 +426,22 @@ def compute_appendix(ctx) -> dict:
         others = {}
         for m, e in extra.items():
             p = min(meths[a].space_order, meths[m].space_order)
-            sl = _order(Ns, e, np.isfinite(e))
-            others[m] = {"linf": e, "slope": sl, "declared": p}
+            ns_m = [_parity_n(meths[m], n) for n in Ns]
+            sl = _order(ns_m, e, np.isfinite(e))
+            others[m] = {"linf": e, "slope": sl, "declared": p, "ns": ns_m}
+            note = ""
+            if ns_m != Ns:
+                # the ladder's own N where they differ: the parity the order check avoids
+                off = [(n, distance(m, n)) for n, nm in zip(Ns, ns_m) if n != nm]
+                others[m]["off_parity"] = off
+                note = ("; declared n_parity = " + repr(meths[m].n_parity) + " (its error "
+                        "constant depends on the parity of N, class notes), so N = "
+                        + ", ".join(f"{n} gives {v:.2e}" for n, v in off) + " off the fit")
             ctx.check(f"{a} vs {m}", f"{case}: order of ||X_a - X_m|| in N (declared {p:g})", sl,
                       bool(math.isfinite(sl) and abs(sl - p) <= APPENDIX_WINDOW),
-                      f"both rtol 1e-9, max over the nodes at t = {t_end:g}, N = {Ns}: "
-                      + ", ".join(f"{v:.2e}" for v in e) + f"; window +-{APPENDIX_WINDOW}")
+                      f"both rtol 1e-9, max over the nodes at t = {t_end:g}, N = {ns_m}: "
+                      + ", ".join(f"{v:.2e}" for v in e) + f"; window +-{APPENDIX_WINDOW}"
+                      + note)
         finite = np.isfinite(linf)
         slope, slope2 = _order(Ns, linf, finite), _order(Ns, l2, finite)
         ctx.claim(cid, slope, f"{a} (rtol 1e-9) vs {b} (dt {dt:g}), N = {Ns}", "reproduced"

@@ -161,12 +161,25 @@ def render_appendix(ctx, d) -> str:
         ax.set_title(f"{case}: X_a (blue) and X_b (red dashed), N = 100, t = {t['overlay_times']}", fontsize=7)
         text.append(f"| {case} | {t_end} | {', '.join(f'{v:.2e}' for v in t['linf'])} | {slope:.2f} | {slope2:.2f} |")
     save_figure(fig, ctx.figure_path("appendix.png"))
-    others = [f"| {t['case']} | {m} | {', '.join(f'{v:.2e}' for v in o['linf'])} | "
-              f"{o['slope']:.2f} | {o['declared']:g} |"
+    others = [f"| {t['case']} | {m} | {o.get('ns', Ns)} | {', '.join(f'{v:.2e}' for v in o['linf'])}"
+              f" | {o['slope']:.2f} | {o['declared']:g} | "
+              + ("; ".join(f"N = {n}: {v:.2e}" for n, v in o.get("off_parity") or []) or "—") + " |"
               for t in d["tests"] for m, o in t.get("others", {}).items()]
+    parity = sorted({m for t in d["tests"] for m, o in t.get("others", {}).items()
+                     if o.get("off_parity")})
     more = ([f"Further formulations against `{a}` (both IDAS, rtol 1e-9), max node distance at "
-             "the final time:", "", "| test | formulation | L-inf difference per N | L-inf order "
-             "| declared (min of both) |", "|---|---|---|---|---|", *others, ""] if others else [])
+             "the final time:", "", "| test | formulation | N | L-inf difference per N | L-inf "
+             "order | declared (min of both) | other parity |", "|---|---|---|---|---|---|---|",
+             *others, ""] if others else [])
+    if parity:
+        more += [", ".join(f"`{m}`" for m in parity) + (" declares" if len(parity) == 1
+                                                        else " declare") + " `n_parity = 'even'`: the "
+                 "midpoint closure of eq. `moreau` (the central difference "
+                 "(theta_{k+1} - theta_{k-1})/2h skips link k) splits the links into two "
+                 "sub-chains coupled only by the end rows, and at odd N both end rows belong to "
+                 "one of them; both parities converge at second order, the odd one with a "
+                 "constant ~20 times larger (class notes of `MoreauPrinted`), so the order is "
+                 "fitted on even N (the odd N of the ladder in the last column).", ""]
     return "\n".join([
         "## Appendix: Method (a) vs Method (b) (`app:num`)",
         "",

@@ -72,3 +72,88 @@ def test_step_condition_runner_and_slope(tmp_path):
     assert all(np.isfinite(r["cond"])) and all(b > a for a, b in zip(r["cond"], r["cond"][1:]))
     assert abs(r["slope"] - np.polyfit(np.log(r["n"]), np.log(r["cond"]), 1)[0]) < 1e-12
     assert 3.0 < r["slope"] < 7.0
+
+
+def test_sparse_condition_number_equals_the_dense_one():
+    """:func:`condition_1` (sparse LU, exact column sums of the inverse, blocked) against the
+    dense ``numpy.linalg.cond(J, 1)`` on every built-in formulation's per-step matrix at
+    N = 16 (spectral: 16) and on a matrix of more than one block: equal to 1e-10 relative
+    (measured 3e-12 at N = 256; the condition numbers are 1e7..1e14, so the dense value itself
+    carries ~eps * cond of round-off in its inverse, and the agreement is in units of that)."""
+    import numpy as np
+
+    from rftbench.cases import get_case
+
+    c = get_case("6")
+    for m, cls in ci.formulations().items():
+        J = cls(max(16, cls.min_n), c.params, c.forcing).step_matrix(c.shape, 0.0, ci.COND_H)
+        if J is None:
+            continue
+        dense = np.linalg.cond(J, 1)
+        assert abs(ci.condition_1(J) / dense - 1.0) <= 1e-10, (m, ci.condition_1(J), dense)
+    rng = np.random.default_rng(7)
+    A = np.eye(600) * 4 + np.diag(rng.standard_normal(599), 1) + np.diag(rng.standard_normal(597), -3)
+    assert ci.COND_BLOCK < A.shape[0]
+    assert abs(ci.condition_1(A) / np.linalg.cond(A, 1) - 1.0) <= 1e-12
+    r, _ = ci._run_step_condition({"method": "method_b_bdf2", "case": "6", "n": 16, "h": ci.COND_H})
+    assert r["status"] == "success" and np.isfinite(r["cond_1"])
+
+
+class _Recorder:
+    """A report context that records the normalised ``simulate`` points asked for and
+    answers every one with a failed run (no solves)."""
+
+    quick = False
+
+    def __init__(self):
+        from rftbench.sweep.runners import get_runner
+
+        self.norm = get_runner("simulate").normalize
+        self.points = []
+
+    def compute(self, command, params):
+        if command == "simulate":
+            self.points.append(self.norm(dict(params)))
+        return {"status": "failed", "message": "recorded only"}, None
+
+    def prefetch(self, *a, **k):
+        pass
+
+    def check(self, *a, **k):
+        pass
+
+    def claim(self, *a, **k):
+        pass
+
+    def save_json(self, *a, **k):
+        pass
+
+    save_npz = save_json
+
+
+def test_full_mode_shares_runs_through_the_store_keys():
+    """Full mode: the drift asks for exactly the swimmers section's case-6 points (every
+    formulation), and the robustness run at eps = 1 is the accuracy curve's N = 64 point, so
+    neither is computed twice (before: 8 drift runs of 50 time units at N = 32 and 8 eps = 1
+    runs of their own)."""
+    import json
+
+    from rftbench.report.compute.sim import compute_swimmers
+
+    meths = ci.formulations()
+    key = lambda p: json.dumps(p, sort_keys=True)              # noqa: E731
+    rec = _Recorder()
+    compute_swimmers(rec)
+    swim = {key(p) for p in rec.points if p["case"] == "6"}
+    rec.points.clear()
+    ci._drift(rec, meths, False, {})
+    drift = [key(p) for p in rec.points]
+    assert len(drift) == len(meths) and set(drift) <= swim
+    for m in ("method_a", "method_b"):
+        rec.points.clear()
+        ci._curve(rec, m, meths[m], False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF)
+        curve = {key(p) for p in rec.points}
+        rec.points.clear()
+        ci._robustness(rec, {m: meths[m]}, False)
+        robust = [key(p) for p in rec.points]
+        assert robust[0] in curve, m                           # eps = 1 at N = 64

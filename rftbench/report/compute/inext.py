@@ -24,12 +24,15 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   formulations only (:data:`QUICK_SKIPS_FIXED_STEP`).
 * **Inextensibility drift**: :math:`\max_{t,i}||\mathbf X_{i+1}-\mathbf X_i|N-1|` (the chain
   measure, or the formulation's own curve, ``RawSolution.stretch``) over case 6 from straight
-  to t = 50 at N = 32 (quick: the 10-period runs above, said in the text).
+  to t = 50 at N = 100 (a spectral method its ``max_n``), the swimmers section's runs read
+  from the store (:data:`DRIFT_N`; quick: the 10-period runs at N = 32 above, said in the
+  text).
 * **Conditioning** of the per-step linear (Newton) system: the 1-norm condition number of
   :meth:`~rftbench.formulations.base.Formulation.step_matrix` (IDAS' BDF1 iteration matrix, or
   the formulation's own Newton matrix) at the straight start of case 6, step h = 1e-3 (a
   typical accepted step there), at N = 16..256 (quick: 16..128; a spectral method its declared
-  ladder), and its least-squares slope in N (runner ``_report_step_condition``).
+  ladder), and its least-squares slope in N (runner ``_report_step_condition``; exact, from a
+  sparse LU, :func:`condition_1`).
 * **Penalty** (when ``penalty`` is registered): convergence to the inextensible limit in
   :math:`\beta` (LS rate), cost (IDAS steps, wall) against :math:`\beta`, and the best
   :math:`\beta` per N (the smallest meeting an accuracy target; larger ones cost the same until
@@ -46,10 +49,11 @@ import numpy as np
 from ... import diagnostics as dg
 from ...cases import get_case
 from ...sweep.runners import RUNNERS, Param, register_runner
-from ..context import formulations, method_ns
+from ..context import cap_n, formulations, method_ns
 from ..status import ok
 
-__all__ = ["compute_inextensibility", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS", "COND_H"]
+__all__ = ["compute_inextensibility", "condition_1", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS",
+           "COND_H"]
 
 #: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
 D_REF = -0.0845579
@@ -148,7 +152,10 @@ def _robustness(ctx, meths, quick):
         nn = min(max(n, cls.min_n), cls.max_n or n)
         runs = []
         for eps in EPS[0 if quick else 1]:
+            # the window of the accuracy runs: at eps = 1 (full mode) the same store point as
+            # the case-6 curve's N = 64 run, not a second run
             r = _sim(ctx, case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
+                     window=[5.0, 10.0] if t_end == 10.0 else None,
                      samples_per_period=10, **_step(cls, quick))
             good = ok(r)
             runs.append({"eps": eps, "ok": good, "status": r.get("status"),
@@ -163,17 +170,26 @@ def _robustness(ctx, meths, quick):
     return out
 
 
+#: N of the full-mode drift runs: the swimmers section's (``compute_swimmers``: case 6 with
+#: every formulation over 50 time units, N = 100, 20 samples per period, its SWIM_DT/rtol step
+#: control), so that the drift reads those runs from the store instead of running its own
+DRIFT_N = 100
+
+
 def _drift(ctx, meths, quick, case6):
-    """Inextensibility drift (module docstring)."""
+    """Inextensibility drift (module docstring); full mode: the swimmers section's case-6
+    runs (:data:`DRIFT_N`)."""
+    from .sim import SWIM_DT, step_options
+
     out = {}
     for m, cls in meths.items():
         if quick:
             p = next((q for q in case6.get(m, []) if q["n"] == 32), None)   # 10 periods
             out[m] = {"n": 32, "t_end": 10.0, "value": p["inext"] if p else None}
             continue
-        n = min(max(32, cls.min_n), cls.max_n or 32)
-        r = _sim(ctx, case="6", method=m, n=n, t_end=50.0, samples_per_period=10,
-                 **_step(cls, quick))
+        n = cap_n(cls, DRIFT_N)
+        r = _sim(ctx, case="6", method=m, n=n, t_end=50.0, samples_per_period=20,
+                 **step_options(meths, m, False, SWIM_DT))
         out[m] = {"n": n, "t_end": 50.0,
                   "value": r.get("inextensibility_error_max") if ok(r) else None}
     return out
@@ -196,9 +212,45 @@ def _run_step_condition(p):
     if J is None:
         return {"status": "failed", "message": "no per-step linear system",
                 "wall_time_s": time.perf_counter() - t0}, None
-    cond = float(np.linalg.cond(J, 1))
-    return {"status": "success", "message": "", "cond_1": cond, "size": int(J.shape[0]),
+    try:
+        cond = condition_1(J)
+    except RuntimeError as exc:              # SuperLU: exactly singular
+        cond, msg = math.inf, f"singular per-step matrix ({exc})"
+    else:
+        msg = ""
+    return {"status": "success", "message": msg, "cond_1": cond, "size": int(J.shape[0]),
             "nnz": int(np.count_nonzero(J)), "wall_time_s": time.perf_counter() - t0}, None
+
+
+#: right-hand sides per sparse triangular solve in :func:`condition_1`
+COND_BLOCK = 256
+
+
+def condition_1(J) -> float:
+    r""":math:`\kappa_1(\mathsf J)=\|\mathsf J\|_1\,\|\mathsf J^{-1}\|_1`, exactly, from one
+    sparse LU factorisation (SuperLU, ``scipy.sparse.linalg.splu``): :math:`\|\mathsf
+    J^{-1}\|_1` is the largest column sum of :math:`|\mathsf J^{-1}|`, whose columns are
+    solved in blocks of :data:`COND_BLOCK` unit vectors.  Work :math:`O(n\,\mathrm{nnz}(LU))`,
+    memory :math:`O(n\cdot` ``COND_BLOCK`` :math:`)`, no dense LAPACK (the dense
+    ``numpy.linalg.cond(J, 1)`` inverts :math:`\mathsf J` in :math:`O(n^3)` through threaded
+    BLAS).  Measured against the dense value: the same to 3e-12 relative for every built-in
+    formulation at N = 16..128 and at N = 256 (``tests/unit/test_report_inext.py``); a
+    norm *estimate* (``onenormest``, Higham-Tisseur) was 100 % off at ``t = 1`` and, at
+    ``t = 2``, 7e-6..9e-3 off depending on its random start (``method_b``, N = 16..128),
+    hence the exact column sums."""
+    import scipy.sparse as sps
+    from scipy.sparse.linalg import splu
+
+    A = sps.csc_matrix(np.asarray(J, dtype=float))
+    lu = splu(A)
+    n = A.shape[0]
+    inv_norm = 0.0
+    for j in range(0, n, COND_BLOCK):
+        cols = np.arange(j, min(j + COND_BLOCK, n))
+        E = np.zeros((n, cols.size))
+        E[cols, np.arange(cols.size)] = 1.0
+        inv_norm = max(inv_norm, float(np.abs(lu.solve(E)).sum(axis=0).max()))
+    return float(abs(A).sum(axis=0).max()) * inv_norm
 
 
 if "_report_step_condition" not in RUNNERS:

@@ -201,7 +201,8 @@ def render_inextensibility(ctx, d) -> str:
             ("Quick mode: max_(t,i) ||X_i+1 - X_i| N - 1| over the 10-period case-6 runs at "
              "N = 32 above (the full report runs case 6 to t = 50)." if q else
              "max_(t,i) ||X_i+1 - X_i| N - 1| (or the formulation's own curve) over case 6 "
-             "from straight to t = 50:"), "", "| method | N | t_end | max stretch |",
+             "from straight to t = 50 (the runs of the section "
+             "\"Swimmer numerics over 50 time units\", read from the store):"), "", "| method | N | t_end | max stretch |",
             "|---|---|---|---|"]
     for m, r in d["drift"].items():
         out.append(f"| {m} | {r['n']} | {r['t_end']:g} | {_e(r['value'])} |")

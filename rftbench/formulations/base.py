@@ -204,6 +204,12 @@ class Tuning:
         studies.
     n_swim, n_swim_quick : int
         N of the battery's case-6 swimming runs (full, quick); the error estimate uses N/2 too.
+    ns_case6, ns_case6_quick : tuple of int
+        N ladder (full, quick report) of the report's case-6 space study (the order of
+        :math:`x_0(10)-x_0(5)` from successive differences, section ``verify_orders``) where
+        the section's own doubling ladder is pre-asymptotic for this formulation; ``()`` (the
+        default): the section's ladder.  Non-empty: >= 5 levels, doubling, chosen from
+        measured local slopes (say which in the formulation).
     ladder : {"doubling", "arithmetic"}
         Spacing of the N ladders.  ``"doubling"`` (every ladder refines by 2: successive
         differences of an algebraic order :math:`p` shrink by :math:`2^p`).  ``"arithmetic"``
@@ -224,6 +230,8 @@ class Tuning:
     ns_energy: tuple = (32, 64, 128)
     n_swim: int = 64
     n_swim_quick: int = 16
+    ns_case6: tuple = ()
+    ns_case6_quick: tuple = ()
     ladder: str = "doubling"
 
     def __post_init__(self):
@@ -237,6 +245,12 @@ class Tuning:
                 raise InputError(f"Tuning.{nm} must be >= {levels} resolutions >= 2 "
                                  f"{'doubling' if self.ladder == 'doubling' else 'with a constant increment'}"
                                  f", got {v}")
+            object.__setattr__(self, nm, tuple(int(a) for a in v))
+        for nm in ("ns_case6", "ns_case6_quick"):
+            v = tuple(getattr(self, nm))
+            if v and not (len(v) >= 5 and _is_ladder(v, "doubling", True)):
+                raise InputError(f"Tuning.{nm} must be empty or >= 5 doubling resolutions "
+                                 f">= 2, got {v}")
             object.__setattr__(self, nm, tuple(int(a) for a in v))
         for nm in ("n_swim", "n_swim_quick"):
             v = getattr(self, nm)

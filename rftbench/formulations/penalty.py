@@ -197,8 +197,20 @@ class Penalty(Formulation):
     default_mode = "rtol"
     min_n = 4
     has_tension = True
+    #: ``ns_case6``: the report's case-6 space study (order of D = x0(10) - x0(5) from
+    #: successive differences, rtol 1e-10) on N = 64..1024, its asymptotic range.  Measured
+    #: at beta = 1e8: |D_N - D_2N| = 4.00e-4, 5.28e-5, 9.13e-6, 1.88e-6, 4.25e-7, 1.02e-7,
+    #: 2.48e-8 for N = 8..512, local slopes 2.92, 2.53, 2.28, 2.15, 2.07, 2.03 (a larger
+    #: next term, not a wrong order); least-squares slopes 2.57 (N = 8..128, the section's
+    #: quick ladder), 2.31 (16..256), 2.16 (32..512: still outside 2 +- 0.15), 2.08
+    #: (64..1024).  Not a beta floor: at beta = 1e4 the same D agree with beta = 1e8 to
+    #: <= 5e-10 (N = 8..128; the penalty error ~5e-6/beta, module notes), 50x below the
+    #: smallest difference of the ladder.  Cost:
+    #: N = 64, 128, 256, 512, 1024 take 0.4, 1.1, 3.5, 11, 48 s CPU (nice 10, load ~4), so
+    #: the quick report runs the full ladder too (the runs are the same store points).
     tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(8, 16, 32, 64, 128),
-                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9)
+                    rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9,
+                    ns_case6=(64, 128, 256, 512, 1024), ns_case6_quick=(64, 128, 256, 512, 1024))
     linear_solver = "qr"
     max_steps = 200000
 

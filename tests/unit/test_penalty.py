@@ -140,3 +140,42 @@ def test_step_matrix_is_the_bdf1_iteration_matrix():
     ref = -fd
     ref[col] += 1.0 / h
     assert np.allclose(J[:, col], ref, rtol=1e-6, atol=1e-6 * np.max(np.abs(ref)))
+
+
+def test_case6_space_study_runs_the_declared_asymptotic_ladder(monkeypatch):
+    """The report's case-6 space order (section ``verify_orders``) runs ``penalty`` on its
+    declared ``Tuning.ns_case6`` (N = 64..1024: LS 2.08; the section's N = 8..128 gave 2.57,
+    pre-asymptotic, local slopes 2.92 -> 2.03; formulation notes), in quick and full mode, and
+    the ladder is validated (>= 5 doubling levels).  No solves: a recording context."""
+    from rftbench.formulations.base import Tuning
+    from rftbench.report.compute import verify as V
+    from rftbench.sweep.runners import get_runner
+
+    tun = Penalty.get_tuning()
+    assert tun.ns_case6 == tun.ns_case6_quick == (64, 128, 256, 512, 1024)
+    for bad in ((64, 128, 256, 512), (64, 128, 256, 512, 1000)):
+        with pytest.raises(InputError):
+            Tuning(ns_case6=bad)
+
+    class Rec:
+        def __init__(self, quick):
+            self.quick, self.points = quick, []
+
+        def compute(self, command, params):
+            if command == "simulate":
+                self.points.append(get_runner(command).normalize(dict(params)))
+            return {"status": "failed", "message": "recorded only"}, None
+
+        def items(self, seq, what):
+            return list(seq)
+
+        def __getattr__(self, name):                     # check, claim, save_json, ...
+            return lambda *a, **k: None
+
+    monkeypatch.setattr(V, "formulations", lambda: {"penalty": Penalty})
+    for quick in (True, False):
+        ctx = Rec(quick)
+        V.compute_verify_orders(ctx)
+        ns = [p["n"] for p in ctx.points if p["case"] == "6" and p["window"] == [5.0, 10.0]
+              and p["rtol"] == 1e-10 and p["t_end"] == 10.0]
+        assert ns[:5] == [64, 128, 256, 512, 1024], (quick, ns)

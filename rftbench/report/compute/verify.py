@@ -286,7 +286,9 @@ def compute_verify_orders(ctx) -> dict:
             skipped.append(name)
             continue
         D = []
-        ns_m = method_ns(cls, ns_c6, q)
+        own = cls.get_tuning().ns_case6_quick if q else cls.get_tuning().ns_case6
+        # a declared ladder (Tuning.ns_case6: the section's is pre-asymptotic for it)
+        ns_m = list(own) if own and not cls.is_spectral() else method_ns(cls, ns_c6, q)
         rt = _space_kw(cls, q)["rtol"] if cls.is_spectral() else 1e-10
         for n in ns_m:
             res, _ = sim(ctx, "6", name, n, 10.0, window=[5.0, 10.0], rtol=rt)
@@ -297,14 +299,16 @@ def compute_verify_orders(ctx) -> dict:
             data["case6"][name]["displacement"] = D
             continue
         d = [abs(a - b) if a is not None and b is not None else float("nan") for a, b in zip(D[:-1], D[1:])]
-        slope, used, dropped = fit(ns_c6[:-1], d)
+        slope, used, dropped = fit(ns_m[:-1], d)
         p = -slope
-        data["case6"][name] = {"n": ns_c6, "displacement": D, "successive_differences": d, "order": p}
+        data["case6"][name] = {"n": ns_m, "displacement": D, "successive_differences": d, "order": p}
         ctx.check(name, f"space order, case 6 x0(10)-x0(5) (declared {cls.space_order:g})", p,
                   abs(p - cls.space_order) <= ORDER_WINDOW,
-                  f"LS slope of |D_N - D_2N| over N = {ns_c6[0]}..{ns_c6[-1]}: {errs(d)}; rtol 1e-10; "
+                  f"LS slope of |D_N - D_2N| over N = {ns_m[0]}..{ns_m[-1]}"
+                  + (" (its declared Tuning.ns_case6)" if own else "")
+                  + f": {errs(d)}; rtol 1e-10; "
                   f"D_N = {', '.join(g(v, 8) for v in D)}; local slopes "
-                  f"{', '.join(g(-v, 3) for v in local_slopes(ns_c6[:-1], d))}")
+                  f"{', '.join(g(-v, 3) for v in local_slopes(ns_m[:-1], d))}")
 
     # -- time: fixed-step methods at N = 32 on the wave test ------------------------------
     # dt <= 1/lambda_1 (lambda_1 dt <= 1, the asymptotic range of the slowest mode): m >= 86

@@ -71,6 +71,21 @@ defaults 7.8e-7 (3960, 5845, 181); theta_0 at atol/10 (the default here) 4.6e-7 
 
 The matrices are dense (a global basis): the per-step cost is that of a dense :math:`2N`
 system, which is the price of spectral accuracy and small at the useful :math:`N\le 48`.
+
+Where the time goes (case 6, 10 periods, N = 18, rtol 1e-8: 3609 steps, 5411 residual
+evaluations, 189 Jacobians, ~0.09-0.11 s CPU warm, load 4-7): CasADi's own timers give
+0.054 s in the residual (10 us per call; 7.8-13 us measured alone through ``map``) and
+0.035 s in the Jacobian (134-183 us per call), the rest in IDAS and the sparse QR.  The
+symbolic build (~0.06 s) is cached per (N, gamma, forcing) and the integrator per grid and
+tolerances (:data:`_BUILD_CACHE`), so only a first call pays it.  Tried and not adopted:
+the DAE expanded to SX (2.6x slower per residual: 6225 scalar instructions), one fused
+matrix product per stage (81 instead of 108 MX instructions: no change), ``lapacklu``/
+``lapackqr``/``csparse`` instead of ``qr`` (within the noise or slower), and CasADi's JIT
+of the MX residual and Jacobian through gcc (5.8 us and 41 us per call, but 0.5 s + 6.7 s of
+compilation per (N, forcing)).  ``tests/benchmarks/test_bench_spectral_ct.py`` records the
+in-run ratio to ``method_a`` at equal accuracy (1e-6 on D): measured 0.097 s CPU (0.19 s
+wall, load 6.6) against 0.52 s CPU (1.07 s wall) for ``method_a``'s cheapest (Richardson of
+N = 50, 100 at rtol 1e-9), ratio 5.4.
 Stiffness: the fourth-derivative collocation matrix has norm :math:`O(N^8)`, so :math:`N` is
 limited (``max_n``) by the conditioning of the Newton matrices, not by cost.
 

@@ -1,4 +1,5 @@
-"""Benchmarks of Method (a) (``method_a``, default IDAS path).
+"""Benchmarks of Method (a) (``method_a``, default IDAS path), and the IDAS per-step cost in N
+of ``moreau``, ``moreau_links`` and ``penalty`` (issue 12).
 
 Run: ``pytest tests/benchmarks/test_bench_formulations.py`` (timings) or with
 ``--benchmark-disable`` (CI: each body once, the large-N study skipped).  CI gates are on
@@ -182,3 +183,51 @@ def test_bench_naive_dense_baseline_ratio(benchmark):
     assert tr.counters.lu_factorizations <= tr.counters.steps / 4, tr.counters
     if not smoke:   # recorded runs only: the target, on the warm equal-tolerance ratio
         assert info["ratio"] >= 50.0, info          # measured 116x (idle 2-core machine)
+
+
+#: the adaptive (IDAS) per-step study of the issue-12 formulations: N ladders (benchmark,
+#: smoke) and the span of case 6 from the straight start
+IDAS_COST_NS = {"full": (32, 64, 128, 256, 512), "smoke": (16, 32, 64)}
+IDAS_COST_T = 0.5
+
+
+@pytest.mark.parametrize("name", ["moreau", "moreau_links", "penalty"])
+def test_bench_idas_cost_per_step_in_n(benchmark, name):
+    r"""CPU time per IDAS step against N (case 6, t in [0, 0.5] from straight, rtol 1e-6),
+    least-squares slope of log(cost) in log N recorded (``spectral_ct``'s:
+    ``test_bench_spectral_ct.py``).  Measured (nice 10, load 6-8, best of 2 warm solves;
+    ``method_a`` alongside: 48, 64, 177, 249, 413 us, slope 0.82) at N = 32..512:
+    ``moreau`` 72, 104, 268, 409, 911 us (slope 0.93), ``moreau_links`` 42, 86, 159, 355,
+    748 us (1.04), ``penalty`` 60, 178, 295, 1011, 2518 us (1.33: the sparse QR of its
+    3N-block DAE fills in); ``moreau``'s fixed-step SBDF2 (one banded ``dgbsv`` per step,
+    ``test_bench_moreau.py``) 0.49, 0.76, 0.99, 2.0, 3.1 ms at N = 64..1024 (0.68).  Gated
+    only on work counters: the step count grows by at most 2x over the ladder (no
+    stiffness breakdown as N grows); the CPU times are recorded, never asserted."""
+    from rftbench.formulations import get_formulation
+
+    cls = get_formulation(name)
+    c = get_case("6")
+    ns = IDAS_COST_NS["smoke" if benchmark.disabled else "full"]
+    costs, steps = [], []
+
+    def measure():
+        costs.clear()
+        steps.clear()
+        for n in ns:
+            best = np.inf
+            for rep in range(1 if benchmark.disabled else 3):
+                F = cls(n, c.params, c.forcing)
+                cpu = time.process_time()
+                tr = F.solve(c.shape, (0.0, IDAS_COST_T), t_eval=[0.0, IDAS_COST_T], rtol=1e-6)
+                cpu = time.process_time() - cpu
+                assert tr.success, tr.message
+                if rep or benchmark.disabled:          # the first is the warm-up (build)
+                    best = min(best, cpu / tr.counters.steps)
+            costs.append(best)
+            steps.append(tr.counters.steps)
+
+    benchmark.pedantic(measure, rounds=1, iterations=1)
+    slope = float(np.polyfit(np.log(ns), np.log(costs), 1)[0])
+    benchmark.extra_info.update({"method": name, "n": list(ns), "cpu_per_step_s": costs,
+                                 "steps": steps, "slope_log_cost_log_n": slope})
+    assert max(steps) <= 2 * min(steps), steps

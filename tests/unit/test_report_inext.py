@@ -74,27 +74,30 @@ def test_step_condition_runner_and_slope(tmp_path):
     assert 3.0 < r["slope"] < 7.0
 
 
-def test_sparse_condition_number_equals_the_dense_one():
-    """:func:`condition_1` (sparse LU, exact column sums of the inverse, blocked) against the
+def test_sparse_condition_number_agrees_with_the_dense_one():
+    """:func:`condition_1` (sparse LU, seeded block 1-norm estimate of the inverse) against the
     dense ``numpy.linalg.cond(J, 1)`` on every built-in formulation's per-step matrix at
-    N = 16 (spectral: 16) and on a matrix of more than one block: equal to 1e-10 relative
-    (measured 3e-12 at N = 256; the condition numbers are 1e7..1e14, so the dense value itself
-    carries ~eps * cond of round-off in its inverse, and the agreement is in units of that)."""
+    N = 16, and on the worst case measured (``method_b``, N = 64: 6.5e-5 below): within 1e-4
+    relative, never above the dense value by more than round-off (a lower bound), the same
+    value on a second call (deterministic), and the caller's random state untouched."""
     import numpy as np
 
     from rftbench.cases import get_case
 
     c = get_case("6")
-    for m, cls in ci.formulations().items():
-        J = cls(max(16, cls.min_n), c.params, c.forcing).step_matrix(c.shape, 0.0, ci.COND_H)
+    cases = [(m, cls, max(16, cls.min_n)) for m, cls in ci.formulations().items()]
+    cases.append(("method_b", ci.formulations()["method_b"], 64))
+    for m, cls, n in cases:
+        J = cls(n, c.params, c.forcing).step_matrix(c.shape, 0.0, ci.COND_H)
         if J is None:
             continue
         dense = np.linalg.cond(J, 1)
-        assert abs(ci.condition_1(J) / dense - 1.0) <= 1e-10, (m, ci.condition_1(J), dense)
-    rng = np.random.default_rng(7)
-    A = np.eye(600) * 4 + np.diag(rng.standard_normal(599), 1) + np.diag(rng.standard_normal(597), -3)
-    assert ci.COND_BLOCK < A.shape[0]
-    assert abs(ci.condition_1(A) / np.linalg.cond(A, 1) - 1.0) <= 1e-12
+        np.random.seed(3)
+        before = np.random.get_state()[1].copy()
+        est = ci.condition_1(J)
+        assert np.array_equal(np.random.get_state()[1], before)
+        assert est == ci.condition_1(J)
+        assert -1e-4 <= est / dense - 1.0 <= 1e-10, (m, n, est, dense)
     r, _ = ci._run_step_condition({"method": "method_b_bdf2", "case": "6", "n": 16, "h": ci.COND_H})
     assert r["status"] == "success" and np.isfinite(r["cond_1"])
 

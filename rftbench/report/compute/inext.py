@@ -31,8 +31,8 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   :meth:`~rftbench.formulations.base.Formulation.step_matrix` (IDAS' BDF1 iteration matrix, or
   the formulation's own Newton matrix) at the straight start of case 6, step h = 1e-3 (a
   typical accepted step there), at N = 16..256 (quick: 16..128; a spectral method its declared
-  ladder), and its least-squares slope in N (runner ``_report_step_condition``; exact, from a
-  sparse LU, :func:`condition_1`).
+  ladder), and its least-squares slope in N (runner ``_report_step_condition``; from a sparse
+  LU and a seeded 1-norm estimate of the inverse, :func:`condition_1`).
 * **Penalty** (when ``penalty`` is registered): convergence to the inextensible limit in
   :math:`\beta` (LS rate), cost (IDAS steps, wall) against :math:`\beta`, and the best
   :math:`\beta` per N (the smallest meeting an accuracy target; larger ones cost the same until
@@ -222,34 +222,45 @@ def _run_step_condition(p):
             "nnz": int(np.count_nonzero(J)), "wall_time_s": time.perf_counter() - t0}, None
 
 
-#: right-hand sides per sparse triangular solve in :func:`condition_1`
-COND_BLOCK = 256
+#: block size t of the 1-norm estimator in :func:`condition_1`, and the seed of its random
+#: starting columns (the estimate is then a deterministic function of the matrix)
+COND_T = 8
+COND_SEED = 12345
 
 
 def condition_1(J) -> float:
-    r""":math:`\kappa_1(\mathsf J)=\|\mathsf J\|_1\,\|\mathsf J^{-1}\|_1`, exactly, from one
-    sparse LU factorisation (SuperLU, ``scipy.sparse.linalg.splu``): :math:`\|\mathsf
-    J^{-1}\|_1` is the largest column sum of :math:`|\mathsf J^{-1}|`, whose columns are
-    solved in blocks of :data:`COND_BLOCK` unit vectors.  Work :math:`O(n\,\mathrm{nnz}(LU))`,
-    memory :math:`O(n\cdot` ``COND_BLOCK`` :math:`)`, no dense LAPACK (the dense
-    ``numpy.linalg.cond(J, 1)`` inverts :math:`\mathsf J` in :math:`O(n^3)` through threaded
-    BLAS).  Measured against the dense value: the same to 3e-12 relative for every built-in
-    formulation at N = 16..128 and at N = 256 (``tests/unit/test_report_inext.py``); a
-    norm *estimate* (``onenormest``, Higham-Tisseur) was 100 % off at ``t = 1`` and, at
-    ``t = 2``, 7e-6..9e-3 off depending on its random start (``method_b``, N = 16..128),
-    hence the exact column sums."""
+    r""":math:`\kappa_1(\mathsf J)=\|\mathsf J\|_1\,\|\mathsf J^{-1}\|_1` from one sparse LU
+    (SuperLU, ``scipy.sparse.linalg.splu``): :math:`\|\mathsf J\|_1` exactly,
+    :math:`\|\mathsf J^{-1}\|_1` by the block 1-norm estimator of Higham & Tisseur
+    (``scipy.sparse.linalg.onenormest``, :data:`COND_T` columns, a few solves with the LU
+    factors and their transposes; a lower bound, attained by one column of the inverse).
+    Work :math:`O(t\,\mathrm{nnz}(LU))` instead of the dense ``numpy.linalg.cond(J, 1)``'s
+    :math:`O(n^3)` inverse through threaded BLAS.
+
+    The estimator's random starting columns come from numpy's global generator, seeded here
+    with :data:`COND_SEED` (the caller's generator state is restored), so that the stored value
+    does not depend on the process.  Measured against the dense value on the per-step
+    matrices of every built-in formulation at N = 16..256: equal to <= 5e-10 relative except
+    the tension DAE (``method_b``/``method_b_bdf2``: 6.5e-5 at N = 64, 9.2e-6 at 128, 8e-7 at
+    256 below; ``t = 2`` left 8.8e-4, ``t = 1`` 100 %); 2-30 ms per matrix at N = 256 against
+    0.5-1 s dense (one thread).  Exact column sums of the inverse from SuperLU's multi-column
+    solves were slower than the dense inverse (0.7-7 s at N = 256, ``moreau``), and the
+    matrices are not banded in any ordering (dense rows of the base point and the rigid
+    modes), hence the estimate."""
     import scipy.sparse as sps
-    from scipy.sparse.linalg import splu
+    from scipy.sparse.linalg import LinearOperator, onenormest, splu
 
     A = sps.csc_matrix(np.asarray(J, dtype=float))
     lu = splu(A)
-    n = A.shape[0]
-    inv_norm = 0.0
-    for j in range(0, n, COND_BLOCK):
-        cols = np.arange(j, min(j + COND_BLOCK, n))
-        E = np.zeros((n, cols.size))
-        E[cols, np.arange(cols.size)] = 1.0
-        inv_norm = max(inv_norm, float(np.abs(lu.solve(E)).sum(axis=0).max()))
+    inv = LinearOperator(A.shape, matvec=lu.solve, matmat=lu.solve, dtype=float,
+                         rmatvec=lambda v: lu.solve(v, trans="T"),
+                         rmatmat=lambda v: lu.solve(v, trans="T"))
+    state = np.random.get_state()
+    np.random.seed(COND_SEED)
+    try:
+        inv_norm = float(onenormest(inv, t=min(COND_T, A.shape[0])))
+    finally:
+        np.random.set_state(state)
     return float(abs(A).sum(axis=0).max()) * inv_norm
 
 

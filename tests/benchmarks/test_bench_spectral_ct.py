@@ -15,9 +15,12 @@ against the *continuum* value, so space and time errors both count:
   N = 18, 2.8e-8 at N = 20; total at N = 18 over rtol = 3e-9 x 1, 1.07, 1.15, 1.23, 1.32:
   <= 1.8e-7 with theta0_atol_factor = 0.1 (the default) and the option, 4.6e-7 without the
   option, 7.8e-7 with neither; at rtol = 1e-8 up to 1.4e-6, so 1e-8 has no margin;
-* ``method_a`` (second order in N): the cheapest configuration measured to reach 1e-6 is the
-  Richardson extrapolation of N = 50 and 100 at rtol = 1e-9 (5.2e-7; at rtol = 1e-8, 2.9e-6;
-  a single run needs N ~ 2000: N = 400 is 2.6e-5 off); its wall time is the sum of both runs.
+* ``method_a`` (second order in N): the Richardson extrapolation of two runs at rtol = 1e-9
+  (a single run needs N ~ 2000: N = 400 is 2.6e-5 off; at rtol = 1e-8, 50/100 is 2.9e-6 off),
+  its cost the sum of both.  Measured pairs (error, CPU s, load ~5): 20/40 1.6e-6 (0.38),
+  25/50 7.2e-7 (0.45), 32/64 3.4e-7 (0.54), 40/80 2.3e-7 (0.61), 50/100 5.1e-7 (0.64); at
+  rtol 3e-9 the errors scatter (1.1e-6 at 32/64, 1.5e-6 at 50/100).  Used: 32/64, the
+  cheapest with a margin of 3 below the target (50/100 before).
 
 Both sample only the times the observable needs (``t_eval`` = 0 and the window ends): a dense
 output grid costs no IDAS steps but Python post-processing per sample.
@@ -61,7 +64,7 @@ CASE = "6"
 #: smoke: 1101, 1879, 69)
 Config = namedtuple("Config", "name t_end window target orbit spectral method_a rounds "
                               "budget cost_ns")
-FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (50, 100, 1e-9), 3,
+FULL = Config("full", 10.0, (5.0, 10.0), 1e-6, 32, (18, 3e-9), (32, 64, 1e-9), 3,
               (4500, 9500, 225), (12, 16, 24, 32, 48))
 SMOKE = Config("smoke", 2.0, (1.0, 2.0), 1e-5, 16, (16, 1e-8), (50, 100, 1e-8), 1,
               (1650, 2800, 105), (12, 16, 24))

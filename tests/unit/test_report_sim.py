@@ -98,9 +98,14 @@ def test_appendix_holds_further_formulations_against_method_a(tmp_path):
         assert o["moreau_links"]["slope"] == pytest.approx(2.0, abs=1e-9)
         assert o["penalty"]["slope"] == pytest.approx(2.0, abs=1e-9)
         assert o["moreau"]["slope"] == pytest.approx(1.0, abs=1e-9)
+        # moreau declares n_parity = "even": fitted on N = 26, 50, 100, the odd N beside it
+        assert o["moreau"]["ns"] == [26, 50, 100] and o["penalty"]["ns"] == [25, 50, 100]
+        assert [n for n, _ in o["moreau"]["off_parity"]] == [25]
     rows = {(r["subject"], r["check"].split(":")[0]): r["passed"] for r in ctx.matrix
             if r["subject"].startswith("method_a vs m") or r["subject"] == "method_a vs penalty"}
     assert rows[("method_a vs moreau_links", "wave")] and rows[("method_a vs penalty", "semicircle")]
     assert not rows[("method_a vs moreau", "wave")]
     md = render_appendix(ctx, d)
-    assert "| wave | penalty | 1.60e-03, 4.00e-04, 1.00e-04 | 2.00 | 2 |" in md
+    assert ("| wave | penalty | [25, 50, 100] | 1.60e-03, 4.00e-04, 1.00e-04 | 2.00 | 2 | — |"
+            in md)
+    assert "| wave | moreau | [26, 50, 100] |" in md and "N = 25: 4.00e-02 |" in md

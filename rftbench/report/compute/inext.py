@@ -24,12 +24,15 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   formulations only (:data:`QUICK_SKIPS_FIXED_STEP`).
 * **Inextensibility drift**: :math:`\max_{t,i}||\mathbf X_{i+1}-\mathbf X_i|N-1|` (the chain
   measure, or the formulation's own curve, ``RawSolution.stretch``) over case 6 from straight
-  to t = 50 at N = 32 (quick: the 10-period runs above, said in the text).
+  to t = 50 at N = 100 (a spectral method its ``max_n``), the swimmers section's runs read
+  from the store (:data:`DRIFT_N`; quick: the 10-period runs at N = 32 above, said in the
+  text).
 * **Conditioning** of the per-step linear (Newton) system: the 1-norm condition number of
   :meth:`~rftbench.formulations.base.Formulation.step_matrix` (IDAS' BDF1 iteration matrix, or
   the formulation's own Newton matrix) at the straight start of case 6, step h = 1e-3 (a
   typical accepted step there), at N = 16..256 (quick: 16..128; a spectral method its declared
-  ladder), and its least-squares slope in N (runner ``_report_step_condition``).
+  ladder), and its least-squares slope in N (runner ``_report_step_condition``; from a sparse
+  LU and a seeded 1-norm estimate of the inverse, :func:`condition_1`).
 * **Penalty** (when ``penalty`` is registered): convergence to the inextensible limit in
   :math:`\beta` (LS rate), cost (IDAS steps, wall) against :math:`\beta`, and the best
   :math:`\beta` per N (the smallest meeting an accuracy target; larger ones cost the same until
@@ -46,10 +49,11 @@ import numpy as np
 from ... import diagnostics as dg
 from ...cases import get_case
 from ...sweep.runners import RUNNERS, Param, register_runner
-from ..context import formulations, method_ns
+from ..context import cap_n, formulations, method_ns
 from ..status import ok
 
-__all__ = ["compute_inextensibility", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS", "COND_H"]
+__all__ = ["compute_inextensibility", "condition_1", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS",
+           "COND_H"]
 
 #: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
 D_REF = -0.0845579
@@ -148,7 +152,10 @@ def _robustness(ctx, meths, quick):
         nn = min(max(n, cls.min_n), cls.max_n or n)
         runs = []
         for eps in EPS[0 if quick else 1]:
+            # the window of the accuracy runs: at eps = 1 (full mode) the same store point as
+            # the case-6 curve's N = 64 run, not a second run
             r = _sim(ctx, case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
+                     window=[5.0, 10.0] if t_end == 10.0 else None,
                      samples_per_period=10, **_step(cls, quick))
             good = ok(r)
             runs.append({"eps": eps, "ok": good, "status": r.get("status"),
@@ -163,17 +170,26 @@ def _robustness(ctx, meths, quick):
     return out
 
 
+#: N of the full-mode drift runs: the swimmers section's (``compute_swimmers``: case 6 with
+#: every formulation over 50 time units, N = 100, 20 samples per period, its SWIM_DT/rtol step
+#: control), so that the drift reads those runs from the store instead of running its own
+DRIFT_N = 100
+
+
 def _drift(ctx, meths, quick, case6):
-    """Inextensibility drift (module docstring)."""
+    """Inextensibility drift (module docstring); full mode: the swimmers section's case-6
+    runs (:data:`DRIFT_N`)."""
+    from .sim import SWIM_DT, step_options
+
     out = {}
     for m, cls in meths.items():
         if quick:
             p = next((q for q in case6.get(m, []) if q["n"] == 32), None)   # 10 periods
             out[m] = {"n": 32, "t_end": 10.0, "value": p["inext"] if p else None}
             continue
-        n = min(max(32, cls.min_n), cls.max_n or 32)
-        r = _sim(ctx, case="6", method=m, n=n, t_end=50.0, samples_per_period=10,
-                 **_step(cls, quick))
+        n = cap_n(cls, DRIFT_N)
+        r = _sim(ctx, case="6", method=m, n=n, t_end=50.0, samples_per_period=20,
+                 **step_options(meths, m, False, SWIM_DT))
         out[m] = {"n": n, "t_end": 50.0,
                   "value": r.get("inextensibility_error_max") if ok(r) else None}
     return out
@@ -196,9 +212,56 @@ def _run_step_condition(p):
     if J is None:
         return {"status": "failed", "message": "no per-step linear system",
                 "wall_time_s": time.perf_counter() - t0}, None
-    cond = float(np.linalg.cond(J, 1))
-    return {"status": "success", "message": "", "cond_1": cond, "size": int(J.shape[0]),
+    try:
+        cond = condition_1(J)
+    except RuntimeError as exc:              # SuperLU: exactly singular
+        cond, msg = math.inf, f"singular per-step matrix ({exc})"
+    else:
+        msg = ""
+    return {"status": "success", "message": msg, "cond_1": cond, "size": int(J.shape[0]),
             "nnz": int(np.count_nonzero(J)), "wall_time_s": time.perf_counter() - t0}, None
+
+
+#: block size t of the 1-norm estimator in :func:`condition_1`, and the seed of its random
+#: starting columns (the estimate is then a deterministic function of the matrix)
+COND_T = 8
+COND_SEED = 12345
+
+
+def condition_1(J) -> float:
+    r""":math:`\kappa_1(\mathsf J)=\|\mathsf J\|_1\,\|\mathsf J^{-1}\|_1` from one sparse LU
+    (SuperLU, ``scipy.sparse.linalg.splu``): :math:`\|\mathsf J\|_1` exactly,
+    :math:`\|\mathsf J^{-1}\|_1` by the block 1-norm estimator of Higham & Tisseur
+    (``scipy.sparse.linalg.onenormest``, :data:`COND_T` columns, a few solves with the LU
+    factors and their transposes; a lower bound, attained by one column of the inverse).
+    Work :math:`O(t\,\mathrm{nnz}(LU))` instead of the dense ``numpy.linalg.cond(J, 1)``'s
+    :math:`O(n^3)` inverse through threaded BLAS.
+
+    The estimator's random starting columns come from numpy's global generator, seeded here
+    with :data:`COND_SEED` (the caller's generator state is restored), so that the stored value
+    does not depend on the process.  Measured against the dense value on the per-step
+    matrices of every built-in formulation at N = 16..256: equal to <= 5e-10 relative except
+    the tension DAE (``method_b``/``method_b_bdf2``: 6.5e-5 at N = 64, 9.2e-6 at 128, 8e-7 at
+    256 below; ``t = 2`` left 8.8e-4, ``t = 1`` 100 %); 2-30 ms per matrix at N = 256 against
+    0.5-1 s dense (one thread).  Exact column sums of the inverse from SuperLU's multi-column
+    solves were slower than the dense inverse (0.7-7 s at N = 256, ``moreau``), and the
+    matrices are not banded in any ordering (dense rows of the base point and the rigid
+    modes), hence the estimate."""
+    import scipy.sparse as sps
+    from scipy.sparse.linalg import LinearOperator, onenormest, splu
+
+    A = sps.csc_matrix(np.asarray(J, dtype=float))
+    lu = splu(A)
+    inv = LinearOperator(A.shape, matvec=lu.solve, matmat=lu.solve, dtype=float,
+                         rmatvec=lambda v: lu.solve(v, trans="T"),
+                         rmatmat=lambda v: lu.solve(v, trans="T"))
+    state = np.random.get_state()
+    np.random.seed(COND_SEED)
+    try:
+        inv_norm = float(onenormest(inv, t=min(COND_T, A.shape[0])))
+    finally:
+        np.random.set_state(state)
+    return float(abs(A).sum(axis=0).max()) * inv_norm
 
 
 if "_report_step_condition" not in RUNNERS:

@@ -16,7 +16,9 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 
 from . import __version__
 from ._util import InputError, interruptible, redirect_fd1_for_good
@@ -131,8 +133,15 @@ def entry() -> None:  # pragma: no cover - process entry point
     Before exiting, file descriptor 1 is pointed at ``/dev/null``: MUMPS (inside CasADi)
     prints a banner when its instances are destroyed at interpreter shutdown, after our
     output, which would corrupt ``--json`` on stdout.  Everything of ours is flushed first.
+
+    After an interrupt (exit 130) the tear-down ignores a further SIGINT: freeing the
+    interrupted solver objects runs library code, and a second Ctrl-C (or a signal a library
+    re-raises) there would otherwise end the process with an uncaught ``KeyboardInterrupt``
+    (a traceback and "killed by SIGINT" instead of the one line and 130).
     """
     rc = main()
+    if rc == 130 and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         sys.stdout.flush()
     except (BrokenPipeError, OSError, ValueError):

@@ -94,6 +94,33 @@ def test_cli_interrupt_exits_130_with_one_line(argv, needle, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == []     # no file, no temporary
 
 
+def test_a_second_sigint_during_the_tear_down_keeps_130_and_one_line(tmp_path):
+    """After an interrupted run, ``cli.entry`` frees the solver objects; a SIGINT arriving
+    there (a second Ctrl-C, or one a library re-raises while it is destroyed) must not turn
+    exit 130 into "killed by SIGINT" (-2) with a traceback.  Planted: the interrupted
+    command, then a SIGINT sent from inside the tear-down (``redirect_fd1_for_good``)."""
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import os, signal, time\n"
+        "import rftbench.cli as cli\n"
+        "def interrupted(args):\n"
+        "    raise KeyboardInterrupt\n"
+        "def build_parser():\n"
+        "    class P:\n"
+        "        def parse_args(self, argv):\n"
+        "            class A: func = staticmethod(interrupted)\n"
+        "            return A()\n"
+        "    return P()\n"
+        "def tear_down(target):\n"
+        "    os.kill(os.getpid(), signal.SIGINT); time.sleep(0.2)\n"
+        "cli.build_parser, cli.redirect_fd1_for_good = build_parser, tear_down\n"
+        "cli.entry()\n")
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=ENV,
+                       preexec_fn=_default_sigint, timeout=60)
+    assert p.returncode == 130, (p.returncode, p.stderr)
+    assert p.stderr.strip() == "rftbench: interrupted", p.stderr
+
+
 def test_python_api_raises_keyboard_interrupt(tmp_path):
     script = tmp_path / "run.py"
     script.write_text(

@@ -18,8 +18,31 @@ import os
 import pkgutil
 import sys
 
-from . import __version__
-from ._util import InputError, interruptible, redirect_fd1_for_good
+#: BLAS/OpenMP thread-pool variables ``rftbench report`` pins to 1 (as the sweep's pool workers
+#: do, :data:`rftbench.sweep.executors.THREAD_VARS`).
+REPORT_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _single_threaded_blas_for_report(argv) -> None:
+    """Pin BLAS to one thread (where the user has not set the variables) when the command is
+    ``report``; must run before numpy is imported (OpenBLAS reads them when it loads).
+
+    The report's sections run in a pool of single-threaded workers; its serial path
+    (``--jobs 1``, a one-core machine) ran multi-threaded OpenBLAS on the small dense solves
+    of the collocation sections, which costs CPU without saving wall time (measured: the
+    periodic section, quick, 46.7 s -> 20.0 s CPU at load 5) and gave round-off different
+    from the pool's.
+    """
+    cmd = next((a for a in argv if not a.startswith("-")), None)
+    if cmd == "report":
+        for var in REPORT_THREAD_VARS:
+            os.environ.setdefault(var, "1")
+
+
+_single_threaded_blas_for_report(sys.argv[1:])
+
+from . import __version__  # noqa: E402  (after the BLAS threads are pinned)
+from ._util import InputError, interruptible, redirect_fd1_for_good  # noqa: E402
 
 __all__ = ["main", "build_parser", "UsageError"]
 

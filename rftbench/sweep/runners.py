@@ -233,7 +233,7 @@ class Runner:
             # the key hashes what the problem *is*, not its name or path: an edited problem
             # file or a re-registered case never shares a record with the old one
             try:
-                out[FINGERPRINT] = _problem(out).fingerprint()
+                out[FINGERPRINT] = _problem_fingerprint(out)
             except ValueError as exc:
                 raise InputError(f"{where}{exc}") from None
         if self.has_param("method") and isinstance(out.get("method"), str):
@@ -294,6 +294,33 @@ def _problem(p: dict) -> Problem:
     consts = {k.split(".", 1)[1]: v for k, v in p.items() if _is_constant(k)}
     return Problem.load(p["case"], amplitude=p["amplitude"], gamma=p["gamma"], omega=p["omega"],
                         constants=consts or None)
+
+
+#: :meth:`Problem.fingerprint` of registry-case points, per (case, forcing, amplitude, gamma,
+#: omega): the fingerprint samples the forcing on a grid (~2 ms), and a report normalises
+#: ~1000 points of a handful of problems.  The entry holds the case and forcing objects and
+#: is used only while the registry still returns those very objects, so a re-registered case
+#: (or a rebuilt forcing) is fingerprinted anew; problem files are never memoised (their
+#: content may change on disk).
+_CASE_FINGERPRINTS: dict = {}
+
+
+def _problem_fingerprint(p: dict) -> str:
+    """``_problem(p).fingerprint()``, memoised for registry cases (:data:`_CASE_FINGERPRINTS`)."""
+    from ..cases import CASES
+
+    case = CASES.get(str(p["case"])) if not any(_is_constant(k) for k in p) else None
+    if case is None:
+        return _problem(p).fingerprint()
+    key = (case.name, p["amplitude"], p["gamma"], p["omega"])
+    hit = _CASE_FINGERPRINTS.get(key)
+    if hit is not None and hit[0] is case and hit[1] is case.forcing:
+        return hit[2]
+    fp = _problem(p).fingerprint()
+    if len(_CASE_FINGERPRINTS) >= 256:
+        _CASE_FINGERPRINTS.clear()
+    _CASE_FINGERPRINTS[key] = (case, case.forcing, fp)
+    return fp
 
 
 def _check_simulate(p: dict) -> None:

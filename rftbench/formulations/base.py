@@ -636,7 +636,17 @@ def lru_get(cache: dict, key, make, size: int = 8):
     """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
     recently used dropped first (``dict`` keeps insertion order).  The formulations keep their
     symbolic builds, IDAS integrators and consistent starts in such caches.  An unhashable
-    ``key`` (a custom forcing without ``__hash__``) is not cached: ``make()``."""
+    ``key`` (a custom forcing without ``__hash__``) is not cached: ``make()``.
+
+    An IDAS integrator's key is its whole creation key: CasADi 3.8 fixes ``t0``, the output
+    grid and ``init_xdot`` (:math:`\dot x(t_0)`, with ``calc_ic`` off) when the integrator is
+    created, so a reuse across grids or initial states would change the arithmetic (time
+    scaling, shifted states or output-by-output restarts of the BDF order).  Measured (issue 14
+    section 3, quick report sections, one process): a creation costs ~20 ms at N = 64 (the
+    DAE's symbolic Jacobian: ``dae.factory`` of it alone costs the same); verify_energy builds
+    100 integrators (1.5 s of 21 s CPU), all of distinct keys, and keying on (build,
+    tolerances) alone would leave 65 of them (inextensibility: 80 -> 74), so such a reuse
+    would save < 3 % of the CPU."""
     try:
         hash(key)
     except TypeError:

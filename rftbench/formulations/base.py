@@ -209,7 +209,9 @@ class Tuning:
         :math:`x_0(10)-x_0(5)` from successive differences, section ``verify_orders``) where
         the section's own doubling ladder is pre-asymptotic for this formulation; ``()`` (the
         default): the section's ladder.  Non-empty: >= 5 levels, doubling, chosen from
-        measured local slopes (say which in the formulation).
+        measured local slopes (say which in the formulation).  ``ns_case6`` declared with an
+        empty ``ns_case6_quick``: the quick report leaves the study to the full report (the
+        section's quick ladder is pre-asymptotic for it) and says so.
     ladder : {"doubling", "arithmetic"}
         Spacing of the N ladders.  ``"doubling"`` (every ladder refines by 2: successive
         differences of an algebraic order :math:`p` shrink by :math:`2^p`).  ``"arithmetic"``

@@ -206,11 +206,12 @@ class Penalty(Formulation):
     #: (64..1024).  Not a beta floor: at beta = 1e4 the same D agree with beta = 1e8 to
     #: <= 5e-10 (N = 8..128; the penalty error ~5e-6/beta, module notes), 50x below the
     #: smallest difference of the ladder.  Cost:
-    #: N = 64, 128, 256, 512, 1024 take 0.4, 1.1, 3.5, 11, 48 s CPU (nice 10, load ~4), so
-    #: the quick report runs the full ladder too (the runs are the same store points).
+    #: N = 64, 128, 256, 512, 1024 take 0.4, 1.1, 3.5, 11, 48 s CPU (nice 10, load ~4; the
+    #: N = 1024 run took 126 s wall in a quick report at load 3-4, tripling its wall time),
+    #: so only the full report runs it: no quick ladder (the section's would be pre-asymptotic).
     tuning = Tuning(ns=(16, 32, 64, 128, 256), ns_quick=(8, 16, 32, 64, 128),
                     rtols=(1e-5, 1e-6, 1e-7, 1e-8, 1e-9), rtol_fine=1e-9,
-                    ns_case6=(64, 128, 256, 512, 1024), ns_case6_quick=(64, 128, 256, 512, 1024))
+                    ns_case6=(64, 128, 256, 512, 1024))
     linear_solver = "qr"
     max_steps = 200000
 

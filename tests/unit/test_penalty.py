@@ -145,14 +145,15 @@ def test_step_matrix_is_the_bdf1_iteration_matrix():
 def test_case6_space_study_runs_the_declared_asymptotic_ladder(monkeypatch):
     """The report's case-6 space order (section ``verify_orders``) runs ``penalty`` on its
     declared ``Tuning.ns_case6`` (N = 64..1024: LS 2.08; the section's N = 8..128 gave 2.57,
-    pre-asymptotic, local slopes 2.92 -> 2.03; formulation notes), in quick and full mode, and
-    the ladder is validated (>= 5 doubling levels).  No solves: a recording context."""
+    pre-asymptotic, local slopes 2.92 -> 2.03; formulation notes) in full mode; quick mode
+    leaves it to the full report (no quick ladder declared) and says so; the ladder is
+    validated (>= 5 doubling levels).  No solves: a recording context."""
     from rftbench.formulations.base import Tuning
     from rftbench.report.compute import verify as V
     from rftbench.sweep.runners import get_runner
 
     tun = Penalty.get_tuning()
-    assert tun.ns_case6 == tun.ns_case6_quick == (64, 128, 256, 512, 1024)
+    assert tun.ns_case6 == (64, 128, 256, 512, 1024) and tun.ns_case6_quick == ()
     for bad in ((64, 128, 256, 512), (64, 128, 256, 512, 1000)):
         with pytest.raises(InputError):
             Tuning(ns_case6=bad)
@@ -175,7 +176,10 @@ def test_case6_space_study_runs_the_declared_asymptotic_ladder(monkeypatch):
     monkeypatch.setattr(V, "formulations", lambda: {"penalty": Penalty})
     for quick in (True, False):
         ctx = Rec(quick)
-        V.compute_verify_orders(ctx)
+        out = V.compute_verify_orders(ctx)
         ns = [p["n"] for p in ctx.points if p["case"] == "6" and p["window"] == [5.0, 10.0]
               and p["rtol"] == 1e-10 and p["t_end"] == 10.0]
-        assert ns[:5] == [64, 128, 256, 512, 1024], (quick, ns)
+        if quick:
+            assert ns == [] and out["full_only"] == ["penalty (N = 64..1024)"], (ns, out["full_only"])
+        else:
+            assert ns[:5] == [64, 128, 256, 512, 1024] and out["full_only"] == [], ns

@@ -279,14 +279,18 @@ def compute_verify_orders(ctx) -> dict:
 
     # -- space, case 6: observed displacement x0(10) - x0(5) (adaptive methods) -----------
     c6 = {}
-    skipped = []
+    skipped, full_only = [], []
     for name in ctx.items(meths, "space study (case 6)"):
         cls = meths[name]
         if "rtol" not in cls.step_modes:
             skipped.append(name)
             continue
         D = []
-        own = cls.get_tuning().ns_case6_quick if q else cls.get_tuning().ns_case6
+        tun = cls.get_tuning()
+        if q and tun.ns_case6 and not tun.ns_case6_quick:
+            full_only.append(f"{name} (N = {tun.ns_case6[0]}..{tun.ns_case6[-1]})")
+            continue            # its asymptotic ladder is the full report's; the quick one is not
+        own = tun.ns_case6_quick if q else tun.ns_case6
         # a declared ladder (Tuning.ns_case6: the section's is pre-asymptotic for it)
         ns_m = list(own) if own and not cls.is_spectral() else method_ns(cls, ns_c6, q)
         rt = _space_kw(cls, q)["rtol"] if cls.is_spectral() else 1e-10
@@ -396,7 +400,7 @@ def compute_verify_orders(ctx) -> dict:
     ctx.save_json("verify_orders.json", data)
     return {"methods": list(meths), "declared": {m: (c.space_order, c.time_order) for m, c in meths.items()},
             "ns_wave": ns_wave, "ns_c6": ns_c6, "ms": ms, "n_t": n_t, "rtols": rtols,
-            "steps_space": STEPS_SPACE[q], "skipped": skipped, "fixed": fixed, "orders": data,
+            "steps_space": STEPS_SPACE[q], "skipped": skipped, "full_only": full_only, "fixed": fixed, "orders": data,
             "cross": cross}
 
 

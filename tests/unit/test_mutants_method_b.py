@@ -100,3 +100,25 @@ def test_step_matrix_is_the_first_newton_matrix_of_a_solve():
         assert tr.success, tr.message
         J = MethodB(12, c.params, c.forcing).step_matrix(c.shape, 0.0, h)
         np.testing.assert_allclose(J, seen[0], rtol=1e-13, atol=1e-13 * np.abs(J).max())
+
+
+def test_tension_updates_are_accepted_at_the_roundoff_floor():
+    r"""Newton stops when the relative tension update is below
+    :math:`\max(\text{newton\_tol}, \varepsilon N^3)` (the round-off floor of
+    :math:`\hat\tau`, module notes): at N = 100 the floor is 2.2e-10 > newton_tol = 1e-10, so a
+    planted update of 1.5e-10 (positions exact) ends the iteration at once, without a
+    round-off acceptance."""
+    c = get_case("wave")
+    m = MethodB(100, c.params, c.forcing)
+    X = c.shape.positions(m.s_nodes)
+    ctx = m._context(1e-3, X, X, 1e-3 / m.h)
+    dz = np.zeros(m.size)
+    dz[2:3 * m.n:3] = 1.5e-10
+
+    def planted(lo, up, ab, b, **kw):
+        return ab, np.zeros(m.size, np.int32), dz.copy(), 0
+
+    m._gbsv = planted
+    z = m._newton(m._pack(X, np.zeros(m.n)), ctx, 1e-3)
+    assert m.counters.newton_iterations == 1 and m.counters.roundoff_accepts == 0
+    np.testing.assert_array_equal(z[2:3 * m.n:3], 1.5e-10)

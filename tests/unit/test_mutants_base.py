@@ -58,6 +58,15 @@ def test_tuning_defaults_and_conversion():
                                                       "with a constant increment"),
     ({"ladder": "arithmetic", "ns": (4, 4, 4, 4, 4)}, "Tuning.ns must be >= 5 resolutions >= 2 "
                                                       "with a constant increment"),
+    # every *second* difference is constant, the successive ones are not
+    ({"ladder": "arithmetic", "ns": (2, 3, 5, 6, 8)}, "Tuning.ns must be >= 5 resolutions >= 2 "
+                                                      "with a constant increment"),
+    # the case-6 ladders must double even beside an arithmetic main ladder
+    ({"ladder": "arithmetic", "ns": (5, 7, 9, 11, 13), "ns_quick": (5, 7, 9, 11, 13),
+      "ns_case6": (4, 6, 8, 10, 12)},
+     "Tuning.ns_case6 must be empty or >= 5 doubling resolutions >= 2, got (4, 6, 8, 10, 12)"),
+    ({"ns_case6_quick": (4, 6, 8, 10, 12)}, "Tuning.ns_case6_quick must be empty or >= 5 "
+                                            "doubling resolutions >= 2"),
     ({"ns_case6": (4, 8, 16, 32)}, "Tuning.ns_case6 must be empty or >= 5 doubling "
                                    "resolutions >= 2, got (4, 8, 16, 32)"),
     ({"ns_case6_quick": (4, 8, 16, 32, 60)}, "Tuning.ns_case6_quick must be empty or >= 5 "
@@ -239,6 +248,8 @@ def test_solve_success_and_recorded_options(toy):
     tr = m.solve(straight(), (0, 1), rtol=1e-4, atol=1e-8, t_eval=[[0.0, 0.5], [0.75, 1.0]])
     assert toy.seen["rtol"] == 1e-4 and toy.seen["atol"] == 1e-8 and toy.seen["dt"] is None
     np.testing.assert_array_equal(tr.t, [0.0, 0.5, 0.75, 1.0])
+    m.solve(straight(), (0, 2), dt=0.5, t_eval=[0, 1, 2])         # integer times: as floats
+    assert toy.seen["t_eval"].dtype == np.float64
     assert m.counters.steps == 3                       # fresh counters per solve
     # t_eval at the span's ends to within 1e-12 |t_end| is accepted
     m.solve(straight(), (0, 1), dt=0.1, t_eval=[-0.5e-12, 1 + 0.5e-12])
@@ -265,6 +276,8 @@ def test_solve_default_step_mode(toy):
 
 @pytest.mark.parametrize("span, kw, msg", [
     ((1, 1), {"dt": 0.1}, "t_end must be > t0, got t0=1.0, t_end=1.0"),
+    ((math.nan, 1), {"dt": 0.1}, "t0 must be finite, got nan"),
+    ((0, "one"), {"dt": 0.1}, "t_end must be a number, got 'one'"),
     ((0, 1), {"dt": 0.0}, "dt must be > 0, got 0.0"),
     ((0, 1), {"dt": 2.0}, "dt=2.0 exceeds the time span 1.0"),
     ((0, 1), {"rtol": -1.0}, "rtol must be > 0, got -1.0"),
@@ -384,3 +397,101 @@ def test_idas_iteration_matrix_of_a_small_dae():
     want[:2, 2] = [-1.0, 0.0]
     want[2] = [-2 * xv[0], 0.0, 1.0]
     np.testing.assert_allclose(J, want, atol=1e-14)
+
+
+def _small_dae():
+    r"""The DAE :math:`\dot x=(-2x_1+z,\ x_1x_2)`, :math:`0=z-x_1^2-t` as CasADi's IDAS
+    oracle (inputs x, z, t, p, u; outputs ode, alg)."""
+    x, z, t = ca.SX.sym("x", 2), ca.SX.sym("z"), ca.SX.sym("t")
+    F = ca.integrator("F", "idas", {"x": x, "z": z, "t": t, "ode": ca.vertcat(-2 * x[0] + z,
+                                                                             x[0] * x[1]),
+                                    "alg": z - x[0] ** 2 - t}, 0.0, 1.0)
+    return F.oracle()
+
+
+def test_step_matrix_of_an_idas_formulation(toy):
+    """``step_matrix`` evaluates the DAE's BDF1 iteration matrix at the formulation's
+    consistent start of ``shape`` at ``t`` (its ``_idas_start`` hook), default h = 1e-3."""
+    dae, calls = _small_dae(), []
+
+    def start(self, shape, t):
+        calls.append((shape, t))
+        return np.array([0.5, 2.0]), np.array([0.25 + t])
+
+    idas = type("_Idas", (toy,), {"_idas_start": start, "_build": lambda self: {"dae": dae}})
+    shape = straight(0.2)
+    J = idas(4).step_matrix(shape, 0.3)
+    assert calls == [(shape, 0.3)]
+    np.testing.assert_allclose(J, idas_iteration_matrix(dae, [0.5, 2.0], [0.55], 0.3, 1e-3),
+                               rtol=0, atol=0)
+    assert J[0, 0] == 1e3 + 2.0
+
+
+class _FakeIdas:
+    """A stand-in for a CasADi integrator: raises like IDAS does, or returns, and has stats."""
+
+    def __init__(self, exc=None):
+        self.exc = exc
+
+    def __call__(self, **args):
+        if self.exc is not None:
+            raise self.exc
+        return {"xf": args["x0"]}
+
+    def stats(self):
+        return {"nsteps": 7, "nniters": 9}
+
+
+def test_run_idas_adds_stats_and_turns_errors_into_failures():
+    k = WorkCounters()
+    assert base.run_idas(_FakeIdas(), k, 0.0, lambda: None, x0=3) == {"xf": 3}
+    assert k.steps == 7 and k.newton_iterations == 9
+    exc = RuntimeError('Error in Function::call for \'F\' [IdasInterface] at .../idas:\n'
+                       '.../idas_interface.cpp: IDASolve returned "IDA_CONV_FAIL".')
+    partial = RawSolution(np.zeros(1), np.zeros((1, 5, 2)), np.zeros((1, 3)), np.zeros(3))
+    with pytest.raises(SolverFailure) as e:
+        base.run_idas(_FakeIdas(exc), k, 0.25, lambda: partial, x0=3)
+    assert str(e.value) == ('IDAS failed after t = 0.25: .../idas_interface.cpp: IDASolve '
+                            'returned "IDA_CONV_FAIL". (IDA_CONV_FAIL)')
+    assert e.value.partial is partial and k.steps == 14
+
+
+def _load_module(path, name):
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_formulation_fingerprint_hashes_the_source_of_formulation_classes(tmp_path):
+    r"""The fingerprint is the first 16 hex digits of the SHA-256 over, for each
+    :class:`Formulation` class of the MRO (not ``object``, not ``ABC``): ``module.qualname``,
+    NUL, ``version``, NUL, the class's source file bytes; an edit of the file changes it."""
+    import hashlib
+    import inspect
+    import sys
+
+    src = ("from rftbench.formulations.base import Formulation\n"
+           "class Plug(Formulation):\n    name = 'plug'\n    version = 3\n"
+           "    def _solve_impl(self, *a):\n        pass\n")
+    try:
+        fps = []
+        for k, extra in enumerate(("", "# an edited comment\n")):
+            (tmp_path / str(k)).mkdir()
+            path = tmp_path / str(k) / "_fp_plug.py"
+            path.write_bytes((src + extra).encode())
+            cls = _load_module(path, "_fp_plug").Plug
+            h = hashlib.sha256()
+            for c in (cls, Formulation):
+                h.update(f"{c.__module__}.{c.__qualname__}\0{getattr(c, 'version', '')}\0"
+                         .encode())
+                h.update(open(inspect.getsourcefile(c), "rb").read())
+            assert formulation_fingerprint(cls) == h.hexdigest()[:16]
+            fps.append(formulation_fingerprint(cls))
+        assert fps[0] != fps[1]
+    finally:
+        sys.modules.pop("_fp_plug", None)

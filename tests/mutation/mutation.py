@@ -63,11 +63,13 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                          "tests/unit/test_mutants_linear_optimize.py"]),
     "formulations_base": (["rftbench/formulations/base.py"],
                           ["tests/unit/test_method_b.py",
-                           "tests/properties/test_formulation_properties.py"]),
+                           "tests/properties/test_formulation_properties.py",
+                           "tests/unit/test_mutants_base.py"]),
     "method_a": (["rftbench/formulations/method_a.py"],
                  ["tests/properties/test_formulation_properties.py",
                   "tests/unit/test_spectral_ct.py"]),
-    "method_b": (["rftbench/formulations/method_b.py"], ["tests/unit/test_method_b.py"]),
+    "method_b": (["rftbench/formulations/method_b.py"],
+                 ["tests/unit/test_method_b.py", "tests/unit/test_mutants_method_b.py"]),
     "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
     "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
     "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
@@ -110,6 +112,7 @@ RERUN_SKIP: dict[str, list[str]] = {
     "linear_theory": ["tests/unit/test_linear_theory.py",
                       "tests/properties/test_linear_properties.py"],
     "linear_optimize": ["tests/unit/test_linear_optimize.py"],
+    "method_b": ["tests/unit/test_method_b.py"],
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]

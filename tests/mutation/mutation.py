@@ -73,6 +73,12 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
     "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
     "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
+    # defined 2026-12-17 (wt13c), not run yet: the three files take 45 s wall together (load average ~4 on 2 cores)
+    "optimize": (["rftbench/optimize.py"],
+                 ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
+                  "tests/unit/test_solver_cache.py"]),
+    "collocation_transcription": (["rftbench/collocation/transcription.py"],
+                                  ["tests/unit/test_solver_cache.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without

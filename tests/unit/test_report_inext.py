@@ -8,9 +8,36 @@ from rftbench.report.context import ReportContext
 from rftbench.report.render.inext import render_inextensibility
 
 
-def _pts(errs_walls):
-    return [{"n": 8 * 2 ** k, "value": -0.08, "error": e, "wall": w, "steps": 100,
-             "status": "success", "inext": 1e-12} for k, (e, w) in enumerate(errs_walls)]
+def _pts(errs_walls, step=None):
+    return [{"n": 8 * 2 ** k, "step": step or {"rtol": 1e-9}, "value": -0.08, "error": e,
+             "wall": w, "steps": 100, "status": "success", "inext": 1e-12}
+            for k, (e, w) in enumerate(errs_walls)]
+
+
+def _paths(curves):
+    return {m: {"points": pts, "front": ci.pareto_front(pts)} for m, pts in curves.items()}
+
+
+def test_pareto_front_is_the_cheapest_path():
+    """The front keeps, in order of wall time, each run more accurate than every cheaper one:
+    a fine-step run beaten by a cheaper coarse-step run of the same accuracy drops out;
+    failed runs (error None) never enter; ties in wall keep the more accurate run."""
+    fine = _pts([(1e-2, 0.1), (1e-4, 0.5), (1e-6, 2.0)])
+    coarse = _pts([(2e-2, 0.05), (1e-4, 0.3), (5e-4, 1.0)], {"rtol": 1e-7})
+    failed = [dict(fine[0], error=None, wall=None, value=None)]
+    tie = [dict(fine[1], wall=0.3, error=5e-5)]
+    front = ci.pareto_front(fine + coarse + failed + tie)
+    assert [(p["wall"], p["error"]) for p in front] == [(0.05, 2e-2), (0.1, 1e-2), (0.3, 5e-5),
+                                                       (2.0, 1e-6)]
+    assert ci.pareto_front(failed) == []
+    errs = [p["error"] for p in front]
+    assert errs == sorted(errs, reverse=True)
+
+
+def test_coarse_steps_are_the_declared_multiples():
+    assert ci._coarse_steps({"rtol": 1e-9}) == [{"rtol": 1e-9 * f} for f in ci.COARSEN["rtol"]]
+    assert ci._coarse_steps({"dt": 1e-3}) == [{"dt": 1e-3 * f} for f in ci.COARSEN["dt"]]
+    assert all(f > 1 for fs in ci.COARSEN.values() for f in fs)
 
 
 def _data():
@@ -40,7 +67,12 @@ def test_verdicts_follow_the_numbers():
 
 def test_renders_from_synthetic_data(tmp_path):
     case6, semi, robust = _data()
-    d = {"case6": case6, "semi": semi, "semi_reference": 1.23, "semi_reference_uncertainty":
+    cases = {"6": {"what": "D = x0(10) - x0(5)", "short": "D", "ref": ci.D_REF,
+                   "ref_how": "collocation", "fine": case6, "paths": _paths(case6)},
+             "7": {"what": "|X_c(10) - X_c(5)|", "short": "|dX_c|", "ref": None,
+                   "ref_how": "collocation failed: planted", "fine": {}, "paths": {}}}
+    d = {"cases": cases, "semi_paths": _paths(semi),
+         "case6": case6, "semi": semi, "semi_reference": 1.23, "semi_reference_uncertainty":
          1e-9, "within_1pct": {"a": 8, "b": 8, "c": None}, "robust": robust,
          "drift": {m: {"n": 32, "t_end": 10.0, "value": 1e-12} for m in "abc"},
          "conditioning": {"a": {"n": [16, 32, 64], "cond": [1e5, 1.6e6, 2.6e7],
@@ -52,6 +84,9 @@ def test_renders_from_synthetic_data(tmp_path):
     ctx = ReportContext(out=tmp_path, quick=True)
     md = render_inextensibility(ctx, d)
     assert md.startswith("## Formulations of inextensibility compared")
+    # the cheapest path of b on case 6: both of its runs, in order of wall time
+    assert "| b | N 8, rtol 1e-09 -> 5.0e-04 at 0.05; N 16, rtol 1e-09 -> 2.0e-06 at 3 | 2 (0) |" in md
+    assert "### Accuracy per cost: case 7" in md and "no reference (collocation failed: planted)" in md
     assert "| large amplitude |" in md and "| c (" in md
     assert (tmp_path / "figures" / "inext_work_precision.png").is_file()
     assert "| a | 16, 32, 64 | 50, 98, 194 | 1.0e+05, 1.6e+06, 2.6e+07 | 4 |" in md

@@ -12,6 +12,18 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   method its declared ``Tuning`` ladder) with its declared fine step control
   (``Tuning.rtol_fine``, or ``Tuning.dt_swim`` for fixed-step methods, twice that in quick
   mode), so the curve is the space error at a negligible time error.
+* **Accuracy per cost, case 7** (full report only, :data:`ACC_CASES`): the same 10 periods, but
+  the frame-free displacement :math:`|\Delta\mathbf X_c|` of the centroid over [5, 10]
+  (``speed_magnitude`` times the window) against the collocation's :math:`5|\langle\mathbf
+  V\rangle|T` (the periodic section's reference run, N = 64, K = 32).  Not the x-component:
+  case 7 swims at an angle to the x-axis (measured: spectral_ct N = 20..28 at rtol 1e-11 give
+  x0(10) - x0(5) = 0.05749222(8) against the magnitude 0.05749233, 1.7e-6 relative, i.e.
+  ~1.8e-3 rad), which a reference from the orbit alone cannot know.
+* **Cheapest path** (both space and time refined): beside the fine-step curve each
+  formulation runs every N of its ladder at coarser step controls (:data:`COARSEN`: rtol x 1e2,
+  x 1e4; a fixed dt x 4, x 16); the cheapest path is the lower envelope (Pareto front) of all
+  its (N, step) points in (wall, error): the runs no cheaper run beats in accuracy.  The
+  verdicts read these fronts.
 * **Accuracy per cost, semicircle relaxation** (Appendix test 1, :math:`\kappa_0=0`): the
   end-to-end distance at t = 0.004 against ``method_a``'s Richardson limit of N = 256, 512
   (quick: 128, 256; rtol 1e-10), same ladders.
@@ -52,13 +64,19 @@ from ...sweep.runners import RUNNERS, Param, register_runner
 from ..context import cap_n, formulations, method_ns
 from ..status import ok
 
-__all__ = ["compute_inextensibility", "condition_1", "D_REF", "NS", "EPS", "VERDICTS", "COND_NS",
-           "COND_H"]
+__all__ = ["compute_inextensibility", "condition_1", "pareto_front", "D_REF", "NS", "EPS",
+           "VERDICTS", "COND_NS", "COND_H", "ACC_CASES", "COARSEN", "COLL_REF"]
 
 #: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
 D_REF = -0.0845579
 #: the N ladders of the accuracy studies (doubling; quick, full)
 NS = ((8, 16, 32), (8, 16, 32, 64, 128, 256))
+#: the accuracy-per-cost cases (quick, full): case 6's D, and case 7's frame-free displacement
+ACC_CASES = (("6",), ("6", "7"))
+#: coarser step controls of the cheapest path: multiples of the fine rtol, of the fine dt
+COARSEN = {"rtol": (1e2, 1e4), "dt": (4.0, 16.0)}
+#: the collocation run of case 7's reference (the periodic section's reference run, full mode)
+COLL_REF = {"n": 64, "intervals": 32, "degree": 3, "scheme": "radau", "solver": "newton"}
 #: quick mode runs only the tolerance-driven formulations: 10 periods of case 6 by a
 #: fixed-step one cost 15-35 s per run at dt_swim = 1e-3 (method_b, method_b_bdf2, N = 8..64)
 #: and still 5-14 s at dt = 5e-3 (method_b, N = 8, 16) on the shared 2-core machine
@@ -98,6 +116,12 @@ def _step(cls, quick: bool, span: float = 10.0) -> dict:
     return {"dt": min(float(tun.dt_swim or 1e-3), span / 1600)}
 
 
+def _coarse_steps(step: dict) -> list:
+    """The coarser step controls of the cheapest path (:data:`COARSEN`) of a fine ``step``."""
+    (kind, value), = step.items()
+    return [{kind: value * f} for f in COARSEN[kind]]
+
+
 def _sim(ctx, **params):
     res, _ = ctx.compute("simulate", {k: v for k, v in params.items() if v is not None})
     return res
@@ -107,23 +131,73 @@ def _ladder(cls, quick):
     return method_ns(cls, NS[0] if quick else NS[1], quick)
 
 
-def _curve(ctx, m, cls, quick, case, t_end, window, value, ref):
-    """Runs of formulation ``m`` along its ladder: [(N, value, rel. error, wall, steps)]."""
+def _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step=None):
+    """Runs of formulation ``m`` along its ladder at ``step`` (default: its fine step
+    control, :func:`_step`): [{n, step, value, error (relative to ``ref``), wall, steps, ...}]."""
+    step = step or _step(cls, quick, t_end)
     pts = []
     for n in _ladder(cls, quick):
         if n < cls.min_n:
             continue
         r = _sim(ctx, case=case, method=m, n=n, t_end=t_end, window=window,
-                 samples_per_period=10, **_step(cls, quick, t_end))
+                 samples_per_period=10, **step)
         v = value(r) if ok(r) else None
         if v is None:
-            pts.append({"n": n, "value": None, "error": None, "wall": None, "steps": None,
-                        "status": r.get("status"), "inext": None})
+            pts.append({"n": n, "step": step, "value": None, "error": None, "wall": None,
+                        "steps": None, "status": r.get("status"), "inext": None})
             continue
-        pts.append({"n": n, "value": v, "error": abs(v / ref - 1.0), "wall": r["wall_time_s"],
-                    "steps": r.get("steps"), "status": r.get("status"),
+        pts.append({"n": n, "step": step, "value": v, "error": abs(v / ref - 1.0),
+                    "wall": r["wall_time_s"], "steps": r.get("steps"), "status": r.get("status"),
                     "inext": r.get("inextensibility_error_max")})
     return pts
+
+
+def pareto_front(pts) -> list:
+    """The cheapest path through ``pts`` (dicts with ``wall`` and ``error``, None = failed):
+    in order of wall time, each point whose error is below that of every cheaper point (ties
+    in wall: the more accurate first)."""
+    good = sorted((p for p in pts if p["error"] is not None and p["wall"] is not None),
+                  key=lambda p: (p["wall"], p["error"]))
+    front, best = [], math.inf
+    for p in good:
+        if p["error"] < best:
+            front.append(p)
+            best = p["error"]
+    return front
+
+
+def _paths(ctx, meths, quick, case, t_end, window, value, ref, fine):
+    """Every formulation's (N, step) points for one problem: its fine-step curve ``fine[m]``
+    plus the coarser steps (:func:`_coarse_steps`); returns {m: {"points", "front"}}.  The
+    fixed-step runs (seconds each) are computed first in the report's process pool."""
+    for m, cls in meths.items():
+        steps = _coarse_steps(_step(cls, quick, t_end))
+        if "dt" in steps[0]:
+            ctx.prefetch("simulate", {"case": case, "method": m, "t_end": t_end,
+                                      "window": window, "samples_per_period": 10},
+                         {"n": [n for n in _ladder(cls, quick) if n >= cls.min_n],
+                          "dt": [s["dt"] for s in steps]})
+    out = {}
+    for m, cls in meths.items():
+        pts = list(fine[m])
+        for step in _coarse_steps(_step(cls, quick, t_end)):
+            pts += _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step)
+        out[m] = {"points": pts, "front": pareto_front(pts)}
+    return out
+
+
+def _case7_reference(ctx, window):
+    """Case 7's frame-free displacement over ``window`` from the collocated orbit
+    (:data:`COLL_REF`): (value, how), or (None, why)."""
+    res, _ = ctx.compute("periodic", {"case": "7", **COLL_REF})
+    if not ok(res):
+        return None, f"collocation failed: {res.get('message') or res.get('status')}"
+    period = get_case("7").forcing.period
+    return (float((window[1] - window[0]) * res["speed_magnitude"]),
+            f"collocation of the periodic orbit, N = {COLL_REF['n']}, K = "
+            f"{COLL_REF['intervals']}, (T2 - T1) |<V>|, period {period:g}; the magnitude, not "
+            "x0(10) - x0(5): case 7 swims at an angle to the x-axis, which the orbit alone "
+            "does not fix")
 
 
 def _semicircle_reference(ctx):
@@ -424,15 +498,35 @@ def compute_inextensibility(ctx) -> dict:
              if not (q and QUICK_SKIPS_FIXED_STEP and "rtol" not in c.step_modes)}
     if not meths:
         return {"unavailable": True}
-    case6 = {m: _curve(ctx, m, cls, q, "6", 10.0, [5.0, 10.0],
-                       lambda r: r.get("displacement_window"), D_REF)
-             for m, cls in meths.items()}
-    semi_ref, semi_unc, semi_ns = _semicircle_reference(ctx)
-    semi = {}
-    if semi_ref is not None:
-        semi = {m: _curve(ctx, m, cls, q, "semicircle", SEMI_T, None,
-                          lambda r: r.get("end_to_end_final"), semi_ref)
+    window = [5.0, 10.0]
+    observables = {"6": (lambda r: r.get("displacement_window"), D_REF,
+                         "D = x0(10) - x0(5)", "D", "collocation of the periodic orbit, error ~1e-9"),
+                   "7": (lambda r: (None if r.get("speed_magnitude") is None else
+                                    (window[1] - window[0]) * r["speed_magnitude"]), None,
+                         "|X_c(10) - X_c(5)| (centroid, frame-free)", "|dX_c|", None)}
+    cases = {}
+    for case in ACC_CASES[0 if q else 1]:
+        value, ref, what, short, how = observables[case]
+        if ref is None:
+            ref, how = _case7_reference(ctx, window)
+        if ref is None:
+            cases[case] = {"what": what, "short": short, "ref": None, "ref_how": how,
+                           "fine": {}, "paths": {}}
+            continue
+        fine = {m: _curve(ctx, m, cls, q, case, 10.0, window, value, ref)
                 for m, cls in meths.items()}
+        cases[case] = {"what": what, "short": short, "ref": ref, "ref_how": how, "fine": fine,
+                       "paths": _paths(ctx, meths, q, case, 10.0, window, value, ref, fine)}
+    case6 = cases["6"]["fine"]
+    semi_ref, semi_unc, semi_ns = _semicircle_reference(ctx)
+    semi, semi_paths = {}, {}
+    if semi_ref is not None:
+        def end_to_end(r):
+            return r.get("end_to_end_final")
+        semi = {m: _curve(ctx, m, cls, q, "semicircle", SEMI_T, None, end_to_end, semi_ref)
+                for m, cls in meths.items()}
+        semi_paths = _paths(ctx, meths, q, "semicircle", SEMI_T, None, end_to_end, semi_ref,
+                            semi)
     within = {}
     for m, pts in case6.items():
         hit = next((p["n"] for p in pts if p["error"] is not None and p["error"] <= 1e-2), None)
@@ -442,16 +536,19 @@ def compute_inextensibility(ctx) -> dict:
     cond = _conditioning(ctx, every, q)
     pen = _penalty(ctx, q, semi_ref) if "penalty" in meths and semi_ref is not None else None
     # the finest run of every formulation converges to the common reference
-    for m, pts in case6.items():
-        fine = [p for p in pts if p["error"] is not None]
-        if len(fine) >= 2:
-            ctx.check(m, "case 6 D(10)-D(5): error at the finest N of the ladder below the "
-                      "one at the coarsest", fine[-1]["error"],
-                      bool(fine[-1]["error"] < fine[0]["error"]),
-                      f"N = {fine[0]['n']}: {fine[0]['error']:.1e}, N = {fine[-1]['n']}: "
-                      f"{fine[-1]['error']:.1e} vs D_ref = {D_REF}")
-    verdicts = _verdicts(case6, semi, robust)
-    data = {"skipped": [m for m in every if m not in meths], "case6": case6, "semi": semi, "semi_reference": semi_ref,
+    for case, c in cases.items():
+        for m, pts in c["fine"].items():
+            fine = [p for p in pts if p["error"] is not None]
+            if len(fine) >= 2:
+                ctx.check(m, f"case {case} {c['what']}: error at the finest N of the ladder "
+                          "below the one at the coarsest", fine[-1]["error"],
+                          bool(fine[-1]["error"] < fine[0]["error"]),
+                          f"N = {fine[0]['n']}: {fine[0]['error']:.1e}, N = {fine[-1]['n']}: "
+                          f"{fine[-1]['error']:.1e} vs the reference {c['ref']:.10g}")
+    verdicts = _verdicts({m: p["points"] for m, p in cases["6"]["paths"].items()},
+                         {m: p["points"] for m, p in semi_paths.items()}, robust)
+    data = {"skipped": [m for m in every if m not in meths], "cases": cases,
+            "semi_paths": semi_paths, "case6": case6, "semi": semi, "semi_reference": semi_ref,
             "semi_reference_uncertainty": semi_unc, "semi_reference_ns": list(semi_ns), "within_1pct": within, "robust": robust,
             "drift": drift, "conditioning": cond, "cond_h": COND_H, "penalty": pen, "verdicts": verdicts, "d_ref": D_REF,
             "steps": {m: _step(cls, q) for m, cls in meths.items()},

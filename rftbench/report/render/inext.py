@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..compute.inext import EPS, SEMI_T, TARGETS
+from ..compute.inext import COARSEN, EPS, SEMI_T, TARGETS
 from . import markers as marker_cycle
 from ..io import pyplot, save_figure
 
@@ -23,30 +23,43 @@ def _step_text(step) -> str:
     return ", ".join(f"{k} {v:g}" for k, v in step.items())
 
 
+def _panels(d) -> list:
+    """(title, {method: {"points", "front"}}) of the accuracy-per-cost figure."""
+    out = [(f"case {case}: relative error of {c['what']}", c["paths"])
+           for case, c in d["cases"].items() if c["paths"]]
+    if d["semi_paths"]:
+        out.append((f"semicircle: end-to-end at t = {SEMI_T:g}, relative error",
+                    d["semi_paths"]))
+    return out
+
+
 def _wp_figure(ctx, d):
     plt = pyplot()
-    panels = [("case6", "case 6: |D/D_ref - 1|, D = x0(10) - x0(5)")]
-    if d["semi"]:
-        panels.append(("semi", f"semicircle: end-to-end at t = {SEMI_T:g}, relative error"))
+    panels = _panels(d)
+    if not panels:
+        return
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.3),
                              constrained_layout=True, squeeze=False)
-    for ax, (key, title) in zip(axes[0], panels):
-        marks = marker_cycle(d[key], "-")
-        for m, pts in d[key].items():
-            mk = marks[m]
-            good = [p for p in pts if p["error"] is not None]
-            if not good:
+    for ax, (title, paths) in zip(axes[0], panels):
+        marks = marker_cycle(paths, "-")
+        for m, path in paths.items():
+            front = path["front"]
+            if not front:
                 continue
-            line, = ax.loglog([p["wall"] for p in good], [max(p["error"], 1e-13) for p in good],
-                              mk, label=m, ms=4)
-            for p in good:
+            line, = ax.loglog([p["wall"] for p in front], [max(p["error"], 1e-13) for p in front],
+                              marks[m], label=m, ms=4)
+            rest = [p for p in path["points"] if p["error"] is not None and p not in front]
+            ax.loglog([p["wall"] for p in rest], [max(p["error"], 1e-13) for p in rest], ".",
+                      color=line.get_color(), alpha=0.3, ms=3)
+            for p in front:
                 ax.annotate(str(p["n"]), (p["wall"], max(p["error"], 1e-13)), fontsize=6,
                             textcoords="offset points", xytext=(3, 2), color=line.get_color())
         for t in TARGETS:
             ax.axhline(t, color="grey", ls=":", lw=0.8)
         ax.set_xlabel("wall time (s, as recorded in the store)")
         ax.set_ylabel("relative error")
-        ax.set_title(title + "\n(labels: N)", fontsize=9)
+        ax.set_title(title + "\n(lines: cheapest path over N and step, labels N; dots: the "
+                     "other runs)", fontsize=8)
         ax.legend(fontsize=7)
     save_figure(fig, ctx.figure_path("inext_work_precision.png"))
 
@@ -112,15 +125,33 @@ def _beta_figure(ctx, pen):
     save_figure(fig, ctx.figure_path("inext_penalty_beta.png"))
 
 
-def _curve_table(d, key, what):
+def _curve_table(curves, what):
+    """The fine-step curves ``curves`` {method: points} (the space error)."""
     out = [f"| method | step control | N | {what} | rel. error | wall (s) | steps |",
            "|---|---|---|---|---|---|---|"]
-    for m, pts in d[key].items():
+    for m, pts in curves.items():
         for p in pts:
             val = _g(p["value"], 9) if p["value"] is not None else f"failed ({p['status']})"
-            out.append(f"| {m} | {_step_text(d['steps'][m])} | {p['n']} | {val} | "
+            out.append(f"| {m} | {_step_text(p['step'])} | {p['n']} | {val} | "
                        f"{_e(p['error'])} | {_g(p['wall'])} | {_g(p['steps'])} |")
     return out
+
+
+def _front_table(paths):
+    """Each formulation's cheapest path: the (N, step) runs of its Pareto front in (wall,
+    error), and how many runs (and failures) it was drawn from."""
+    out = ["| method | cheapest path: N, step -> rel. error at wall (s) | runs (failed) |",
+           "|---|---|---|"]
+    for m, path in paths.items():
+        pts = "; ".join(f"N {p['n']}, {_step_text(p['step'])} -> {_e(p['error'], 1)} at "
+                        f"{_g(p['wall'], 2)}" for p in path["front"]) or "none"
+        failed = sum(p["error"] is None for p in path["points"])
+        out.append(f"| {m} | {pts} | {len(path['points'])} ({failed}) |")
+    return out
+
+
+def _coarsen_text() -> str:
+    return ", ".join(f"{k} x {', '.join(f'{f:g}' for f in fs)}" for k, fs in COARSEN.items())
 
 
 def _penalty_lines(pen):
@@ -174,16 +205,32 @@ def render_inextensibility(ctx, d) -> str:
             *([f"**Quick mode** runs the tolerance-driven formulations only; not run here "
                f"(fixed-step, 5-35 s per 10-period run): {', '.join(d['skipped'])}. The full "
                "report runs them.", ""] if d.get("skipped") else []),
-            "### Accuracy per cost: case 6, D = x0(10) - x0(5) from straight", "",
-            f"Reference D_ref = {d['d_ref']} (collocation of the periodic orbit, error ~1e-9).",
-            "", *_curve_table(d, "case6", "D"), ""]
+            "Both space and time are refined along each formulation's **cheapest path**: "
+            "every N of its ladder also runs at coarser step controls "
+            f"({_coarsen_text()} of the fine one), and the path is the lower envelope of all "
+            "its runs in (wall, error), the runs no cheaper run beats in accuracy (the "
+            "verdicts below read these paths). A coarse step whose time error happens to "
+            "cancel part of the space error can sit on a path below the fine-step curve: the "
+            "error is measured, not estimated. The tables list the fine-step curves (the "
+            "space error) and then the paths.", ""]
+    for case, c in d["cases"].items():
+        out += [f"### Accuracy per cost: case {case}, {c['what']} from straight", ""]
+        if c["ref"] is None:
+            out += [f"**Not available:** no reference ({c['ref_how']}).", ""]
+            continue
+        out += [f"Reference {_g(c['ref'], 10)} ({c['ref_how']}).", "",
+                *_curve_table(c["fine"], c["short"]), "", "Cheapest paths:", "",
+                *_front_table(c["paths"]), ""]
+    if len(d["cases"]) == 1:
+        out += ["Case 7 (frame-free displacement) is in the full report only.", ""]
     if d["semi"]:
         out += [f"### Accuracy per cost: semicircle relaxation (kappa0 = 0), end-to-end "
                 f"distance at t = {SEMI_T:g}", "",
                 f"Reference {_g(d['semi_reference'], 10)}: method_a, Richardson of N = "
                 f"{', '.join(map(str, d.get('semi_reference_ns', [])))} at rtol 1e-10 (its "
                 f"estimate {_e(d['semi_reference_uncertainty'])}).", "",
-                *_curve_table(d, "semi", "end-to-end"), ""]
+                *_curve_table(d["semi"], "end-to-end"), "", "Cheapest paths:", "",
+                *_front_table(d["semi_paths"]), ""]
     out += ["![accuracy per cost](figures/inext_work_precision.png)", "",
             "### Robustness", ""]
     rb = next(iter(d["robust"].values()))

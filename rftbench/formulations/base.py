@@ -635,7 +635,7 @@ def forcing_sx(forcing: Forcing, s, t, deriv: int = 0, t_deriv: int = 0):
 
 
 def lru_get(cache: dict, key, make, size: int = 8):
-    """``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
+    r"""``cache[key]``, made by ``make()`` on a miss; at most ``size`` entries, the least
     recently used dropped first (``dict`` keeps insertion order).  The formulations keep their
     symbolic builds, IDAS integrators and consistent starts in such caches.  An unhashable
     ``key`` (a custom forcing without ``__hash__``) is not cached: ``make()``.

@@ -67,7 +67,9 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                            "tests/unit/test_mutants_base.py"]),
     "method_a": (["rftbench/formulations/method_a.py"],
                  ["tests/properties/test_formulation_properties.py",
-                  "tests/unit/test_spectral_ct.py"]),
+                  "tests/unit/test_spectral_ct.py",
+                  # 2026-12-17 (wt13d): the integrator reuse and the fixed-step path
+                  "tests/unit/test_idas_reuse.py", "tests/unit/test_mutants_method_a.py"]),
     "method_b": (["rftbench/formulations/method_b.py"],
                  ["tests/unit/test_method_b.py", "tests/unit/test_mutants_method_b.py"]),
     "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),

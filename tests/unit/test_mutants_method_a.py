@@ -22,6 +22,7 @@ import math
 import numpy as np
 import pytest
 
+from rftbench.cases import get_case
 from rftbench.formulations import method_a as ma
 from rftbench.formulations.base import WorkCounters
 from rftbench.formulations.method_a import MethodA, MethodAPrinted, dense_velocity_method_a
@@ -180,6 +181,25 @@ def test_failed_fixed_step_run_is_a_status_with_an_empty_solution(cls):
     assert tr.raw.X.shape == (0, N + 1, 2) and tr.raw.kappa.shape == (0, N + 1)
     assert tr.raw.theta.shape == (0, N) and tr.raw.t.shape == (0,)
     np.testing.assert_allclose(tr.raw.s_kappa, np.arange(N + 1) / N, rtol=0, atol=1e-15)
+
+
+def test_printed_scheme_converges_to_method_a_at_its_first_order():
+    r"""``method_a_printed`` (eqs. ``our_disc0``-``our_disc2`` as printed, declared
+    ``space_order = 1``) and the consistent second-order ``method_a`` discretise the same
+    continuum problem, so their node positions differ by :math:`O(N^{-1})`: least-squares
+    order of :math:`\max_i|\mathbf X^{\rm printed}_i-\mathbf X^{(a)}_i|` at t = 0.02 over
+    N = 8..64 (the wave case from the semicircle, IDAS rtol = 1e-10) within +-0.15 of 1
+    (measured 0.96; local slopes 0.85, 1.00, 1.02)."""
+    c = get_case("wave")
+    ns, diff = (8, 16, 32, 64), []
+    for n in ns:
+        a, p = (cls(n, c.params, c.forcing).solve(semicircle(), (0.0, T), t_eval=[0.0, T],
+                                                   rtol=1e-10, atol=1e-10)
+                for cls in (MethodA, MethodAPrinted))
+        assert a.success and p.success, (a.message, p.message)
+        diff.append(np.max(np.abs(p.X[-1] - a.X[-1])))
+    order = -np.polyfit(np.log(ns), np.log(diff), 1)[0]
+    assert abs(order - MethodAPrinted.space_order) <= 0.15, (order, diff)
 
 
 # ---- output columns ---------------------------------------------------------------------

@@ -74,7 +74,8 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                  ["tests/unit/test_method_b.py", "tests/unit/test_mutants_method_b.py"]),
     "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
     "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
-    "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
+    "spectral_ct": (["rftbench/formulations/spectral_ct.py"],
+                    ["tests/unit/test_spectral_ct.py", "tests/unit/test_mutants_spectral_ct.py"]),
     # defined 2026-12-17 (wt13c), not run yet: the three files take 45 s wall together (load average ~4 on 2 cores)
     "optimize": (["rftbench/optimize.py"],
                  ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
@@ -121,6 +122,7 @@ RERUN_SKIP: dict[str, list[str]] = {
                       "tests/properties/test_linear_properties.py"],
     "linear_optimize": ["tests/unit/test_linear_optimize.py"],
     "method_b": ["tests/unit/test_method_b.py"],
+    "spectral_ct": ["tests/unit/test_spectral_ct.py"],
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]

@@ -3,8 +3,9 @@ r"""Sharper tests of method (a) (``rftbench.formulations.method_a``; eqs. ``Xpar
 ``reference/mutation/summary.md``.
 
 The pre-existing selection of ``tests/mutation/mutation.py`` ran method (a) only on its
-adaptive path (IDAS, ``rtol=``).  These tests do their own small runs (N = 8, t <= 0.02,
-well under a second each) of what it never reached: the fixed-step BDF2 path
+adaptive path (IDAS, ``rtol=``).  These tests do their own small runs (N = 8, one ladder
+N = 8..64; t <= 0.02; 4-10 s wall for the file on the shared 2-core machine) of what it never
+reached: the fixed-step BDF2 path
 (``_step_functions``, ``_newton``, ``_solve_fixed``, ``_interpolate``) for both variants, the
 dense reference assembly :func:`dense_velocity_method_a`, the progress-bar chunks of the IDAS
 driver, IDAS' initial step (``dt`` with ``rtol``), the start sample at ``t0`` and the columns
@@ -70,9 +71,8 @@ def test_fixed_step_bdf2_is_second_order_against_idas(cls):
     r"""BDF2 (backward-Euler start) on the same semi-discrete DAE converges at its declared
     order 2 to the IDAS solution (rtol = 1e-12, an independent integrator): the curvature at
     t = 0.02 from a straight start, dt = T/20..T/160 (4 refinements), least-squares order
-    within +-0.15 of ``time_order`` (measured 2.12 for method_a, local slopes 2.18, 2.11, 2.06; 2.02 for
-    method_a_printed),
-    with one step per grid step (``counters.steps``)."""
+    within +-0.15 of ``time_order`` (measured 2.12 for method_a, local slopes 2.18, 2.11,
+    2.06; 2.02 for method_a_printed), with one step per grid step (``counters.steps``)."""
     ref = cls(N, PARAMS, FORCING).solve(straight(), (0.0, T), t_eval=[0.0, T], rtol=1e-12,
                                         atol=1e-12)
     assert ref.success, ref.message
@@ -250,24 +250,25 @@ def test_progress_chunks_agree_with_one_call(monkeypatch):
     r"""With a progress bar (stderr a terminal) a run of >= 200 outputs is split into
     ``_progress_chunks`` IDAS calls, each restarted from the state reached: every output is
     returned, the bar reaches the end time and is closed, and the samples agree with the
-    single call to the tolerance (rtol = 1e-9; measured ~1e-10 apart)."""
+    single call to the tolerance: nodes within 100 rtol, curvatures (N theta differences)
+    within 1000 rtol (rtol = 1e-9; measured 3.6e-9 and 5.7e-8 apart)."""
     bar = _Bar()
     monkeypatch.setattr(ma, "_progress_bar", lambda total, enabled: bar if enabled else None)
-    t_eval = np.linspace(0.0, T, 201)
-    one = MethodA(N, PARAMS, FORCING).solve(straight(), (0.0, T), t_eval=t_eval, rtol=1e-9)
+    t_eval, rtol = np.linspace(0.0, T, 201), 1e-9
+    one = MethodA(N, PARAMS, FORCING).solve(straight(), (0.0, T), t_eval=t_eval, rtol=rtol)
     made = []
     orig = MethodA._new_integrator
     monkeypatch.setattr(MethodA, "_new_integrator",
                         lambda self, *a: made.append(a[2]) or orig(self, *a))
     m = MethodA(N, PARAMS, FORCING)
-    chunked = m.solve(straight(), (0.0, T), t_eval=t_eval, rtol=1e-9, progress=True)
+    chunked = m.solve(straight(), (0.0, T), t_eval=t_eval, rtol=rtol, progress=True)
     assert one.success and chunked.success, chunked.message
     assert len(made) == MethodA._progress_chunks and sum(len(g) for g in made) == 200
     assert bar.closed and bar.updates == MethodA._progress_chunks
     assert bar.n == pytest.approx(T, rel=1e-12)
     np.testing.assert_array_equal(chunked.raw.t, t_eval)
-    np.testing.assert_allclose(chunked.X, one.X, rtol=0, atol=1e-7)
-    np.testing.assert_allclose(chunked.raw.kappa, one.raw.kappa, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(chunked.X, one.X, rtol=0, atol=100 * rtol)
+    np.testing.assert_allclose(chunked.raw.kappa, one.raw.kappa, rtol=0, atol=1000 * rtol)
 
 
 def test_fixed_step_progress_bar_reaches_the_end(monkeypatch):
@@ -284,7 +285,6 @@ def test_fixed_step_progress_bar_reaches_the_end(monkeypatch):
 def test_progress_bar_only_on_a_terminal(monkeypatch):
     """``_progress_bar``: None when not asked for or when stderr is not a terminal, else a
     tqdm bar over the time span."""
-    pytest.importorskip("tqdm")
     monkeypatch.setattr(ma.sys, "stderr", io.StringIO())
     assert ma._progress_bar(1.0, True) is None
 
@@ -312,13 +312,13 @@ def test_output_at_t0_within_the_tie_is_the_initial_state():
 def test_initial_step_reaches_idas():
     r"""``dt`` with ``rtol`` is IDAS' initial step (``step0``): the integrator reports it as
     the step it started with (``hinused``), and the run agrees with the one IDAS starts by
-    itself to the tolerance."""
+    itself within 100 rtol (measured 1.1e-9 at rtol = 1e-9)."""
     m = MethodA(N, PARAMS, FORCING)
-    h0 = 3.7e-7
-    tr = m.solve(straight(), (0.0, T), t_eval=[0.0, T], rtol=1e-9, dt=h0)
+    h0, rtol = 3.7e-7, 1e-9
+    tr = m.solve(straight(), (0.0, T), t_eval=[0.0, T], rtol=rtol, dt=h0)
     assert tr.success, tr.message
     (F,) = [F for key, F in m._build()["integrators"].items() if key[5] == h0]
     assert F.stats()["hinused"] == pytest.approx(h0, rel=1e-12)
-    auto = MethodA(N, PARAMS, FORCING).solve(straight(), (0.0, T), t_eval=[0.0, T], rtol=1e-9)
+    auto = MethodA(N, PARAMS, FORCING).solve(straight(), (0.0, T), t_eval=[0.0, T], rtol=rtol)
     assert auto.success
-    np.testing.assert_allclose(tr.X, auto.X, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(tr.X, auto.X, rtol=0, atol=100 * rtol)

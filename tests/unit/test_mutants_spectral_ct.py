@@ -46,7 +46,8 @@ def test_wave_run_agrees_with_method_a_richardson_limit():
     s = 0, 1/4, .., 1 of ``spectral_ct`` (N = 20, rtol = 1e-11) against ``method_a``
     Richardson-extrapolated from N = 64, 128 (declared order 2, rtol = 1e-11) agree within 3x
     the sum of the two error estimates (the extrapolation's change from N = 32, 64 and
-    ``spectral_ct``'s change N = 16 -> 20; measured 6e-9 against 8.6e-8 + 1e-7)."""
+    ``spectral_ct``'s change N = 16 -> 20; measured 6e-9 against 8.6e-8 + 1e-7); a repeated
+    solve (the cached integrator) repeats it bitwise."""
     c = get_case("wave")
     ma = {n: _quarter_nodes(MethodA(n, c.params, c.forcing).solve(
         TILTED, (0.0, T), t_eval=[0.0, T], rtol=1e-11, atol=1e-11), n) for n in (32, 64, 128)}
@@ -67,8 +68,8 @@ def test_step_matrix_is_the_bdf1_jacobian_of_the_dae():
     r"""``step_matrix`` (through the ``_idas_start`` hook) at the consistent start of a curved
     shape: :math:`\begin{pmatrix}h^{-1}I-f_x&-f_z\\ g_x&g_z\end{pmatrix}` with :math:`f`,
     :math:`g` the DAE's ``ode`` and ``alg``, here checked against central difference
-    quotients of the DAE function (step 1e-6; agreement 1e-6 relative to the largest
-    entry, the quotients' truncation and round-off)."""
+    quotients of the DAE function (relative step 1e-6): within 1e-8 of the largest entry
+    (1.9e6 at N = 8), the quotients' truncation and round-off (measured 2.7e-10)."""
     c = get_case("wave")
     f = SpectralCT(8, c.params, c.forcing)
     shape = Shape(Poly((0.2, 1.0, -0.5)), (0.0, 0.0), "curved")
@@ -92,7 +93,7 @@ def test_step_matrix_is_the_bdf1_jacobian_of_the_dae():
     ref = np.vstack([-D[:x.size], D[x.size:]])
     ref[np.arange(x.size), np.arange(x.size)] += 1.0 / h
     assert J.shape == (w0.size, w0.size)
-    np.testing.assert_allclose(J, ref, rtol=0, atol=1e-6 * np.max(np.abs(ref)))
+    np.testing.assert_allclose(J, ref, rtol=0, atol=1e-8 * np.max(np.abs(ref)))
 
 
 def test_overflowing_start_is_a_failed_status_with_its_message():
@@ -140,14 +141,15 @@ def test_failure_before_the_first_output_is_an_empty_solution():
 def test_initial_step_reaches_idas():
     r"""``dt`` given with ``rtol`` is IDAS' initial step (``step0``): the integrator reports
     it as the step it started with (``hinused``); the run agrees with the one IDAS starts by
-    itself to the tolerance."""
+    itself within 100 rtol (measured 7e-11 at rtol = 1e-9)."""
     c = get_case("wave")
     f = SpectralCT(12, c.params, c.forcing)
-    h0 = 3.7e-9
-    tr = f.solve(TILTED, (0.0, T), t_eval=[0.0, T], rtol=1e-9, dt=h0)
+    h0, rtol = 3.7e-9, 1e-9
+    tr = f.solve(TILTED, (0.0, T), t_eval=[0.0, T], rtol=rtol, dt=h0)
     assert tr.success, tr.message
     (F,) = [F for key, F in f._build()["integrators"].items() if key[5] == h0]
     assert F.stats()["hinused"] == pytest.approx(h0, rel=1e-12)
     auto = SpectralCT(12, c.params, c.forcing).solve(TILTED, (0.0, T), t_eval=[0.0, T],
-                                                     rtol=1e-9)
-    np.testing.assert_allclose(tr.X, auto.X, rtol=0, atol=1e-6)
+                                                     rtol=rtol)
+    assert auto.success, auto.message
+    np.testing.assert_allclose(tr.X, auto.X, rtol=0, atol=100 * rtol)

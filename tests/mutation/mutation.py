@@ -70,8 +70,10 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                   "tests/unit/test_spectral_ct.py"]),
     "method_b": (["rftbench/formulations/method_b.py"],
                  ["tests/unit/test_method_b.py", "tests/unit/test_mutants_method_b.py"]),
-    "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
-    "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
+    "moreau": (["rftbench/formulations/moreau.py"],
+               ["tests/unit/test_moreau.py", "tests/unit/test_mutants_moreau.py"]),
+    "penalty": (["rftbench/formulations/penalty.py"],
+                ["tests/unit/test_penalty.py", "tests/unit/test_mutants_penalty.py"]),
     "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
     # defined 2026-12-17 (wt13c), not run yet: the three files take 45 s wall together (load average ~4 on 2 cores)
     "optimize": (["rftbench/optimize.py"],
@@ -121,6 +123,16 @@ RERUN_SKIP: dict[str, list[str]] = {
     "method_b": ["tests/unit/test_method_b.py"],
 }
 
+#: module -> mutmut's ``process_isolation``.  Its default, "fork", forks every mutant's test
+#: run from the main process, which has run the whole selection once in-process for the stats:
+#: module-level caches filled there (the formulations' ``_BUILD_CACHE`` of symbolic builds and
+#: IDAS integrators, keyed by N, gamma, forcing, ...) are inherited, so a mutant of a cached
+#: builder (``_new_build``) is never executed by a test whose key the stats run built, and
+#: survives.  Measured 2026-12-17 (wt13e, penalty, seed-13 sample of 60, pre-existing tests):
+#: "fork" 22 killed / 38 survived, all 29 sampled ``_new_build`` mutants among the survivors
+#: (``V = None`` too); "forkserver" forks from a server that has only collected the tests.
+ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver"}
+
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 
 
@@ -138,7 +150,8 @@ def mutmut_section(module: str, rerun: bool = False) -> str:
             'source_paths = ["rftbench/"]\n'
             f"only_mutate = {_toml_list(files)}\n"
             f"pytest_add_cli_args = {_toml_list(args)}\n"
-            f"pytest_add_cli_args_test_selection = {_toml_list(tests)}\n")
+            f"pytest_add_cli_args_test_selection = {_toml_list(tests)}\n"
+            + (f'process_isolation = "{ISOLATION[module]}"\n' if module in ISOLATION else ""))
 
 
 def prepare(module: str, before: bool = False, rerun: bool = False) -> Path:

@@ -195,14 +195,8 @@ def test_idas_options_are_the_documented_ones(monkeypatch):
     (module notes, :data:`~rftbench.formulations.penalty.TENSION_ATOL_POWER` = 2), the Newton
     convergence coefficient and step budget of the class, no IDAS initial-condition
     calculation and :math:`\dot x(t_0)` the ODE's right-hand side at the start."""
-    made = []
-    real = ca.integrator
-
-    def spy(*args):
-        made.append(args)
-        return real(*args)
-
-    monkeypatch.setattr(ca, "integrator", spy)
+    made = []                               # the arguments of every integrator created
+    monkeypatch.setattr(ca, "integrator", lambda *a, real=ca.integrator: made.append(a) or real(*a))
     n, rtol, atol = 6, 1e-6, 3e-8
     c = get_case("wave")
     F = Penalty(n, c.params, c.forcing, beta=1e4)

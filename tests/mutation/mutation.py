@@ -70,10 +70,15 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                   "tests/unit/test_spectral_ct.py"]),
     "method_b": (["rftbench/formulations/method_b.py"],
                  ["tests/unit/test_method_b.py", "tests/unit/test_mutants_method_b.py"]),
+    # + the formulation's item of test_idas_reuse.py (reads the build's "integrators" cache)
     "moreau": (["rftbench/formulations/moreau.py"],
-               ["tests/unit/test_moreau.py", "tests/unit/test_mutants_moreau.py"]),
+               ["tests/unit/test_moreau.py", "tests/unit/test_mutants_moreau.py",
+                "tests/unit/test_idas_reuse.py::test_a_reused_integrator_repeats_a_fresh_build"
+                "[moreau]"]),
     "penalty": (["rftbench/formulations/penalty.py"],
-                ["tests/unit/test_penalty.py", "tests/unit/test_mutants_penalty.py"]),
+                ["tests/unit/test_penalty.py", "tests/unit/test_mutants_penalty.py",
+                 "tests/unit/test_idas_reuse.py::test_a_reused_integrator_repeats_a_fresh_build"
+                 "[penalty]"]),
     "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
     # defined 2026-12-17 (wt13c), not run yet: the three files take 45 s wall together (load average ~4 on 2 cores)
     "optimize": (["rftbench/optimize.py"],

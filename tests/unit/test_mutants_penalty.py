@@ -236,3 +236,21 @@ def test_cached_integrators_are_keyed_by_their_grid(monkeypatch):
     assert a.success and b.success and fresh.success
     np.testing.assert_array_equal(b.X[-1], fresh.X[-1])
     assert np.max(np.abs(b.X[-1] - a.X[-1])) > 1e-4
+
+
+def test_a_soft_modulus_below_one_is_valid():
+    """Any finite beta > 0 is a modulus (the inextensibility study runs soft springs): 0.5
+    and 1e-3 are accepted as given."""
+    assert Penalty(8, beta=0.5).beta == 0.5 and Penalty(8, beta=1e-3).beta == 1e-3
+
+
+def test_an_idas_input_failure_is_a_status_naming_the_start_time():
+    """rtol = 1e-300 passes the input checks (> 0, finite) but IDAS refuses it
+    (``IDA_ILL_INPUT``, without an "At t =" line): a failed status whose message names the
+    start of the call, t0 = 0.25, not a crash."""
+    c = get_case("wave")
+    tr = Penalty(8, c.params, c.forcing).solve(c.shape, (0.25, 0.3), t_eval=[0.25, 0.3],
+                                               rtol=1e-300)
+    assert tr.status == -1 and not tr.success
+    assert tr.message.startswith("IDAS failed after t = 0.25:") and "IDA_ILL_INPUT" in tr.message
+    assert tr.t.tolist() == [0.25]                       # the initial sample, nothing after it

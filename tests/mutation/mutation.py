@@ -73,12 +73,15 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "moreau": (["rftbench/formulations/moreau.py"], ["tests/unit/test_moreau.py"]),
     "penalty": (["rftbench/formulations/penalty.py"], ["tests/unit/test_penalty.py"]),
     "spectral_ct": (["rftbench/formulations/spectral_ct.py"], ["tests/unit/test_spectral_ct.py"]),
-    # defined 2026-12-17 (wt13c), not run yet: the three files take 45 s wall together (load average ~4 on 2 cores)
+    # defined 2026-12-17 (wt13c); run as seeded samples on 2026-12-17 (wt13f) with the SLOW
+    # lists below (the three files take 45 s wall together at load average ~4 on 2 cores)
     "optimize": (["rftbench/optimize.py"],
                  ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
-                  "tests/unit/test_solver_cache.py"]),
+                  "tests/unit/test_solver_cache.py", "tests/unit/test_mutants_optimize.py"]),
     "collocation_transcription": (["rftbench/collocation/transcription.py"],
-                                  ["tests/unit/test_solver_cache.py"]),
+                                  ["tests/unit/test_solver_cache.py",
+                                   "tests/verification/test_collocation.py",
+                                   "tests/unit/test_mutants_transcription.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without
@@ -100,6 +103,32 @@ SLOW: dict[str, list[str]] = {
            "tests/unit/test_moreau.py::test_battery_rejects_a_false_exactness_declaration"]
        for m in ("formulations_base", "method_a", "method_b", "moreau", "penalty",
                  "spectral_ct")},
+    # optimize (measured 2026-12-17, wt13f, load average ~4 on 2 cores, --durations): the
+    # tests (or their fixtures) that solve an NLP at N = K >= 12 or run the API's verification,
+    # 4.6-30 s each; tests/unit/test_mutants_optimize.py does its own small solves instead
+    "optimize": [
+        "tests/unit/test_nlopt_work.py::test_unresolved_grid_is_not_labelled_optimal",
+        "tests/unit/test_nlopt_work.py::test_cli_json_reports_the_unresolved_optimum_as_failed",
+        "tests/unit/test_nlopt_work.py::test_work_section_checks_and_render",
+        "tests/unit/test_optimize_speed.py::"
+        "test_phase_gauge_every_step_solve_succeeded_and_fewer_iterations",
+        "tests/unit/test_optimize_speed.py::test_phase_gauge_same_optimum",
+        "tests/unit/test_optimize_speed.py::"
+        "test_optimal_forcing_verifies_over_whole_periods_of_any_omega",
+        "tests/unit/test_solver_cache.py::"
+        "test_nonlinear_optimum_through_the_cache_equals_fresh_builds",
+    ],
+    # collocation transcription (same measurement): > 2.5 s each
+    "collocation_transcription": [
+        "tests/unit/test_solver_cache.py::"
+        "test_nonlinear_optimum_through_the_cache_equals_fresh_builds",
+        "tests/verification/test_collocation.py::test_orbit_agrees_with_time_stepper",
+        "tests/verification/test_collocation.py::test_cross_check_with_time_stepper",
+        "tests/verification/test_collocation.py::test_time_convergence_order",
+        "tests/verification/test_collocation.py::test_space_convergence_spectral",
+        "tests/verification/test_collocation.py::test_dae_matches_printed_theta_eqn_and_T_eqn",
+        "tests/verification/test_collocation.py::test_reflection_reverses_speed",
+    ],
     "linear_theory": [
         "tests/properties/test_linear_properties.py::test_reflection_reverses_speed_and_keeps_work",
         "tests/properties/test_linear_properties.py::test_quadratic_scaling_in_amplitude",

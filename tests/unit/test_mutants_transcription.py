@@ -1,0 +1,142 @@
+r"""Sharper tests of :mod:`rftbench.collocation.transcription` (issue 13, mutation testing).
+
+Each test builds its own small transcription (Chebyshev N = 12, K = 8 intervals, Radau
+d = 3: ~0.7 s per build), so that mutmut runs every test that reads a mutated function
+(a shared fixture would be attributed to the first test only).  Expected values are
+independent of the code under test: the linear theory
+(:class:`~rftbench.linear.theory.LinearPeriodicSolution`, a Chebyshev BVP in s), the
+continuum relaxation rate :math:`\lambda_1=\xi_1^4` (eq. ``eigenvals``), the optimiser's
+own speed and work functionals (:class:`~rftbench.optimize.OptimalForcingNLP`, a second
+implementation of the centroid velocity and mean angle in CasADi), the half-period mirror
+symmetry of a single temporal harmonic, and IPOPT's stopping rule at a start inside its
+tolerance.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rftbench.cases import get_case
+from rftbench.collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
+from rftbench.eigen import eigenvalues
+from rftbench.linear.theory import LinearPeriodicSolution
+
+
+def _pc(case="6", n=12, K=8):
+    c = get_case(case)
+    return PeriodicCollocation(PeriodicFilamentProblem(c.forcing, c.params, n), Collocation(K, 3, "radau"))
+
+
+def test_outputs_linear_limit_and_default_amplitude():
+    r"""At :math:`\varepsilon=10^{-3}` (case 6) the collocated orbit is in the linear regime:
+    the mean speed along :math:`\mathbf e_t(0,0)`, the mean of eq. ``swim_speed1`` and the
+    work per period (eq. ``work``) divided by :math:`\varepsilon^2` equal the linear theory's
+    (remainder :math:`O(\varepsilon^2)` plus the grid's error; measured 3.9e-7 - 4.1e-7
+    relative at N = 12, K = 8).  ``outputs(w)`` defaults to the amplitude 1."""
+    pc = _pc()
+    lin = LinearPeriodicSolution(pc.problem.forcing, 1.0)
+    e = 1e-3
+    sol = pc.solve("newton", e)
+    assert sol.converged and sol.return_status == "success"
+    o = sol.outputs
+    T = 2 * math.pi / pc.problem.forcing.omega
+    assert o["period"] == pytest.approx(T, rel=1e-15)
+    for key, ref in (("mean_speed", lin.mean_speed), ("mean_swim_speed1", lin.mean_speed),
+                     ("work_per_period", lin.work)):
+        assert abs(o[key] / e ** 2 - ref) <= 1e-6 * abs(ref), (key, o[key] / e ** 2, ref)
+    assert o["mean_power"] == pytest.approx(o["work_per_period"] / T, rel=1e-14)
+    assert pc.outputs(sol.w, e) == o
+    one = pc.solve("newton", 1.0)
+    assert one.converged and pc.outputs(one.w) == pc.outputs(one.w, 1.0) == one.outputs
+
+
+def test_outputs_agree_with_the_optimiser_functionals():
+    r"""A second implementation of the body-frame speed, mean velocity, mean orientation and
+    work: :meth:`OptimalForcingNLP.evaluate` (CasADi, pointwise :math:`\mathbf V`, :math:`\int\theta`
+    and power integrated with the collocation weights) on the same orbit, an eigenmode forcing
+    of amplitude ~0.3.  A single temporal harmonic does not rotate (half-period mirror
+    symmetry).  (The basepoint route :math:`\mathbf X_0(T)` is 34 % off the centroid
+    displacement at this N = 12, measured: it is checked against IDAS in
+    ``tests/verification/test_collocation.py``.)"""
+    from rftbench.optimize import OptimalForcingNLP
+
+    c = np.array([0.3, -0.1, 0.05, 0.2, 0.1, -0.25])
+    nlp = OptimalForcingNLP(12, 8, 3, "radau", 3, c)
+    w, ok, _, _ = nlp.newton_orbit(c)
+    assert ok
+    o, ev = nlp.pc.outputs(w, 1.0), nlp.evaluate(w, c)
+    T = nlp.problem.period
+    U = abs(ev["mean_speed"])
+    assert o["mean_speed_body"] == pytest.approx(ev["mean_speed"], rel=1e-10)
+    assert o["mean_orientation"] == pytest.approx(ev["mean_orientation"], rel=1e-10)
+    assert abs(o["mean_orientation"]) > 1e-3             # the test is not 0 == 0
+    assert np.allclose(np.array(o["displacement_per_period"]) / T, ev["mean_velocity"],
+                       rtol=0, atol=1e-10 * U)
+    assert o["mean_speed"] == pytest.approx(ev["mean_velocity"][0], rel=1e-10)
+    assert o["speed_magnitude"] == pytest.approx(ev["speed_magnitude"], rel=1e-10)
+    assert o["work_per_period"] == pytest.approx(ev["work_per_period"], rel=1e-10)
+    assert abs(o["rotation_per_period"]) <= 1e-12
+
+
+def test_decay_rates_at_rest_are_the_first_relaxation_rate():
+    r"""At :math:`\varepsilon=0` on the zero orbit the linearised shape operator is the
+    discrete :math:`-\partial_s^4` at every instant: its spectral abscissa is
+    :math:`-\lambda_1=-\xi_1^4=-500.5639` (eq. ``eigenvals``; measured 7.7e-12 relative at
+    N = 12), one value per collocation point, sorted in time."""
+    pc = _pc()
+    r = pc.decay_rates(np.zeros(pc.nw), 0.0)
+    lam1 = float(eigenvalues(1)[0])
+    assert r["alpha"].shape == (pc.K * pc.d,)
+    assert np.max(np.abs(r["alpha"] + lam1)) <= 1e-9 * lam1
+    assert np.array_equal(r["t"], np.sort(pc.t_coll))
+    for key in ("mean", "min", "max"):
+        assert r[key] == pytest.approx(-lam1, rel=1e-9)
+
+
+def test_decay_rates_follow_the_half_period_mirror():
+    r"""Case 6 at :math:`\varepsilon=1` (single harmonic): the orbit at :math:`t+T/2` is the
+    mirror image of the orbit at :math:`t`, and the spectrum of the linearised operator is
+    mirror invariant, so :math:`\alpha(t+T/2)=\alpha(t)`: with K = 8 the time-sorted rates
+    repeat after half of the points (measured 4e-14 relative) while varying along the orbit
+    (max - min = 24.4, measured); ``min``/``max``/``mean`` are those of the array."""
+    pc = _pc()
+    sol = pc.solve("newton", 1.0)
+    r = pc.decay_rates(sol.w, 1.0)
+    a, n = r["alpha"], r["alpha"].size
+    assert np.all(np.diff(r["t"]) > 0)
+    assert np.max(np.abs(a[:n // 2] - a[n // 2:])) <= 1e-10 * np.max(np.abs(a))
+    assert r["max"] - r["min"] > 1.0
+    assert (r["min"], r["max"], r["mean"]) == (a.min(), a.max(), pytest.approx(a.mean(), rel=1e-14))
+
+
+def test_ipopt_tolerance_reaches_ipopt_and_newton_reports_its_status():
+    r"""``tol`` reaches IPOPT: the linear-theory start at :math:`\varepsilon=1` has scaled
+    violation 7.5e-6 (measured), below IPOPT's tolerance ``tol / 10`` = 1e-4 at ``tol`` =
+    1e-3, so IPOPT accepts it in 0 iterations; at ``tol`` = 1e-10 it iterates.  Newton's
+    ``return_status`` is CasADi's (``success`` / ``max_iteration_reached``)."""
+    pc = _pc()
+    loose = pc.solve("ipopt", 1.0, tol=1e-3, continuation=False)
+    assert loose.converged and loose.iterations == 0
+    assert 1e-7 < loose.constraint_violation < 1e-4
+    tight = pc.solve("ipopt", 1.0, tol=1e-10, continuation=False)
+    assert tight.converged and tight.iterations >= 1 and tight.constraint_violation <= 1e-10
+    bad = pc.solve("newton", 8.0, continuation=False, max_iter=3)
+    assert bad.return_status == "max_iteration_reached" and bad.iterations == 3
+
+
+def test_newton_line_search_option_reaches_the_rootfinder():
+    r"""``line_search=True`` is handed to CasADi's Newton: from the linear guess at
+    :math:`\varepsilon=8` (outside Newton's basin: 50 plain iterations fail) three iterations
+    with the backtracking line search reduce the scaled violation further than three plain
+    ones (measured 2.4e-3 vs 3.3e-2) and give another iterate.  The scaled residual function
+    and a solver for the same options are built once per transcription."""
+    pc = _pc()
+    plain = pc.solve("newton", 8.0, continuation=False, max_iter=3)
+    ls = pc.solve("newton", 8.0, continuation=False, max_iter=3, line_search=True)
+    assert not plain.converged and not ls.converged
+    assert ls.constraint_violation < 0.5 * plain.constraint_violation
+    assert np.max(np.abs(ls.w - plain.w)) > 1e-3
+    assert pc.scaled_residual_function() is pc.scaled_residual_function()
+    assert pc.newton_solver(1e-9) is pc.newton_solver(1e-9)

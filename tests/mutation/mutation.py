@@ -148,6 +148,10 @@ RERUN_SKIP: dict[str, list[str]] = {
                       "tests/properties/test_linear_properties.py"],
     "linear_optimize": ["tests/unit/test_linear_optimize.py"],
     "method_b": ["tests/unit/test_method_b.py"],
+    "optimize": ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
+                 "tests/unit/test_solver_cache.py"],
+    "collocation_transcription": ["tests/unit/test_solver_cache.py",
+                                  "tests/verification/test_collocation.py"],
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]

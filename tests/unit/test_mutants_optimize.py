@@ -1,0 +1,157 @@
+r"""Sharper tests of :mod:`rftbench.optimize` (issue 13, mutation testing), on small NLPs.
+
+The pre-existing tests of the nonlinear optimum solve at N = K >= 12 (up to 30 s each); these
+use Chebyshev N = 8, K = 4 intervals, k_max = 2 (N = 8 resolves two modes), where one
+continuation step costs ~1-2 s, and each test does its own run (a shared fixture would be
+attributed by mutmut to the first test only).  Expected values are independent of the code
+paths under test: closed forms of the norm-constrained linear optimum (:math:`|a|=|b|=A`,
+so :math:`|c_{lin}|=\sqrt2A`), the projection identity
+:math:`\bar U=\mathbf V\cdot\mathbf e(\bar\theta)`, the closed-form phase of
+:func:`delta_modulo_time_shift` checked by its minimality, planted solver outputs
+(monkeypatched ``_run_ipopt``) and the documented defaults and messages.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rftbench import optimize as opt
+from rftbench._util import InputError, Status
+
+TINY = dict(n=8, intervals=4, k_max=2)
+
+
+def test_input_messages():
+    with pytest.raises(InputError, match="^without the norm constraint the amplitude is fixed by "
+                                         "--work; do not pass --amplitude$"):
+        opt.solve_nonlinear_optimum(norm_constraint=False, work=1e-3, amplitude=0.5, **TINY)
+    for amps in ([], [0.1, math.nan, 0.5], [0.1, -0.2, 0.5]):
+        with pytest.raises(InputError, match="^continuation amplitudes must be finite and > 0$"):
+            opt.solve_nonlinear_optimum(amplitude=0.5, amplitudes=amps, **TINY)
+
+
+def test_documented_defaults_reach_the_nlp(monkeypatch):
+    """``solve_nonlinear_optimum()`` builds the NLP of N = K = 16, Radau d = 3, k_max = 6,
+    gamma = 1, omega = 2 pi (the signature's defaults), for the case-8 coefficients at A = 1."""
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake(*args):
+        seen["args"] = args
+        raise Stop
+
+    monkeypatch.setattr(opt, "cached_nlp", fake)
+    with pytest.raises(Stop):
+        opt.solve_nonlinear_optimum()
+    n, K, d, scheme, k_max, c, gamma, omega, ad = seen["args"]
+    assert (n, K, d, scheme, k_max, gamma, omega, ad) == (16, 16, 3, "radau", 6, 1.0, 2 * math.pi, "mx")
+    assert np.linalg.norm(c[:6]) == pytest.approx(1.0, rel=1e-14)
+    assert np.linalg.norm(c[6:]) == pytest.approx(1.0, rel=1e-14)
+
+
+def test_two_step_continuation_records_and_progress():
+    r"""A = 0.5 by the continuation [0.25, 0.5] with the phase gauge (stage 1, shift onto
+    :math:`|a|=|b|`, polish): every step an optimum on the stated constraints, its records
+    consistent with closed forms, and progress reported per step and every 10 IPOPT
+    iterations (each step takes > 10 here: measured 7 + 19 and 3 + 19)."""
+    msgs = []
+    r = opt.solve_nonlinear_optimum(amplitude=0.5, progress=msgs.append, **TINY)
+    assert r.status is Status.SUCCESS and r.converged
+    assert [s["amplitude"] for s in r.steps] == pytest.approx([0.25, 0.5], rel=1e-12)
+    lin_c = np.concatenate([r.linear["a"], r.linear["b"]])
+    for j, s in enumerate(r.steps):
+        A = s["amplitude"]
+        assert s["status"] is Status.SUCCESS and s["return_status"] == "Solve_Succeeded"
+        assert s["phase_gauge_return_status"] == "Solve_Succeeded" and "shift_to_gauge" in s
+        assert s["iterations"] == s["phase_gauge_iterations"] + s["polish_iterations"]
+        assert 0.0 <= s["collocation_violation"] <= 1e-9
+        assert s["norm_a"] == pytest.approx(A, rel=1e-9) and s["norm_b"] == pytest.approx(A, rel=1e-9)
+        c = np.array(s["a"] + s["b"])
+        c_lin = lin_c * (A / r.amplitude)
+        # |c_lin| = sqrt(2) A: the linear optimum has |a| = |b| = A
+        assert s["relative_delta_coefficients"] == pytest.approx(
+            s["delta_coefficients"] / (math.sqrt(2) * A), rel=1e-9)
+        phi = s["phase_shift"]
+        dist = np.linalg.norm(opt.time_shift(c, phi) - c_lin)
+        assert dist == pytest.approx(s["delta_modulo_time_shift"], rel=1e-9, abs=1e-15)
+        assert all(np.linalg.norm(opt.time_shift(c, phi + d) - c_lin) > dist for d in (-1e-3, 1e-3))
+        assert abs(phi) > 1e-3                     # the optimum is a shifted forcing here
+        assert [m for m in msgs if m.startswith(f"step {j + 1}/2: amplitude ")]
+    assert sum(r.steps[k]["iterations"] for k in range(2)) == r.iterations
+    its = [m for m in msgs if m.startswith("    IPOPT iteration ")]
+    assert its and all(int(m.split()[2].rstrip(":")) % 10 == 0 for m in its)
+    vx, vy = r.details["mean_velocity"]
+    th = r.details["mean_orientation"]
+    assert vx * math.cos(th) + vy * math.sin(th) == pytest.approx(r.mean_speed, rel=1e-12)
+    assert math.hypot(vx, vy) == pytest.approx(r.details["speed_magnitude"], rel=1e-12)
+
+
+def test_a_failed_step_is_recorded_failed():
+    """One IPOPT iteration per stage: not an optimum; the step record and the result say
+    ``failed`` (the numbers are kept), and the continuation stops there."""
+    r = opt.solve_nonlinear_optimum(amplitude=0.5, max_iter=1, **TINY)
+    assert r.status is Status.FAILED and not r.converged
+    assert len(r.steps) == 1 and r.steps[0]["status"] is Status.FAILED
+    assert r.steps[0]["return_status"] == r.return_status == "Maximum_Iterations_Exceeded"
+    assert math.isfinite(r.mean_speed)
+
+
+def test_a_point_on_the_safeguard_box_is_not_an_optimum(monkeypatch):
+    r"""Planted: the stated NLP's solution moved onto the safeguard box, one coefficient at
+    exactly :math:`(1-10^{-6})\cdot1.001A` (the rejection threshold, inclusive); IPOPT's
+    ``Solve_Succeeded`` is then rejected with the reason."""
+    real = opt._run_ipopt
+
+    def planted(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
+        sol, st = real(S, nlp, w0, c0, q, lbx, lam, verbose, timing)
+        if len(q) == 3:           # the stated NLP (stage 1 also carries the phase row t)
+            nw, k = nlp.pc.nw, nlp.k_max
+            x = np.asarray(sol["x"]).ravel().copy()
+            box = -lbx[nw]
+            i = nw + int(np.argmax(np.abs(x[nw:nw + 2 * k])))
+            x[i] = math.copysign((1.0 - 1e-6) * box, x[i])
+            sol = dict(sol, x=x)
+        return sol, st
+
+    monkeypatch.setattr(opt, "_run_ipopt", planted)
+    r = opt.solve_nonlinear_optimum(amplitude=0.25, **TINY)
+    s = r.steps[-1]
+    assert r.status is Status.FAILED and s["status"] is Status.FAILED
+    assert s["return_status"] == f"Solve_Succeeded; rejected: coefficient box |c_k| <= {1.001 * 0.25:.4g} active"
+
+
+def test_adaptive_without_the_cache_and_verification_by_time_stepping(monkeypatch):
+    """``cache=False`` holds for the adaptive direct step too (no NLP enters the cache);
+    the time-stepper's verification of the optimum (method_a, N = 16, one period after one
+    period of transient) returns the window's centroid displacement, whose projection on the
+    mean orientation per unit time is the reported speed; windows of no or partial periods
+    are refused."""
+    opt.clear_nlp_cache()
+    r = opt.solve_nonlinear_optimum(amplitude=0.25, amplitudes="adaptive", cache=False, **TINY)
+    assert len(opt._NLP_CACHE) == 0
+    assert r.converged and len(r.steps) == 1 and r.details["adaptive"]["fallback"] is False
+    v = opt.verify_by_time_stepping(r.a, r.b, n=16, window=(1.0, 2.0), samples_per_period=20)
+    assert v["status"] is Status.SUCCESS and v["window"] == [1.0, 2.0]
+    D, th = v["displacement_window"], v["mean_orientation"]
+    assert D[0] * math.cos(th) + D[1] * math.sin(th) == pytest.approx(v["mean_speed"], rel=1e-9)
+    assert math.hypot(*D) == pytest.approx(v["speed_magnitude"], rel=1e-9)
+    assert v["mean_speed"] < 0 and abs(v["mean_speed"] / r.mean_speed - 1) < 0.05   # N = 8 vs 16
+    for bad in ((1.0, 2.5), (1.0, 1.0)):
+        with pytest.raises(InputError, match="must span whole periods"):
+            opt.verify_by_time_stepping(r.a, r.b, n=16, window=bad)
+
+
+def test_solvers_with_a_progress_callback_are_not_kept():
+    """An IPOPT instance built with an iteration callback is not cached (the NLP may outlive
+    the callback); one without is built once per constraint set and options."""
+    c = np.array([0.2, 0.1, 0.1, -0.2])
+    nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, c)
+    cb = opt._ipopt_iterations_callback(lambda s: None)(nlp.pc.nw + 7, nlp.pc.nw + 5)
+    nlp.nlp_solver(True, False, {"iteration_callback": cb})
+    assert nlp._nlp_solvers == {}
+    S = nlp.nlp_solver(True, False, {})
+    assert len(nlp._nlp_solvers) == 1 and nlp.nlp_solver(True, False, {}) is S

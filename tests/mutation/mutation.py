@@ -82,6 +82,13 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                                   ["tests/unit/test_solver_cache.py",
                                    "tests/verification/test_collocation.py",
                                    "tests/unit/test_mutants_transcription.py"]),
+    # defined 2026-12-17 (wt13f), run as seeded samples
+    "collocation_floquet": (["rftbench/collocation/floquet.py"],
+                            ["tests/verification/test_floquet.py",
+                             "tests/unit/test_mutants_floquet.py"]),
+    "collocation_problem": (["rftbench/collocation/problem.py"],
+                            ["tests/verification/test_collocation.py",
+                             "tests/unit/test_mutants_problem.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without
@@ -129,6 +136,13 @@ SLOW: dict[str, list[str]] = {
         "tests/verification/test_collocation.py::test_dae_matches_printed_theta_eqn_and_T_eqn",
         "tests/verification/test_collocation.py::test_reflection_reverses_speed",
     ],
+    "collocation_floquet": [
+        "tests/verification/test_floquet.py::test_exponent_is_even_and_quadratic_in_eps",
+        "tests/verification/test_floquet.py::"
+        "test_discrete_exponent_converges_to_minus_lambda1_at_order_2d_minus_1",
+        "tests/verification/test_floquet.py::"
+        "test_continuous_exponent_converges_under_substep_refinement_case6",
+    ],
     "linear_theory": [
         "tests/properties/test_linear_properties.py::test_reflection_reverses_speed_and_keeps_work",
         "tests/properties/test_linear_properties.py::test_quadratic_scaling_in_amplitude",
@@ -138,6 +152,10 @@ SLOW: dict[str, list[str]] = {
         "tests/properties/test_linear_properties.py::test_lambda_term_and_mean_speed",
     ],
 }
+
+#: problem.py: the same collocation tests, but its printed-equations test (2.7 s) stays in
+SLOW["collocation_problem"] = [t for t in SLOW["collocation_transcription"][1:]
+                               if "test_dae_matches_printed" not in t]
 
 #: module -> tests left out of a rerun of survivors only: the survivors already survived them
 #: in the recorded run (hypothesis property files, minutes per mutant on the loaded machine)
@@ -152,6 +170,8 @@ RERUN_SKIP: dict[str, list[str]] = {
                  "tests/unit/test_solver_cache.py"],
     "collocation_transcription": ["tests/unit/test_solver_cache.py",
                                   "tests/verification/test_collocation.py"],
+    "collocation_floquet": ["tests/verification/test_floquet.py"],
+    "collocation_problem": ["tests/verification/test_collocation.py"],
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]

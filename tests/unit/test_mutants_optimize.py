@@ -53,13 +53,35 @@ def test_documented_defaults_reach_the_nlp(monkeypatch):
     assert np.linalg.norm(c[6:]) == pytest.approx(1.0, rel=1e-14)
 
 
-def test_two_step_continuation_records_and_progress():
+def test_two_step_continuation_records_and_progress(monkeypatch):
     r"""A = 0.5 by the continuation [0.25, 0.5] with the phase gauge (stage 1, shift onto
     :math:`|a|=|b|`, polish): every step an optimum on the stated constraints, its records
     consistent with closed forms, and progress reported per step and every 10 IPOPT
-    iterations (each step takes > 10 here: measured 7 + 19 and 3 + 19)."""
+    iterations (each step takes > 10 here: measured 7 + 19 and 3 + 19).
+
+    The Newton re-solve after the shift starts from the stage-1 orbit shifted in time by
+    :math:`\phi/\omega`: its scaled violation at the shifted coefficients is the collocation
+    polynomials' interpolation error (measured 1.1e-7 and 8.9e-7; a shift by
+    :math:`\phi\omega` instead gave 1.1e-4 and 1.7e-4)."""
+    from rftbench.collocation import PeriodicCollocation
+
+    shifted, guess_violations = [], []
+    real_tsg, real_newton = PeriodicCollocation.time_shifted_guess, opt.OptimalForcingNLP.newton_orbit
+
+    def tsg(self, w, dt, p):
+        shifted.append(real_tsg(self, w, dt, p))
+        return shifted[-1]
+
+    def newton(self, c, guess=None, **kw):
+        if guess is not None and any(guess is g for g in shifted):
+            guess_violations.append(self.scaled_violation(guess, c))
+        return real_newton(self, c, guess=guess, **kw)
+
+    monkeypatch.setattr(PeriodicCollocation, "time_shifted_guess", tsg)
+    monkeypatch.setattr(opt.OptimalForcingNLP, "newton_orbit", newton)
     msgs = []
     r = opt.solve_nonlinear_optimum(amplitude=0.5, progress=msgs.append, **TINY)
+    assert len(guess_violations) == 2 and max(guess_violations) <= 1e-5, guess_violations
     assert r.status is Status.SUCCESS and r.converged
     assert [s["amplitude"] for s in r.steps] == pytest.approx([0.25, 0.5], rel=1e-12)
     lin_c = np.concatenate([r.linear["a"], r.linear["b"]])
@@ -82,6 +104,12 @@ def test_two_step_continuation_records_and_progress():
         assert abs(phi) > 1e-3                     # the optimum is a shifted forcing here
         assert [m for m in msgs if m.startswith(f"step {j + 1}/2: amplitude ")]
     assert sum(r.steps[k]["iterations"] for k in range(2)) == r.iterations
+    # the second step's stage 1 is warm-started (previous multipliers, mu_init 1e-6): fewer
+    # iterations than the cold first one (measured 3 vs 7; with mu_init ~1 it took 8)
+    assert r.steps[1]["phase_gauge_iterations"] < r.steps[0]["phase_gauge_iterations"]
+    # both polishes are cold starts next to their optimum, multipliers by least squares: alike
+    # (measured 19 and 19; the second one warm-started from zero multipliers took 29)
+    assert r.steps[1]["polish_iterations"] <= 1.25 * r.steps[0]["polish_iterations"]
     its = [m for m in msgs if m.startswith("    IPOPT iteration ")]
     assert its and all(int(m.split()[2].rstrip(":")) % 10 == 0 for m in its)
     vx, vy = r.details["mean_velocity"]
@@ -122,6 +150,26 @@ def test_a_point_on_the_safeguard_box_is_not_an_optimum(monkeypatch):
     s = r.steps[-1]
     assert r.status is Status.FAILED and s["status"] is Status.FAILED
     assert s["return_status"] == f"Solve_Succeeded; rejected: coefficient box |c_k| <= {1.001 * 0.25:.4g} active"
+
+
+def test_a_failed_ipopt_return_is_failed_even_when_feasible(monkeypatch):
+    """Planted: IPOPT's return status of the stated NLP replaced by
+    ``Maximum_Iterations_Exceeded`` at its (feasible, optimal) point: the step is ``failed``
+    because of the return status alone (its constraint violation is below the tolerance)."""
+    real = opt._run_ipopt
+
+    def planted(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
+        sol, st = real(S, nlp, w0, c0, q, lbx, lam, verbose, timing)
+        if len(q) == 3:
+            st = dict(st, return_status="Maximum_Iterations_Exceeded")
+        return sol, st
+
+    monkeypatch.setattr(opt, "_run_ipopt", planted)
+    r = opt.solve_nonlinear_optimum(amplitude=0.25, **TINY)
+    s = r.steps[-1]
+    assert s["constraint_violation"] <= 1e-9
+    assert s["status"] is Status.FAILED and r.status is Status.FAILED
+    assert s["return_status"] == r.return_status == "Maximum_Iterations_Exceeded"
 
 
 def test_adaptive_without_the_cache_and_verification_by_time_stepping(monkeypatch):

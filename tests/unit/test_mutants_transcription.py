@@ -140,3 +140,17 @@ def test_newton_line_search_option_reaches_the_rootfinder():
     assert np.max(np.abs(ls.w - plain.w)) > 1e-3
     assert pc.scaled_residual_function() is pc.scaled_residual_function()
     assert pc.newton_solver(1e-9) is pc.newton_solver(1e-9)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "found while checking Collocation.__post_init____mutmut_131 (issue 13): degree is validated "
+    "in [1, 9], but radau 9 and legendre 8, 9 are refused with 'inconsistent collocation "
+    "coefficients': the Lagrange derivatives built in the monomial basis (np.poly1d) have "
+    "round-off max|sum_r C_rj| = 1.7e-10 - 4.5e-10 above the check's atol 1e-10"))
+def test_every_validated_degree_builds():
+    from rftbench.collocation.transcription import SCHEMES
+
+    for scheme in SCHEMES:
+        for d in range(1, 10):
+            m = Collocation(4, d, scheme)
+            assert abs(m.b.sum() - 1.0) < 1e-12

@@ -172,8 +172,14 @@ class Collocation:
             I = np.polyint(ell)
             b[l] = I(1.0) - I(0.0)
             A[:, l] = I(pts) - I(0.0)
-        # consistency: C reproduces derivatives of polynomials, weights integrate to 1
-        if not (np.allclose(C.sum(axis=0), 0.0, atol=1e-10) and abs(b.sum() - 1.0) < 1e-12):
+        # consistency: C differentiates constants to zero and the weights integrate 1, to
+        # round-off relative to the size of the terms.  The monomial-basis construction loses
+        # accuracy with d (measured: max |sum_r C_rj| / sum_r |C_rj| = 4e-16 at d = 3, 3.0e-12
+        # (radau) and 3.8e-12 (legendre) at d = 9; |sum b - 1| = 2e-16 at d = 3, 3.6e-12 and
+        # 3.1e-12 at d = 9): the former absolute 1e-10 on the sums of C (terms up to 4e2) and
+        # 1e-12 on sum b refused radau 9 and legendre 8, 9, which the validation accepts
+        if not (np.all(np.abs(C.sum(axis=0)) <= 1e-11 * np.abs(C).sum(axis=0))
+                and abs(b.sum() - 1.0) <= 1e-11):
             raise InputError("inconsistent collocation coefficients")
         for name, v in (("tau", tau), ("C", C), ("D", D), ("A", A), ("b", b)):
             v.setflags(write=False)

@@ -142,15 +142,33 @@ def test_newton_line_search_option_reaches_the_rootfinder():
     assert pc.newton_solver(1e-9) is pc.newton_solver(1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "found while checking Collocation.__post_init____mutmut_131 (issue 13): degree is validated "
-    "in [1, 9], but radau 9 and legendre 8, 9 are refused with 'inconsistent collocation "
-    "coefficients': the Lagrange derivatives built in the monomial basis (np.poly1d) have "
-    "round-off max|sum_r C_rj| = 1.7e-10 - 4.5e-10 above the check's atol 1e-10"))
 def test_every_validated_degree_builds():
+    """Every degree the validation accepts (1..9, both schemes) builds (found while checking
+    ``Collocation.__post_init____mutmut_131``: radau 9 and legendre 8, 9 were refused by an
+    absolute 1e-10 on sums of terms up to 4e2, whose round-off is 1.7e-10 - 4.5e-10, and by
+    1e-12 on the weights' sum, 3.6e-12 off at d = 9); the
+    derivative rows reproduce the derivative of t^d at the nodes to round-off relative to
+    the terms, and a planted inconsistency (two equal nodes) is still refused."""
+    from rftbench.collocation import transcription as tr
     from rftbench.collocation.transcription import SCHEMES
 
     for scheme in SCHEMES:
         for d in range(1, 10):
             m = Collocation(4, d, scheme)
-            assert abs(m.b.sum() - 1.0) < 1e-12
+            assert abs(m.b.sum() - 1.0) <= (1e-12 if d <= 7 else 1e-11)
+            # sum_r tau_r^d C_rj = d tau_j^(d-1): exact for the degree-d interpolant
+            exact = d * m.tau ** (d - 1)
+            got = (m.tau ** d) @ m.C
+            assert np.all(np.abs(got - exact) <= 1e-10 * (np.abs(m.C).sum(axis=0) + 1)), (
+                scheme, d, np.max(np.abs(got - exact)))
+    import warnings
+
+    real = tr.ca.collocation_points
+    try:                                    # two equal nodes: no interpolant, non-finite C
+        tr.ca.collocation_points = lambda d, scheme: [0.5, 0.5, 1.0]
+        with warnings.catch_warnings(), pytest.raises(
+                tr.InputError, match="inconsistent collocation coefficients"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            Collocation(4, 3, "radau")
+    finally:
+        tr.ca.collocation_points = real

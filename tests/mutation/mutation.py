@@ -99,6 +99,8 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "collocation_problem": (["rftbench/collocation/problem.py"],
                             ["tests/verification/test_collocation.py",
                              "tests/unit/test_mutants_problem.py"]),
+    # defined 2026-12-17 (session 7): the plugin loader (entry points, provenance, warnings)
+    "formulations_plugins": (["rftbench/formulations/__init__.py"], ["tests/unit/test_plugins.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without
@@ -166,6 +168,11 @@ SLOW: dict[str, list[str]] = {
 #: problem.py: the same collocation tests, but its printed-equations test (2.7 s) stays in
 SLOW["collocation_problem"] = [t for t in SLOW["collocation_transcription"][1:]
                                if "test_dae_matches_printed" not in t]
+#: the plugin loader: the battery on the example plugins (15.6 s) and the spawned-pool test (a
+#: subprocess imports the package without mutmut's set-up)
+SLOW["formulations_plugins"] = [
+    "tests/unit/test_plugins.py::test_example_plugin_passes_and_broken_fails_the_battery",
+    "tests/unit/test_plugins.py::test_plugin_in_spawned_pool_workers"]
 
 #: module -> tests left out of a rerun of survivors only: the survivors already survived them
 #: in the recorded run (hypothesis property files, minutes per mutant on the loaded machine)

@@ -200,7 +200,14 @@ RERUN_SKIP: dict[str, list[str]] = {
 #: survives.  Measured 2026-12-17 (wt13e, penalty, seed-13 sample of 60, pre-existing tests):
 #: "fork" 22 killed / 38 survived, all 29 sampled ``_new_build`` mutants among the survivors
 #: (``V = None`` too); "forkserver" forks from a server that has only collected the tests.
-ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver"}
+#: 2026-12-17 (wt13g, the seed-14 samples): optimize (``_NLP_CACHE``, the ``lru_cache`` of
+#: its functions) and the collocation modules (``_TRANSCRIPTIONS``, ``collocation_method``'s
+#: ``lru_cache``: a cached transcription holds the residual and Jacobian built by
+#: problem.py/transcription.py code) keep caches the stats run fills: "forkserver" too.
+ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver",
+                             **{m: "forkserver" for m in ("optimize", "collocation_transcription",
+                                                          "collocation_floquet",
+                                                          "collocation_problem")}}
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 

@@ -203,3 +203,147 @@ def test_solvers_with_a_progress_callback_are_not_kept():
     assert nlp._nlp_solvers == {}
     S = nlp.nlp_solver(True, False, {})
     assert len(nlp._nlp_solvers) == 1 and nlp.nlp_solver(True, False, {}) is S
+
+
+# --- added 2026-12-17 (wt13g) for the survivors of the fresh seed-14 sample ------------------
+
+def test_zero_amplitude_is_refused():
+    with pytest.raises(InputError, match=r"^amplitude must be finite and > 0, got 0\.0$"):
+        opt.solve_nonlinear_optimum(amplitude=0.0, **TINY)
+
+
+@pytest.mark.parametrize("k_max, gamma, omega", [(2, 1.0, 2 * math.pi), (3, 0.7, 3.0)])
+def test_linear_starts_against_the_generalised_eigenvalue(k_max, gamma, omega):
+    r"""Work only: the linear optimum of :math:`U=c^TQc` at :math:`c^TDc=W` is
+    :math:`U=\lambda_{min}W`, :math:`\lambda_{min}` the least generalised eigenvalue of the
+    symmetric parts of :math:`(Q, D)` (scipy's ``eigh``, not the IPOPT multistart of the code),
+    returned time-shifted to :math:`|a|=|b|`.  Norm + work: the unit-norm optimum at
+    :math:`W/A^2`, scaled to :math:`|a|=|b|=A`, has the target work, and its speed lies between
+    the norm-only optimum (case 8) and the work-only bound :math:`\lambda_{min}W`."""
+    import scipy.linalg as sl
+
+    from rftbench.linear.theory import quadratic_forms
+
+    Q, D = quadratic_forms(1, k_max, omega, gamma)
+    lam = sl.eigh(0.5 * (Q + Q.T), 0.5 * (D + D.T), eigvals_only=True)[0]
+    W = 2e-3
+    r = opt.linear_start(k_max, None, W, False, gamma=gamma, omega=omega)
+    x = np.concatenate([r["a"], r["b"]])
+    assert x @ D @ x == pytest.approx(W, rel=1e-8)
+    assert x @ Q @ x == pytest.approx(lam * W, rel=1e-8)
+    assert np.linalg.norm(r["a"]) == pytest.approx(np.linalg.norm(r["b"]), rel=1e-12)
+    A = 0.5
+    only = opt.linear_start(k_max, A, None, True, gamma=gamma, omega=omega)
+    Wt = 0.9 * only["W"]
+    r = opt.linear_start(k_max, A, Wt, True, gamma=gamma, omega=omega)
+    x = np.concatenate([r["a"], r["b"]])
+    assert x @ D @ x == pytest.approx(Wt, rel=1e-8)
+    assert np.linalg.norm(r["a"]) == pytest.approx(A, rel=1e-12)
+    assert np.linalg.norm(r["b"]) == pytest.approx(A, rel=1e-12)
+    assert only["U"] <= x @ Q @ x <= 0.0 and lam * Wt <= x @ Q @ x
+
+
+def test_nlp_and_verification_at_another_frequency():
+    r"""At :math:`\omega=4\pi` (period :math:`T=1/2`) the NLP's orbit of a small forcing
+    (:math:`\varepsilon=10^{-3}`) has the linear theory's speed :math:`c^TQc` and work
+    :math:`T\,c^TDc` per period (quadratic forms at that :math:`\omega`; eq. ``work`` is the
+    mean work per unit time; measured relative differences 3.4e-4 and 1.2e-4 at N = 8, K = 4,
+    2.5e-5 and 1.4e-5 at N = 12: the space grid's), and the time-stepper's verification
+    accepts a window of one such period."""
+    from rftbench.linear.theory import quadratic_forms
+
+    om, eps = 4 * math.pi, 1e-3
+    c = np.array([0.3, -0.2, 0.1, 0.25])
+    Q, D = quadratic_forms(1, 2, om, 1.0)
+    nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, c, omega=om)
+    w, ok, _, _ = nlp.newton_orbit(eps * c)
+    assert ok
+    ev = nlp.evaluate(w, eps * c)
+    assert ev["mean_speed"] / eps ** 2 == pytest.approx(c @ Q @ c, rel=1e-3)
+    assert ev["work_per_period"] / eps ** 2 == pytest.approx(0.5 * (c @ D @ c), rel=1e-3)
+    v = opt.verify_by_time_stepping(c[:2], c[2:], n=8, window=(0.5, 1.0), omega=om,
+                                    samples_per_period=10)
+    assert v["status"] is Status.SUCCESS and v["window"] == [0.5, 1.0]
+
+
+def test_hessian_blocks_are_built_once():
+    nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, np.array([0.2, 0.1, 0.1, -0.2]))
+    assert nlp._hessian_blocks() is nlp._hessian_blocks()
+
+
+def test_as_dict_of_a_planted_result():
+    """Every field reaches ``as_dict`` under its documented key (planted distinct values);
+    the linear optimum without its matrices Q, D; ``details`` merged at the top level."""
+    r = opt.NonlinearOptimum(
+        status=Status.SUCCESS, return_status="Solve_Succeeded", iterations=7,
+        constraint_violation=1e-11, mean_speed=-0.01, work_per_period=0.02,
+        a=np.array([0.1, 0.2]), b=np.array([0.3, 0.4]), amplitude=0.5, n=8, intervals=4,
+        degree=3, scheme="radau", k_max=2, norm_constraint=True, work_target=None,
+        linear={"a": np.array([1.0, 2.0]), "U": -0.5, "Q": np.eye(2), "D": np.eye(2)},
+        steps=[{"amplitude": 0.5}], wall_time_s=1.5, details={"extra": 3})
+    assert r.as_dict() == {
+        "status": Status.SUCCESS, "return_status": "Solve_Succeeded", "iterations": 7,
+        "constraint_violation": 1e-11, "mean_speed": -0.01, "work_per_period": 0.02,
+        "a": [0.1, 0.2], "b": [0.3, 0.4], "amplitude": 0.5, "n": 8, "intervals": 4,
+        "degree": 3, "scheme": "radau", "k_max": 2, "norm_constraint": True,
+        "work_target": None, "wall_time_s": 1.5, "steps": [{"amplitude": 0.5}],
+        "linear_optimum": {"a": [1.0, 2.0], "U": -0.5}, "extra": 3}
+
+
+def test_work_target_of_a_continuation_step_and_verbose_ipopt(monkeypatch, capfd):
+    r"""Norm + work constraint, continuation [0.25, 0.5]: step j's work target is
+    :math:`W(A_j/A)^2` (the work scales with the amplitude squared), so the first step's
+    optimum has a quarter of the work.  ``verbose=True`` lets every IPOPT solve (stage 1
+    and polish) print its log: one ``EXIT:`` line per ``_run_ipopt`` call."""
+    A = 0.5
+    W = 0.9 * opt.linear_start(2, A, None, True)["W"]
+    calls = []
+    real = opt._run_ipopt
+
+    def spy(*args):
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(opt, "_run_ipopt", spy)
+    capfd.readouterr()
+    r = opt.solve_nonlinear_optimum(amplitude=A, work=W, amplitudes=[0.25, 0.5], verbose=True,
+                                    **TINY)
+    out = capfd.readouterr().out
+    assert r.converged and len(r.steps) == 2
+    assert r.steps[0]["work_per_period"] == pytest.approx(W / 4, rel=1e-7)
+    assert r.steps[1]["work_per_period"] == pytest.approx(W, rel=1e-7)
+    assert len(calls) >= 3 and out.count("EXIT:") == len(calls)
+
+
+def test_a_non_finite_ipopt_point_is_a_failed_status(monkeypatch):
+    """Planted: IPOPT returns NaN coefficients; the step is ``failed`` with a NaN speed (a
+    status, not a crash)."""
+    real = opt._run_ipopt
+
+    def planted(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
+        sol, st = real(S, nlp, w0, c0, q, lbx, lam, verbose, timing)
+        if len(q) == 3:
+            x = np.asarray(sol["x"]).ravel().copy()
+            x[nlp.pc.nw] = math.nan
+            sol = dict(sol, x=x)
+        return sol, st
+
+    monkeypatch.setattr(opt, "_run_ipopt", planted)
+    r = opt.solve_nonlinear_optimum(amplitude=0.25, **TINY)
+    assert r.status is Status.FAILED and r.steps[-1]["status"] is Status.FAILED
+    assert math.isnan(r.mean_speed)
+
+
+@pytest.mark.xfail(strict=True, reason="work target at omega != 2 pi: the linear start reads it as "
+                   "the mean work per unit time (eq. work), the NLP constrains the work over one "
+                   "period T = 2 pi / omega (measured at omega = pi: NLP speed / linear 0.5003)")
+def test_small_work_target_at_another_frequency_matches_the_linear_optimum():
+    r"""Work only, :math:`W^*=10^{-4}` (linear regime): the nonlinear optimum's speed is the
+    linear optimum's :math:`\lambda_{min}W^*` within 1 % (measured ratio 1.0006 at
+    :math:`\omega=2\pi`, N = 8, K = 4), at :math:`\omega=\pi` too, and its mean power (work
+    per period / T) is :math:`W^*` (eq. ``work``: mean work per unit time)."""
+    om, W = math.pi, 1e-4
+    r = opt.solve_nonlinear_optimum(norm_constraint=False, amplitude=None, work=W, omega=om, **TINY)
+    assert r.converged
+    assert r.work_per_period / (2 * math.pi / om) == pytest.approx(W, rel=1e-6)
+    assert abs(r.mean_speed / r.linear["U"] - 1) < 0.01

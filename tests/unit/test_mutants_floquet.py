@@ -124,3 +124,19 @@ def test_discrete_exponent_closed_form_is_the_pade_product():
     prod = fq.exponents_from_steps(fq.discrete_transition_matrices(pc, np.zeros(pc.nw), 0.0),
                                    pc.problem.period, n_exponents=1)["leading"]
     assert prod == pytest.approx(closed, rel=1e-11)
+
+
+def test_leading_sign_of_a_complex_and_a_real_dominant_multiplier():
+    r"""Planted steps: :math:`\Phi=\tfrac12R(0.4)` (a rotation scaled by 1/2) five times has
+    the complex dominant multipliers :math:`2^{-5}e^{\pm2i}`: ``leading`` = :math:`5\ln\frac12/T`
+    and no sign (``nan``); :math:`\Phi=\mathrm{diag}(-\tfrac12,\tfrac1{10})` gives the real
+    dominant multiplier :math:`(-\tfrac12)^5`, sign -1."""
+    c, s = math.cos(0.4), math.sin(0.4)
+    rot = 0.5 * np.array([[c, -s], [s, c]])
+    T = 2.0
+    r = fq.exponents_from_steps([rot] * 5, T)
+    assert r["leading"] == pytest.approx(5 * math.log(0.5) / T, rel=1e-12)
+    assert math.isnan(r["leading_sign"])
+    r = fq.exponents_from_steps([np.diag([-0.5, 0.1])] * 5, T)
+    assert r["leading"] == pytest.approx(5 * math.log(0.5) / T, rel=1e-12)
+    assert r["leading_sign"] == -1.0

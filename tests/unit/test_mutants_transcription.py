@@ -172,3 +172,84 @@ def test_every_validated_degree_builds():
             Collocation(4, 3, "radau")
     finally:
         tr.ca.collocation_points = real
+
+
+# --- added 2026-12-17 (wt13g) for the survivors of the fresh seed-14 sample ------------------
+
+def test_newton_solver_tolerance_and_the_default_amplitude():
+    r"""``newton_solver(tol)`` hands ``tol`` to CasADi's Newton: from the linear-theory start at
+    :math:`\varepsilon=1` (scaled violation 7.5e-6, measured) it stops after fewer
+    iterations at ``tol`` = 1e-3 than at 1e-11 (measured 1 and 3).  ``solve()`` solves at the documented default
+    amplitude :math:`\varepsilon=1`."""
+    pc = _pc()
+    p, g0 = pc.parameters(1.0), pc.initial_guess(1.0)
+    pc.equilibrate(g0, p)
+    its = []
+    for tol in (1e-3, 1e-11):
+        S = pc.newton_solver(tol=tol)
+        S(g0, p, pc.row_scale)
+        its.append(S.stats()["iter_count"])
+    assert its[0] < its[1], its
+    sol = pc.solve()
+    assert sol.converged and sol.amplitude == 1.0
+    assert sol.outputs == pc.solve("newton", 1.0).outputs
+
+
+def test_time_shifted_guess_and_mean_angle_at_another_frequency():
+    r"""At :math:`\omega=4\pi` (period :math:`T=1/2`): the mean orientation and body-frame
+    speed of :meth:`outputs` equal :meth:`OptimalForcingNLP.evaluate`'s (a second
+    implementation, :math:`\bar\theta=\int\theta\,dt/T`; not 0 here) and the orbit shifted
+    by :math:`\Delta t=\phi/\omega` through its collocation polynomials
+    (:meth:`time_shifted_guess`) nearly solves the system of the time-shifted forcing
+    (scaled violation: the interpolation error, measured 9.4e-7 at N = 8, K = 4), which the
+    unshifted orbit (4.3e-3) and the orbit shifted the other way (2.3e-4) do not."""
+    from rftbench.optimize import OptimalForcingNLP, time_shift
+
+    om = 4 * math.pi
+    c = np.array([0.3, -0.2, 0.1, 0.25])
+    nlp = OptimalForcingNLP(8, 4, 3, "radau", 2, c, omega=om)
+    w, ok, _, _ = nlp.newton_orbit(c)
+    assert ok
+    o, ev = nlp.pc.outputs(w, 1.0), nlp.evaluate(w, c)
+    assert abs(o["mean_orientation"]) > 1e-3
+    assert o["mean_orientation"] == pytest.approx(ev["mean_orientation"], rel=1e-10)
+    assert o["mean_speed_body"] == pytest.approx(ev["mean_speed"], rel=1e-10)
+    phi = 0.7
+    c_sh = time_shift(c, phi)
+    g = nlp.pc.time_shifted_guess(w, phi / om, nlp.params_of(c_sh))
+    assert nlp.scaled_violation(g, c_sh) <= 1e-5
+    assert nlp.scaled_violation(w, c_sh) > 1e-3
+    assert nlp.scaled_violation(nlp.pc.time_shifted_guess(w, -phi / om, nlp.params_of(c_sh)),
+                                c_sh) > 1e-4
+
+
+def test_initial_guess_hands_n_cheb_to_the_linear_theory():
+    """``initial_guess(n_cheb=...)`` builds the linear solution at that Chebyshev size: 6 is
+    below its minimum and refused (InputError of ``LinearPeriodicSolution``)."""
+    from rftbench._util import InputError
+
+    with pytest.raises(InputError, match="^n_cheb must be >= 8, got 6$"):
+        _pc().initial_guess(1.0, n_cheb=6)
+
+
+def test_mumps_and_wall_time_options_reach_ipopt(monkeypatch):
+    """The MUMPS options and ``max_wall_time`` of ``solve('ipopt', ...)`` are handed to IPOPT
+    under their ``ipopt.`` names (a spy on ``casadi.nlpsol``), and the solve converges."""
+    import casadi
+
+    seen = []
+    real = casadi.nlpsol
+
+    def spy(name, plugin, nlp, opts):
+        seen.append(dict(opts))
+        return real(name, plugin, nlp, opts)
+
+    monkeypatch.setattr(casadi, "nlpsol", spy)
+    pc = _pc()
+    sol = pc.solve("ipopt", 1e-2, continuation=False, mumps_pivot_order=2, mumps_scaling=77,
+                   mumps_permuting_scaling=7, mumps_mem_percent=2000, max_wall_time=100)
+    assert sol.converged
+    (o,) = seen
+    assert (o["ipopt.mumps_pivot_order"], o["ipopt.mumps_scaling"],
+            o["ipopt.mumps_permuting_scaling"], o["ipopt.mumps_mem_percent"],
+            o["ipopt.max_wall_time"]) == (2, 77, 7, 2000, 100.0)

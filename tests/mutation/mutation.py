@@ -203,11 +203,16 @@ RERUN_SKIP: dict[str, list[str]] = {
 #: 2026-12-17 (wt13g, the seed-14 samples): optimize (``_NLP_CACHE``, the ``lru_cache`` of
 #: its functions) and the collocation modules (``_TRANSCRIPTIONS``, ``collocation_method``'s
 #: ``lru_cache``: a cached transcription holds the residual and Jacobian built by
-#: problem.py/transcription.py code) keep caches the stats run fills: "forkserver" too.
+#: problem.py/transcription.py code) keep caches the stats run fills: "forkserver" too; and
+#: formulations_base, whose selection runs the formulations through their build caches.
 ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver",
                              **{m: "forkserver" for m in ("optimize", "collocation_transcription",
                                                           "collocation_floquet",
-                                                          "collocation_problem")}}
+                                                          "collocation_problem",
+                                                          # the formulations' _BUILD_CACHEs
+                                                          # (lru_get) hold builds made with
+                                                          # base.py's helpers
+                                                          "formulations_base")}}
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 

@@ -80,3 +80,14 @@ def test_mean_angle_with_a_curvature_lag_agrees_with_the_shape():
     assert abs(float(p.mean_angle(x, P)[0]) - ref) <= 1e-13
     p.centroid_velocity(x, np.zeros((p.nz, 1)), P)
     assert abs(float(p.mean_angle(x, P)[0]) - ref) <= 1e-13
+
+
+def test_a_given_chebyshev_space_is_used_as_it_is():
+    """A :class:`ChebyshevSpace` passed instead of N is the problem's space (not rebuilt)."""
+    from rftbench.chebyshev import ChebyshevSpace
+
+    c = get_case("6")
+    sp = ChebyshevSpace(12)
+    prob = PeriodicFilamentProblem(c.forcing, c.params, sp)
+    assert prob.space is sp and prob.n_kappa == sp.n_unknowns == 11
+    assert (prob.nx, prob.nz) == PeriodicFilamentProblem.state_sizes(12) == (14, 11)

@@ -204,7 +204,8 @@ RERUN_SKIP: dict[str, list[str]] = {
 #: its functions) and the collocation modules (``_TRANSCRIPTIONS``, ``collocation_method``'s
 #: ``lru_cache``: a cached transcription holds the residual and Jacobian built by
 #: problem.py/transcription.py code) keep caches the stats run fills: "forkserver" too; and
-#: formulations_base, whose selection runs the formulations through their build caches.
+#: formulations_base, whose selection runs the formulations through their build caches, and
+#: linear_optimize (its ``lru_cache``'d IPOPT builds and closed-form optima).
 ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver",
                              **{m: "forkserver" for m in ("optimize", "collocation_transcription",
                                                           "collocation_floquet",
@@ -212,7 +213,10 @@ ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver",
                                                           # the formulations' _BUILD_CACHEs
                                                           # (lru_get) hold builds made with
                                                           # base.py's helpers
-                                                          "formulations_base")}}
+                                                          "formulations_base",
+                                                          # lru_cache'd _solver and
+                                                          # norm_constrained_optima
+                                                          "linear_optimize")}}
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 

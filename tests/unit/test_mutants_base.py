@@ -495,3 +495,16 @@ def test_formulation_fingerprint_hashes_the_source_of_formulation_classes(tmp_pa
         assert fps[0] != fps[1]
     finally:
         sys.modules.pop("_fp_plug", None)
+
+
+def test_step_grid_uniformity_is_relative_to_the_spacing():
+    """Outputs every D = 0.01 over 0.1 with dt = 0.004: a uniform grid is landed on,
+    ceil(D/dt) = 3 steps per output (30 steps of 1/300); one output moved by 1e-9 = 1e-7 D
+    (far above the 1e-9 D uniformity tolerance) is not uniform: ceil(0.1/0.004) = 25 steps of
+    0.004, the moved output interpolated."""
+    t = np.linspace(0.0, 0.1, 11)
+    n, h = base.step_grid(0.0, 0.1, t, 0.004)
+    assert n == 30 and h == pytest.approx(0.1 / 30, rel=1e-15)
+    t[5] += 1e-9
+    n, h = base.step_grid(0.0, 0.1, t, 0.004)
+    assert n == 25 and h == pytest.approx(0.004, rel=1e-15)

@@ -174,3 +174,45 @@ def test_result_carries_its_problem_and_certificates_at_given_gamma_omega():
     dual = work_and_norm_dual_bound(1, 3, work=w2, gamma=gamma, omega=omega)
     assert both.dual_bound == pytest.approx(dual, rel=1e-12)
     assert both.mean_speed == pytest.approx(dual, rel=1e-8)
+
+
+# --- added 2026-12-17 (wt13g) for the survivors of the fresh seed-14 sample ------------------
+
+def test_size_and_tolerance_messages():
+    from rftbench._util import InputError
+
+    with pytest.raises(InputError, match=r"^m_max \* k_max must be <= 100 for the IPOPT problem, "
+                                         r"got 101 \(use the closed forms for larger problems\)$"):
+        solve_linear_optimum(1, 101, starts=1)
+    with pytest.raises(InputError, match=r"^tol must be finite and > 0, got 0\.0$"):
+        solve_linear_optimum(1, 3, tol=0.0, starts=1)
+
+
+def test_no_dual_bound_at_the_end_of_the_work_range():
+    r"""Both constraints: the work range on :math:`|a|=|b|=1` is
+    :math:`[2\min_k d_k, 2\max_k d_k]` (``d`` = one half of diag D, eq. ``work``); at its lower
+    end W = 2 min d the only feasible points are the lowest-:math:`d` modes, and no dual bound
+    is given (only strictly inside the range)."""
+    from rftbench.linear.theory import quadratic_forms
+
+    _, D = quadratic_forms(1, 3, 2 * math.pi, 1.0)
+    w_lo = 2.0 * float(np.diag(D)[:3].min())
+    r = solve_linear_optimum(1, 3, work=w_lo, starts=2)
+    assert r.dual_bound is None
+    inside = solve_linear_optimum(1, 3, work=1.5 * w_lo, starts=2)
+    assert inside.dual_bound is not None
+
+
+def test_tilt_to_reaches_the_target_on_a_wide_spread_of_weights():
+    r"""``_tilt_to(u, d, W)``: the unit vector :math:`\propto e^{\beta d}u` with
+    :math:`\sum d_iu_i^2=W`, also when d spans six decades (d = 0 and 1e6, the work weights of
+    a high mode at a large frequency): for :math:`u=(1,1)/\sqrt2` the weight on the second
+    entry is W / 1e6 (closed form), to 1e-9."""
+    from rftbench.linear.optimize import _tilt_to
+
+    u = np.array([1.0, 1.0]) / math.sqrt(2.0)
+    d = np.array([0.0, 1e6])
+    y = _tilt_to(u, d, 3e5)
+    assert np.linalg.norm(y) == pytest.approx(1.0, rel=1e-14)
+    assert y[1] ** 2 == pytest.approx(0.3, rel=1e-9)
+    assert d @ y ** 2 == pytest.approx(3e5, rel=1e-9)

@@ -351,6 +351,8 @@ class MethodB(Formulation):
         super().__init__(n, params, forcing)
         self.simplified_newton = None if simplified_newton is None else bool(simplified_newton)
         self._simplified = bool(simplified_newton)      # this run's choice (_solve_impl)
+        #: steps of the last run whose simplified Newton failed and exact Newton was used
+        self.simplified_fallbacks = 0
         self.consistent_start = (self._consistent_default if consistent_start is None
                                  else bool(consistent_start))
         if not (newton_tol > 0 and math.isfinite(newton_tol)):
@@ -627,6 +629,23 @@ class MethodB(Formulation):
         return self._unpack(z, N)[0]
 
     def _newton(self, z0, ctx, t_new):
+        """Newton's method for one step from ``z0``.  Simplified Newton (this run's choice,
+        ``_simplified``) that fails is retried from ``z0`` with exact Newton, counted in
+        ``simplified_fallbacks``: its linear convergence from a frozen Jacobian can stall
+        above the tolerance where exact Newton converges (seen: case 7, N = 100,
+        dt = 1e-3, the first step from straight, last scaled step 9.2e-9 after 25
+        iterations against newton_tol 1e-10, in the full report's 50-unit run)."""
+        if not self._simplified:
+            return self._newton_iterations(z0, ctx, t_new, False)
+        try:
+            return self._newton_iterations(z0, ctx, t_new, True)
+        except SolverFailure:
+            self.simplified_fallbacks += 1
+            return self._newton_iterations(z0, ctx, t_new, False)
+
+    def _newton_iterations(self, z0, ctx, t_new, reuse: bool):
+        """The Newton iterations of :meth:`_newton`; ``reuse``: keep the first factorisation
+        (simplified Newton)."""
         z = z0.copy()
         N = self.n
         lo, up = self.lu_band
@@ -645,7 +664,7 @@ class MethodB(Formulation):
                 # LAPACK gbsv on the preallocated band array (what solve_banded calls, minus
                 # its validation and the copy into a fresh work array)
                 lub, piv, dz, info = self._gbsv(lo, up, ab, -r, overwrite_ab=1, overwrite_b=1)
-                if self._simplified and info == 0:
+                if reuse and info == 0:
                     lu = (lub, piv)
             else:                                   # simplified Newton: reuse the factors
                 dz, info = self._gbtrs(lu[0], lo, up, -r, lu[1], overwrite_b=1)
@@ -705,6 +724,7 @@ class MethodB(Formulation):
         nsteps, dte = step_grid(t0, t_end, t_eval, dt)
         self._simplified = (nsteps >= LONG_RUN_STEPS if self.simplified_newton is None
                             else self.simplified_newton)
+        self.simplified_fallbacks = 0
         X = np.asarray(shape.positions(self.s_nodes), dtype=float)
         if self.consistent_start:
             X = self.consistent_state(X, t0)

@@ -122,3 +122,26 @@ def test_tension_updates_are_accepted_at_the_roundoff_floor():
     z = m._newton(m._pack(X, np.zeros(m.n)), ctx, 1e-3)
     assert m.counters.newton_iterations == 1 and m.counters.roundoff_accepts == 0
     np.testing.assert_array_equal(z[2:3 * m.n:3], 1.5e-10)
+
+
+def test_simplified_newton_falls_back_to_exact_newton_where_it_stalls():
+    """Case 7, N = 100, dt = 1e-3, the first step from straight: simplified Newton (the
+    default of runs of >= LONG_RUN_STEPS steps, so of the full report's 50-unit runs) stalls
+    at a scaled step 9.2e-9 after 25 iterations against newton_tol 1e-10 (this failed the
+    report's 50-unit case-7 run); the step is redone by exact Newton, counted, and the
+    solution is exact Newton's to the Newton tolerance."""
+    from rftbench.formulations import FORMULATIONS
+
+    c = get_case("7")
+    te = np.array([0.0, 0.01])
+    runs = {}
+    for simplified in (True, False):
+        F = FORMULATIONS["method_b_bdf2"](100, c.params, c.forcing,
+                                          simplified_newton=simplified)
+        tr = F.solve(c.shape, (0.0, 0.01), t_eval=te, dt=1e-3)
+        assert tr.success, tr.message
+        runs[simplified] = (tr, F.simplified_fallbacks)
+    assert runs[True][1] == 1 and runs[False][1] == 0
+    assert np.max(np.abs(runs[True][0].X - runs[False][0].X)) <= 1e-9
+    # fewer factorisations than exact Newton even with the fallback step
+    assert runs[True][0].counters.lu_factorizations < runs[False][0].counters.lu_factorizations

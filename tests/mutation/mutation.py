@@ -218,6 +218,11 @@ ISOLATION: dict[str, str] = {"moreau": "forkserver", "penalty": "forkserver",
                                                           # norm_constrained_optima
                                                           "linear_optimize")}}
 
+#: module -> folders besides rftbench/ and tests/ its selection reads (copied into the work
+#: folder and, through mutmut's ``also_copy``, into its ``mutants/``): test_plugins.py puts
+#: the example plugin's source on sys.path
+ALSO_COPY: dict[str, list[str]] = {"formulations_plugins": ["examples/plugin"]}
+
 PYTEST_ARGS = ["-p", "no:cacheprovider", "--benchmark-disable", "-q", "-x"]
 
 
@@ -236,7 +241,8 @@ def mutmut_section(module: str, rerun: bool = False) -> str:
             f"only_mutate = {_toml_list(files)}\n"
             f"pytest_add_cli_args = {_toml_list(args)}\n"
             f"pytest_add_cli_args_test_selection = {_toml_list(tests)}\n"
-            + (f'process_isolation = "{ISOLATION[module]}"\n' if module in ISOLATION else ""))
+            + (f'process_isolation = "{ISOLATION[module]}"\n' if module in ISOLATION else "")
+            + (f"also_copy = {_toml_list(ALSO_COPY[module])}\n" if module in ALSO_COPY else ""))
 
 
 def prepare(module: str, before: bool = False, rerun: bool = False) -> Path:
@@ -249,6 +255,8 @@ def prepare(module: str, before: bool = False, rerun: bool = False) -> Path:
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(ROOT / "rftbench", work / "rftbench", dirs_exist_ok=True, ignore=ignore)
     shutil.copytree(ROOT / "tests", work / "tests", dirs_exist_ok=True, ignore=ignore)
+    for extra in ALSO_COPY.get(module, []):
+        shutil.copytree(ROOT / extra, work / extra, dirs_exist_ok=True, ignore=ignore)
     if before:
         for t in MODULES[module][1]:
             if Path(t).name.startswith("test_mutants_"):
@@ -338,6 +346,8 @@ def mutant_names(module: str, work: Path) -> list[str]:
     deterministic ``<dotted module>.x<function>__mutmut_<n>``."""
     (path,) = MODULES[module][0]
     dotted = path[:-len(".py")].replace("/", ".")
+    if dotted.endswith(".__init__"):            # a package's own file: mutmut names it so
+        dotted = dotted[:-len(".__init__")]
     out = subprocess.run([sys.executable, "-c", _GENERATE, path], cwd=work, check=True,
                          capture_output=True, text=True).stdout
     return sorted(f"{dotted}.{n}" for n in out.split())

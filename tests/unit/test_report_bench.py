@@ -86,3 +86,21 @@ def test_total_error_reference_is_the_converged_collocation():
     d, how = sb.total_reference(cfg, None, -0.0169133)
     assert d == -0.0169133 and "method_a N = 200" in how
     assert sb.total_reference(cfg, None, None) == (None, "unavailable")
+
+
+def test_total_error_ladder_keeps_the_declared_parity():
+    """moreau's ladder moves its odd N to the declared even parity (the full report at d6e0591
+    fitted 2.67 over N = 16, 25, 50, 100, its N = 25 error 90x the N = 50 one); the others keep
+    the section's ladder; a spectral method its declared ladder at half the increment."""
+    from rftbench.report.compute.bench import total_ladder
+    from rftbench.report.context import formulations, method_ns
+
+    meths = formulations()
+    ns = [16, 25, 50, 100, 200]
+    assert total_ladder(meths["moreau"], ns, False) == [16, 26, 50, 100, 200]
+    for m in ("moreau_links", "method_a", "penalty"):
+        assert total_ladder(meths[m], ns, False) == method_ns(meths[m], ns, False), m
+    lad = total_ladder(meths["spectral_ct"], ns, False)
+    full = method_ns(meths["spectral_ct"], ns, False)
+    assert lad[0] == full[0] and len(lad) == len(full)
+    assert all(b - a == max((full[1] - full[0]) // 2, 1) for a, b in zip(lad, lad[1:]))

@@ -18,6 +18,22 @@ def _paths(curves):
     return {m: {"points": pts, "front": ci.pareto_front(pts)} for m, pts in curves.items()}
 
 
+def test_converges_and_the_verdicts_skip_the_non_converging():
+    """A fine-step curve converges if its errors fall at every refinement until one is below
+    1e-6 (failed runs left out; a floor below 1e-6 is fine); a formulation that does not is
+    left out of every verdict even where its numbers would win."""
+    assert ci.converges(_pts([(1e-2, 1), (1e-3, 1), (1e-4, 1)]))
+    assert ci.converges(_pts([(1e-2, 1), (5e-7, 1), (7e-7, 1)]))           # floor below 1e-6
+    assert ci.converges(_pts([(1e-2, 1), (None, None), (1e-4, 1)]))
+    assert not ci.converges(_pts([(2.1e-3, 1), (2.1e-3, 1), (1e-3, 1)]))   # stagnates
+    assert not ci.converges(_pts([(4.8e-2, 1), (9.7e-1, 1), (4.8e-1, 1)]))
+    assert not ci.converges([])
+    case6, semi, robust = _data()
+    v = {x["key"]: x for x in ci._verdicts(case6, semi, robust, {"a", "c"})}
+    assert v["opt"]["best"] == "a" and "b" not in v["opt"]["values"]      # b won without the rule
+    assert v["semi"]["best"] == "a"
+
+
 def test_pareto_front_is_the_cheapest_path():
     """The front keeps, in order of wall time, each run more accurate than every cheaper one:
     a fine-step run beaten by a cheaper coarse-step run of the same accuracy drops out;
@@ -71,7 +87,7 @@ def test_renders_from_synthetic_data(tmp_path):
                    "ref_how": "collocation", "fine": case6, "paths": _paths(case6)},
              "7": {"what": "|X_c(10) - X_c(5)|", "short": "|dX_c|", "ref": None,
                    "ref_how": "collocation failed: planted", "fine": {}, "paths": {}}}
-    d = {"cases": cases, "semi_paths": _paths(semi),
+    d = {"cases": cases, "semi_paths": _paths(semi), "not_converging": ["z"],
          "case6": case6, "semi": semi, "semi_reference": 1.23, "semi_reference_uncertainty":
          1e-9, "within_1pct": {"a": 8, "b": 8, "c": None}, "robust": robust,
          "drift": {m: {"n": 32, "t_end": 10.0, "value": 1e-12} for m in "abc"},
@@ -87,6 +103,7 @@ def test_renders_from_synthetic_data(tmp_path):
     # the cheapest path of b on case 6: both of its runs, in order of wall time
     assert "| b | N 8, rtol 1e-09 -> 5.0e-04 at 0.05; N 16, rtol 1e-09 -> 2.0e-06 at 3 | 2 (0) |" in md
     assert "### Accuracy per cost: case 7" in md and "no reference (collocation failed: planted)" in md
+    assert "Not candidates (" in md and md.rstrip().endswith(": z.")
     assert "| large amplitude |" in md and "| c (" in md
     assert (tmp_path / "figures" / "inext_work_precision.png").is_file()
     assert "| a | 16, 32, 64 | 50, 98, 194 | 1.0e+05, 1.6e+06, 2.6e+07 | 4 |" in md

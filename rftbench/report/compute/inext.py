@@ -64,7 +64,7 @@ from ...sweep.runners import RUNNERS, Param, register_runner
 from ..context import cap_n, formulations, method_ns
 from ..status import ok
 
-__all__ = ["compute_inextensibility", "condition_1", "pareto_front", "D_REF", "NS", "EPS",
+__all__ = ["compute_inextensibility", "condition_1", "pareto_front", "converges", "D_REF", "NS", "EPS",
            "VERDICTS", "COND_NS", "COND_H", "ACC_CASES", "COARSEN", "COLL_REF"]
 
 #: case 6, x0(10) - x0(5) from straight: the collocation's converged value (error ~1e-9)
@@ -473,7 +473,32 @@ def _winner(cands):
     return (vals[0][1] if vals else None, vals[1][1] if len(vals) > 1 else None)
 
 
-def _verdicts(case6, semi, robust):
+#: fine-step errors below this sit at the step-control floors of the runs (rtol 1e-9..1e-11)
+CONVERGED_FLOOR = 1e-6
+
+
+def converges(pts) -> bool:
+    """Whether a fine-step curve converges in N: its errors (failed runs left out) fall at
+    every refinement until one is below :data:`CONVERGED_FLOOR`.  A formulation that fails
+    this on any problem of the section is no verdict candidate: its error can meet a target
+    by a floor or a cancellation (in the full report at d6e0591 the printed Method (a) won
+    "optimisation" at 1e-3 with case 6 errors 2.1e-3, 2.1e-3, 1.7e-3, 1.1e-3 at N = 32..256
+    and case 7 errors 4.8e-2, 9.7e-1, 4.8e-1 at N = 32, 64, 128)."""
+    errs = [p["error"] for p in pts if p["error"] is not None]
+    for a, b in zip(errs, errs[1:]):
+        if a < CONVERGED_FLOOR:
+            return True
+        if not b < a:
+            return False
+    return bool(errs)
+
+
+def _verdicts(case6, semi, robust, candidates=None):
+    """The verdict rows (:data:`VERDICTS`) over the formulations in ``candidates`` (default:
+    all), from their cheapest paths ``case6``, ``semi`` and the robustness study."""
+    if candidates is not None:
+        case6, semi, robust = ({m: v for m, v in x.items() if m in candidates}
+                               for x in (case6, semi, robust))
     out = []
     semi_cost = {m: (_cheapest(p, 1e-3) or {}).get("wall") for m, p in semi.items()}
     met = [t for t in sorted(TARGETS) if any(_cheapest(p, t) for p in case6.values())]
@@ -545,10 +570,15 @@ def compute_inextensibility(ctx) -> dict:
                           bool(fine[-1]["error"] < fine[0]["error"]),
                           f"N = {fine[0]['n']}: {fine[0]['error']:.1e}, N = {fine[-1]['n']}: "
                           f"{fine[-1]['error']:.1e} vs the reference {c['ref']:.10g}")
+    curves = [c["fine"] for c in cases.values()] + [semi]
+    not_converging = sorted(m for m in meths if not all(converges(c.get(m, [])) for c in curves
+                                                        if m in c))
     verdicts = _verdicts({m: p["points"] for m, p in cases["6"]["paths"].items()},
-                         {m: p["points"] for m, p in semi_paths.items()}, robust)
+                         {m: p["points"] for m, p in semi_paths.items()}, robust,
+                         set(meths) - set(not_converging))
     data = {"skipped": [m for m in every if m not in meths], "cases": cases,
-            "semi_paths": semi_paths, "case6": case6, "semi": semi, "semi_reference": semi_ref,
+            "semi_paths": semi_paths, "not_converging": not_converging,
+            "case6": case6, "semi": semi, "semi_reference": semi_ref,
             "semi_reference_uncertainty": semi_unc, "semi_reference_ns": list(semi_ns), "within_1pct": within, "robust": robust,
             "drift": drift, "conditioning": cond, "cond_h": COND_H, "penalty": pen, "verdicts": verdicts, "d_ref": D_REF,
             "steps": {m: _step(cls, q) for m, cls in meths.items()},

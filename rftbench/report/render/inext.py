@@ -269,6 +269,10 @@ def render_inextensibility(ctx, d) -> str:
         if v["runner_up"]:
             best += f" ({v['runner_up']})"
         out.append(f"| {v['use']} | {v['criterion']} | {best} | {vals} |")
+    if d.get("not_converging"):
+        out += ["", "Not candidates (a fine-step error that does not fall at every refinement "
+                "in N until it is below 1e-6, on some problem above: a target met by a floor or "
+                f"a cancellation is no recommendation): {', '.join(d['not_converging'])}."]
     return "\n".join(out)
 
 

@@ -100,7 +100,8 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                             ["tests/verification/test_collocation.py",
                              "tests/unit/test_mutants_problem.py"]),
     # defined 2026-12-17 (session 7): the plugin loader (entry points, provenance, warnings)
-    "formulations_plugins": (["rftbench/formulations/__init__.py"], ["tests/unit/test_plugins.py"]),
+    "formulations_plugins": (["rftbench/formulations/__init__.py"],
+                             ["tests/unit/test_plugins.py", "tests/unit/test_mutants_plugins.py"]),
 }
 
 #: tests that run the package in a subprocess: a subprocess imports the package without

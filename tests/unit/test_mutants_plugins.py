@@ -1,0 +1,142 @@
+"""Sharper tests of the plugin loader (``rftbench/formulations/__init__.py``), written against
+the seeded mutation sample of ``reference/mutation/summary.md`` (40 of 159, seed 13: 17
+survivors).  ``tests/unit/test_plugins.py`` drives the loader through the example plugin;
+these check what it left open, against values computed here: the source hash over a planted
+package and a planted module, the one-line exception text, and the warnings' text, category
+and reported location (``stacklevel``)."""
+from __future__ import annotations
+
+import hashlib
+import sys
+import warnings
+from types import SimpleNamespace
+
+import pytest
+
+import rftbench.formulations as F
+from rftbench.formulations.method_a import MethodA
+
+
+def _expected_hash(pairs):
+    h = hashlib.sha256()
+    for rel, data in pairs:
+        h.update(rel.encode() + b"\0" + data + b"\0")
+    return h.hexdigest()
+
+
+@pytest.fixture
+def planted(tmp_path, monkeypatch):
+    """A package ``_rftb_hpkg`` (``__init__``, ``sub``, ``deep/more``) and a top-level module
+    ``_rftb_hmod`` on sys.path, imported; removed from sys.modules afterwards."""
+    pkg = tmp_path / "_rftb_hpkg"
+    (pkg / "deep").mkdir(parents=True)
+    files = {"__init__.py": b"X = 1\n", "sub.py": b"Y = 2\n", "deep/more.py": b"Z = 3\n",
+             "deep/__init__.py": b""}
+    for rel, data in files.items():
+        (pkg / rel).write_bytes(data)
+    (tmp_path / "_rftb_hmod.py").write_bytes(b"W = 4\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+    importlib.import_module("_rftb_hpkg.sub")
+    importlib.import_module("_rftb_hmod")
+    yield files
+    for m in [m for m in sys.modules if m.startswith(("_rftb_hpkg", "_rftb_hmod"))]:
+        del sys.modules[m]
+
+
+def test_source_hash_covers_the_whole_top_package_and_a_lone_module(planted):
+    """A class in ``_rftb_hpkg.sub`` is hashed over every ``.py`` file of its top-level
+    package (relative path and bytes, sorted by path); a top-level module over its own file."""
+    pairs = sorted((rel, data) for rel, data in planted.items())
+    assert F._source_hash("_rftb_hpkg.sub") == _expected_hash(pairs)
+    assert F._source_hash("_rftb_hpkg.sub") != _expected_hash([("sub.py", b"Y = 2\n")])
+    assert F._source_hash("_rftb_hmod") == _expected_hash([("_rftb_hmod.py", b"W = 4\n")])
+    assert F._source_hash("_rftb_not_imported") == hashlib.sha256().hexdigest()
+
+
+def test_one_line_text():
+    assert F._one_line(ValueError("")) == "ValueError"
+    assert F._one_line(KeyError()) == "KeyError"
+    assert F._one_line(OSError("  first\nsecond")) == "OSError: first"
+
+
+def _at_the_caller(w):
+    """The warning is reported at the caller of ``load_plugins`` (stacklevel 2), not inside
+    the package: this file, or under mutmut 3 its trampoline (which calls the mutated
+    function and so is one frame up)."""
+    assert not w.filename.replace("\\", "/").endswith("formulations/__init__.py"), w.filename
+    if "mutmut" not in w.filename:
+        assert w.filename == __file__
+
+
+def _caught(fn):
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        fn()
+    return w
+
+
+def test_unreadable_entry_points_warn_once_at_the_caller(monkeypatch):
+    """Broken metadata: one RuntimeWarning with the group and the one-line cause, reported at
+    the caller of ``load_plugins`` (stacklevel 2), and the registry is returned unchanged."""
+    def boom(**kw):
+        raise OSError("metadata unreadable")
+    monkeypatch.setattr(F._metadata, "entry_points", boom)
+    before = dict(F.PLUGINS)
+    w = _caught(F.load_plugins)
+    assert len(w) == 1 and w[0].category is RuntimeWarning
+    assert str(w[0].message) == ("rftbench: cannot read the rftbench.formulations entry "
+                                 "points: OSError: metadata unreadable")
+    _at_the_caller(w[0])
+    assert F.PLUGINS == before
+
+
+def test_a_skipped_plugin_warns_at_the_caller(monkeypatch):
+    ep = SimpleNamespace(name="_rftb_skip", value="pkg:Cls", dist=None)
+    monkeypatch.setattr(F._metadata, "entry_points", lambda **kw: [ep])
+
+    def refuse(e):
+        raise RuntimeError(f"planted refusal of {e.name}")
+    monkeypatch.setattr(F, "_load_one", refuse)
+    w = _caught(F.load_plugins)
+    assert len(w) == 1 and w[0].category is RuntimeWarning
+    assert str(w[0].message) == "rftbench: planted refusal of _rftb_skip"
+    _at_the_caller(w[0])
+
+
+def _ep(name, loaded, dist=None):
+    return SimpleNamespace(name=name, value=f"planted:{name}", dist=dist, load=lambda: loaded)
+
+
+def test_load_one_messages_name_the_plugin_and_its_distribution():
+    """Without a distribution the message says '?' for its name and version; a class whose
+    ``name`` differs from the entry point's is named in the refusal."""
+    with pytest.raises(RuntimeError) as e:
+        F._load_one(_ep("method_a", MethodA))
+    assert str(e.value) == ("plugin formulation 'method_a' (planted:method_a, distribution ? ?):"
+                            " the name clashes with a built-in formulation; skipped")
+
+    class Other(MethodA):
+        name = "_rftb_other"
+    before = dict(F.FORMULATIONS)
+    with pytest.raises(RuntimeError) as e:
+        F._load_one(_ep("_rftb_entry", Other))
+    assert "the class's name '_rftb_other' differs from the entry-point name" in str(e.value)
+    assert F.FORMULATIONS == before
+
+
+def test_a_plugin_that_registers_itself_is_loaded_once():
+    """A plugin module that decorates its class with ``@register`` puts it in the registry
+    while it is imported (``ep.load()``); the loader then takes it as it is, not registering
+    it a second time (which would refuse the duplicate name)."""
+    class SelfRegistered(MethodA):
+        name = "_rftb_selfreg"
+    ep = _ep("_rftb_selfreg", SelfRegistered)
+    ep.load = lambda: F.register(SelfRegistered)        # register returns the class
+    try:
+        F._load_one(ep)
+        assert F.PLUGINS["_rftb_selfreg"].name == "_rftb_selfreg"
+        assert F.FORMULATIONS["_rftb_selfreg"] is SelfRegistered
+    finally:
+        F.FORMULATIONS.pop("_rftb_selfreg", None)
+        F.PLUGINS.pop("_rftb_selfreg", None)

@@ -16,7 +16,7 @@ from .paper import claim_of, rounds_to
 from .._util import InputError
 
 __all__ = ["ReportContext", "ClaimResult", "VERDICTS", "formulations", "fmt", "method_ns",
-           "cap_n"]
+           "cap_n", "parity_n"]
 
 VERDICTS = ("reproduced", "differs", "not yet checked")
 
@@ -43,6 +43,16 @@ def method_ns(cls, default, quick: bool) -> list:
 def cap_n(cls, n: int) -> int:
     """``n`` limited to the formulation's ``max_n``."""
     return int(n if cls.max_n is None else min(n, cls.max_n))
+
+
+def parity_n(cls, n: int) -> int:
+    """``n``, or ``n + 1`` where the formulation declares ``n_parity`` and ``n`` has the other
+    parity (:attr:`rftbench.formulations.moreau.MoreauPrinted.n_parity`: an error constant
+    that depends on the parity of N, so that only a one-parity ladder measures its order)."""
+    want = getattr(cls, "n_parity", None)
+    if want is None or (n % 2 == 0) == (want == "even"):
+        return n
+    return n + 1
 
 
 def fmt(x, p: int = 6) -> str:

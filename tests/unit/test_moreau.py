@@ -191,7 +191,7 @@ def test_printed_closure_error_constant_depends_on_the_parity_of_n():
     :math:`N^2\,|\lambda_1^N/\lambda_1-1|`: 1.55, 1.55 at N = 16, 32; 6.05, 6.15 at N = 15,
     31; ``moreau_links`` has no such split (its ratio odd/even is 1 within 10 %)."""
     from rftbench.eigen import eigenvalues
-    from rftbench.report.compute.sim import _parity_n
+    from rftbench.report.context import parity_n
 
     lam1 = float(eigenvalues(1)[0])
 
@@ -206,8 +206,8 @@ def test_printed_closure_error_constant_depends_on_the_parity_of_n():
     links = [const(MoreauLinks, n) for n in (31, 32)]
     assert abs(links[0] / links[1] - 1) < 0.1, links
     assert MoreauPrinted.n_parity == "even" and getattr(MoreauLinks, "n_parity", None) is None
-    assert [_parity_n(MoreauPrinted, n) for n in (25, 50, 100, 200)] == [26, 50, 100, 200]
-    assert [_parity_n(MoreauLinks, n) for n in (25, 50)] == [25, 50]
+    assert [parity_n(MoreauPrinted, n) for n in (25, 50, 100, 200)] == [26, 50, 100, 200]
+    assert [parity_n(MoreauLinks, n) for n in (25, 50)] == [25, 50]
 
 
 def _energy_rates_residual(cls, n):

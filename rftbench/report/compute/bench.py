@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ...diagnostics import fit_order
-from ..context import cap_n, formulations, method_ns
+from ..context import cap_n, formulations, method_ns, parity_n
 from ..status import ok
 from .verify import spectral
 
@@ -198,19 +198,17 @@ def total_reference(cfg, coll, d_method_a):
 def total_ladder(cls, ns, quick: bool) -> list:
     """The N ladder of formulation ``cls`` in the total-error study: ``ns`` within its limits
     (:func:`~rftbench.report.context.method_ns`), each N moved to the declared ``n_parity``
-    (:func:`~rftbench.report.compute.sim._parity_n`: ``moreau``'s printed closure has a ~23x
+    (:func:`~rftbench.report.context.parity_n`: ``moreau``'s printed closure has a ~23x
     larger error constant at odd N, 3.1e-1 at N = 25 against 3.4e-3 at N = 50 in the full
     report at d6e0591, which failed its order fit); a spectral method: its declared ladder
     at half its increment (case 6's D over [1, 2] reaches the 50 rtol floor already at
     N = 20: errors vs N = 24 at rtol 1e-11 3.8e-3, 1.1e-6, 1.5e-8, 4.3e-10 at N = 8..20,
     leaving 3 measurable levels)."""
-    from .sim import _parity_n
-
     ns_m = method_ns(cls, ns, quick)
     if cls.is_spectral():
         step_n = max((ns_m[1] - ns_m[0]) // 2, 1)
         return list(range(ns_m[0], ns_m[0] + step_n * len(ns_m), step_n))
-    return [_parity_n(cls, n) for n in ns_m]
+    return [parity_n(cls, n) for n in ns_m]
 
 
 def _work_precision(ctx, cfg, coll=None):

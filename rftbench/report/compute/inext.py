@@ -170,17 +170,17 @@ def _paths(ctx, meths, quick, case, t_end, window, value, ref, fine):
     """Every formulation's (N, step) points for one problem: its fine-step curve ``fine[m]``
     plus the coarser steps (:func:`_coarse_steps`); returns {m: {"points", "front"}}.  The
     fixed-step runs (seconds each) are computed first in the report's process pool."""
+    coarse = {m: _coarse_steps(_step(cls, quick, t_end)) for m, cls in meths.items()}
     for m, cls in meths.items():
-        steps = _coarse_steps(_step(cls, quick, t_end))
-        if "dt" in steps[0]:
+        if "dt" in coarse[m][0]:
             ctx.prefetch("simulate", {"case": case, "method": m, "t_end": t_end,
                                       "window": window, "samples_per_period": 10},
                          {"n": [n for n in _ladder(cls, quick) if n >= cls.min_n],
-                          "dt": [s["dt"] for s in steps]})
+                          "dt": [s["dt"] for s in coarse[m]]})
     out = {}
     for m, cls in meths.items():
         pts = list(fine[m])
-        for step in _coarse_steps(_step(cls, quick, t_end)):
+        for step in coarse[m]:
             pts += _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step)
         out[m] = {"points": pts, "front": pareto_front(pts)}
     return out

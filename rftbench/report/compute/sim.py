@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..context import cap_n, formulations, method_ns
+from ..context import cap_n, formulations, method_ns, parity_n
 from ..paper import printed
 from ..status import ok
 from ...diagnostics import fit_order
@@ -384,16 +384,6 @@ def _order(Ns, err, ok_):
     return -fit_order(np.array(Ns)[ok_], np.array(err)[ok_])
 
 
-def _parity_n(cls, n: int) -> int:
-    """``n``, or ``n + 1`` where the formulation declares ``n_parity`` and ``n`` has the other
-    parity (:attr:`rftbench.formulations.moreau.MoreauPrinted.n_parity`: an error constant
-    that depends on the parity of N, so that only a one-parity ladder measures its order)."""
-    want = getattr(cls, "n_parity", None)
-    if want is None or (n % 2 == 0) == (want == "even"):
-        return n
-    return n + 1
-
-
 def compute_appendix(ctx) -> dict:
     """fig:comparison1-4: Method (a) vs Method (b) on the Appendix tests."""
     meths = formulations()
@@ -417,7 +407,7 @@ def compute_appendix(ctx) -> dict:
             ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
             rb, xb = sim(ctx, case, b, n, t_end, dt=dt)
             for m in extra:
-                extra[m].append(distance(m, _parity_n(meths[m], n)))
+                extra[m].append(distance(m, parity_n(meths[m], n)))
             if xa is None or xb is None or not ok(ra) or not ok(rb):
                 linf.append(np.nan); l2.append(np.nan)
                 continue
@@ -426,7 +416,7 @@ def compute_appendix(ctx) -> dict:
         others = {}
         for m, e in extra.items():
             p = min(meths[a].space_order, meths[m].space_order)
-            ns_m = [_parity_n(meths[m], n) for n in Ns]
+            ns_m = [parity_n(meths[m], n) for n in Ns]
             sl = _order(ns_m, e, np.isfinite(e))
             others[m] = {"linf": e, "slope": sl, "declared": p, "ns": ns_m}
             note = ""

@@ -628,7 +628,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
 
     Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
     subject to :math:`\sum a^2=\sum b^2=A^2` (``norm_constraint``, analogue of eq.
-    ``optimization2``) and/or the nonlinear work per period :math:`W=W^*` (``work``; without
+    ``optimization2``) and/or the nonlinear mean power :math:`W=W^*` (``work``: the work per
+    unit time of eq. ``work``, the work per period over T; without
     the norm constraint the analogue of eq. ``optimization``), by IPOPT on the collocation NLP
     (:func:`rftbench.optimize.solve_nonlinear_optimum`), continued in the amplitude from the
     linear optimum (``first``, ``first*ratio``, ..., target; ``first=None``, the default: one step
@@ -690,7 +691,7 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
         nn = np.linalg.norm(c) * np.linalg.norm(cl)
         row = {k: s[k] for k in ("amplitude", "status", "return_status", "iterations",
                                  "constraint_violation", "collocation_violation", "mean_speed",
-                                 "work_per_period", "linear_speed_of_coefficients",
+                                 "work_per_period", "mean_power", "linear_speed_of_coefficients",
                                  "nonlinear_speed_of_linear_optimum",
                                  "nonlinear_work_of_linear_optimum", "delta_coefficients",
                                  "delta_modulo_time_shift", "a", "b", "wall_time_s")}

@@ -24,8 +24,13 @@ collocation of :mod:`rftbench.collocation`.  We *maximise the leftward mean spee
   :class:`~rftbench.collocation.PeriodicCollocation` and :math:`p=Mc` its forcing data,
   linear in :math:`c` through :meth:`PeriodicFilamentProblem.forcing_basis` (the design hook:
   the transcription is reused unchanged, the coefficients simply become decision variables);
-* :math:`W=-\int_0^T\!\!\int_0^1\dot\kappa_0\bar\kappa\,ds\,dt` is the nonlinear work per
-  period (eq. ``work``, sign of :mod:`rftbench.linear.theory`, :math:`W\ge0` to leading order);
+* :math:`W=-\frac1T\int_0^T\!\!\int_0^1\dot\kappa_0\bar\kappa\,ds\,dt` is the nonlinear
+  mean power, the work per unit time (eq. ``work``: :math:`\langle\cdot\rangle` is the period
+  average; sign of :mod:`rftbench.linear.theory`, :math:`W\ge0` to leading order).  The
+  collocation measures the work over one period, ``work_per_period`` :math:`=TW`; the
+  constraint is :math:`W_T/T=W^*`, so a work target means the same at every :math:`\omega` in
+  the linear start (:func:`linear_start`, :math:`c^TDc=W^*`) and in the NLP (the two differed
+  by the factor :math:`T` before 2026-12-17; identical at :math:`\omega=2\pi`, :math:`T=1`);
 * :math:`\bar U=\mathbf D\cdot\mathbf e(\bar\theta)/T` is the mean speed: the centroid
   displacement per period :math:`\mathbf D=\int_0^T\mathbf V\,dt` (eq. ``basepoint``,
   :meth:`PeriodicFilamentProblem.centroid_velocity`) projected on the **mean orientation**
@@ -770,7 +775,8 @@ class NonlinearOptimum:
     ``status`` — ``"success"``/``"acceptable"`` (an optimum; :class:`rftbench._util.Status`) or ``"failed"`` (numbers kept, not an
     optimum); ``steps`` — one record per continuation amplitude (IPOPT ``return_status``,
     iterations, ``constraint_violation``, speeds, works, coefficient change ...);
-    ``a``, ``b``, ``mean_speed``, ``work_per_period`` refer to the last step attempted.
+    ``a``, ``b``, ``mean_speed``, ``work_per_period`` refer to the last step attempted
+    (``details["mean_power"]`` = ``work_per_period`` / T, the quantity ``work_target`` fixes).
     """
 
     status: str
@@ -907,7 +913,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         :math:`A` of :math:`\sum a^2=\sum b^2=A^2` (norm constraint on); must be ``None`` without
         the norm constraint (the amplitude is then fixed by ``work``).
     work : float or None
-        Work target :math:`W^*` (eq. ``work``); ``None`` = no work constraint.
+        Work target :math:`W^*`: the mean power, the work per unit time (eq. ``work``), i.e. the
+        work per period over :math:`T=2\pi/\omega`; ``None`` = no work constraint.
     norm_constraint : bool
         Impose :math:`\sum a^2=\sum b^2=A^2`.  At least one constraint is required.
     amplitudes : list of float, optional
@@ -984,6 +991,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         amps[-1] = A_target
     c_lin = np.concatenate([lin["a"], lin["b"]])            # at the target amplitude
     work_constraint = work is not None
+    period = 2 * math.pi / omega
     nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
                                                        gamma, omega, hessian_ad)
     Q = lin["Q"]
@@ -1013,7 +1021,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             wl, okl, _, _ = nlp.newton_orbit(c_lin_j)
             lin_nl = nlp.evaluate(wl, c_lin_j) if okl else None
         U_lin_opt = lin["U_unit"] * Aj ** 2
-        q = [Aj ** 2, (work * sigma ** 2) if work_constraint else lin["W"] * sigma ** 2,
+        # the NLP's functional is the work over one period, T W (eq. work: W a period average)
+        q = [Aj ** 2, period * ((work * sigma ** 2) if work_constraint else lin["W"] * sigma ** 2),
              abs(U_lin_opt)]
         if progress is not None:
             progress(f"step {j + 1}/{len(amps)}: amplitude {Aj:.4g} (Newton start: "
@@ -1095,6 +1104,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "constraint_violation": viol,
                "collocation_violation": nlp.scaled_violation(w, c) if np.all(np.isfinite(x)) else math.inf,
                "mean_speed": ev["mean_speed"], "work_per_period": ev["work_per_period"],
+               "mean_power": ev["work_per_period"] / period,
                "linear_speed_of_coefficients": float(c @ Q @ c),
                "linear_work_of_coefficients": float(c @ lin["D"] @ c),
                "linear_optimum_speed": U_lin_opt,
@@ -1123,7 +1133,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     rec, w, c = final
     complete = rec["status"] in CONVERGED_STATUSES and len(steps) == len(amps)
     status = rec["status"] if complete else Status.FAILED
-    details = {"speed_magnitude": rec.get("speed_magnitude"),
+    details = {"speed_magnitude": rec.get("speed_magnitude"), "mean_power": rec["mean_power"],
                "mean_velocity": nlp.evaluate(w, c)["mean_velocity"] if np.all(np.isfinite(c)) else None,
                "mean_orientation": nlp.evaluate(w, c)["mean_orientation"] if np.all(np.isfinite(c)) else None,
                "linear_speed_of_coefficients": rec["linear_speed_of_coefficients"],

@@ -2,7 +2,8 @@
 
 Maximises the leftward mean speed of the T-periodic orbit over :math:`a_{1,k}, b_{1,k}`
 (:math:`k\\le k_{max}`) subject to :math:`\\sum a^2=\\sum b^2=A^2` (default; analogue of eq.
-``optimization2``) and/or the nonlinear work per period :math:`W=W^*` (``--work``; with
+``optimization2``) and/or the nonlinear mean power :math:`W=W^*` (work per unit time, eq.
+``work``; ``--work``; with
 ``--no-norm-constraint`` the analogue of eq. ``optimization``), with continuation in the
 amplitude from the linear optimum; every converged step is re-verified by the time-stepper
 ``method_a`` from a straight fibre (at ``--verify-n`` and half of it, Richardson-extrapolated).
@@ -30,7 +31,7 @@ def register(sub) -> None:
     p.add_argument("--amplitude", type=positive_float("amplitude"), default=None,
                    help="A in sum a^2 = sum b^2 = A^2 (default 1; not with --no-norm-constraint)")
     p.add_argument("--work", type=positive_float("work"), default=None,
-                   help="work per period W (eq. work); default: no work constraint")
+                   help="mean power W = work per period / T (eq. work); default: no work constraint")
     p.add_argument("--no-norm-constraint", dest="norm_constraint", action="store_false",
                    help="drop sum a^2 = sum b^2 = A^2 (then --work is required)")
     p.add_argument("--gamma", type=finite_float_arg("gamma"), default=1.0,

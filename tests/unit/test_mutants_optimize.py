@@ -334,16 +334,17 @@ def test_a_non_finite_ipopt_point_is_a_failed_status(monkeypatch):
     assert math.isnan(r.mean_speed)
 
 
-@pytest.mark.xfail(strict=True, reason="work target at omega != 2 pi: the linear start reads it as "
-                   "the mean work per unit time (eq. work), the NLP constrains the work over one "
-                   "period T = 2 pi / omega (measured at omega = pi: NLP speed / linear 0.5003)")
-def test_small_work_target_at_another_frequency_matches_the_linear_optimum():
+@pytest.mark.parametrize("om", [math.pi, 2 * math.pi, 3 * math.pi])
+def test_small_work_target_at_another_frequency_matches_the_linear_optimum(om):
     r"""Work only, :math:`W^*=10^{-4}` (linear regime): the nonlinear optimum's speed is the
-    linear optimum's :math:`\lambda_{min}W^*` within 1 % (measured ratio 1.0006 at
-    :math:`\omega=2\pi`, N = 8, K = 4), at :math:`\omega=\pi` too, and its mean power (work
-    per period / T) is :math:`W^*` (eq. ``work``: mean work per unit time)."""
-    om, W = math.pi, 1e-4
+    linear optimum's :math:`\lambda_{min}W^*` within 1 % at every :math:`\omega` (N = 8, K = 4),
+    and its mean power (work per period / T) is :math:`W^*` (eq. ``work``: mean work per unit
+    time).  Before the fix (2026-12-17) the NLP constrained the work per period to :math:`W^*`:
+    at :math:`\omega=\pi` the speed ratio was 0.5003."""
+    W = 1e-4
     r = opt.solve_nonlinear_optimum(norm_constraint=False, amplitude=None, work=W, omega=om, **TINY)
     assert r.converged
     assert r.work_per_period / (2 * math.pi / om) == pytest.approx(W, rel=1e-6)
+    assert r.details["mean_power"] == pytest.approx(W, rel=1e-6)
+    assert r.steps[-1]["mean_power"] == r.details["mean_power"]
     assert abs(r.mean_speed / r.linear["U"] - 1) < 0.01

@@ -95,7 +95,8 @@ def _planted(n, fine_off=0.0, rate=1.5):
         ts = u + fine_off * dep * (n == 32)
         steps.append({"amplitude": A, "status": "success", "solver_status": "Solve_Succeeded", "mean_speed": u,
                       "linear_mean_speed": ul, "verified_mean_speed_extrapolated": ts, "verification": "agrees",
-                      "work_per_period": cn.W_TARGET[False] * A ** 2, "a": [0.1 * A] * 6, "b": [0.1 * A] * 6})
+                      "work_per_period": cn.W_TARGET[False] * A ** 2,
+                      "mean_power": cn.W_TARGET[False] * A ** 2, "a": [0.1 * A] * 6, "b": [0.1 * A] * 6})
     return {"status": "success", "message": "planted", "amplitude": 1.0, "steps": steps,
             "work_per_period": cn.W_TARGET[False], "linear_a": [0.1] * 6, "linear_b": [0.1] * 6}
 

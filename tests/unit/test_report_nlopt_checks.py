@@ -20,7 +20,7 @@ def _step(A, status="success", verification="agrees", rd=1e-5):
     U_lin = -0.025 * A ** 2
     U = U_lin * (1 - 0.03 * A ** 2)
     return {"amplitude": A, "status": status, "iterations": 5, "mean_speed": U,
-            "linear_mean_speed": U_lin, "work_per_period": 0.04 * A ** 2, "linear_work": 0.04 * A ** 2,
+            "linear_mean_speed": U_lin, "work_per_period": 0.04 * A ** 2, "mean_power": 0.04 * A ** 2, "linear_work": 0.04 * A ** 2,
             "nonlinear_speed_of_linear_optimum": U * 0.999, "coefficient_overlap_modulo_shift": 0.99,
             "verified_mean_speed": U, "verified_mean_speed_extrapolated": U * (1 + rd),
             "verified_relative_difference": rd, "verification": verification, "verify_rtol": 1e-3}
@@ -81,7 +81,7 @@ def test_the_verification_row_is_never_looser_than_the_api():
 def _wstep(A, U, U_lin, ts, verification="agrees", status="success"):
     return {"amplitude": A, "status": status, "mean_speed": U, "linear_mean_speed": U_lin,
             "verified_mean_speed_extrapolated": ts, "verification": verification,
-            "work_per_period": 1.6e-3}
+            "work_per_period": 1.6e-3, "mean_power": 1.6e-3}   # omega = 2 pi: T = 1
 
 
 def test_work_ladder_rows_on_planted_grids():

@@ -230,7 +230,7 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
               fine.get("status"), fine.get("status") == "success", str(fine.get("message")))
     last = fine.get("steps", [{}])[-1]
     if ok(last):
-        e = abs(last["work_per_period"] / work - 1)
+        e = abs(last["mean_power"] / work - 1)
         ctx.check("nonlinear optimum (work)", f"{tag}, N = K = {ns[-1]}: W = W* (relative)", e, e <= 1e-8,
                   "the work constraint of the NLP (W > 0 by it at every accepted point)")
     for s in (x for x in rows if x["n"] == ns[-1] and ok(x)):

@@ -75,7 +75,7 @@ def render_nonlinear_optimum(ctx, d) -> str:
         summary = (f"At A = {s['amplitude']:g} the optimum swims {s['mean_speed'] / s['linear_mean_speed']:.4f} x the "
                    f"linear prediction A^2 U_lin and {s['mean_speed'] / s['nonlinear_speed_of_linear_optimum']:.5f} x as "
                    f"fast as the linear optimum's forcing on its nonlinear orbit, for "
-                   f"{s['work_per_period'] / s['linear_work']:.4f} x the linear work A^2 W_lin; its coefficients, "
+                   f"{s['mean_power'] / s['linear_work']:.4f} x the linear mean power A^2 W_lin; its coefficients, "
                    f"time-shifted to the linear optimum, overlap it with cosine {s['coefficient_overlap_modulo_shift']:.6f}.")
     res_note = (f"Resolution: N = {n}, K = {K}; quick mode has no second grid (the full report adds "
                 f"N = {FINE[0]}, K = {FINE[1]} and shows the change)." if ref_steps is None else

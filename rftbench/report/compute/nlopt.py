@@ -24,8 +24,14 @@ K_MAX = 6
 #: the store).
 COARSE, FINE = (16, 16), (32, 32)
 #: Target amplitude of the continuation per grid (the coarse grid stops where its steps stay
-#: on physical orbits, W > 0).
+#: on physical orbits, W > 0).  In the full report the coarse grid is the resolution reference
+#: and shows its own verification failing at A = 2 (3.1e-3 relative against verify_rtol 1e-3:
+#: N = K = 16 does not resolve it; N = K = 32 does, 8.5e-5).
 A_MAX = {COARSE: 2.0, FINE: 3.0}
+#: Quick mode's target on the coarse grid: the largest continuation amplitude it resolves
+#: (measured at N = K = 16: the time-stepper within 2.5e-5, 1.1e-4, 4.7e-4 of the speed at
+#: A = 0.25, 0.5, 1; 3.1e-3 at A = 2), so that quick mode checks what its grid can deliver.
+A_QUICK = 1.0
 #: "Time-stepper speed = optimised speed" must resolve what the section measures, the
 #: nonlinear departure d(A) = 1 - U_opt / (A^2 U_lin): the relative difference must be below
 #: VERIFY_FRACTION * |d(A)|.
@@ -55,8 +61,9 @@ def window_text(steps) -> str:
     return "[2, 4]" if w is None else f"[{w[0]:.4g}, {w[1]:.4g}]"
 
 
-def _point(n, K) -> dict:
-    return {"n": n, "intervals": K, "degree": 3, "k_max": K_MAX, "amplitude": A_MAX[n, K], "constraint": "norm",
+def _point(n, K, amplitude=None) -> dict:
+    return {"n": n, "intervals": K, "degree": 3, "k_max": K_MAX,
+            "amplitude": A_MAX[n, K] if amplitude is None else amplitude, "constraint": "norm",
             "first": 0.25, "ratio": 2.0, "max_iter": 300, "verify": True, "verify_n": 128}
 
 
@@ -131,7 +138,7 @@ def compute_nonlinear_optimum(ctx) -> dict:
         return {"unavailable": "the nonlinear optimiser has not landed"}
     grids = [COARSE] if ctx.quick else [FINE, COARSE]
     n, K = grids[0]
-    res = ctx.compute("optimize", _point(n, K))[0]
+    res = ctx.compute("optimize", _point(n, K, A_QUICK if ctx.quick else None))[0]
     ref = ctx.compute("optimize", _point(*grids[1]))[0] if len(grids) > 1 else None
     for r in (res, ref):
         if r is not None and "steps" not in r:
@@ -160,10 +167,14 @@ W_TARGET = {True: 4e-4, False: 1.6e-3}
 #: N = K of the grid ladder per mode (quick: two grids; full: four).  N = 20 does not resolve
 #: the optimum at A = 1 (measured: its time-stepper differs by 3e-3): it is shown flagged.
 #: N = K = 16 is left out: at W = 1.6e-3 its step A = 2 runs into IPOPT's iteration limit.
-W_LADDER = {True: (20, 24), False: (20, 24, 28, 32)}
-#: Quick mode: one continuation step (from the linear optimum at A = 0.99) and the
-#: verification at N = 256, 128 (measured under load: the full-mode settings cost 114 s there).
-W_QUICK = {"first": 1.0, "verify_n": 256}
+#: Quick mode checks the departure on N = K = 32: at W = 4e-4 (A = 0.99) N = K = 24 is
+#: 2.5e-3 of the departure off N = K = 32 (|U_24 - U_32| = 9.8e-9), above DEPARTURE_FRACTION.
+W_LADDER = {True: (24, 32), False: (20, 24, 28, 32)}
+#: Quick mode: one continuation step (from the linear optimum at A = 0.99), verified at
+#: N = 512, 256 as in full mode (measured at N = K = 32: |U_ts - U_opt| = 8.4e-5 of the
+#: departure; at N = 256, 128 the time-stepper's own error made it 9.5e-4; 9.3 s CPU for the
+#: whole point).  The full-mode continuation (four steps from A = 0.25) cost 114 s under load.
+W_QUICK = {"first": 1.0, "verify_n": 512}
 #: Segments of the time-stepper verification (and half of it, Richardson).
 W_VERIFY_N = 512
 #: The verification and the last grid change must resolve the nonlinear departure

@@ -98,8 +98,11 @@ def render_nonlinear_optimum(ctx, d) -> str:
         "",
         *rows, "",
         summary, "",
-        "Not reported: A > 2 on N = K = 16 (the step to A = 2.5 ended 'acceptable' at W < 0, impossible on a periodic "
-        "orbit, and A = 3 diverged; N = K = 32 reaches A = 3).",
+        ("Quick mode stops at A = 1, the largest continuation amplitude N = K = 16 resolves (its time-stepper "
+         "differs by 3.1e-3 relative at A = 2, above verify_rtol 1e-3; the full report shows that step on its "
+         "coarse-grid reference). " if ctx.quick else "")
+        + "Not reported: A > 2 on N = K = 16 (the step to A = 2.5 ended 'acceptable' at W < 0, impossible on a "
+        "periodic orbit, and A = 3 diverged; N = K = 32 reaches A = 3).",
         "",
         "![nonlinear optimum](figures/nonlinear_optimum.png)",
         "", render_work_optimum(ctx, d["work"]) if d.get("work") else "",

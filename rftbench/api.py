@@ -37,6 +37,7 @@ from types import MappingProxyType
 import numpy as np
 
 from . import diagnostics as dg
+from ._blas import limited_blas
 from ._util import InputError, Status, finite_float, interruptible, jsonable, quiet_c_output
 from .collocation import (Collocation, PeriodicCollocation, PeriodicFilamentProblem,
                           cached_transcription, collocation_method)
@@ -308,6 +309,7 @@ def _window(window, t_end: float):
 # linear theory
 # --------------------------------------------------------------------------------------------
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
+@limited_blas()      # RFTBENCH_BLAS_THREADS (default 1: rftbench._blas)
 def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
                   omega=None) -> LinearTheoryResult:
     r"""Linear theory of the problem's forcing (Sec. 3, Thm. ``thm:swimming``).
@@ -333,6 +335,7 @@ def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
 # time stepping
 # --------------------------------------------------------------------------------------------
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
+@limited_blas()      # RFTBENCH_BLAS_THREADS (default 1: rftbench._blas)
 def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=None, rtol=None,
              dt=None, samples_per_period: int = 50, amplitude=None, gamma=None, omega=None,
              trajectory: bool = False, progress: bool = False,
@@ -433,6 +436,7 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
 # periodic orbit
 # --------------------------------------------------------------------------------------------
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
+@limited_blas()      # RFTBENCH_BLAS_THREADS (default 1: rftbench._blas)
 def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *,
                    scheme: str = "radau", solver: str = "newton", max_iter: int = 50,
                    amplitude=None, gamma=None, omega=None, floquet: bool = False,
@@ -618,6 +622,7 @@ def _optimum_status(converged: bool, steps: list, verify: bool, rtol: float) -> 
 
 
 @interruptible()     # Ctrl-C: KeyboardInterrupt, never a failed result
+@limited_blas()      # RFTBENCH_BLAS_THREADS (default 1: rftbench._blas)
 def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitude=None,
                     work=None, norm_constraint: bool = True, degree: int = 3,
                     gamma: float = 1.0, omega: float = 2 * math.pi, first: float | None = None,

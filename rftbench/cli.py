@@ -20,28 +20,29 @@ import signal
 import sys
 import threading
 
-#: BLAS/OpenMP thread-pool variables ``rftbench report`` pins to 1 (as the sweep's pool workers
-#: do, :data:`rftbench.sweep.executors.THREAD_VARS`).
-REPORT_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+from ._blas import limited_blas, pin_blas_env  # numpy-free
 
 
-def _single_threaded_blas_for_report(argv) -> None:
-    """Pin BLAS to one thread (where the user has not set the variables) when the command is
-    ``report``; must run before numpy is imported (OpenBLAS reads them when it loads).
+def _pin_blas() -> None:
+    """Pin the BLAS/OpenMP thread variables to :func:`rftbench._blas.blas_threads` (1 unless
+    ``RFTBENCH_BLAS_THREADS`` says otherwise; where the user has not set them) for every
+    command; must run before numpy is imported (OpenBLAS reads them when it loads).
 
     The report's sections run in a pool of single-threaded workers; its serial path
     (``--jobs 1``, a one-core machine) ran multi-threaded OpenBLAS on the small dense solves
     of the collocation sections, which costs CPU without saving wall time (measured: the
     periodic section, quick, 46.7 s -> 20.0 s CPU at load 5) and gave round-off different
-    from the pool's.
+    from the pool's; the other commands solve the same small systems (``periodic``: case 6 at
+    N = K = 16 0.236 -> 0.059 s CPU).  A bad ``RFTBENCH_BLAS_THREADS`` is left to the command,
+    which refuses it in one line (exit 2).
     """
-    cmd = next((a for a in argv if not a.startswith("-")), None)
-    if cmd == "report":
-        for var in REPORT_THREAD_VARS:
-            os.environ.setdefault(var, "1")
+    try:
+        pin_blas_env()
+    except ValueError:
+        pass
 
 
-_single_threaded_blas_for_report(sys.argv[1:])
+_pin_blas()
 
 from . import __version__  # noqa: E402  (after the BLAS threads are pinned)
 from ._util import InputError, interruptible, redirect_fd1_for_good  # noqa: E402
@@ -121,7 +122,7 @@ def main(argv=None) -> int:
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
-        with interruptible():
+        with interruptible(), limited_blas():       # limited_blas: RFTBENCH_BLAS_THREADS
             rc = args.func(args)
         sys.stdout.flush()
         return int(rc or 0)

@@ -31,6 +31,7 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
+from .._blas import BLAS_ENV_VARS
 from .._util import (InputError, Status, interruptible, jsonable, raise_if_interrupted,
                      redirect_fd1, redirect_fd1_for_good)
 
@@ -224,7 +225,7 @@ def process_pool(n: int, initializer=None, initargs=()) -> ProcessPoolExecutor:
 
 #: Thread-pool variables pinned to 1 in pool workers (unless already set), as Dask's nanny
 #: does: J workers each running a multi-threaded BLAS would oversubscribe the cores.
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+THREAD_VARS = BLAS_ENV_VARS
 
 
 @contextlib.contextmanager

@@ -14,17 +14,15 @@ Small sizes (N = 8-16, t = 0.0123): ~3 s.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import replace
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from rftbench import cli
 from rftbench.cases import CASES, get_case
 from rftbench.formulations import FORMULATIONS
-from rftbench.sweep import executors, runners
+from rftbench.sweep import runners
 
 REL = 1e-12
 IDAS = ["method_a", "moreau", "penalty", "spectral_ct"]
@@ -86,16 +84,3 @@ def test_the_case_fingerprint_memo_follows_the_registry(monkeypatch):
     new = runners.get_runner("simulate").normalize({"case": "6"})["problem_fingerprint"]
     assert new != direct
     assert new == runners._problem(p).fingerprint()
-
-
-def test_report_pins_blas_threads_where_unset(monkeypatch):
-    assert cli.REPORT_THREAD_VARS == executors.THREAD_VARS
-    for var in cli.REPORT_THREAD_VARS:
-        monkeypatch.delenv(var, raising=False)
-    monkeypatch.setenv("OMP_NUM_THREADS", "3")     # the user's choice is kept
-    cli._single_threaded_blas_for_report(["simulate", "6"])
-    assert "OPENBLAS_NUM_THREADS" not in os.environ
-    cli._single_threaded_blas_for_report(["--debug", "report", "--quick"])
-    env = os.environ
-    assert env["OPENBLAS_NUM_THREADS"] == env["MKL_NUM_THREADS"] == "1"
-    assert env["OMP_NUM_THREADS"] == "3"

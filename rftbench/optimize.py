@@ -142,8 +142,9 @@ is the full-space KKT factorisation (~0.35 s each, ~17 per run; the dense coupli
 2 k_max coefficients to every collocation point is intrinsic to this formulation), the
 polish's own symbolic analysis and multiplier start, and the Hessian (a hand-assembled
 :math:`L^TH_uL` from pointwise node fields would be ~10x cheaper than MX AD).  Single-threaded
-OpenBLAS (``OPENBLAS_NUM_THREADS=1``) saved ~7 % CPU but moved the speed by 3e-9 (round-off
-in MUMPS' BLAS), so it is not set.
+OpenBLAS saved ~7 % CPU here on a quiet machine (3.6 -> 2.8 s CPU at N = K = 16, k_max = 6 at
+load ~4) and moves the speed by round-off (3e-9 relative, MUMPS' BLAS): since 2026-12-17 the
+API and the command line run one BLAS thread (:mod:`rftbench._blas`).
 
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``

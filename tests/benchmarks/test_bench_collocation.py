@@ -178,3 +178,47 @@ def test_bench_periodic_cached_sweep(benchmark):
         "amplitudes": list(SWEEP_AMPLITUDES), "cpu_fresh_s": cpu_f,
         "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
         "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+
+
+BLAS_REL = 1e-10        # one vs two BLAS threads: round-off only
+
+
+def test_bench_periodic_blas_threads(benchmark, monkeypatch):
+    r"""The periodic orbit of case 6 at N = K = 20 (the size whose mean speed is within 1e-8
+    of N = K = 48: measured 3.0e-9) with the default one BLAS thread (:mod:`rftbench._blas`)
+    against the libraries' own two threads (``RFTBENCH_BLAS_THREADS=0`` inside a two-thread
+    limit), both in this run: CPU seconds per solve recorded (``cpu_ratio_one_vs_two_threads``;
+    measured at load ~4: 0.10 s against 0.20 s); gated on the same speed to round-off
+    (``BLAS_REL``) and the same iterations, not on time."""
+    import time
+
+    from rftbench import _blas
+
+    n = k = 20
+    periodic_orbit(CASE, n, k, DEGREE, scheme="radau")           # build once
+
+    def solve():
+        t = time.process_time()
+        r = periodic_orbit(CASE, n, k, DEGREE, scheme="radau")
+        return time.process_time() - t, r
+
+    monkeypatch.setenv(_blas.BLAS_THREADS_VAR, "0")
+    with _blas._blas_controller().limit(limits=2, user_api="blas"):
+        two = [solve() for _ in range(2)]
+    monkeypatch.delenv(_blas.BLAS_THREADS_VAR)
+    res = {}
+
+    def run():
+        res["one"] = [solve() for _ in range(2)]
+        return res["one"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    one = res["one"]
+    for (_, r1), (_, r2) in zip(one, two):
+        assert r1.status == r2.status == "success"
+        assert r1.iterations == r2.iterations
+        assert r1.mean_speed == pytest.approx(r2.mean_speed, rel=BLAS_REL, abs=0)
+    c1, c2 = min(t for t, _ in one), min(t for t, _ in two)
+    benchmark.extra_info.update({"n": n, "intervals": k, "cpu_one_thread_s": c1,
+                                 "cpu_two_threads_s": c2, "cpu_ratio_one_vs_two_threads": c1 / c2,
+                                 "mean_speed": one[0][1].mean_speed})

@@ -140,3 +140,79 @@ def test_a_plugin_that_registers_itself_is_loaded_once():
     finally:
         F.FORMULATIONS.pop("_rftb_selfreg", None)
         F.PLUGINS.pop("_rftb_selfreg", None)
+
+
+# ---- the fresh seed-15 sample's survivors (2026-12-17, session 8) ----------------------------
+
+def _located(w, fn, line):
+    """The warning points at ``line`` of this file, the line calling ``fn`` (stacklevel 2).
+    Under mutmut 3, ``fn`` is its wrapper (``mutmut/mutation/trampoline.py``), which calls an
+    inner ``trampoline`` that calls the mutant: two frames in one file, and stacklevel 2 is a
+    line of the inner function (stacklevel 3 one of the wrapper)."""
+    tramp = fn.__code__.co_filename
+    if "mutmut" not in tramp:
+        assert (w.filename, w.lineno) == (__file__, line)
+        return
+    inner = [c.cell_contents for c in fn.__closure__ or ()
+             if getattr(c.cell_contents, "__name__", "") == "trampoline"]
+    assert w.filename == tramp and len(inner) == 1, (w.filename, w.lineno)
+    lines = {ln for *_, ln in inner[0].__code__.co_lines() if ln is not None}
+    assert w.lineno in lines, (w.lineno, sorted(lines))
+
+
+def test_warnings_point_at_the_line_calling_load_plugins(monkeypatch):
+    import inspect
+
+    def boom(**kw):
+        raise OSError("metadata unreadable")
+    monkeypatch.setattr(F._metadata, "entry_points", boom)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        line = inspect.currentframe().f_lineno + 1
+        F.load_plugins()
+    assert len(w) == 1
+    _located(w[0], F.load_plugins, line)
+    ep = SimpleNamespace(name="_rftb_skip2", value="pkg:Cls", dist=None)
+    monkeypatch.setattr(F._metadata, "entry_points", lambda **kw: [ep])
+    monkeypatch.setattr(F, "_load_one", lambda e: (_ for _ in ()).throw(RuntimeError("no")))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        line = inspect.currentframe().f_lineno + 1
+        F.load_plugins()
+    assert [str(x.message) for x in w] == ["rftbench: no"]
+    _located(w[0], F.load_plugins, line)
+
+
+def test_a_name_registered_by_another_formulation_is_refused(monkeypatch):
+    """An entry point whose name a non-plugin, non-built-in formulation already holds."""
+    class Holder(MethodA):
+        name = "_rftb_held"
+    monkeypatch.setitem(F.FORMULATIONS, "_rftb_held", Holder)
+    with pytest.raises(RuntimeError) as e:
+        F._load_one(_ep("_rftb_held", Holder))
+    assert str(e.value) == ("plugin formulation '_rftb_held' (planted:_rftb_held, distribution ? ?):"
+                            " the name is already registered; skipped")
+
+
+def test_a_class_without_a_name_is_refused_not_a_crash():
+    """``Formulation.name`` is only annotated (``ClassVar[str]``): a subclass that never sets
+    it has no attribute ``name``; the loader reports ``None`` and skips it."""
+    from rftbench.formulations.base import Formulation
+
+    class Nameless(Formulation):
+        pass
+    assert not hasattr(Nameless, "name")
+    before = dict(F.FORMULATIONS)
+    with pytest.raises(RuntimeError) as e:
+        F._load_one(_ep("_rftb_nameless", Nameless))
+    assert str(e.value).endswith("the class's name None differs from the entry-point name; skipped")
+    assert F.FORMULATIONS == before
+
+
+def test_source_hash_skips_pycache(planted, tmp_path):
+    """A ``.py`` file under ``__pycache__`` is not part of the plugin's source."""
+    pairs = sorted((rel, data) for rel, data in planted.items())
+    cache = tmp_path / "_rftb_hpkg" / "__pycache__"
+    cache.mkdir(exist_ok=True)
+    (cache / "stale.py").write_bytes(b"junk = 1\n")
+    assert F._source_hash("_rftb_hpkg.sub") == _expected_hash(pairs)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import sys
 import warnings
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -216,3 +217,79 @@ def test_source_hash_skips_pycache(planted, tmp_path):
     cache.mkdir(exist_ok=True)
     (cache / "stale.py").write_bytes(b"junk = 1\n")
     assert F._source_hash("_rftb_hpkg.sub") == _expected_hash(pairs)
+
+
+# ---- the full run's survivors (all 159 mutants, 2026-12-17, session 8) -----------------------
+
+def test_source_hash_covers_every_portion_of_a_namespace_package(tmp_path, monkeypatch):
+    """A namespace package split over two folders is hashed over the files of both."""
+    import importlib
+    a, b = tmp_path / "a" / "_rftb_nspkg", tmp_path / "b" / "_rftb_nspkg"
+    a.mkdir(parents=True)
+    b.mkdir(parents=True)
+    (a / "one.py").write_bytes(b"A = 1\n")
+    (b / "two.py").write_bytes(b"B = 2\n")
+    monkeypatch.syspath_prepend(str(tmp_path / "b"))
+    monkeypatch.syspath_prepend(str(tmp_path / "a"))
+    try:
+        importlib.import_module("_rftb_nspkg.one")
+        roots = [Path(p) for p in sys.modules["_rftb_nspkg"].__path__]
+        assert len(roots) == 2
+        pairs = [("one.py", b"A = 1\n")] if roots[0] == a else [("two.py", b"B = 2\n")]
+        pairs += [("two.py", b"B = 2\n")] if roots[0] == a else [("one.py", b"A = 1\n")]
+        assert F._source_hash("_rftb_nspkg.one") == _expected_hash(pairs)
+    finally:
+        for m in [m for m in sys.modules if m.startswith("_rftb_nspkg")]:
+            del sys.modules[m]
+
+
+def test_a_failed_import_names_its_cause_and_the_plugin_info_its_entry_point():
+    def fail():
+        raise ImportError("no module named planted_dep")
+    ep = SimpleNamespace(name="_rftb_fails", value="planted:fails", dist=None, load=fail)
+    with pytest.raises(RuntimeError) as e:
+        F._load_one(ep)
+    assert str(e.value) == ("plugin formulation '_rftb_fails' (planted:fails, distribution ? ?) "
+                            "failed to import: ImportError: no module named planted_dep; skipped")
+
+    class Info(MethodA):
+        name = "_rftb_info"
+    try:
+        F._load_one(_ep("_rftb_info", Info))
+        assert F.PLUGINS["_rftb_info"].entry_point == "planted:_rftb_info"
+    finally:
+        F.PLUGINS.pop("_rftb_info", None)
+        F.FORMULATIONS.pop("_rftb_info", None)
+
+
+def test_load_plugins_skips_loaded_and_duplicate_entry_points_and_goes_on(monkeypatch):
+    """Entry points sorted by (name, value): an already loaded plugin is not imported again
+    (its ``load`` is never called), a duplicate (same name and value) of one that failed warns
+    once, and the entry points after them are still loaded."""
+    class Later(MethodA):
+        name = "_rftb_z_later"
+    calls = []
+
+    def loader(name, result):
+        def load():
+            calls.append(name)
+            if result is None:
+                raise ImportError(f"{name} is broken")
+            return result
+        return load
+    monkeypatch.setitem(F.PLUGINS, "_rftb_a_loaded", F.PluginInfo("_rftb_a_loaded", "x:y", "?", "?", ""))
+    eps = [SimpleNamespace(name="_rftb_z_later", value="p:later", dist=None, load=loader("later", Later)),
+           SimpleNamespace(name="_rftb_b_broken", value="p:broken", dist=None, load=loader("broken", None)),
+           SimpleNamespace(name="_rftb_a_loaded", value="x:y", dist=None, load=loader("loaded", None)),
+           SimpleNamespace(name="_rftb_b_broken", value="p:broken", dist=None, load=loader("broken", None))]
+    monkeypatch.setattr(F._metadata, "entry_points", lambda **kw: eps)
+    try:
+        w = _caught(F.load_plugins)
+        assert calls == ["broken", "later"]
+        assert [str(x.message) for x in w] == [
+            "rftbench: plugin formulation '_rftb_b_broken' (p:broken, distribution ? ?) failed to "
+            "import: ImportError: broken is broken; skipped"]
+        assert F.FORMULATIONS["_rftb_z_later"] is Later
+    finally:
+        F.PLUGINS.pop("_rftb_z_later", None)
+        F.FORMULATIONS.pop("_rftb_z_later", None)

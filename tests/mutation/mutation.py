@@ -91,14 +91,18 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "collocation_transcription": (["rftbench/collocation/transcription.py"],
                                   ["tests/unit/test_solver_cache.py",
                                    "tests/verification/test_collocation.py",
-                                   "tests/unit/test_mutants_transcription.py"]),
+                                   "tests/unit/test_mutants_transcription.py",
+                                   # 2026-12-17 (wt15b): the general sharpness tests
+                                   "tests/unit/test_mutants_transcription_general.py"]),
     # defined 2026-12-17 (wt13f), run as seeded samples
     "collocation_floquet": (["rftbench/collocation/floquet.py"],
                             ["tests/verification/test_floquet.py",
                              "tests/unit/test_mutants_floquet.py"]),
     "collocation_problem": (["rftbench/collocation/problem.py"],
                             ["tests/verification/test_collocation.py",
-                             "tests/unit/test_mutants_problem.py"]),
+                             "tests/unit/test_mutants_problem.py",
+                             # 2026-12-17 (wt15b): the general sharpness tests
+                             "tests/unit/test_mutants_problem_general.py"]),
     # defined 2026-12-17 (session 7): the plugin loader (entry points, provenance, warnings)
     "formulations_plugins": (["rftbench/formulations/__init__.py"],
                              ["tests/unit/test_plugins.py", "tests/unit/test_mutants_plugins.py"]),

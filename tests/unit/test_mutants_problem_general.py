@@ -39,11 +39,14 @@ def test_constructor_arguments_reach_the_problem():
     r"""Without ``params`` the problem uses ``Params(omega=forcing.omega)`` (:math:`\gamma=1`);
     a given ``Params`` is used as it is (:math:`\gamma=0.7` reaches ``gamma`` and the swim
     integrand, which is proportional to it); a different :math:`\omega` is refused with its
-    message; ``period`` is :math:`2\pi/\omega`; ``np_`` = 4(N+1)."""
+    message; ``period`` is :math:`2\pi/\omega`; ``np_`` = 4(N+1); the default space is
+    N = 32."""
     f, _, _ = _poly_forcing()
     p0 = PeriodicFilamentProblem(f, None, 8)
     assert p0.params == Params(omega=OMEGA) and p0.gamma == 1.0 and p0.params.omega == OMEGA
     assert PeriodicFilamentProblem(f, spatial=8).params == Params(omega=OMEGA)
+    dflt = PeriodicFilamentProblem(f)                 # the documented default N = 32
+    assert dflt.space.n == 32 and (dflt.nx, dflt.nz) == (34, 31)
     given = Params(gamma=0.7, omega=OMEGA)
     p1 = PeriodicFilamentProblem(f, given, 8)
     assert p1.params is given and p1.gamma == 0.7 and p1.forcing is f

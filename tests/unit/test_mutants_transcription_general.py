@@ -19,6 +19,9 @@ binary fractions) catch defaults leaking into the assembly.
 from __future__ import annotations
 
 import math
+import os
+import sys
+import time
 
 import casadi as ca
 import numpy as np
@@ -251,6 +254,8 @@ def test_assembled_jacobians_equal_casadi_ad(scheme, d):
     Aw, Ap = (np.asarray(ca.densify(v)) for v in f(w, p, s))
     assert np.max(np.abs(Aw - s[:, None] * Jw)) <= 2 * tol
     assert np.max(np.abs(Ap - s[:, None] * Jp)) <= 1e-11 * np.max(np.abs(Jp))
+    fw, _ = pc._jacobians(s)                         # numeric row scales: constants
+    assert np.max(np.abs(np.asarray(ca.densify(fw(w, p))) - s[:, None] * Jw)) <= 2 * tol
     g = pc.scaled_residual_function()
     G = np.asarray(pc.residual(w, p)).ravel()
     assert np.allclose(np.asarray(g(w, p, s)).ravel(), s * G, rtol=1e-14, atol=0)
@@ -474,6 +479,10 @@ def test_newton_options_reach_the_rootfinder(monkeypatch):
     assert o == {"abstol": 1e-11, "abstolStep": 1e-13, "max_iter": 50, "linear_solver": "mumps",
                  "line_search": False, "error_on_fail": False, "print_iteration": False}
     assert pc._get_solver("newton", {}) is S and len(seen) == 1
+    a = pc._get_solver("newton", {"max_iter": 7, "tol": 1e-5})
+    assert pc._get_solver("newton", {"tol": 1e-5, "max_iter": 7}) is a and len(seen) == 2
+    assert pc._get_solver("newton", {"max_iter": 8, "tol": 1e-5}) is not a and len(seen) == 3
+    del seen[1:]
     pc._get_solver("newton", {"tol": 1e-5, "step_tol": 1e-9, "max_iter": 7,
                               "linear_solver": "csparse", "line_search": 1, "verbose": 1})
     o = seen[-1][3]
@@ -579,11 +588,13 @@ def test_solve_once_status_from_planted_solvers():
     for solver, stats, tol, status, it in cases:
         S = _FakeNewton(w0.copy(), stats)
         pc._get_solver = lambda name, opts, S=S: S
+        t0 = time.perf_counter()
         r = pc._solve_once(solver, e, w0 + 1.0, tol, {})
+        assert 0.0 <= r.wall_time_s <= time.perf_counter() - t0
         assert (r.status, r.iterations, r.solver) == (status, it, solver), (solver, stats, tol)
         assert r.return_status == str(stats.get("return_status", ""))
         assert r.constraint_violation == pytest.approx(v, rel=1e-14) and r.tolerance == tol
-        assert r.amplitude == e and np.array_equal(r.w, w0) and r.wall_time_s >= 0.0
+        assert r.amplitude == e and np.array_equal(r.w, w0)
         assert r.outputs == pc.outputs(w0, e)
         assert np.array_equal(r.orbit["kappa_bar"], pc.orbit(w0)["kappa_bar"])
         (args, kw), = S.calls
@@ -639,7 +650,10 @@ def test_solve_continuation_schedule_halvings_and_give_up():
     ``continuation`` record say so."""
     pc, log = _standin(fail_above=0.6)
     msgs = []
-    res = pc.solve("ipopt", 1.0, progress=msgs.append)
+    t0 = time.perf_counter()
+    res = pc.solve("ipopt", 1, progress=msgs.append)
+    assert 0.0 < res.wall_time_s <= time.perf_counter() - t0
+    assert type(log["once"][0][1]) is float
     amps = [1.0, 0.25, 0.5, 0.75, 0.625, 0.5625, 0.625, 0.59375, 0.625, 0.609375]
     ok = [False, True, True, False, False, True, False, True, False, False]
     assert [c[1] for c in log["once"]] == amps
@@ -657,7 +671,6 @@ def test_solve_continuation_schedule_halvings_and_give_up():
                     "  eps = 0.5625: success (2 it)", "  eps = 0.625: failed (5 it)",
                     "  eps = 0.5938: success (2 it)", "  eps = 0.625: failed (5 it)",
                     "  eps = 0.6094: failed (5 it)"]
-    assert res.wall_time_s > 0.0
 
 
 def test_solve_continuation_success_and_when_it_is_skipped():
@@ -752,3 +765,25 @@ def test_outputs_are_the_written_out_quadratures_of_a_planted_state():
     assert np.allclose(o["basepoint_displacement_per_period"], end[m + 1:m + 3], rtol=1e-12, atol=0)
     assert all(type(v) is float for v in o["displacement_per_period"]
                + o["basepoint_displacement_per_period"])
+
+
+class _NoisySolver(_FakeNewton):
+    def __call__(self, *args, **kw):
+        os.write(sys.stdout.fileno(), b"C-level solver noise\n")   # fd 1 outside pytest
+        return super().__call__(*args, **kw)
+
+
+def test_solver_output_is_silenced_unless_verbose(capfd):
+    """A planted solver writing to the C-level stdout (as MUMPS does; the descriptor behind
+    ``sys.stdout``, which is 1 outside pytest's capture): ``_solve_once`` silences it for
+    Newton unless ``verbose`` is set."""
+    pc = _pc()
+    w0 = pc.initial_guess(0.5)
+    pc.equilibrate(w0, pc.parameters(0.5))
+    S = _NoisySolver(w0, {"success": True, "return_status": "success", "iter_count": 1})
+    pc._get_solver = lambda name, opts: S
+    capfd.readouterr()
+    pc._solve_once("newton", 0.5, w0, 1.0, {})
+    assert "solver noise" not in capfd.readouterr().out
+    pc._solve_once("newton", 0.5, w0, 1.0, {"verbose": True})
+    assert "C-level solver noise" in capfd.readouterr().out

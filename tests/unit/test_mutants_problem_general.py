@@ -162,13 +162,13 @@ def test_centroid_velocity_against_an_adaptive_quadrature_of_its_formula():
 
 
 def test_dae_interfaces_and_the_mx_expressions():
-    r"""``dae()`` is built once, named, called by its documented input names (``x``, ``z``,
+    r"""``dae()`` is built once, called by its documented input names (``x``, ``z``,
     ``p``) with outputs ``ode``, ``alg`` of sizes nx, nz; ``residual_expressions`` with MX
     symbols gives the same numbers as the expanded SX function at a random point."""
     f, _, _ = _poly_forcing()
     prob = PeriodicFilamentProblem(f, Params(gamma=0.7, omega=OMEGA), 8)
     F = prob.dae()
-    assert F is prob.dae() and F.name() == "filament_dae"
+    assert F is prob.dae()
     rng = np.random.default_rng(2)
     x, z = 0.3 * rng.standard_normal(prob.nx), 0.3 * rng.standard_normal(prob.nz)
     p = prob.forcing_data([0.2])[:, 0]

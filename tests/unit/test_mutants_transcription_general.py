@@ -472,10 +472,15 @@ def test_newton_options_reach_the_rootfinder(monkeypatch):
     seen = _spy(monkeypatch, "rootfinder")
     pc = _pc()
     S = pc._get_solver("newton", {})
-    (name, plugin, g, o), = seen
-    assert (name, plugin) == ("periodic_newton", "newton") and g is pc.scaled_residual_function()
-    jac = o.pop("jacobian_function")
-    assert jac.name() == "g_scaled_jac" and jac.n_in() == 3 and jac.n_out() == 2
+    (_, plugin, g, o), = seen                  # the solver's name is a label only
+    assert plugin == "newton" and g is pc.scaled_residual_function()
+    jac = o.pop("jacobian_function")           # [diag(s) dG/dw, s G] at (w, p, s)
+    w, p, s = _random_w(pc), pc.parameters(0.7), np.linspace(0.5, 2.0, pc.nw)
+    Jw, _ = _ad_jacobians(pc, w, p)
+    Jn, Gn = jac(w, p, s)
+    assert np.max(np.abs(np.asarray(ca.densify(Jn)) - s[:, None] * Jw)) <= 1e-11 * np.max(np.abs(Jw))
+    assert np.allclose(np.asarray(Gn).ravel(), s * np.asarray(pc.residual(w, p)).ravel(),
+                       rtol=1e-14, atol=0)
     assert o == {"abstol": 1e-11, "abstolStep": 1e-13, "max_iter": 50, "linear_solver": "mumps",
                  "line_search": False, "error_on_fail": False, "print_iteration": False}
     assert pc._get_solver("newton", {}) is S and len(seen) == 1
@@ -509,8 +514,8 @@ def test_ipopt_options_and_the_feasibility_nlp_reach_nlpsol(monkeypatch):
     pc = _pc()
     npar = pc.problem.np_ * pc.K * pc.d
     pc._get_solver("ipopt", {})
-    (name, plugin, nlp, o), = seen
-    assert (name, plugin) == ("periodic_ipopt", "ipopt")
+    (_, plugin, nlp, o), = seen
+    assert plugin == "ipopt"
     assert nlp["x"].numel() == pc.nw and nlp["p"].numel() == npar + pc.nw
     assert nlp["f"] == 0 and nlp["g"].numel() == pc.nw
     hl = o.pop("hess_lag")
@@ -787,3 +792,37 @@ def test_solver_output_is_silenced_unless_verbose(capfd):
     assert "solver noise" not in capfd.readouterr().out
     pc._solve_once("newton", 0.5, w0, 1.0, {"verbose": True})
     assert "C-level solver noise" in capfd.readouterr().out
+
+
+def test_decay_rates_of_a_planted_state_point_by_point():
+    r"""``decay_rates`` at a planted (random, seeded) state, :math:`\varepsilon=0.6`, against
+    a point-by-point computation: the full dense Jacobian of ``prob.dae()`` in (x, z) at each
+    :math:`(x_{k,j},z_{k,j},\varepsilon p(t_{k,j}))`, sliced into
+    :math:`f_{\bar\kappa},f_{\bar\tau},g_{\bar\kappa},g_{\bar\tau}`, the tension eliminated,
+    the spectral abscissa of :math:`A(t)` taken, sorted by time (Gauss d = 2, K = 4)."""
+    pc = _pc("legendre", 2)
+    prob, m, e = pc.problem, pc.problem.n_kappa, 0.6
+    w = _random_w(pc, seed=4, scale=0.3)
+    W = _blocks(pc, w)
+    xs, zs, ps = ca.SX.sym("x", pc.nx), ca.SX.sym("z", pc.nz), ca.SX.sym("p", prob.np_)
+    ode, alg = prob.dae()(xs, zs, ps)
+    J = ca.Function("J", [xs, zs, ps], [ca.densify(ca.jacobian(ca.vertcat(ode, alg),
+                                                                ca.vertcat(xs, zs)))])
+    pts = []
+    for k in range(pc.K):
+        for j in (1, 2):
+            t = (k + pc.method.tau[j]) * pc.h
+            Jd = np.asarray(J(_xk(pc, W, k, j), _zk(pc, W, k, j), e * prob.forcing_data([t])[:, 0]))
+            nx = pc.nx
+            fk, fz = Jd[:m, :m], Jd[:m, nx:]
+            gk, gz = Jd[nx:, :m], Jd[nx:, nx:]
+            A = fk - fz @ np.linalg.solve(gz, gk)
+            pts.append((t, float(np.max(np.linalg.eigvals(A).real))))
+    pts.sort()
+    ref = np.array([a for _, a in pts])
+    r = pc.decay_rates(w, e)
+    assert np.allclose(r["t"], [t for t, _ in pts], rtol=0, atol=1e-15)
+    assert np.allclose(r["alpha"], ref, rtol=1e-10, atol=0)
+    assert np.ptp(ref) > 1e-3 * np.max(np.abs(ref))            # varies along the planted orbit
+    assert (r["min"], r["max"]) == (pytest.approx(ref.min(), rel=1e-10), pytest.approx(ref.max(), rel=1e-10))
+    assert r["mean"] == pytest.approx(ref.mean(), rel=1e-10)

@@ -826,3 +826,27 @@ def test_decay_rates_of_a_planted_state_point_by_point():
     assert np.ptp(ref) > 1e-3 * np.max(np.abs(ref))            # varies along the planted orbit
     assert (r["min"], r["max"]) == (pytest.approx(ref.min(), rel=1e-10), pytest.approx(ref.max(), rel=1e-10))
     assert r["mean"] == pytest.approx(ref.mean(), rel=1e-10)
+
+
+def test_initial_guess_hands_its_defaults_to_the_linear_theory(monkeypatch):
+    """``initial_guess`` builds ``LinearPeriodicSolution(forcing, gamma, n_cheb)`` with the
+    problem's forcing, its gamma (0.7 here) and the documented default ``n_cheb`` = 96, or
+    the ``n_cheb`` given (a spy on the class; both resolve this forcing to round-off, so the
+    numbers alone could not tell 96 from 97: measured 1e-14 relative)."""
+    import rftbench.linear.theory as theory
+
+    seen = []
+    real = theory.LinearPeriodicSolution
+
+    def spy(*args, **kw):
+        seen.append((args, kw))
+        return real(*args, **kw)
+    monkeypatch.setattr(theory, "LinearPeriodicSolution", spy)
+    pc = _pc()
+    pc.initial_guess(0.5)
+    pc.initial_guess(0.7)                           # built once per forcing
+    ((args, kw),) = seen
+    assert args[0] is pc.problem.forcing and tuple(args[1:]) + tuple(kw.values()) == (GAMMA, 96)
+    pc.set_forcing(pc.problem.forcing)
+    pc.initial_guess(0.5, n_cheb=40)
+    assert tuple(seen[-1][0][1:]) + tuple(seen[-1][1].values()) == (GAMMA, 40)

@@ -1,8 +1,9 @@
 r"""General sharpness tests of :mod:`rftbench.collocation.problem` (issue 13, round 15).
 
-Written against the weak categories of a training sample (seed 31) and a statement-by-statement
-reading, not against single mutants: the constructor's arguments reaching the problem (the
-default ``Params``, a given :math:`\gamma\ne1`, the :math:`\omega` check's message), the
+Written against the weak categories of training samples (seeds 31-36; seeds 13-15 are the
+lead's) and a statement-by-statement reading, not against single mutants: the constructor's
+arguments reaching the problem (the default ``Params`` and N = 32, a given
+:math:`\gamma\ne1`, the :math:`\omega` check's message), the
 forcing data against the closed form of a polynomial second-harmonic forcing at
 :math:`\omega=3\pi`, the modal basis of a second harmonic, the swimming integrands against
 written-out Clenshaw--Curtis sums, the centroid velocity (eq. ``basepoint``) against an

@@ -1,7 +1,8 @@
 r"""General sharpness tests of :mod:`rftbench.collocation.transcription` (issue 13, round 15).
 
-Written against the weak *categories* found by training samples (seeds 31, 32) and by reading
-the module statement by statement, not against single sampled mutants: the assembled system
+Written against the weak *categories* found by training samples (seeds 31-36; seeds 13-15
+are the lead's) and by reading the module statement by statement, not against single sampled
+mutants: the assembled system
 against a written-out residual, the assembled Jacobians against CasADi's AD of that residual,
 the row equilibration against the dense row norms, the collocation tables against their
 closed forms (Radau IIA / Gauss--Legendre Butcher tables, polynomial exactness), the guesses'
@@ -568,9 +569,9 @@ def test_solve_once_status_from_planted_solvers():
     of scaled violation v: success only if the solver says so *and* v <= tol; IPOPT's
     success also from the return statuses Solve_Succeeded / Solved_To_Acceptable_Level /
     Feasible_Point_Found; the iteration count from ``iter_count`` (Newton: else ``n_iter``,
-    else -1); a non-finite iterate has violation inf; the record's fields are those of the
-    iterate (``outputs``, ``orbit``) and the solver is called with (w0, p, row scale) /
-    (x0, p + row scale, lbg = ubg = 0)."""
+    else -1), the return status '' when none is reported; a non-finite iterate has
+    violation inf; the record's fields are those of the iterate (``outputs``, ``orbit``) and
+    the solver is called with (w0, p, row scale) / (x0, p + row scale, lbg = ubg = 0)."""
     pc = _pc()
     e = 0.5
     w0 = pc.initial_guess(e)
@@ -587,6 +588,7 @@ def test_solve_once_status_from_planted_solvers():
              ("ipopt", {"success": False, "return_status": "Feasible_Point_Found", "iter_count": 1}, 2 * v, "success", 1),
              ("ipopt", {"success": False, "return_status": "Solved_To_Acceptable_Level"}, 2 * v, "success", -1),
              ("ipopt", {"success": False, "return_status": "Solve_Succeeded"}, 2 * v, "success", -1),
+             ("ipopt", {"success": True, "iter_count": 2}, 2 * v, "success", 2),
              ("ipopt", {"success": False, "return_status": "Maximum_Iterations_Exceeded",
                         "iter_count": 5}, 2 * v, "failed", 5),
              ("ipopt", {"success": True, "return_status": "Solve_Succeeded", "iter_count": 3}, 0.5 * v, "failed", 3)]

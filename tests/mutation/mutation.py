@@ -87,7 +87,9 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     # lists below (the three files take 45 s wall together at load average ~4 on 2 cores)
     "optimize": (["rftbench/optimize.py"],
                  ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
-                  "tests/unit/test_solver_cache.py", "tests/unit/test_mutants_optimize.py"]),
+                  "tests/unit/test_solver_cache.py", "tests/unit/test_mutants_optimize.py",
+                  # 2026-12-17 (wt15a): general tests, written for categories not samples
+                  "tests/unit/test_mutants_optimize_general.py"]),
     "collocation_transcription": (["rftbench/collocation/transcription.py"],
                                   ["tests/unit/test_solver_cache.py",
                                    "tests/verification/test_collocation.py",

@@ -454,15 +454,17 @@ def test_a_failed_first_step_stops_the_continuation(monkeypatch):
 
 
 def test_a_failed_phase_stage_solves_the_stated_nlp_from_the_start(monkeypatch):
-    """Planted: stage 1 (phase condition) returns ``Maximum_Iterations_Exceeded``: no shift,
-    the stated NLP is solved from the step's start with the ordinary (not polish) options,
-    and the step counts both stages' iterations."""
+    """Planted: stage 1 (phase condition) returns ``Maximum_Iterations_Exceeded`` after 0
+    iterations (as after a wall-time stop): no shift, the stated NLP is solved from the step's
+    start with the ordinary (not polish) options, and the step counts both stages'
+    iterations."""
     spy = _Spy(monkeypatch)
     real = opt._run_ipopt
 
     def run(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
         sol, st = real(S, nlp, w0, c0, q, lbx, lam, verbose, timing)
-        return sol, (dict(st, return_status="Maximum_Iterations_Exceeded") if len(q) > 3 else st)
+        return sol, (dict(st, return_status="Maximum_Iterations_Exceeded", iter_count=0)
+                     if len(q) > 3 else st)
 
     monkeypatch.setattr(opt, "_run_ipopt", run)
     r = opt.solve_nonlinear_optimum(amplitude=0.25, **TINY)
@@ -473,8 +475,9 @@ def test_a_failed_phase_stage_solves_the_stated_nlp_from_the_start(monkeypatch):
     np.testing.assert_array_equal(spy.ipopt[1]["c0"], spy.ipopt[0]["c0"])
     np.testing.assert_array_equal(spy.ipopt[1]["w0"], spy.ipopt[0]["w0"])
     assert "polish" not in spy.solvers[1][2] and spy.solvers[1][2]["warm"] is False
-    its = [c["st"]["iter_count"] for c in spy.ipopt]
-    assert s["iterations"] == sum(its) and s["polish_iterations"] == its[1]
+    its = spy.ipopt[1]["st"]["iter_count"]          # the stated NLP's; stage 1 planted 0
+    assert s["phase_gauge_iterations"] == 0 and s["polish_iterations"] == its
+    assert s["iterations"] == r.iterations == its
     assert r.converged
 
 
@@ -658,25 +661,41 @@ def test_resolution_message_names_the_n_needed():
 
 # --- the NLP itself ------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
+_NLPS: dict = {}
+
+
+def _nlp_at(omega):
+    """The N = 8, K = 4, k_max = 2 NLP at ``omega`` with the orbit of a forcing of amplitude
+    ~0.6 (nonlinear), built once per test session (a module-level memo, not a fixture: each
+    test that reads it also calls the code under test itself)."""
+    if omega not in _NLPS:
+        c = np.array([0.6, -0.5, 0.4, 0.7])
+        nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, c, omega=omega)
+        w, ok, viol, _ = nlp.newton_orbit(c)
+        assert ok and viol <= 1e-10
+        _NLPS[omega] = (nlp, w, c)
+    return _NLPS[omega]
+
+
+@pytest.fixture
 def nlp_and_orbit():
-    c = np.array([0.6, -0.5, 0.4, 0.7])
-    nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, c)
-    w, ok, viol, _ = nlp.newton_orbit(c)
-    assert ok and viol <= 1e-10
-    return nlp, w, c
+    return _nlp_at(2 * math.pi)
 
 
-def test_functionals_against_the_transcription_outputs(nlp_and_orbit):
-    r"""At A ~ 0.6 (nonlinear) the NLP's speed, work, mean velocity, orientation and speed
-    magnitude equal the transcription's :meth:`outputs` of the same orbit (a second
-    implementation: ``centroid_velocity``, ``mean_angle``, ``integrands``) to 1e-12, and
-    :math:`p=Mc` is the transcription's parameter vector of that forcing."""
-    nlp, w, c = nlp_and_orbit
+@pytest.mark.parametrize("omega", [2 * math.pi, 3.0])
+def test_functionals_against_the_transcription_outputs(omega):
+    r"""At A ~ 0.6 (nonlinear) the NLP's speed, mean velocity, orientation and speed
+    magnitude (and at omega = 2 pi the work per period) equal the transcription's
+    :meth:`outputs` of the same orbit (a second implementation: ``centroid_velocity``,
+    ``mean_angle``, ``integrands``) to 1e-12, at T = 1 and at T = 2 pi / 3; :math:`p=Mc` is
+    the transcription's parameter vector of that forcing."""
+    nlp, w, c = _nlp_at(omega)
     ev, out = nlp.evaluate(w, c), nlp.pc.outputs(w)
     T = out["period"]
+    assert T == pytest.approx(2 * math.pi / omega, rel=1e-15)
     assert ev["mean_speed"] == pytest.approx(out["mean_speed_body"], rel=1e-12)
-    assert ev["work_per_period"] == pytest.approx(out["work_per_period"], rel=1e-12)
+    if omega == 2 * math.pi:
+        assert ev["work_per_period"] == pytest.approx(out["work_per_period"], rel=1e-12)
     assert ev["mean_velocity"] == pytest.approx([v / T for v in out["displacement_per_period"]],
                                                 rel=1e-12)
     assert ev["mean_orientation"] == pytest.approx(out["mean_orientation"], rel=1e-12)
@@ -686,16 +705,19 @@ def test_functionals_against_the_transcription_outputs(nlp_and_orbit):
     assert nlp.scaled_violation(np.full_like(w, np.nan), c) == math.inf
 
 
-@pytest.mark.parametrize("norm_constraint, work_constraint, gauge",
-                         [(True, False, "norm"), (True, True, "norm"), (False, True, "norm"),
-                          (True, False, "phase"), (True, True, "phase"), (False, True, "phase")])
-def test_nlp_rows_jacobian_and_hessian(nlp_and_orbit, norm_constraint, work_constraint, gauge):
+@pytest.mark.parametrize("norm_constraint, work_constraint, gauge, omega",
+                         [(True, False, "norm", 2 * math.pi), (True, True, "norm", 2 * math.pi),
+                          (False, True, "norm", 2 * math.pi), (True, False, "phase", 2 * math.pi),
+                          (True, True, "phase", 2 * math.pi), (False, True, "phase", 2 * math.pi),
+                          (True, False, "norm", 3.0), (True, False, "phase", 3.0)])
+def test_nlp_rows_jacobian_and_hessian(norm_constraint, work_constraint, gauge, omega):
     r"""The NLP's objective and constraint rows (``nlp_solver``'s docstring) at a perturbed
     point against the written-out formulas with the NLP's functionals; the explicit Jacobian
     against CasADi's automatic derivatives along random directions (forward and reverse) and
     the assembled Lagrangian Hessian against CasADi's automatic Hessian-vector products of
-    :math:`\lambda_f f+\lambda_g^Tg` (random multipliers), to 1e-11 and 1e-10 relative."""
-    nlp, w, c = nlp_and_orbit
+    :math:`\lambda_f f+\lambda_g^Tg` (random multipliers), to 1e-11 and 1e-10 relative.
+    At omega = 3 too (period T != 1), norm constraint only."""
+    nlp, w, c = _nlp_at(omega)
     d, jac, hess = nlp._nlp_functions(norm_constraint, work_constraint, gauge, "exact")
     rng = np.random.default_rng(15)
     nw, k = nlp.pc.nw, 2
@@ -709,12 +731,11 @@ def test_nlp_rows_jacobian_and_hessian(nlp_and_orbit, norm_constraint, work_cons
     f, g = (np.asarray(v).ravel() for v in F(x0, q))
     wq, cq, aux = x0[:nw], x0[nw:nw + 4], x0[nw + 4:]
     ev = nlp.evaluate(wq, cq)
-    T = 1.0
     assert f[0] == pytest.approx(aux[0] * math.cos(aux[2]) + aux[1] * math.sin(aux[2]), rel=1e-14)
     res = np.asarray(nlp.pc.residual(wq, nlp.params_of(cq))).ravel() * nlp.pc.row_scale
     np.testing.assert_allclose(g[:nw], res, rtol=1e-10, atol=1e-12)
     vx, vy = ev["mean_velocity"]
-    want = [aux[0] - vx / fs, aux[1] - vy / fs, aux[2] - ev["mean_orientation"] / T]
+    want = [aux[0] - vx / fs, aux[1] - vy / fs, aux[2] - ev["mean_orientation"]]
     a, b = cq[:k], cq[k:]
     if gauge == "phase":
         want += ([cq @ cq / (2 * A2) - 1] if norm_constraint else []) + [tq @ cq]
@@ -755,6 +776,7 @@ def test_nlp_solver_options_reach_ipopt(nlp_and_orbit, monkeypatch):
     the warm start, the wall-time limit, the limited-memory Hessian and the callback; the
     exact Hessian and explicit Jacobian Functions handed over; unknown gauges refused."""
     nlp, _, _ = nlp_and_orbit
+    nlp._nlp_solvers.clear()                  # built afresh here (the NLP is shared)
     seen = []
     real = ca.nlpsol
 

@@ -833,6 +833,8 @@ def test_nlp_solver_options_reach_ipopt(nlp_and_orbit, monkeypatch):
     assert len({id(S1), id(S2), id(S3)}) == 3 and len(seen) == m + 3
     assert [o[2]["ipopt.tol"] for o in seen[m:]] == [1e-5, 1e-4, 1e-5]
     assert nlp.nlp_solver(True, False, {"tol": 1e-5}) is S1 and len(seen) == m + 3
+    # "no callback" is not an option of the key: the same instance as without the entry
+    assert nlp.nlp_solver(True, False, {"tol": 1e-5, "iteration_callback": None}) is S1
     with pytest.raises(InputError, match=r"^gauge must be one of norm, phase, got 'x'$"):
         nlp.nlp_solver(True, False, {"gauge": "x"})
 
@@ -1003,6 +1005,16 @@ def test_continuation_amplitudes():
     assert opt.continuation_amplitudes(0.1) == [0.1]
     assert opt.continuation_amplitudes(3, first=1.0) == [1.0, 2.0, 3.0]
     assert opt.continuation_amplitudes(2.5) == [0.25, 0.5, 1.0, 2.0, 2.5]
+    # the doubled step is skipped when it is within 1e-12 relative of the target: at the
+    # float x with x (1 - 1e-12) == 0.5 exactly (the guard's boundary) no near-duplicate 0.5
+    x = 0.5 / (1 - 1e-12)
+    while x * (1 - 1e-12) > 0.5:
+        x = float(np.nextafter(x, 0.0))
+    while x * (1 - 1e-12) < 0.5:
+        x = float(np.nextafter(x, 1.0))
+    assert x * (1 - 1e-12) == 0.5 and x > 0.5
+    assert opt.continuation_amplitudes(x) == [0.25, x]
+    assert opt.continuation_amplitudes(float(np.nextafter(x, 1.0))) == [0.25, 0.5, float(np.nextafter(x, 1.0))]
 
 
 def test_linear_start_fields_and_messages(monkeypatch):

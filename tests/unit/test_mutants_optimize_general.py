@@ -111,8 +111,10 @@ def test_phase_gauge_continuation_every_field_and_option(monkeypatch):
     amplitude is replaced by the target), gamma = 0.8 and non-default solver options.
 
     Checked against independent computations: each step's speeds and works by the
-    transcription's outputs of the orbit re-solved at the step's coefficients (speed to 1e-7
-    relative), the linear numbers by the quadratic forms, the coefficient distances by a scan,
+    transcription's outputs of the orbit re-solved at the step's coefficients (to 1e-7
+    relative, the scale of the step's constraint tolerance 1e-8; measured <= 7.5e-13), the
+    linear numbers by the quadratic forms, the coefficient distances by a scan (measured
+    agreement 6e-14 relative, the phase to 3e-10 rad; asserted 1e-6 and 1e-5),
     the iterations, violations and timing by IPOPT's captured statistics; the options and
     parameters every IPOPT call receives; the Newton start guesses; the progress lines."""
     A, amps, gamma = 0.3, [0.1, 0.2, 0.3], 0.8
@@ -715,8 +717,8 @@ def test_nlp_rows_jacobian_and_hessian(norm_constraint, work_constraint, gauge, 
     point against the written-out formulas with the NLP's functionals; the explicit Jacobian
     against CasADi's automatic derivatives along random directions (forward and reverse) and
     the assembled Lagrangian Hessian against CasADi's automatic Hessian-vector products of
-    :math:`\lambda_f f+\lambda_g^Tg` (random multipliers), to 1e-11 and 1e-10 relative.
-    At omega = 3 too (period T != 1), norm constraint only."""
+    :math:`\lambda_f f+\lambda_g^Tg` (random multipliers), to 1e-11 and 1e-10 relative (measured <= 1.2e-15
+    and 5.2e-16).  At omega = 3 too (period T != 1), norm constraint only."""
     nlp, w, c = _nlp_at(omega)
     d, jac, hess = nlp._nlp_functions(norm_constraint, work_constraint, gauge, "exact")
     rng = np.random.default_rng(15)

@@ -72,13 +72,26 @@ class _Spy:
         monkeypatch.setattr(opt.OptimalForcingNLP, "newton_orbit", newton)
 
 
+_TRANSCRIPTIONS: dict = {}
+
+
 def _outputs(c, gamma=1.0, omega=2 * math.pi):
     """Speed, work, mean velocity and orientation of the periodic orbit of forcing ``c`` by
-    the transcription's :meth:`outputs` (not the NLP's functionals) on a fresh NLP."""
-    nlp = opt.OptimalForcingNLP(8, 4, 3, "radau", 2, c, gamma, omega)
-    w, ok, _, _ = opt.OptimalForcingNLP.newton_orbit(nlp, c)
-    assert ok
-    return nlp.pc.outputs(w)
+    the transcription alone (its own Newton solve and :meth:`PeriodicCollocation.outputs`,
+    not the NLP's functionals): one transcription per (gamma, omega), its forcing replaced."""
+    from rftbench.collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
+    from rftbench.model import Params, eigenmode_forcing
+
+    c = np.asarray(c, dtype=float)
+    forcing = eigenmode_forcing(c[None, :2], c[None, 2:], omega)
+    if (gamma, omega) not in _TRANSCRIPTIONS:
+        prob = PeriodicFilamentProblem(forcing, Params(gamma=gamma, omega=omega), 8)
+        _TRANSCRIPTIONS[gamma, omega] = PeriodicCollocation(prob, Collocation(4, 3, "radau"))
+    pc = _TRANSCRIPTIONS[gamma, omega]
+    pc.set_forcing(forcing)
+    sol = pc.solve(tol=1e-11)
+    assert sol.converged, sol.return_status
+    return sol.outputs
 
 
 def _min_distance_scan(c, c_ref):

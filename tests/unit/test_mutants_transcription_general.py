@@ -680,6 +680,17 @@ def test_solve_continuation_schedule_halvings_and_give_up():
                     "  eps = 0.6094: failed (5 it)"]
 
 
+def test_solve_continuation_halves_from_rest_when_its_first_step_fails():
+    r"""The continuation's last success starts at rest, :math:`\varepsilon=0`: with single solves
+    failing above 0.2, the failed first step 1/4 is halved to 1/8 (not towards the target),
+    then 3/16 after the next failure, and after 4 halvings it gives up (seed-15 survivor
+    ``solve__mutmut_68``: the start 1.0 instead of 0.0 halves towards 5/8)."""
+    pc, log = _standin(fail_above=0.2)
+    res = pc.solve("newton", 1.0)
+    assert [c[1] for c in log["once"]] == [1.0, 0.25, 0.125, 0.25, 0.1875, 0.25, 0.21875, 0.203125]
+    assert res.status == "failed" and res.amplitude == 0.203125
+
+
 def test_solve_continuation_success_and_when_it_is_skipped():
     """Only the direct solve fails: the continuation 1/4, 1/2, 3/4, 1 of amplitude -2 ends
     with the last (successful) step's record and the summed iterations; no continuation with

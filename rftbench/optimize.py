@@ -142,9 +142,11 @@ is the full-space KKT factorisation (~0.35 s each, ~17 per run; the dense coupli
 2 k_max coefficients to every collocation point is intrinsic to this formulation), the
 polish's own symbolic analysis and multiplier start, and the Hessian (a hand-assembled
 :math:`L^TH_uL` from pointwise node fields would be ~10x cheaper than MX AD).  Single-threaded
-OpenBLAS saved ~7 % CPU here on a quiet machine (3.6 -> 2.8 s CPU at N = K = 16, k_max = 6 at
-load ~4) and moves the speed by round-off (3e-9 relative, MUMPS' BLAS): since 2026-12-17 the
-API and the command line run one BLAS thread (:mod:`rftbench._blas`).
+OpenBLAS moves the speed by round-off (3e-9 relative, MUMPS' BLAS); since 2026-12-17 the API
+and the command line run one BLAS thread (:mod:`rftbench._blas`): at N = K = 16, k_max = 6
+2.13 s against 2.77 s with two threads (idle machine; 2.8 against 3.6 s CPU at load ~4), but
+at N = K = 32, k_max = 12 on an idle machine MUMPS' fronts gain from the second core (26.6 s
+wall, 36.5 s CPU with two threads; 31.7 s with one): ``RFTBENCH_BLAS_THREADS=2`` there.
 
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``

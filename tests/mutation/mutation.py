@@ -60,7 +60,9 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "linear_optimize": (["rftbench/linear/optimize.py"],
                         ["tests/unit/test_linear_optimize.py",
                          "tests/unit/test_mutants_linear.py",
-                         "tests/unit/test_mutants_linear_optimize.py"]),
+                         "tests/unit/test_mutants_linear_optimize.py",
+                         # 2026-12-17 (wt15c): helpers, accessors, result fields, boundaries
+                         "tests/unit/test_mutants_linear_optimize_general.py"]),
     "formulations_base": (["rftbench/formulations/base.py"],
                           ["tests/unit/test_method_b.py",
                            "tests/properties/test_formulation_properties.py",

@@ -174,7 +174,7 @@ def test_tilt_to_with_equal_weights_only_normalises():
                                rtol=1e-15)
 
 
-@pytest.mark.parametrize("target", [0.15, 0.5, 0.85])
+@pytest.mark.parametrize("target", [1e-4, 0.15, 0.5, 0.85, 0.9999])
 def test_tilt_to_of_a_planted_two_entry_vector(target):
     r"""With :math:`d=(0,1)` and :math:`u=(1,1)/\sqrt2`, the tilted unit vector has
     :math:`y_2^2=` ``target`` and :math:`y_1^2=1-` ``target`` (closed form), both positive."""
@@ -322,6 +322,21 @@ def test_dual_bound_is_attained_by_a_planted_feasible_point_when_tight():
         x = lo._project_start(rng.standard_normal(6), d, True, True, w, True)
         assert x @ D @ x == pytest.approx(w, rel=1e-10)
         assert bound <= x @ Q @ x + 1e-12
+
+
+@pytest.mark.parametrize("m_max, k_max, frac", [(1, 3, 0.03), (1, 3, 1e-3), (2, 2, 0.01),
+                                                (1, 3, 0.5)])
+def test_dual_bound_near_the_low_end_of_the_range_is_attained(m_max, k_max, frac):
+    """Works close to 2 min d, where the dual maximiser mu lies below -1 (the lower end of
+    the bracket is widened): IPOPT's best feasible start (4 starts) attains the bound."""
+    w_lo, w_hi = lo.work_range_under_norms(m_max, k_max)
+    w = w_lo + frac * (w_hi - w_lo)
+    res = lo.solve_linear_optimum(m_max, k_max, work=w, starts=4)
+    assert res.feasible
+    bound = lo.work_and_norm_dual_bound(m_max, k_max, work=w)
+    assert res.dual_bound == bound
+    assert bound <= res.mean_speed + 1e-12
+    assert bound == pytest.approx(res.mean_speed, rel=1e-9)
 
 
 # --------------------------------------------------------------------------------------------
@@ -542,3 +557,25 @@ def test_optimum_cases_refuse_a_degenerate_eigenspace(monkeypatch):
     with pytest.raises(InputError, match=r"^the lambda_min eigenspace of Q has dimension 4 "
                                          r"\(expected 2\): the two optima are not isolated$"):
         lo.norm_constrained_optima.__wrapped__(3, 1.0, 2 * math.pi)
+
+
+def test_iteration_limit_reaches_every_start_record():
+    """max_iter = 1: IPOPT stops after one iteration at every start; the records say so and
+    the result is not feasible (the random start is not an optimum)."""
+    res = lo.solve_linear_optimum(1, 3, work_constraint=False, starts=2, seed=5, max_iter=1)
+    for r in res.starts:
+        assert r["iterations"] == 1
+        assert r["return_status"] == "Maximum_Iterations_Exceeded"
+        assert r["success"] is False
+    assert res.status == "Maximum_Iterations_Exceeded"
+    full = lo.solve_linear_optimum(1, 3, work_constraint=False, starts=2, seed=5)
+    assert all(r["iterations"] > 1 for r in full.starts)
+
+
+def test_tilted_starts_satisfy_both_constraints():
+    w_lo, w_hi = lo.work_range_under_norms(1, 3)
+    res = lo.solve_linear_optimum(1, 3, work=0.5 * (w_lo + w_hi), starts=3, seed=1)
+    for r in res.starts:
+        assert r["start_violation"] <= 1e-10
+    with pytest.raises(InputError):
+        lo.work_range_under_norms(1, 3, omega=-1.0)

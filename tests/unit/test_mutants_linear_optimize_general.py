@@ -568,6 +568,8 @@ def test_iteration_limit_reaches_every_start_record():
         assert r["return_status"] == "Maximum_Iterations_Exceeded"
         assert r["success"] is False
     assert res.status == "Maximum_Iterations_Exceeded"
+    assert all(r["constraint_violation"] > lo.FEASIBILITY_TOL for r in res.starts)
+    assert res.a_priori_feasible is True and res.feasible is False
     full = lo.solve_linear_optimum(1, 3, work_constraint=False, starts=2, seed=5)
     assert all(r["iterations"] > 1 for r in full.starts)
 

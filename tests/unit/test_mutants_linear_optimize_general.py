@@ -581,3 +581,16 @@ def test_tilted_starts_satisfy_both_constraints():
         assert r["start_violation"] <= 1e-10
     with pytest.raises(InputError):
         lo.work_range_under_norms(1, 3, omega=-1.0)
+
+
+def test_numpy_integer_sizes_give_plain_json_data():
+    import json
+
+    res = lo.solve_linear_optimum(np.int64(1), np.int64(3), work_constraint=False,
+                                  starts=np.int64(1), seed=np.int64(2), max_iter=np.int64(50))
+    assert type(res.m_max) is int and type(res.k_max) is int and type(res.seed) is int
+    assert len(res.starts) == 1
+    out = json.loads(json.dumps(res.as_dict()))
+    assert out["k_max"] == 3 and out["starts"][0]["start"] == 0
+    lo_w, hi_w = lo.work_range_under_norms(np.int64(1), np.int64(3))
+    assert type(lo_w) is float and type(hi_w) is float

@@ -550,6 +550,9 @@ def test_optimum_cases_every_field():
         assert c.forcing.omega == omega and c.literal_forcing.omega == omega
         assert c.forcing.label == f"case {c.case}: F1 = A_1, F2 = -B_1 (norm-only optimum)"
         assert c.literal_forcing.label == f"case {c.case} literal: F1 = A_1, F2 = B_1"
+        for f in (c.forcing, c.literal_forcing):
+            assert len(f.harmonics) == 1 and f.harmonics[0].m == 1
+            assert f.harmonics[0].A.name.startswith(f"A_1 (case {c.case})")
 
 
 def test_optimum_cases_refuse_a_degenerate_eigenspace(monkeypatch):

@@ -597,3 +597,32 @@ def test_numpy_integer_sizes_give_plain_json_data():
     assert out["k_max"] == 3 and out["starts"][0]["start"] == 0
     lo_w, hi_w = lo.work_range_under_norms(np.int64(1), np.int64(3))
     assert type(lo_w) is float and type(hi_w) is float
+
+
+def test_tilt_to_with_nearly_equal_weights():
+    r"""d = (1, 1 + 1e-8): the weights differ only in the 9th digit; the tilt must still reach
+    the target (closed form :math:`y_2^2=(W-d_1)/(d_2-d_1)`), i.e. beta is measured in units
+    of the spread of d, not of its size."""
+    u = np.array([1.0, 1.0]) / math.sqrt(2)
+    d = np.array([1.0, 1.0 + 1e-8])
+    for frac in (0.05, 0.9):
+        target = 1.0 + frac * 1e-8
+        y = lo._tilt_to(u, d, target)
+        assert y[1] ** 2 == pytest.approx((target - d[0]) / (d[1] - d[0]), rel=1e-6)
+        assert y @ y == pytest.approx(1.0, rel=1e-14)
+
+
+def test_closed_form_defaults():
+    """work = 1, gamma = 1, omega = 2 pi by default."""
+    import scipy.linalg
+
+    Q, D = quadratic_forms(1, 3, 2 * math.pi, 1.0)
+    mu = scipy.linalg.eigh(Q, D, eigvals_only=True)[0]
+    assert lo.work_constrained_closed_form(1, 3).mean_speed == pytest.approx(mu, rel=1e-12)
+    assert lo.closed_form_mean_speed(1, 3, norm_constraint=False) == pytest.approx(mu,
+                                                                                   rel=1e-12)
+    lam = np.linalg.eigvalsh(Q)[0]
+    assert lo.norm_constrained_closed_form(1, 3).mean_speed == pytest.approx(2 * lam, rel=1e-12)
+    assert lo.closed_form_mean_speed(1, 3, work_constraint=False) == pytest.approx(2 * lam,
+                                                                                   rel=1e-12)
+    assert lo.work_range_under_norms(1, 3) == lo.work_range_under_norms(1, 3, 2 * math.pi)

@@ -626,3 +626,26 @@ def test_closed_form_defaults():
     assert lo.closed_form_mean_speed(1, 3, work_constraint=False) == pytest.approx(2 * lam,
                                                                                    rel=1e-12)
     assert lo.work_range_under_norms(1, 3) == lo.work_range_under_norms(1, 3, 2 * math.pi)
+
+
+def test_dual_bound_widens_its_upper_bracket_when_the_maximiser_exceeds_one():
+    r"""Near the top of the work range (95 % of it, k_max = 3) the dual function's maximiser
+    lies above :math:`\mu=1` (its supergradient :math:`w-2v^TDv` is +2.4e-3 there), so the
+    bisection's upper bracket must grow; the bound equals :math:`\max_\mu g(\mu)` found by
+    scipy's bounded scalar minimiser on :math:`[-10^3, 10^3]` from the eigenvalues alone
+    (held-out seed-16 survivor ``work_and_norm_dual_bound__mutmut_68``: growing only while the
+    supergradient exceeds 1 stops at :math:`\mu=1`)."""
+    from scipy.optimize import minimize_scalar
+
+    w_lo, w_hi = lo.work_range_under_norms(1, 3, 2 * math.pi)
+    w = w_lo + 0.95 * (w_hi - w_lo)
+    Q, D = quadratic_forms(1, 3, 2 * math.pi, 1.0)
+
+    def g(mu):
+        return 2.0 * np.linalg.eigvalsh(Q - mu * D)[0] + mu * w
+
+    best = minimize_scalar(lambda mu: -g(mu), bounds=(-1e3, 1e3), method="bounded",
+                           options={"xatol": 1e-12})
+    assert best.x > 1.2                              # measured 1.351
+    assert lo.work_and_norm_dual_bound(1, 3, work=w) == pytest.approx(-best.fun, rel=1e-9)
+    assert g(1.0) < -best.fun - 1e-6

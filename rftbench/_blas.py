@@ -48,8 +48,9 @@ _BLAS = {"depth": 0}
 
 
 def _blas_controller():
-    """threadpoolctl's cached controller, knowing CasADi's bundled OpenBLAS as well
-    (``libcasadi-tp-openblas``: MUMPS' BLAS under IPOPT, not among threadpoolctl's names)."""
+    """A threadpoolctl controller of the libraries loaded now, CasADi's bundled OpenBLAS
+    included (``libcasadi-tp-openblas``: MUMPS' BLAS under IPOPT, not among threadpoolctl's
+    names; registered once).  Thread limits are process-wide, as BLAS' own settings are."""
     import threadpoolctl
 
     if not _CASADI_BLAS["registered"]:

@@ -65,19 +65,16 @@ def _blas_controller():
 @contextlib.contextmanager
 def limited_blas():
     """Run the block with :func:`blas_threads` BLAS threads (threadpoolctl; restored after).
-    Also usable as a decorator.  Re-entrant; a no-op with ``RFTBENCH_BLAS_THREADS=0``.  The
-    loaded libraries are looked up once per outermost block (~2 ms)."""
+    Also usable as a decorator.  Re-entrant; a no-op with ``RFTBENCH_BLAS_THREADS=0``.  Inside
+    the block ``RFTBENCH_BLAS_THREADS`` wins over the libraries' own variables
+    (``OPENBLAS_NUM_THREADS`` ...).  The loaded libraries are looked up once per outermost
+    block (~2 ms)."""
     n = blas_threads()
-    if n is None or _BLAS["depth"]:
-        _BLAS["depth"] += 1
-        try:
-            yield
-        finally:
-            _BLAS["depth"] -= 1
-        return
+    outer = n is not None and not _BLAS["depth"]
     _BLAS["depth"] += 1
     try:
-        with _blas_controller().limit(limits=n, user_api="blas"):
+        with (_blas_controller().limit(limits=n, user_api="blas") if outer
+              else contextlib.nullcontext()):
             yield
     finally:
         _BLAS["depth"] -= 1

@@ -48,12 +48,14 @@ from .formulations import FORMULATIONS, Formulation, get_formulation
 from .linear.optimize import solve_linear_optimum
 from .linear.theory import linear_summary
 from .model import eigenmode_forcing
+from .optimize import SOLVERS as OPTIMIZE_SOLVERS
 from .optimize import (linear_start, solve_nonlinear_optimum, verify_by_time_stepping)
 from .problem import Problem
 
 __all__ = ["Problem", "Result", "LinearTheoryResult", "SimulationResult", "PeriodicOrbitResult",
            "OptimalForcingResult", "LinearOptimumResult", "linear_theory", "simulate",
-           "periodic_orbit", "optimal_forcing", "linear_optimum", "formulation_class", "methods", "output_times"]
+           "periodic_orbit", "optimal_forcing", "linear_optimum", "formulation_class", "methods", "output_times",
+           "OPTIMIZE_SOLVERS"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -628,15 +630,18 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                     gamma: float = 1.0, omega: float = 2 * math.pi, first: float | None = None,
                     ratio: float = 2.0, max_iter: int = 300, verify: bool = True,
                     verify_n: int = 128, verify_rtol: float = VERIFY_RTOL, progress=None,
-                    allow_large: bool = False, m_max: int = 1) -> OptimalForcingResult:
+                    allow_large: bool = False, m_max: int = 1,
+                    solver: str = "auto") -> OptimalForcingResult:
     r"""The nonlinear optimal stroke: maximise the periodic orbit's leftward mean speed.
 
     Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
     subject to :math:`\sum a^2=\sum b^2=A^2` (``norm_constraint``, analogue of eq.
     ``optimization2``) and/or the nonlinear mean power :math:`W=W^*` (``work``: the work per
     unit time of eq. ``work``, the work per period over T; without
-    the norm constraint the analogue of eq. ``optimization``), by IPOPT on the collocation NLP
-    (:func:`rftbench.optimize.solve_nonlinear_optimum`), continued in the amplitude from the
+    the norm constraint the analogue of eq. ``optimization``), on the collocation NLP
+    (:func:`rftbench.optimize.solve_nonlinear_optimum`; ``solver``: ``'auto'``, the default,
+    is Newton on the KKT conditions reduced to the coefficients with IPOPT on the full NLP for
+    a step where it fails; ``'reduced'``, ``'ipopt'``: one of them only), continued in the amplitude from the
     linear optimum (``first``, ``first*ratio``, ..., target; ``first=None``, the default: one step
     straight to the target, the sequence from 0.25 only if that step fails — ``amplitudes=
     'adaptive'`` of :func:`~rftbench.optimize.solve_nonlinear_optimum`).  With ``verify`` every converged
@@ -646,7 +651,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     (``verified_*``; ``verified_relative_difference`` against the optimum).
 
     ``status`` (:func:`_optimum_status`) is ``success`` only when every continuation step is
-    ``success`` (IPOPT's ``Solve_Succeeded`` with the constraints met) *and* its time-stepper
+    ``success`` (``Newton_KKT_Converged`` at a minimum, or IPOPT's ``Solve_Succeeded``, with
+    the constraints met) *and* its time-stepper
     verification agrees, :math:`|U_{ts}-\bar U|\le` ``verify_rtol`` :math:`|\bar U|`;
     ``acceptable`` when some step stopped at IPOPT's acceptable level or nothing was verified
     (``verify=False``); ``failed`` when a step failed *or its verification disagrees* (then
@@ -684,7 +690,7 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
         res = solve_nonlinear_optimum(n=n, intervals=intervals, k_max=k_max, degree=degree,
                                       amplitude=amplitude, work=work,
                                       norm_constraint=norm_constraint, max_iter=max_iter,
-                                      gamma=gamma, omega=omega, progress=progress,
+                                      gamma=gamma, omega=omega, progress=progress, solver=solver,
                                       amplitudes="adaptive" if first is None else
                                       _continuation_steps(lin["amplitude"], first, ratio))
     order = get_formulation("method_a").space_order
@@ -699,9 +705,10 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                  "work_per_period", "mean_power", "linear_speed_of_coefficients",
                                  "nonlinear_speed_of_linear_optimum",
                                  "nonlinear_work_of_linear_optimum", "delta_coefficients",
-                                 "delta_modulo_time_shift", "a", "b", "wall_time_s")}
+                                 "delta_modulo_time_shift", "a", "b", "wall_time_s", "solver")}
         row.update({k: s.get(k) for k in ("phase_gauge_return_status", "phase_gauge_iterations",
-                                          "polish_iterations", "shift_to_gauge")})
+                                          "polish_iterations", "shift_to_gauge", "kkt_error",
+                                          "min_reduced_eigenvalue", "reduced_attempt")})
         row.update(status=Status.of(s["status"]).value, solver_status=s["return_status"],
                    linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
                    coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl

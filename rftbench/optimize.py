@@ -175,7 +175,7 @@ __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "Optimal
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
            "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD", "START_MU_INIT",
-           "ADAPTIVE_TOL_FACTOR"]
+           "ADAPTIVE_TOL_FACTOR", "SOLVERS", "REDUCED_MAX_ITER"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -211,6 +211,19 @@ ADAPTIVE_TOL_FACTOR = 1e-2
 #: 18.7 s in the solver, speed 6e-10 - 7e-9 relative from the runs at 0.1 (the spread of the
 #: direct step's own tolerance, see ``ADAPTIVE_TOL_FACTOR``).
 START_MU_INIT = 1e-5
+#: Solvers of a continuation step (:func:`solve_nonlinear_optimum`): ``reduced`` (Newton on the
+#: KKT conditions reduced to the coefficients, :meth:`OptimalForcingNLP.reduced_newton`),
+#: ``ipopt`` (the full-space NLP) and ``auto`` (reduced; IPOPT for a step where it fails).
+SOLVERS = ("auto", "reduced", "ipopt")
+#: Newton-KKT iterations allowed per stage of a step (quadratic convergence: measured 3 from
+#: the scaled linear optimum at N = K = 16 and 32, A = 1).
+REDUCED_MAX_ITER = 30
+#: Newton iterations of the orbit re-solve inside a Newton-KKT iteration (from the first-order
+#: prediction it takes 1-2) and step halvings when it fails: a diverging orbit solve is
+#: abandoned early (measured: W* = 0.0437, A ~ 10 at N = K = 24, with 50 iterations and
+#: 4 halvings the failed direct attempt cost ~150 s CPU).
+ORBIT_MAX_ITER = 12
+ORBIT_HALVINGS = 3
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -695,6 +708,192 @@ class OptimalForcingNLP:
         self._nlp_fns[key] = (nlp, o_jac, hess)
         return self._nlp_fns[key]
 
+    def reduced_kkt(self, norm_constraint, work_constraint, gauge, q, w, c, lam_e=None,
+                    timing=None) -> dict:
+        r"""The NLP of :meth:`nlp_solver` reduced to the coefficients, linearised at ``(w, c)``.
+
+        With :math:`x=(y,c)`, :math:`y=(w,d_x,d_y,\bar\theta)`, the collocation and auxiliary
+        rows :math:`h(y,c)=0` (square and nonsingular in :math:`y` on a periodic orbit,
+        Thm. ``thm:periodic``) define :math:`y(c)`; the problem is :math:`\min_c f(y(c),c)`
+        s.t. :math:`e(y(c),c)=0` (the norm, phase or work rows: 2 or 3) in :math:`2k_{max}`
+        unknowns.  By the implicit function theorem, with :math:`h_y` factorised once,
+
+        .. math::
+
+            Y=\frac{dy}{dc}=-h_y^{-1}h_c,\qquad
+            \lambda_h=-h_y^{-T}(\nabla_yf+e_y^T\lambda_e),\qquad
+            \nabla_cL=\nabla_cf+e_c^T\lambda_e+h_c^T\lambda_h,\qquad A=e_c+e_yY.
+
+        ``lam_e=None``: the least-squares multipliers (:math:`\min\|\nabla_cL\|`).
+        :math:`h_y=\begin{pmatrix}G_w&0\\B_w&B_a\end{pmatrix}` is block triangular (the
+        auxiliary scalars enter only their own rows), so only the collocation block
+        :math:`G_w` is factorised (SuperLU, COLAMD; measured 0.06 s at N = K = 32, against
+        0.6 s for the bordered matrix with its dense rows).  ``w`` must be an orbit at ``c``
+        (:meth:`newton_orbit`); the auxiliary scalars are evaluated there.
+
+        Returns a dict: ``x`` (the full NLP point), ``p``, ``ev`` (:meth:`evaluate`), ``g`` (every
+        constraint row), ``Y``, ``A``, ``lam_e``, ``lam_h``, ``grad_L``, ``grad_f``
+        (:math:`\nabla_c f(y(c),c)`, the reduced gradient of the objective).
+        """
+        import scipy.sparse as sps
+        import scipy.sparse.linalg as spla
+
+        nw, nc = self.pc.nw, 2 * self.k_max
+        nlp, o_jac, _ = self._nlp_functions(norm_constraint, work_constraint, gauge, "exact")
+        gkey = ("grad_f", gauge)
+        if gkey not in self._nlp_fns:
+            self._nlp_fns[gkey] = ca.Function("grad_f", [nlp["x"]], [ca.gradient(nlp["f"], nlp["x"])])
+        iy, ic, nh = self._reduced_index()
+        timing = {} if timing is None else timing
+        t0 = time.perf_counter()
+        p = np.concatenate([np.asarray(q, dtype=float), self.pc.row_scale])
+        ev = self.evaluate(w, c)
+        x = np.concatenate([w, c, [ev["mean_velocity"][0] / q[2], ev["mean_velocity"][1] / q[2],
+                                   ev["mean_orientation"]]])
+        gv, J = o_jac(x, p)
+        gv = np.asarray(gv).ravel()
+        J = sps.csr_matrix(J.sparse())
+        t1 = time.perf_counter()
+        hc = J[:nh][:, ic].toarray()
+        Bw, Ba = J[nw:nh, :nw].toarray(), J[nw:nh][:, nw + nc:].toarray()
+        Ey, Ec = J[nh:][:, iy].toarray(), J[nh:][:, ic].toarray()
+        lu = spla.splu(J[:nw, :nw].tocsc(), permc_spec="COLAMD")
+
+        def solve_y(r):            # h_y^{-1} r
+            xw = lu.solve(r[:nw])
+            return np.concatenate([xw, np.linalg.solve(Ba, r[nw:] - Bw @ xw)])
+
+        def solve_yT(r):           # h_y^{-T} r
+            ua = np.linalg.solve(Ba.T, r[nw:])
+            return np.concatenate([lu.solve(r[:nw] - Bw.T @ ua, trans="T"), ua])
+
+        Y = -solve_y(hc)
+        gf = np.asarray(self._nlp_fns[gkey](x)).ravel()
+        A = Ec + Ey @ Y
+        grad_f = gf[ic] + hc.T @ solve_yT(-gf[iy])
+        if lam_e is None:
+            lam_e = -np.linalg.lstsq(A.T, grad_f, rcond=None)[0]
+        lam_h = solve_yT(-(gf[iy] + Ey.T @ lam_e))
+        grad_L = gf[ic] + Ec.T @ lam_e + hc.T @ lam_h
+        timing["jacobian"] = timing.get("jacobian", 0.0) + t1 - t0
+        timing["reduction"] = timing.get("reduction", 0.0) + time.perf_counter() - t1
+        return dict(x=x, p=p, ev=ev, g=gv, Y=Y, A=A, lam_e=lam_e, lam_h=lam_h, grad_L=grad_L,
+                    grad_f=grad_f)
+
+    def _reduced_index(self):
+        """``(iy, ic, nh)``: indices of :math:`y=(w,\\text{aux})` and :math:`c` in the NLP vector,
+        and the number of rows of :math:`h` (collocation + auxiliary)."""
+        nw, nc = self.pc.nw, 2 * self.k_max
+        return np.r_[np.arange(nw), nw + nc + np.arange(3)], nw + np.arange(nc), nw + 3
+
+    def reduced_hessian(self, norm_constraint, work_constraint, gauge, kkt, timing=None) -> np.ndarray:
+        r"""The exact reduced Hessian :math:`H_r=Z^T\nabla^2_{xx}L(x;1,\lambda_h,\lambda_e)Z`,
+        :math:`Z=(Y;I)`, at a linearisation ``kkt`` of :meth:`reduced_kkt` (the full Lagrangian
+        Hessian of :meth:`_hess_lag_function`, upper triangle, applied to the 2 k_max columns
+        of Z)."""
+        import scipy.sparse as sps
+
+        hess = self._nlp_functions(norm_constraint, work_constraint, gauge, "exact")[2]
+        iy, ic, _ = self._reduced_index()
+        t0 = time.perf_counter()
+        Hu = sps.csc_matrix(hess(kkt["x"], kkt["p"], 1.0,
+                                 np.concatenate([kkt["lam_h"], kkt["lam_e"]])).sparse())
+        Z = np.zeros((kkt["x"].size, ic.size))
+        Z[iy], Z[ic] = kkt["Y"], np.eye(ic.size)
+        HZ = Hu @ Z + Hu.T @ Z - Hu.diagonal()[:, None] * Z       # (triu + triu^T - diag) Z
+        Hr = Z.T @ HZ
+        if timing is not None:
+            timing["hessian"] = timing.get("hessian", 0.0) + time.perf_counter() - t0
+        return 0.5 * (Hr + Hr.T)
+
+    def reduced_newton(self, norm_constraint, work_constraint, gauge, q, w, c, tol=1e-9,
+                       constraint_tol=1e-9, max_iter=REDUCED_MAX_ITER, progress=None,
+                       max_wall_time=None, timing=None) -> dict:
+        r"""Newton's method on the KKT conditions of the NLP reduced to the coefficients.
+
+        At each iterate the linearisation of :meth:`reduced_kkt` and the exact reduced Hessian
+        :meth:`reduced_hessian` give the dense KKT system
+
+        .. math::  \begin{pmatrix}H_r&A^T\\A&0\end{pmatrix}
+                   \begin{pmatrix}\delta c\\\delta\lambda_e\end{pmatrix}
+                   =-\begin{pmatrix}\nabla_cL\\e\end{pmatrix},
+
+        and the orbit is re-solved at :math:`c+\delta c` by Newton from :math:`w+Y_w\delta c`
+        (at most :data:`ORBIT_MAX_ITER` iterations; the step is halved, up to
+        :data:`ORBIT_HALVINGS` times, if that fails).  The initial :math:`\lambda_e` are the
+        least-squares multipliers.  Quadratic convergence: from the scaled linear optimum,
+        KKT errors 4.4e-2, 1.5e-4, 1.0e-8, 3.8e-13 at N = K = 32, k_max = 12, A = 1.
+
+        Converged when :math:`\|\nabla_cL\|_\infty\le` ``tol`` (the objective is scaled by
+        ``q[2]``, so this is relative) and every constraint row, collocation included, is
+        within ``constraint_tol``; it is then also checked to be a *minimum*: the reduced
+        Hessian on the null space of :math:`A` must be positive definite
+        (``min_reduced_eigenvalue``), else ``"Newton_KKT_Not_A_Minimum"``.
+
+        Returns a dict: ``w``, ``c``, ``lam_e``, ``return_status`` (``"Newton_KKT_Converged"``,
+        ``"Newton_KKT_Max_Iter"``, ``"Newton_KKT_Orbit_Failed"``, ``"Newton_KKT_Singular"``,
+        ``"Newton_KKT_Not_A_Minimum"``, ``"Newton_KKT_Max_Wall_Time"``), ``converged``,
+        ``iterations``, ``kkt_error``, ``constraint_violation`` (max over all rows),
+        ``min_reduced_eigenvalue``, ``history`` (per iterate: KKT error, violation, speed).
+        """
+        cons = (norm_constraint, work_constraint, gauge)
+        nw, nc = self.pc.nw, 2 * self.k_max
+        nh = self._reduced_index()[2]
+        timing = {} if timing is None else timing
+        t_begin = time.perf_counter()
+        out = {"history": [], "min_reduced_eigenvalue": None}
+        L = self.reduced_kkt(*cons, q, w, c, timing=timing)
+        status = "Newton_KKT_Max_Iter"
+        for it in range(max_iter + 1):
+            kkt = float(np.max(np.abs(L["grad_L"])))
+            ne = L["g"].size - nh
+            viol = float(np.max(np.abs(L["g"]))) if np.all(np.isfinite(L["g"])) else math.inf
+            out["history"].append({"kkt_error": kkt, "violation": viol,
+                                   "mean_speed": L["ev"]["mean_speed"]})
+            if progress is not None:
+                progress(f"    Newton-KKT iteration {it}: |grad L| = {kkt:.3e}, violation "
+                         f"{viol:.3e}, U = {L['ev']['mean_speed']:.10g}")
+            done = kkt <= tol and viol <= constraint_tol
+            if it == max_iter and not done:
+                break
+            Hr = self.reduced_hessian(*cons, L, timing)
+            if done:           # a minimum: H_r positive definite on the null space of A
+                Nul = np.linalg.svd(L["A"])[2][ne:].T
+                ev_min = float(np.min(np.linalg.eigvalsh(Nul.T @ Hr @ Nul)))
+                out["min_reduced_eigenvalue"] = ev_min
+                status = "Newton_KKT_Converged" if ev_min > 0 else "Newton_KKT_Not_A_Minimum"
+                break
+            if max_wall_time is not None and time.perf_counter() - t_begin > max_wall_time:
+                status = "Newton_KKT_Max_Wall_Time"
+                break
+            Kkt = np.block([[Hr, L["A"].T], [L["A"], np.zeros((ne, ne))]])
+            try:
+                step = np.linalg.solve(Kkt, -np.concatenate([L["grad_L"], L["g"][nh:]]))
+            except np.linalg.LinAlgError:
+                step = np.full(nc + ne, np.nan)
+            if not np.all(np.isfinite(step)):
+                status = "Newton_KKT_Singular"
+                break
+            dc, dlam = step[:nc], step[nc:]
+            t0 = time.perf_counter()
+            for _ in range(ORBIT_HALVINGS + 1):   # orbit at c + dc from the first-order prediction
+                w_new, ok, _, _ = self.newton_orbit(c + dc, guess=w + L["Y"][:nw] @ dc,
+                                                    max_iter=ORBIT_MAX_ITER)
+                if ok:
+                    break
+                dc, dlam = 0.5 * dc, 0.5 * dlam
+            timing["orbit"] = timing.get("orbit", 0.0) + time.perf_counter() - t0
+            if not ok:
+                status = "Newton_KKT_Orbit_Failed"
+                break
+            w, c = w_new, c + dc
+            L = self.reduced_kkt(*cons, q, w, c, L["lam_e"] + dlam, timing)
+        out.update(w=w, c=c, lam_e=L["lam_e"], return_status=status,
+                   converged=status == "Newton_KKT_Converged", iterations=it,
+                   kkt_error=out["history"][-1]["kkt_error"],
+                   constraint_violation=out["history"][-1]["violation"])
+        return out
+
     def _hess_lag_function(self, norm_constraint, work_constraint, ng, gauge="norm"):
         """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
         import scipy.sparse as sps
@@ -894,6 +1093,39 @@ def gauge_shift(c) -> float:
     return min((phi0 + n * math.pi / 2 for n in range(-2, 3)), key=abs)
 
 
+def _shift_onto_gauge(nlp, w, c, omega):
+    r"""``(w_sh, c_sh, phi, ok)``: ``c`` shifted in time onto the stated gauge
+    :math:`\sum a^2=\sum b^2` (:func:`gauge_shift`) and its orbit re-solved by Newton from the
+    time-shifted ``w`` (:meth:`PeriodicCollocation.time_shifted_guess`)."""
+    phi = gauge_shift(c)
+    c_sh = time_shift(c, phi)
+    g_sh = nlp.pc.time_shifted_guess(w, phi / omega, nlp.params_of(c_sh))
+    w_sh, ok, _, _ = nlp.newton_orbit(c_sh, guess=g_sh)
+    return w_sh, c_sh, phi, ok
+
+
+def _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0, omega, **kw):
+    r"""One continuation step by :meth:`OptimalForcingNLP.reduced_newton`: with
+    ``gauge='phase'`` the phase-condition stage, the shift onto the stated gauge and the stated
+    problem from there (as for IPOPT, module notes); else the stated problem directly.
+    Returns ``(result of the last stage, stage record)``."""
+    stage = {}
+    if gauge == "phase":
+        k = nlp.k_max
+        tph = np.concatenate([-c0[k:], c0[:k]])
+        r1 = nlp.reduced_newton(norm_constraint, work_constraint, "phase",
+                                list(q) + list(tph / (tph @ tph)), w0, c0, **kw)
+        stage = {"phase_gauge_return_status": r1["return_status"],
+                 "phase_gauge_iterations": r1["iterations"]}
+        if not r1["converged"]:
+            return dict(r1, iterations=0), stage
+        w0, c0, stage["shift_to_gauge"], ok = _shift_onto_gauge(nlp, r1["w"], r1["c"], omega)
+        if not ok:
+            return dict(r1, iterations=0, converged=False,
+                        return_status="Newton_KKT_Orbit_Failed (after the shift to the gauge)"), stage
+    return nlp.reduced_newton(norm_constraint, work_constraint, "norm", q, w0, c0, **kw), stage
+
+
 def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             amplitude: float | None = 1.0, work: float | None = None,
                             norm_constraint: bool = True, degree: int = 3, scheme: str = "radau",
@@ -903,8 +1135,9 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             max_wall_time: float | None = None, bound_factor: float | None = None, hessian: str = "exact",
                             lbfgs_history: int = 20, gauge: str = "auto",
                             cache: bool = True, hessian_ad: str = "mx",
-                            start_mu: float | None = START_MU_INIT) -> NonlinearOptimum:
-    r"""Maximise the leftward nonlinear mean speed (module notes) by IPOPT with continuation.
+                            start_mu: float | None = START_MU_INIT,
+                            solver: str = "auto") -> NonlinearOptimum:
+    r"""Maximise the leftward nonlinear mean speed (module notes) with continuation.
 
     Parameters
     ----------
@@ -951,6 +1184,14 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     start_mu : float or None
         IPOPT ``mu_init`` of the phase-gauge stage of a cold step (:data:`START_MU_INIT`;
         ``None``: IPOPT's default 0.1, the former setting).
+    solver : {'auto', 'reduced', 'ipopt'}
+        How each step is solved (:data:`SOLVERS`): ``reduced``, Newton on the KKT conditions
+        reduced to the coefficients (:meth:`OptimalForcingNLP.reduced_newton`; at most
+        :data:`REDUCED_MAX_ITER` iterations per stage); ``ipopt``, the full-space NLP (the
+        former method); ``auto`` (default), reduced, and IPOPT for a step where the reduced
+        Newton does not converge (the step's ``reduced_attempt`` records why).  Both solve the
+        same discrete problem; a step's ``solver`` says which one gave its numbers.
+        ``hessian='limited-memory'`` is IPOPT's only.
 
     Returns
     -------
@@ -963,6 +1204,14 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         gauge = "phase" if norm_constraint else "norm"
     if gauge not in GAUGES:
         raise InputError(f"gauge must be one of auto, {', '.join(GAUGES)}, got {gauge!r}")
+    if solver not in SOLVERS:
+        raise InputError(f"solver must be one of {', '.join(SOLVERS)}, got {solver!r}")
+    if hessian not in ("exact", "limited-memory"):
+        raise InputError(f"hessian must be 'exact' or 'limited-memory', got {hessian!r}")
+    if hessian != "exact" and solver == "reduced":
+        raise InputError(f"solver 'reduced' needs the exact Hessian, got hessian={hessian!r}")
+    if hessian != "exact":
+        solver = "ipopt"
     if isinstance(amplitudes, str):
         if amplitudes != "adaptive":
             raise InputError(f"amplitudes must be a list of floats or 'adaptive', got {amplitudes!r}")
@@ -972,7 +1221,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
                   hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache,
-                  hessian_ad=hessian_ad, start_mu=start_mu)
+                  hessian_ad=hessian_ad, start_mu=start_mu, solver=solver)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
                                          tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
@@ -1004,7 +1253,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     final = None
     it_total = 0
     cb = None
-    timing = {}
+    timing, timing_reduced = {}, {}
     for j, Aj in enumerate(amps):
         sigma = Aj / A_target
         c0 = c_lin * sigma if c_prev is None else c_prev * (Aj / A_prev)
@@ -1046,49 +1295,66 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         # the orbit (without it the continuation step A = 0.5 diverged at N = K = 16)
         cb_ = (1.001 if norm_constraint else 1.5) * Aj
         lbx = np.concatenate([np.full(nlp.pc.nw, -wb), np.full(2 * k_max, -cb_), np.full(3, -np.inf)])
-        stage, polish = {}, False
-        if gauge == "phase":
-            # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
-            tph = np.concatenate([-c0[k_max:], c0[:k_max]])
-            S1 = nlp.nlp_solver(norm_constraint, work_constraint,
-                                dict(opts, gauge="phase", warm=lam_phase is not None,
-                                     mu_init=start_mu if lam_phase is None else None))
-            sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
-                                   verbose, timing)
-            x1 = np.asarray(sol1["x"]).ravel()
-            w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
-            its1 = int(st1.get("iter_count", -1))
-            it_total += max(its1, 0)
-            stage = {"phase_gauge_return_status": str(st1.get("return_status", "")),
-                     "phase_gauge_iterations": its1}
-            ok1 = stage["phase_gauge_return_status"] == "Solve_Succeeded" and np.all(np.isfinite(x1))
-            if ok1:
-                # stage 2: shift c1 in time onto the stated gauge sum a^2 = sum b^2 (module notes),
-                # re-solve its orbit by Newton from the time-shifted one, polish on the stated NLP
-                phi = gauge_shift(c1)
-                c_sh = time_shift(c1, phi)
-                g_sh = nlp.pc.time_shifted_guess(w1, phi / omega, nlp.params_of(c_sh))
-                w_sh, ok_sh, _, _ = nlp.newton_orbit(c_sh, guess=g_sh)
-                stage["shift_to_gauge"] = phi
-                if ok_sh:
-                    lam_phase = (np.asarray(sol1["lam_g"]).ravel(), np.asarray(sol1["lam_x"]).ravel())
-                    w0, c0, polish = w_sh, c_sh, True
-        S = nlp.nlp_solver(norm_constraint, work_constraint,
-                           dict(opts, polish=True, warm=False) if polish else opts)
-        sol, st = _run_ipopt(S, nlp, w0, c0, q, lbx,
-                             None if (polish or lam_g is None) else (lam_g, lam_x), verbose, timing)
-        x = np.asarray(sol["x"]).ravel()
-        w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
-        ret = str(st.get("return_status", ""))
-        its = int(st.get("iter_count", -1))
-        it_total += max(its, 0)
-        gv = np.asarray(sol["g"]).ravel()
-        viol = float(np.max(np.abs(gv))) if np.all(np.isfinite(gv)) else math.inf
-        ok_ret = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
-        status = ok_ret.get(ret, Status.FAILED) if viol <= constraint_tol else Status.FAILED
+        red, stage, solver_used = None, {}, "ipopt"
+        if solver != "ipopt":
+            red, stage = _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0,
+                                       omega, tol=tol, constraint_tol=constraint_tol,
+                                       max_iter=min(max_iter, REDUCED_MAX_ITER),
+                                       progress=progress if verbose else None,
+                                       max_wall_time=max_wall_time, timing=timing_reduced)
+            it_total += red["iterations"] + max(stage.get("phase_gauge_iterations", 0), 0)
+        if red is not None and (red["converged"] or solver == "reduced"):
+            solver_used = "reduced"
+            w, c, ret, its = red["w"], red["c"], red["return_status"], red["iterations"]
+            x = np.concatenate([w, c])
+            viol = red["constraint_violation"]
+            status = Status.SUCCESS if red["converged"] and viol <= constraint_tol else Status.FAILED
+            lam_g = lam_x = lam_phase = None          # an IPOPT step after this one starts cold
+        else:
+            if red is not None:        # solver 'auto': the reduced Newton failed, IPOPT instead
+                stage = {"reduced_attempt": {"return_status": red["return_status"],
+                                             "iterations": red["iterations"], **stage}}
+            polish = False
+            if gauge == "phase":
+                # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
+                tph = np.concatenate([-c0[k_max:], c0[:k_max]])
+                S1 = nlp.nlp_solver(norm_constraint, work_constraint,
+                                    dict(opts, gauge="phase", warm=lam_phase is not None,
+                                         mu_init=start_mu if lam_phase is None else None))
+                sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
+                                       verbose, timing)
+                x1 = np.asarray(sol1["x"]).ravel()
+                w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+                its1 = int(st1.get("iter_count", -1))
+                it_total += max(its1, 0)
+                stage.update({"phase_gauge_return_status": str(st1.get("return_status", "")),
+                              "phase_gauge_iterations": its1})
+                ok1 = stage["phase_gauge_return_status"] == "Solve_Succeeded" and np.all(np.isfinite(x1))
+                if ok1:
+                    # stage 2: shift c1 onto the stated gauge sum a^2 = sum b^2 (module notes),
+                    # re-solve its orbit from the time-shifted one, polish on the stated NLP
+                    w_sh, c_sh, stage["shift_to_gauge"], ok_sh = _shift_onto_gauge(nlp, w1, c1, omega)
+                    if ok_sh:
+                        lam_phase = (np.asarray(sol1["lam_g"]).ravel(), np.asarray(sol1["lam_x"]).ravel())
+                        w0, c0, polish = w_sh, c_sh, True
+            S = nlp.nlp_solver(norm_constraint, work_constraint,
+                               dict(opts, polish=True, warm=False) if polish else opts)
+            sol, st = _run_ipopt(S, nlp, w0, c0, q, lbx,
+                                 None if (polish or lam_g is None) else (lam_g, lam_x), verbose, timing)
+            x = np.asarray(sol["x"]).ravel()
+            w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+            ret = str(st.get("return_status", ""))
+            its = int(st.get("iter_count", -1))
+            it_total += max(its, 0)
+            gv = np.asarray(sol["g"]).ravel()
+            viol = float(np.max(np.abs(gv))) if np.all(np.isfinite(gv)) else math.inf
+            ok_ret = {"Solve_Succeeded": Status.SUCCESS, "Solved_To_Acceptable_Level": Status.ACCEPTABLE}
+            status = ok_ret.get(ret, Status.FAILED) if viol <= constraint_tol else Status.FAILED
+            lam_g = np.asarray(sol["lam_g"]).ravel()
+            lam_x = np.asarray(sol["lam_x"]).ravel()
         ev = nlp.evaluate(w, c) if np.all(np.isfinite(x)) else {"mean_speed": math.nan,
                                                                  "work_per_period": math.nan}
-        if status in CONVERGED_STATUSES and np.max(np.abs(c)) >= (1.0 - 1e-6) * cb_:
+        if solver_used == "ipopt" and status in CONVERGED_STATUSES and np.max(np.abs(c)) >= (1.0 - 1e-6) * cb_:
             # the box is an artificial safeguard: a point on it is not an optimum of the stated
             # problem (seen once: work only, no continuation, "Solve_Succeeded" at 1150x the
             # linear speed with the coefficients on the box)
@@ -1120,7 +1386,9 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "phase_shift": delta_modulo_time_shift(c, c_lin_j)[1],
                "norm_a": float(np.linalg.norm(a)), "norm_b": float(np.linalg.norm(b)),
                "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(), **stage,
-               "wall_time_s": time.perf_counter() - t0}
+               "solver": solver_used, "wall_time_s": time.perf_counter() - t0}
+        if solver_used == "reduced":
+            rec.update(kkt_error=red["kkt_error"], min_reduced_eigenvalue=red["min_reduced_eigenvalue"])
         if ev.get("speed_magnitude") is not None:
             rec["speed_magnitude"] = ev["speed_magnitude"]
         steps.append(rec)
@@ -1131,8 +1399,6 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         if status not in CONVERGED_STATUSES:
             break
         c_prev, w_prev, A_prev = c, w, Aj
-        lam_g = np.asarray(sol["lam_g"]).ravel()
-        lam_x = np.asarray(sol["lam_x"]).ravel()
     rec, w, c = final
     complete = rec["status"] in CONVERGED_STATUSES and len(steps) == len(amps)
     status = rec["status"] if complete else Status.FAILED
@@ -1144,7 +1410,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "nonlinear_speed_of_linear_optimum": rec["nonlinear_speed_of_linear_optimum"],
                "delta_coefficients": rec["delta_coefficients"],
                "delta_modulo_time_shift": rec["delta_modulo_time_shift"],
-               "n_unknowns": nlp.pc.nw + 2 * k_max + 3, "ipopt_timing_s": timing, "gamma": gamma, "omega": omega,
+               "n_unknowns": nlp.pc.nw + 2 * k_max + 3, "ipopt_timing_s": timing,
+               "reduced_timing_s": timing_reduced, "solver": solver, "gamma": gamma, "omega": omega,
                "objective": "minimise D.e(thbar)/T (negative = leftward)"}
     return NonlinearOptimum(status, rec["return_status"], it_total, rec["constraint_violation"],
                             rec["mean_speed"], rec["work_per_period"], c[:k_max].copy(),

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import sys
 
-from ..api import optimal_forcing
+from ..api import OPTIMIZE_SOLVERS, optimal_forcing
 from ._common import (add_collocation_grid, add_run_guards, emit, finite_float_arg, positive_float,
                       positive_int, status_line, strict_exit, table)
 
@@ -22,7 +22,7 @@ __all__ = ["register", "run_optimize"]
 
 def register(sub) -> None:
     p = sub.add_parser("optimize", help="nonlinear optimal forcing: maximise the periodic orbit's "
-                       "leftward mean speed by IPOPT on the collocation NLP")
+                       "leftward mean speed on the collocation NLP (reduced Newton-KKT, IPOPT)")
     add_collocation_grid(p, 16, 16)
     p.add_argument("--k-max", type=positive_int(1, "k_max"), default=6,
                    help="eigenmodes psi_1..psi_kmax (default 6)")
@@ -44,7 +44,11 @@ def register(sub) -> None:
     p.add_argument("--ratio", type=positive_float("ratio"), default=2.0,
                    help="continuation ratio A_j+1 / A_j > 1 (default 2)")
     p.add_argument("--max-iter", type=positive_int(1, "max_iter"), default=300,
-                   help="IPOPT iterations per continuation step (default 300)")
+                   help="iterations per continuation step: IPOPT's; the reduced Newton stops at "
+                        "min(this, 30) per stage (default 300)")
+    p.add_argument("--solver", choices=OPTIMIZE_SOLVERS, default="auto",
+                   help="auto (default): Newton on the KKT conditions reduced to the coefficients, "
+                        "IPOPT on the full NLP for a step where it fails; reduced or ipopt: only one")
     p.add_argument("--verify-n", type=positive_int(16, "verify_n"), default=128,
                    help="segments of the time-stepper verification, also run at half (default 128)")
     p.add_argument("--verify-rtol", type=positive_float("verify_rtol"), default=1e-3,
@@ -99,6 +103,6 @@ def run_optimize(args) -> int:
                           first=args.first, ratio=args.ratio, max_iter=args.max_iter,
                           verify=args.verify, verify_n=args.verify_n,
                           verify_rtol=args.verify_rtol, m_max=args.m_max, progress=progress,
-                          allow_large=args.allow_large)
+                          allow_large=args.allow_large, solver=args.solver)
     emit(res.to_dict(), args.json, _human)
     return strict_exit(args, res)

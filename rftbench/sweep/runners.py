@@ -48,7 +48,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .._util import InputError
-from ..api import Problem, linear_theory, optimal_forcing, periodic_orbit, simulate
+from ..api import OPTIMIZE_SOLVERS, Problem, linear_theory, optimal_forcing, periodic_orbit, simulate
 from ..formulations import get_formulation
 from ..formulations.base import formulation_fingerprint
 
@@ -401,11 +401,14 @@ def _run_periodic(p):
     Param("first", "float", 0.25, minimum=0.0, exclusive=True, help="first continuation amplitude"),
     Param("ratio", "float", 2.0, minimum=1.0, exclusive=True, help="continuation ratio A_j+1/A_j"),
     Param("max_iter", "int", 300, minimum=1, help="IPOPT iterations per continuation step"),
+    Param("solver", "str", "auto", choices=OPTIMIZE_SOLVERS,
+          help="reduced Newton-KKT, IPOPT, or reduced with IPOPT where it fails"),
     Param("verify", "bool", True, help="time-step every converged step (method_a, straight start)"),
     Param("verify_n", "int", 128, minimum=16, help="segments of the verification (and n/2)"),
     Param("verify_rtol", "float", 1e-3, minimum=0.0, exclusive=True,
           help="relative tolerance of the verification (a disagreement fails the point)"),
-), description="nonlinear optimal forcing by IPOPT with amplitude continuation (rftbench optimize)",
+), description="nonlinear optimal forcing (reduced Newton-KKT / IPOPT) with amplitude continuation "
+               "(rftbench optimize)",
    validate=lambda p: _check_optimize(p))
 def _run_optimize(p):
     """:func:`rftbench.api.optimal_forcing` (one point is one continuation path)."""
@@ -414,7 +417,8 @@ def _run_optimize(p):
                                   work=p["work"], norm_constraint=norm, degree=p["degree"],
                                   gamma=p["gamma"], omega=p["omega"], first=p["first"],
                                   ratio=p["ratio"], max_iter=p["max_iter"], verify=p["verify"],
-                                  verify_n=p["verify_n"], verify_rtol=p["verify_rtol"]))
+                                  verify_n=p["verify_n"], verify_rtol=p["verify_rtol"],
+                                  solver=p["solver"]))
 
 
 @register_runner("_selftest", params=(

@@ -112,7 +112,7 @@ def test_periodic_orbit_and_the_time_stepper_agree_on_a_user_problem():
 def test_optimal_forcing_small():
     r = rftbench.optimal_forcing(12, 8, 4, amplitude=0.25, verify=False)
     assert r.success and r.status in (Status.SUCCESS, Status.ACCEPTABLE)
-    assert r.solver_status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert r.solver_status == "Newton_KKT_Converged"      # the default solver, reduced
     assert np.linalg.norm(r.a) == pytest.approx(0.25, rel=1e-9)
     assert r.mean_speed < 0 and abs(r.mean_speed / r.linear_mean_speed - 1) < 0.02
     json.dumps(r.to_dict(), allow_nan=False)

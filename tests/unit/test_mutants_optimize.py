@@ -20,7 +20,7 @@ import pytest
 from rftbench import optimize as opt
 from rftbench._util import InputError, Status
 
-TINY = dict(n=8, intervals=4, k_max=2)
+TINY = dict(n=8, intervals=4, k_max=2, solver="ipopt")   # the IPOPT path (reduced: test_optimize_reduced.py)
 
 
 def test_input_messages():

@@ -34,7 +34,7 @@ from rftbench import optimize as opt
 from rftbench._util import InputError, Status
 from rftbench.linear.theory import quadratic_forms
 
-TINY = dict(n=8, intervals=4, k_max=2)
+TINY = dict(n=8, intervals=4, k_max=2, solver="ipopt")   # the IPOPT path (reduced: test_optimize_reduced.py)
 NW_AUX = 3                      # the three auxiliary scalars (d_x, d_y, thbar) after c
 
 
@@ -353,7 +353,7 @@ def test_adaptive_passes_every_option_and_falls_back(monkeypatch):
                  start_mu=1e-3)
     r = real(amplitudes="adaptive", max_iter=500, tol=1e-6, gauge="auto", **given)
     assert len(calls) == 2
-    want = dict(given, gauge="phase")
+    want = dict(given, gauge="phase", solver="ipopt")      # limited-memory: IPOPT's only
     direct, seq = calls
     assert direct == dict(want, amplitudes=[1.0], max_iter=opt.ADAPTIVE_MAX_ITER,
                           tol=1e-6 * opt.ADAPTIVE_TOL_FACTOR)

@@ -75,7 +75,7 @@ def test_unresolved_grid_is_not_labelled_optimal(quarter):
     model's -- status ``failed`` with the numbers kept; N = K = 24 resolves it."""
     r = quarter[16]
     s = r.steps[-1]
-    assert s["solver_status"].startswith("Solve_Succeeded; rejected: time-stepper differs")
+    assert s["solver_status"].startswith("Newton_KKT_Converged; rejected: time-stepper differs")
     assert r.status is Status.FAILED and not r.success and "not an optimum of the model" in r.message
     assert s["verified_relative_difference"] > 1e-3 and math.isfinite(r.mean_speed)
     g = quarter[24]

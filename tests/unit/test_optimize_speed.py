@@ -17,7 +17,7 @@ from rftbench._util import InputError, Status
 from rftbench.optimize import (OptimalForcingNLP, gauge_shift, resolved_modes,
                                solve_nonlinear_optimum, time_shift)
 
-SMALL = dict(n=12, intervals=8, k_max=4, amplitude=0.5)
+SMALL = dict(n=12, intervals=8, k_max=4, amplitude=0.5, solver="ipopt")   # IPOPT's phase gauge
 
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,7 @@ def test_continuation_steps():
 def test_runner_outputs_and_linear_prediction(small):
     r, arr = small.result, small.arrays
     assert r["status"] in ("success", "acceptable") and r["success"] is True
-    assert r["solver_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert r["solver_status"] == "Newton_KKT_Converged"      # the default solver, reduced
     assert [s["amplitude"] for s in r["steps"]] == [0.25, 0.5]
     assert r["counters"]["iterations"] == sum(s["iterations"] for s in r["steps"])
     for s in r["steps"]:

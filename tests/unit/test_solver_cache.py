@@ -26,7 +26,7 @@ REL = 1e-12
 #: agreement required between solves that both succeed (IPOPT tol 1e-7 on the scaled
 #: objective; speeds of the two gauges agree to 2e-12).
 NLP_REL = 1e-10
-SMALL = dict(n=12, intervals=8, k_max=4)
+SMALL = dict(n=12, intervals=8, k_max=4, solver="ipopt")   # the cached IPOPT instances
 
 
 def test_periodic_orbit_through_the_cache_equals_fresh_builds():

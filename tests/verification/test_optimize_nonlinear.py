@@ -317,7 +317,7 @@ def test_cli_json_and_exit_codes(capfd):
                 "wall_time_s", "iterations", "constraint_violation", "n", "intervals", "k_max",
                 "amplitude"):
         assert key in d, key
-    assert d["status"] == "success" and d["solver_status"] == "Solve_Succeeded" and len(d["a"]) == 4
+    assert d["status"] == "success" and d["solver_status"] == "Newton_KKT_Converged" and len(d["a"]) == 4
     assert abs(d["verified_mean_speed"] - d["mean_speed"]) <= 5e-3 * abs(d["mean_speed"])
     for argv in (["optimize", "--n", "4"], ["optimize", "--k-max", "0"],
                  ["optimize", "--amplitude", "nan"], ["optimize", "--amplitude", "-1"],

@@ -708,7 +708,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                  "delta_modulo_time_shift", "a", "b", "wall_time_s", "solver")}
         row.update({k: s.get(k) for k in ("phase_gauge_return_status", "phase_gauge_iterations",
                                           "polish_iterations", "shift_to_gauge", "kkt_error",
-                                          "min_reduced_eigenvalue", "reduced_attempt")})
+                                          "min_reduced_eigenvalue", "inertia_corrections",
+                                          "reduced_attempt")})
         row.update(status=Status.of(s["status"]).value, solver_status=s["return_status"],
                    linear_mean_speed=s["linear_optimum_speed"], linear_work=s["linear_optimum_work"],
                    coefficient_overlap=float(c @ cl / nn),   # |J c - cl|^2 = |c|^2 + |cl|^2 - 2 J c.cl

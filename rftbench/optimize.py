@@ -224,6 +224,10 @@ REDUCED_MAX_ITER = 30
 #: 4 halvings the failed direct attempt cost ~150 s CPU).
 ORBIT_MAX_ITER = 12
 ORBIT_HALVINGS = 3
+#: Inertia correction of a Newton-KKT iteration whose reduced Hessian is not positive definite
+#: on the constraints' null space: :math:`H_r+(\epsilon\max|\mu|-\mu_{min})I` with this
+#: :math:`\epsilon` (the converged point is still checked with the unmodified Hessian).
+INERTIA_SHIFT = 1e-2
 
 
 def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float]:
@@ -808,7 +812,7 @@ class OptimalForcingNLP:
 
     def reduced_newton(self, norm_constraint, work_constraint, gauge, q, w, c, tol=1e-9,
                        constraint_tol=1e-9, max_iter=REDUCED_MAX_ITER, progress=None,
-                       max_wall_time=None, timing=None) -> dict:
+                       max_wall_time=None, timing=None, inertia_correction: bool = True) -> dict:
         r"""Newton's method on the KKT conditions of the NLP reduced to the coefficients.
 
         At each iterate the linearisation of :meth:`reduced_kkt` and the exact reduced Hessian
@@ -824,24 +828,33 @@ class OptimalForcingNLP:
         least-squares multipliers.  Quadratic convergence: from the scaled linear optimum,
         KKT errors 4.4e-2, 1.5e-4, 1.0e-8, 3.8e-13 at N = K = 32, k_max = 12, A = 1.
 
+        Where :math:`H_r` is not positive definite on the null space of :math:`A` (lowest
+        eigenvalue :math:`\mu_{min}\le0`) the step uses
+        :math:`H_r+(\epsilon\max|\mu|-\mu_{min})I` (``inertia_correction``,
+        :data:`INERTIA_SHIFT`), so that it descends.  Measured at N = K = 16, work only,
+        W* = 1.6e-3, step A = 1 from the step A = 0.5: without it Newton-KKT ended after 15
+        iterations on a KKT point that is not a minimum (lowest eigenvalue -0.34, speed
+        -7.8e-4), with it on IPOPT's optimum in 6 (-1.1131e-3, 2e-11 relative apart).
+
         Converged when :math:`\|\nabla_cL\|_\infty\le` ``tol`` (the objective is scaled by
         ``q[2]``, so this is relative) and every constraint row, collocation included, is
-        within ``constraint_tol``; it is then also checked to be a *minimum*: the reduced
-        Hessian on the null space of :math:`A` must be positive definite
+        within ``constraint_tol``; it is then also checked to be a *minimum*: the (unmodified)
+        reduced Hessian on the null space of :math:`A` must be positive definite
         (``min_reduced_eigenvalue``), else ``"Newton_KKT_Not_A_Minimum"``.
 
         Returns a dict: ``w``, ``c``, ``lam_e``, ``return_status`` (``"Newton_KKT_Converged"``,
         ``"Newton_KKT_Max_Iter"``, ``"Newton_KKT_Orbit_Failed"``, ``"Newton_KKT_Singular"``,
         ``"Newton_KKT_Not_A_Minimum"``, ``"Newton_KKT_Max_Wall_Time"``), ``converged``,
         ``iterations``, ``kkt_error``, ``constraint_violation`` (max over all rows),
-        ``min_reduced_eigenvalue``, ``history`` (per iterate: KKT error, violation, speed).
+        ``min_reduced_eigenvalue``, ``inertia_corrections`` (how many steps were corrected),
+        ``history`` (per iterate: KKT error, violation, speed).
         """
         cons = (norm_constraint, work_constraint, gauge)
         nw, nc = self.pc.nw, 2 * self.k_max
         nh = self._reduced_index()[2]
         timing = {} if timing is None else timing
         t_begin = time.perf_counter()
-        out = {"history": [], "min_reduced_eigenvalue": None}
+        out = {"history": [], "min_reduced_eigenvalue": None, "inertia_corrections": 0}
         L = self.reduced_kkt(*cons, q, w, c, timing=timing)
         status = "Newton_KKT_Max_Iter"
         for it in range(max_iter + 1):
@@ -857,12 +870,15 @@ class OptimalForcingNLP:
             if it == max_iter and not done:
                 break
             Hr = self.reduced_hessian(*cons, L, timing)
+            Nul = np.linalg.svd(L["A"])[2][ne:].T          # null space of A
+            ev = np.linalg.eigvalsh(Nul.T @ Hr @ Nul)
             if done:           # a minimum: H_r positive definite on the null space of A
-                Nul = np.linalg.svd(L["A"])[2][ne:].T
-                ev_min = float(np.min(np.linalg.eigvalsh(Nul.T @ Hr @ Nul)))
-                out["min_reduced_eigenvalue"] = ev_min
-                status = "Newton_KKT_Converged" if ev_min > 0 else "Newton_KKT_Not_A_Minimum"
+                out["min_reduced_eigenvalue"] = float(ev[0])
+                status = "Newton_KKT_Converged" if ev[0] > 0 else "Newton_KKT_Not_A_Minimum"
                 break
+            if inertia_correction and ev[0] <= 0:     # inertia correction: the step must be a descent direction on A's null space
+                Hr = Hr + (INERTIA_SHIFT * np.max(np.abs(ev)) - ev[0]) * np.eye(nc)
+                out["inertia_corrections"] += 1
             if max_wall_time is not None and time.perf_counter() - t_begin > max_wall_time:
                 status = "Newton_KKT_Max_Wall_Time"
                 break
@@ -1123,7 +1139,10 @@ def _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0, omega
         if not ok:
             return dict(r1, iterations=0, converged=False,
                         return_status="Newton_KKT_Orbit_Failed (after the shift to the gauge)"), stage
-    return nlp.reduced_newton(norm_constraint, work_constraint, "norm", q, w0, c0, **kw), stage
+    r = nlp.reduced_newton(norm_constraint, work_constraint, "norm", q, w0, c0, **kw)
+    if gauge == "phase":        # corrections of both stages
+        r["inertia_corrections"] += r1["inertia_corrections"]
+    return r, stage
 
 
 def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
@@ -1388,7 +1407,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(), **stage,
                "solver": solver_used, "wall_time_s": time.perf_counter() - t0}
         if solver_used == "reduced":
-            rec.update(kkt_error=red["kkt_error"], min_reduced_eigenvalue=red["min_reduced_eigenvalue"])
+            rec.update(kkt_error=red["kkt_error"], min_reduced_eigenvalue=red["min_reduced_eigenvalue"],
+                       inertia_corrections=red["inertia_corrections"])
         if ev.get("speed_magnitude") is not None:
             rec["speed_magnitude"] = ev["speed_magnitude"]
         steps.append(rec)

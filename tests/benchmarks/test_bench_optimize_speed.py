@@ -38,8 +38,10 @@ import pytest
 from rftbench.optimize import solve_nonlinear_optimum
 
 SMOKE = {"N12-K8-kmax4-A0.5": dict(n=12, intervals=8, k_max=4, amplitude=0.5)}
-FULL = dict(SMOKE, **{"N16-K16-kmax6-A1": dict(n=16, intervals=16, k_max=6, amplitude=1.0),
-                      "N32-K32-kmax12-A1": dict(n=32, intervals=32, k_max=12, amplitude=1.0)})
+GRIDS = dict(SMOKE, **{"N16-K16-kmax6-A1": dict(n=16, intervals=16, k_max=6, amplitude=1.0),
+                       "N32-K32-kmax12-A1": dict(n=32, intervals=32, k_max=12, amplitude=1.0)})
+#: the IPOPT path's variants (the benchmarks below the reduced solver's compare IPOPT settings)
+FULL = {k: dict(v, solver="ipopt") for k, v in GRIDS.items()}
 GAUGES = ("norm", "phase")          # norm first: phase compares with it
 ITER_FRACTION = 0.75
 REL_TOL = 1e-9
@@ -235,3 +237,66 @@ def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
     assert (sum(rec["phase_gauge_iterations_per_step"])
             <= sum(base["phase_gauge_iterations_per_step"])), (rec, base)
     assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=HESSIAN_REL_TOL)
+
+
+# ------------------------------------------------------------------------------------------
+# the reduced-space Newton-KKT solver against IPOPT on the full NLP (issue 14 section 1, "a
+# structure-exploiting formulation"), end to end through rftbench.api.optimal_forcing (the
+# CLI's path: adaptive continuation, fresh NLP, the time-stepper verification at N = 128, 64)
+# ------------------------------------------------------------------------------------------
+#: variant -> optimal_forcing's ``solver``; ``ipopt`` (the former default) runs first
+SOLVER_VARIANTS = ("ipopt", "auto")
+#: relative agreement of the speeds (measured: 3e-15 at N = K = 32, k_max = 12, A = 1; IPOPT
+#: stops at its tol 1e-9)
+SOLVER_REL_TOL = 1e-9
+_SOLVER_RUNS: dict = {}
+
+
+@pytest.mark.parametrize("variant", SOLVER_VARIANTS)
+@pytest.mark.parametrize("name", list(GRIDS))
+def test_bench_optimum_reduced_vs_ipopt(benchmark, name, variant):
+    """In-run ratios (CPU ``time.process_time``, wall) of the default ``auto`` (reduced
+    Newton-KKT) against ``ipopt``, both including the verification; gated on status
+    ``success`` (converged and verified), the solver each step used, equal speeds
+    (``SOLVER_REL_TOL``) and fewer iterations, never on time.
+    Measured (CPU s, one process, load ~2-4): N = K = 32, k_max = 12, A = 1: see
+    ``extra_info`` (``cpu_ratio_vs_ipopt``)."""
+    from rftbench import optimize as opt
+    from rftbench.api import optimal_forcing
+
+    if benchmark.disabled and name not in SMOKE:
+        pytest.skip("heavy: runs only with benchmarking enabled")
+    cfg = dict(GRIDS[name])
+    n, K, k = cfg.pop("n"), cfg.pop("intervals"), cfg.pop("k_max")
+    opt.clear_nlp_cache()
+    out = {}
+
+    def run():
+        t, w = time.process_time(), time.perf_counter()
+        out["res"] = optimal_forcing(n, K, k, solver=variant, **cfg)
+        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
+        return out["res"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    res = out["res"]
+    steps = res.values["steps"]
+    rec = {"config": name, "variant": variant, "status": str(res.status),
+           "solver_status": res.solver_status, "iterations": res.values["iterations"],
+           "solver_per_step": [s["solver"] for s in steps],
+           "mean_speed": res.values["mean_speed"], "cpu_s": out["cpu"], "wall_s": out["wall"],
+           "solve_wall_s": res.values["wall_time_s"], "verify_wall_s": res.values["verify_wall_time_s"],
+           "verified_relative_difference": steps[-1]["verified_relative_difference"]}
+    _SOLVER_RUNS[name, variant] = rec
+    benchmark.extra_info.update(rec)
+    assert res.status == "success", rec
+    assert rec["solver_per_step"] == ["reduced" if variant == "auto" else "ipopt"] * len(steps), rec
+    if variant == "ipopt":
+        return
+    base = _SOLVER_RUNS.get((name, "ipopt"))
+    if base is None:
+        pytest.skip("the ipopt run of this configuration did not run first (selected alone?)")
+    benchmark.extra_info.update({"cpu_ratio_vs_ipopt": rec["cpu_s"] / base["cpu_s"],
+                                 "wall_ratio_vs_ipopt": rec["wall_s"] / base["wall_s"],
+                                 "iter_ratio_vs_ipopt": rec["iterations"] / base["iterations"]})
+    assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=SOLVER_REL_TOL)
+    assert rec["iterations"] < base["iterations"], (rec, base)

@@ -114,28 +114,39 @@ def test_quadratic_convergence_from_the_linear_optimum():
             assert b <= 10 * a ** 2, e
 
 
-def test_a_maximum_is_flagged_not_a_minimum():
+def test_a_maximum_is_flagged_and_inertia_correction_leaves_it():
     r"""The backward-swimming stroke :math:`(a,-b)` (the linear *maximum* of the speed: U is odd
-    in b to leading order) is a KKT point too; Newton-KKT converges to its nonlinear analogue
-    and the second-order check reports ``Newton_KKT_Not_A_Minimum`` (a negative eigenvalue of
-    the reduced Hessian on the constraints' null space), not an optimum."""
+    in b to leading order) is a KKT point too.  Without the inertia correction Newton-KKT
+    converges to its nonlinear analogue and the second-order check reports
+    ``Newton_KKT_Not_A_Minimum`` (a negative eigenvalue of the reduced Hessian on the
+    constraints' null space); with it (the default) the same start ends on the optimum, the
+    speed of the regular start (the forward swimmer) to the time discretisation's spread along
+    the shift orbit."""
     lin = opt.linear_start(SMALL["k_max"], 0.5, None, True, 1.0, 2 * math.pi)
     c = np.r_[lin["a"], -lin["b"]]
     nlp = opt.OptimalForcingNLP(SMALL["n"], SMALL["intervals"], 3, "radau", SMALL["k_max"], c)
-    w, ok, _, _ = nlp.newton_orbit(c)
     q = [0.25, lin["W"], abs(lin["U_unit"]) * 0.25]
     k = nlp.k_max
-    t = np.r_[-c[k:], c[:k]]
-    r = nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w, c)
+
+    def run(c0, **kw):
+        w0, ok, _, _ = nlp.newton_orbit(c0)
+        assert ok
+        t = np.r_[-c0[k:], c0[:k]]
+        return nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w0, c0, **kw)
+
+    r = run(c, inertia_correction=False)
     assert r["return_status"] == "Newton_KKT_Not_A_Minimum" and not r["converged"]
-    assert r["min_reduced_eigenvalue"] < 0 and r["kkt_error"] <= 1e-9
+    assert r["min_reduced_eigenvalue"] < 0 and r["kkt_error"] <= 1e-9 and r["inertia_corrections"] == 0
     assert nlp.evaluate(r["w"], r["c"])["mean_speed"] > 0          # swims rightward
-    # the same start towards the minimum converges
-    c_min = np.r_[lin["a"], lin["b"]]
-    w_min, _, _, _ = nlp.newton_orbit(c_min)
-    t = np.r_[-c_min[k:], c_min[:k]]
-    r = nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w_min, c_min)
-    assert r["return_status"] == "Newton_KKT_Converged" and r["min_reduced_eigenvalue"] > 0
+    best = run(np.r_[lin["a"], lin["b"]])
+    assert best["return_status"] == "Newton_KKT_Converged" and best["min_reduced_eigenvalue"] > 0
+    assert best["inertia_corrections"] == 0
+    r = run(c)
+    assert r["return_status"] == "Newton_KKT_Converged" and r["inertia_corrections"] >= 1
+    U, U_best = (nlp.evaluate(x["w"], x["c"])["mean_speed"] for x in (r, best))
+    # each phase stage is pinned by its own start (t.c = 0): the two points lie on one time-shift
+    # orbit, along which the discrete speed varies at K = 8 (measured 2.7e-9 relative)
+    assert U < 0 and U == pytest.approx(U_best, rel=1e-7)
 
 
 def test_failures_are_statuses_and_auto_falls_back_to_ipopt(monkeypatch):

@@ -82,16 +82,16 @@ def _checks(ctx, res, ref, label) -> None:
     is given, the resolution change; the verification's tolerance by :func:`verify_tolerance`,
     the resolution change relative to the nonlinear departure (``VERIFY_FRACTION``)."""
     steps = res["steps"]
-    # the run's status is rftbench.api's: IPOPT converged at every step *and* the time-stepper
+    # the run's status is rftbench.api's: the solver converged at every step *and* the time-stepper
     # agrees within verify_rtol; its message says which of the two failed
     ctx.check("nonlinear optimum", f"{label}: continuation to A = {res['amplitude']:g} converged "
               "and verified", res["solver_status"], ok(res),
-              "every step IPOPT Solve_Succeeded/Solved_To_Acceptable_Level with scaled constraint "
+              "every step Newton_KKT_Converged (or IPOPT Solve_Succeeded/Solved_To_Acceptable_Level) with scaled constraint "
               "violation <= 1e-9 and the time-stepper within verify_rtol"
               + ("" if ok(res) else f"; here: {res.get('message', res['solver_status'])}"))
     for s in steps:
         if not solved(s):
-            continue            # IPOPT failed: no optimum to check (a disagreeing one is shown)
+            continue            # the solver failed: no optimum to check (a disagreeing one is shown)
         tag = f"{label}, A = {s['amplitude']:.4g}"
         rd = s.get("verified_relative_difference")
         if rd is not None:
@@ -118,6 +118,32 @@ def _checks(ctx, res, ref, label) -> None:
                   bool(q) and worst <= VERIFY_FRACTION,
                   f"max over the {len(pairs)} common amplitudes; required <= {VERIFY_FRACTION:g} (the "
                   "coarse grid resolves the departure from the linear optimum)")
+
+
+#: |U_reduced - U_ipopt| / |U| allowed between the two solvers at every common step: 10 x the
+#: IPOPT ``tol`` of the continuation (1e-7, objective scaled by the linear optimum's speed;
+#: the reduced Newton-KKT stops at KKT errors ~1e-13).  Measured: 3e-15 - 2e-12 at
+#: N = K = 12..32 (tests/verification/test_optimize_reduced.py).
+SOLVER_RTOL = 1e-6
+
+
+def _solver_check(ctx, res, alt, label) -> dict:
+    """Verification-matrix row: the run (its steps' ``solver``) against the same continuation
+    by IPOPT (``alt``), step by step; returns the comparison for the text."""
+    by_A = {round(s["amplitude"], 12): s for s in alt.get("steps", [])}
+    pairs = [(s, by_A.get(round(s["amplitude"], 12))) for s in res["steps"]]
+    both = [(s, r) for s, r in pairs if r is not None and solved(s) and solved(r)]
+    diff = [abs(s["mean_speed"] - r["mean_speed"]) / abs(r["mean_speed"]) for s, r in both]
+    worst = max(diff, default=math.nan)
+    used = sorted({str(s.get("solver")) for s in res["steps"]})
+    its = (sum(s["iterations"] for s, _ in both), sum(r["iterations"] for _, r in both))
+    passed = bool(both) and len(both) == len(pairs) and worst <= SOLVER_RTOL
+    ctx.check("nonlinear optimum", f"{label}: the same continuation by IPOPT on the full NLP, "
+              "max |U - U_ipopt| / |U| over the steps", worst, passed,
+              f"run's solver {'/'.join(used)}; {len(both)} of {len(pairs)} steps converged in both; "
+              f"iterations {its[0]} (run) vs {its[1]} (IPOPT); required <= {SOLVER_RTOL:g} (10 x IPOPT's tol)")
+    return {"worst": worst, "steps": len(pairs), "both": len(both), "solvers": used,
+            "iterations": list(its)}
 
 
 def _coefficients(res, last) -> dict:
@@ -147,11 +173,17 @@ def compute_nonlinear_optimum(ctx) -> dict:
     ref_steps = [ref_by_A.get(round(s["amplitude"], 12), {"status": "failed"}) for s in res["steps"]]
     _checks(ctx, res, None if ref is None else {"n": ref["n"], "intervals": ref["intervals"], "steps": ref_steps},
             f"norm, N = {n}, K = {K}")
-    ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref})
+    # the same continuation by IPOPT on the full NLP: another algorithm for the same discrete
+    # problem (the runs above use the default solver, reduced Newton-KKT)
+    alt = ctx.compute("optimize", dict(_point(n, K, A_QUICK if ctx.quick else None), solver="ipopt",
+                                       verify=False))[0]
+    solvers = _solver_check(ctx, res, alt, f"norm, N = {n}, K = {K}")
+    ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref, "norm_ipopt": alt})
     conv = [s for s in res["steps"] if ok(s)]
     work = compute_work_optimum(ctx)
     ctx.save_json("nonlinear_optimum_work.json", work)
-    return {"work": work, "grids": grids, "result": res, "reference_steps": ref_steps if ref is not None else None,
+    return {"work": work, "grids": grids, "result": res, "solvers": solvers,
+            "reference_steps": ref_steps if ref is not None else None,
             "converged": conv, "coefficients": _coefficients(res, conv[-1]) if conv else None}
 
 
@@ -166,7 +198,9 @@ W_K_MAX = 6
 W_TARGET = {True: 4e-4, False: 1.6e-3}
 #: N = K of the grid ladder per mode (quick: two grids; full: four).  N = 20 does not resolve
 #: the optimum at A = 1 (measured: its time-stepper differs by 3e-3): it is shown flagged.
-#: N = K = 16 is left out: at W = 1.6e-3 its step A = 2 runs into IPOPT's iteration limit.
+#: N = K = 16 is left out: at W = 1.6e-3 its optimum is the grid's (time-stepper 0.33 %, 1.4 %,
+#: 7.7 % off at A = 0.25, 0.5, 1) and its step A = 2 fails (reduced Newton-KKT: orbit re-solve
+#: diverges; IPOPT: iteration limit).
 #: Quick mode checks the departure on N = K = 32: at W = 4e-4 (A = 0.99) N = K = 24 is
 #: 2.5e-3 of the departure off N = K = 32 (|U_24 - U_32| = 9.8e-9), above DEPARTURE_FRACTION.
 W_LADDER = {True: (24, 32), False: (20, 24, 28, 32)}
@@ -289,7 +323,7 @@ def _sweep_rows(ctx, name) -> dict:
     fails = [p for p in pts if not ok(p)]
     ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: every point converged and verified",
               len(fails), not fails, "; ".join(f"{axis} = {p[axis]:g}: {p['message']}" for p in fails)
-              or f"{len(pts)} points, status success (IPOPT and time-stepper within 1e-3)")
+              or f"{len(pts)} points, status success (solver and time-stepper within 1e-3)")
     return {"name": name, "axis": axis, "description": spec.description, "points": pts}
 
 

@@ -17,12 +17,22 @@ def _row(s, ref=None) -> str:
     dres = None
     if ref is not None and good and ok(ref):
         dres = "%.2g, %.2g" % tuple(abs(s[k] - ref[k]) / abs(s[k]) for k in ("mean_speed", "work_per_period"))
-    return (f"| {s['amplitude']:.4g} | {s['status']} | {s['iterations']} | {fmt(s['mean_speed'] if good else None)} | "
+    return (f"| {s['amplitude']:.4g} | {s['status']} | {s.get('solver', 'ipopt')} {s['iterations']} | "
+            f"{fmt(s['mean_speed'] if good else None)} | "
             f"{fmt(s['linear_mean_speed'])} | {fmt(ratio, 5)} | {fmt(s['nonlinear_speed_of_linear_optimum'])} | "
             f"{fmt(s['work_per_period'] if good else None)} | {fmt(s['linear_work'])} | "
             f"{fmt(s['coefficient_overlap_modulo_shift'] if good else None, 7)} | {fmt(s.get('verified_mean_speed'))} | "
             f"{fmt(s.get('verified_mean_speed_extrapolated'))} | {fmt(s.get('verified_relative_difference'), 2)} | "
             f"{dres or '—'} |")
+
+
+def _solver_text(sv) -> str:
+    """One sentence on the cross-check of the two solvers (``compute.nlopt._solver_check``)."""
+    if not sv:
+        return ""
+    return (f"Cross-check: the same continuation by IPOPT on the full NLP (verification off) agrees at "
+            f"{sv['both']} of {sv['steps']} steps to max |U - U_ipopt| / |U| = {sv['worst']:.2g} "
+            f"({sv['iterations'][0]} iterations against IPOPT's {sv['iterations'][1]}).")
 
 
 def _figure(ctx, res, st, coef, name) -> None:
@@ -63,7 +73,7 @@ def render_nonlinear_optimum(ctx, d) -> str:
     n, K = grids[0]
     change = (f"rel. change of U, W vs N = {grids[1][0]}, K = {grids[1][1]}" if ref_steps is not None
               else "rel. change of U, W vs coarser grid")
-    rows = ["| A | status | IPOPT it | U_nonlin | U_lin A^2 | ratio | U_nonlin(linear opt.) | W_nonlin | W_lin A^2 | "
+    rows = ["| A | status | solver it | U_nonlin | U_lin A^2 | ratio | U_nonlin(linear opt.) | W_nonlin | W_lin A^2 | "
             f"overlap mod shift | U_ts N=128 | U_ts extrap. | rel. diff | {change} |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows += [_row(s, r) for s, r in zip(res["steps"], ref_steps or [None] * len(res["steps"]))]
@@ -85,10 +95,12 @@ def render_nonlinear_optimum(ctx, d) -> str:
     return "\n".join([
         TITLE, "",
         f"Maximise the leftward mean speed of the periodic orbit over a_k, b_k (k <= {K_MAX}) subject to "
-        "sum a^2 = sum b^2 = A^2 (the norm-only variant of `optimization2`, whose linear optimum is case 8) by IPOPT "
-        "with exact derivatives on the collocation NLP (Chebyshev in s, Radau IIA d = 3 in time; `rftbench.optimize`), "
-        f"continued in A = {amps} from the linear optimum, each step warm-started from the previous one "
-        "(sweep runner `optimize`). Speed U = D.e(theta_bar)/T (displacement per period along the mean orientation, "
+        "sum a^2 = sum b^2 = A^2 (the norm-only variant of `optimization2`, whose linear optimum is case 8) on the "
+        "collocation NLP (Chebyshev in s, Radau IIA d = 3 in time; `rftbench.optimize`) by Newton's method on its KKT "
+        "conditions reduced to the coefficients (the orbit eliminated by the implicit function theorem, exact reduced "
+        "Hessian; 'solver it' = solver and iterations of each step; `reduced`, or `ipopt` where the reduced Newton "
+        f"failed), continued in A = {amps} from the linear optimum, each step started from the previous one "
+        "(sweep runner `optimize`). " + _solver_text(d.get("solvers")) + " Speed U = D.e(theta_bar)/T (displacement per period along the mean orientation, "
         "invariant under time shifts), work W per period (eq. `work`). Linear predictions: A^2 U_lin, A^2 W_lin of the "
         "linear optimum (closed form). 'U_nonlin(linear opt.)': the nonlinear orbit of the scaled linear optimum's "
         "forcing (case 8 at A = 1). 'overlap mod shift': max over time shifts of the cosine between the nonlinear and "
@@ -208,7 +220,7 @@ def render_work_optimum(ctx, w) -> str:
            f"{w['verify_n'] // 2}, "
            f"IDA rtol 1e-11, Richardson-extrapolated (order 2). Required on the finest grid: the time-stepper and the "
            f"change against the second-finest grid within {W_FRACTION:g} of the departure (the changes falling along "
-           "the ladder). Status: 'success' only when IPOPT converged *and* the time-stepper "
+           "the ladder). Status: 'success' only when the solver converged *and* the time-stepper "
            "agrees within 1e-3 relative; a grid that does not resolve the optimum is 'failed', with the numbers kept.",
            "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
     if w.get("sweeps"):

@@ -51,6 +51,31 @@ changes sign), which isolates the optima.  With the norm constraint the phase is
 
 Method
 ------
+Default (``solver='auto'``, :data:`SOLVERS`): Newton's method on the KKT conditions of the NLP
+**reduced to the coefficients** (:meth:`OptimalForcingNLP.reduced_newton`).  The orbit and the
+three auxiliary scalars are eliminated by the implicit function theorem (the collocation
+system is square and nonsingular on a periodic orbit, Thm. ``thm:periodic``), which leaves
+:math:`2k_{max}` unknowns and 2-3 multipliers.  Exact reduced gradient (one adjoint solve),
+exact reduced Hessian :math:`Z^T\nabla^2L\,Z` (the full Lagrangian Hessian below applied to
+the :math:`2k_{max}` sensitivity columns), a dense KKT solve, an inertia correction where the
+reduced Hessian is indefinite, and a second-order check at the end: a KKT point that is not
+a minimum is ``failed``.  Per iterate: one Jacobian evaluation, one SuperLU factorisation of
+the collocation block, :math:`2k_{max}+2` triangular solves, one Hessian, and a Newton orbit
+re-solve from the first-order prediction :math:`w+Y\delta c` (1-2 iterations).
+Measured (CPU seconds, one process, load 2-4; ``test_bench_optimum_reduced_vs_ipopt``, both
+in one run, each including the time-stepper verification of :func:`rftbench.api.optimal_forcing`):
+N = K = 32, k_max = 12, A = 1: 3 Newton-KKT iterations (KKT errors 4.4e-2, 1.5e-4, 1.0e-8,
+3.8e-13; the polish on the stated gauge is converged at its start), 5.4 s against IPOPT's
+13.7 s (15 iterations), speeds equal to 3e-15; N = K = 16, k_max = 6: 1.17 s against 1.96 s.
+Where the reduced Newton does not converge (an orbit re-solve diverges, the iteration limit
+:data:`REDUCED_MAX_ITER`, a singular KKT matrix, not a minimum) ``'auto'`` solves that step by
+IPOPT on the full NLP, recorded in the step (``solver``, ``reduced_attempt``);
+``solver='ipopt'`` uses IPOPT only (the former method), ``'reduced'`` the reduced Newton only.
+Both solve the same discrete problem: ``tests/verification/test_optimize_reduced.py`` checks
+the reduced derivatives against finite differences of Newton orbits and the two solvers'
+optima against each other, and the report's nonlinear-optimum section repeats its
+continuation by IPOPT.
+
 IPOPT (MUMPS, METIS ordering) on the full NLP, decision variables :math:`(w,c)` plus three
 auxiliary scalars (:meth:`OptimalForcingNLP.nlp_solver`), with **exact derivatives**: the
 constraint Jacobian is assembled from the transcription's pointwise blocks
@@ -408,6 +433,42 @@ def clear_nlp_cache() -> None:
     _NLP_CACHE.clear()
 
 
+class _NumericCall:
+    r"""Numeric evaluation of a CasADi ``Function`` with dense inputs into numpy buffers
+    (``Function.buffer``): no ``DM`` is created, and sparse outputs come back as
+    ``scipy.sparse.csc_matrix`` on the output's pattern, computed once.  Measured at
+    N = K = 32, k_max = 12 (the NLP Jacobian, 583k nonzeros): 0.064 s per evaluation against
+    0.27 s for the call plus ``DM.sparse()``."""
+
+    def __init__(self, f):
+        import scipy.sparse as sps
+
+        self._csc = sps.csc_matrix
+        self.buf, self.run = f.buffer()
+        self.ins = []
+        for i in range(f.n_in()):
+            if not f.sparsity_in(i).is_dense():
+                raise ValueError(f"{f.name()}: input {i} is not dense")
+            self.ins.append(np.zeros(f.sparsity_in(i).nnz()))
+            self.buf.set_arg(i, memoryview(self.ins[-1]))
+        self.outs, self.pat = [], []
+        for i in range(f.n_out()):
+            sp = f.sparsity_out(i)
+            self.outs.append(np.zeros(sp.nnz()))
+            self.buf.set_res(i, memoryview(self.outs[-1]))
+            colind, row = sp.get_ccs()
+            self.pat.append(None if sp.is_dense() else
+                            (np.asarray(row, dtype=np.int32), np.asarray(colind, dtype=np.int32),
+                             (sp.size1(), sp.size2())))
+
+    def __call__(self, *args):
+        for a, v in zip(self.ins, args):
+            a[:] = np.ravel(v)
+        self.run()
+        return [o.copy() if pat is None else self._csc((o.copy(), pat[0], pat[1]), shape=pat[2])
+                for o, pat in zip(self.outs, self.pat)]
+
+
 class OptimalForcingNLP:
     r"""The collocation NLP with the forcing coefficients as decision variables.
 
@@ -754,9 +815,8 @@ class OptimalForcingNLP:
         ev = self.evaluate(w, c)
         x = np.concatenate([w, c, [ev["mean_velocity"][0] / q[2], ev["mean_velocity"][1] / q[2],
                                    ev["mean_orientation"]]])
-        gv, J = o_jac(x, p)
-        gv = np.asarray(gv).ravel()
-        J = sps.csr_matrix(J.sparse())
+        gv, J = self._numeric(o_jac)(x, p)
+        J = J.tocsr()
         t1 = time.perf_counter()
         hc = J[:nh][:, ic].toarray()
         Bw, Ba = J[nw:nh, :nw].toarray(), J[nw:nh][:, nw + nc:].toarray()
@@ -784,6 +844,13 @@ class OptimalForcingNLP:
         return dict(x=x, p=p, ev=ev, g=gv, Y=Y, A=A, lam_e=lam_e, lam_h=lam_h, grad_L=grad_L,
                     grad_f=grad_f)
 
+    def _numeric(self, f) -> "_NumericCall":
+        """:class:`_NumericCall` of ``f``, made once per function."""
+        key = ("numeric", f.name(), id(f))
+        if key not in self._nlp_fns:
+            self._nlp_fns[key] = _NumericCall(f)
+        return self._nlp_fns[key]
+
     def _reduced_index(self):
         """``(iy, ic, nh)``: indices of :math:`y=(w,\\text{aux})` and :math:`c` in the NLP vector,
         and the number of rows of :math:`h` (collocation + auxiliary)."""
@@ -800,8 +867,7 @@ class OptimalForcingNLP:
         hess = self._nlp_functions(norm_constraint, work_constraint, gauge, "exact")[2]
         iy, ic, _ = self._reduced_index()
         t0 = time.perf_counter()
-        Hu = sps.csc_matrix(hess(kkt["x"], kkt["p"], 1.0,
-                                 np.concatenate([kkt["lam_h"], kkt["lam_e"]])).sparse())
+        Hu = self._numeric(hess)(kkt["x"], kkt["p"], 1.0, np.concatenate([kkt["lam_h"], kkt["lam_e"]]))[0]
         Z = np.zeros((kkt["x"].size, ic.size))
         Z[iy], Z[ic] = kkt["Y"], np.eye(ic.size)
         HZ = Hu @ Z + Hu.T @ Z - Hu.diagonal()[:, None] * Z       # (triu + triu^T - diag) Z
@@ -1156,7 +1222,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             cache: bool = True, hessian_ad: str = "mx",
                             start_mu: float | None = START_MU_INIT,
                             solver: str = "auto") -> NonlinearOptimum:
-    r"""Maximise the leftward nonlinear mean speed (module notes) with continuation.
+    r"""Maximise the leftward nonlinear mean speed (module notes) with continuation, by the
+    reduced Newton-KKT solver and/or IPOPT (``solver``).
 
     Parameters
     ----------

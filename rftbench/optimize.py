@@ -162,7 +162,7 @@ After: CLI 20.0 s; in the API 22.1 s = IPOPT 16.1 (phase stage 10 iterations 9.9
 Jacobian 1.0, MUMPS 4.6 of which symbolic 0.7; polish 3 iterations 6.2: Hessian 1.0, MUMPS 3.4
 of which a second symbolic analysis 1.0, least-squares multipliers 1.3) + builds 1.4 + Newton
 start 2.5 + verification ~0.5 (``api.VERIFY_WINDOW_PERIODS``) + the rest.  Speed 5.9e-10
-relative from before (both "Solve_Succeeded", tol 1e-9).  What is left above the 10 s target
+relative from before (both "Solve_Succeeded", tol 1e-9).  What remains above the 10 s target on this path
 is the full-space KKT factorisation (~0.35 s each, ~17 per run; the dense coupling of the
 2 k_max coefficients to every collocation point is intrinsic to this formulation), the
 polish's own symbolic analysis and multiplier start, and the Hessian (a hand-assembled
@@ -171,7 +171,8 @@ OpenBLAS moves the speed by round-off (3e-9 relative, MUMPS' BLAS); since 2026-1
 and the command line run one BLAS thread (:mod:`rftbench._blas`): at N = K = 16, k_max = 6
 2.13 s against 2.77 s with two threads (idle machine; 2.8 against 3.6 s CPU at load ~4), but
 at N = K = 32, k_max = 12 on an idle machine MUMPS' fronts gain from the second core (26.6 s
-wall, 36.5 s CPU with two threads; 31.7 s with one): ``RFTBENCH_BLAS_THREADS=2`` there.
+wall, 36.5 s CPU with two threads; 31.7 s with one): ``RFTBENCH_BLAS_THREADS=2`` there, for
+``solver='ipopt'`` (the reduced Newton-KKT default is faster with one thread: README).
 
 Every IPOPT solve records ``return_status``, iterations and the constraint violation.  A step
 is ``"optimal"`` (``Solve_Succeeded``) or ``"acceptable"``
@@ -1386,7 +1387,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             red, stage = _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0,
                                        omega, tol=tol, constraint_tol=constraint_tol,
                                        max_iter=min(max_iter, REDUCED_MAX_ITER),
-                                       progress=progress if verbose else None,
+                                       progress=progress,
                                        max_wall_time=max_wall_time, timing=timing_reduced)
             it_total += red["iterations"] + max(stage.get("phase_gauge_iterations", 0), 0)
         if red is not None and (red["converged"] or solver == "reduced"):

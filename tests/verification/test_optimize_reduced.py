@@ -105,8 +105,11 @@ def test_quadratic_convergence_from_the_linear_optimum():
     nlp, w, c, q = _nlp_at(A=1.0, seed=1)
     k = nlp.k_max
     t = np.r_[-c[k:], c[:k]]
-    r = nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w, c, tol=1e-12)
+    msgs = []
+    r = nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w, c, tol=1e-12,
+                           progress=msgs.append)
     e = [h["kkt_error"] for h in r["history"]]
+    assert len(msgs) == len(e) and msgs[0].startswith(f"    Newton-KKT iteration 0: |grad L| = {e[0]:.3e}")
     assert r["return_status"] == "Newton_KKT_Converged" and r["iterations"] <= 4, e
     assert e[-1] <= 1e-12
     for a, b in zip(e, e[1:]):

@@ -123,3 +123,29 @@ def test_the_rows_state_the_recorded_verification_window():
     _checks(ctx, {"steps": steps[1:], "amplitude": 1.0, "status": "success",
                   "solver_status": "Solve_Succeeded", "message": "m"}, None, "lbl")
     assert any("window [1, 2]" in r[4] for r in ctx.rows if "U_ts" in r[1])
+
+
+def test_solver_cross_check_row():
+    """The IPOPT cross-check: passes when every step converged in both runs and the speeds agree
+    to SOLVER_RTOL; a step missing (or failed) in the IPOPT run, or a larger difference, fails
+    the row; the value is the largest relative difference."""
+    from rftbench.report.compute.nlopt import SOLVER_RTOL, _solver_check
+
+    run = {"steps": [dict(_step(A), solver="reduced", iterations=3) for A in (0.25, 0.5, 1.0)]}
+
+    def alt(scale, drop=False):
+        st = [dict(_step(A), iterations=7) for A in (0.25, 0.5, 1.0)]
+        st[-1]["mean_speed"] *= 1 + scale
+        return {"steps": st[:-1] if drop else st}
+
+    for a, passed in ((alt(0.5 * SOLVER_RTOL), True), (alt(2 * SOLVER_RTOL), False),
+                      (alt(0.0, drop=True), False)):
+        ctx = _Ctx()
+        sv = _solver_check(ctx, run, a, "norm, N = 16, K = 16")
+        (row,) = ctx.rows
+        assert row[3] is passed, (row, a)
+        assert sv["iterations"] == [3 * sv["both"], 7 * sv["both"]] and sv["solvers"] == ["reduced"]
+    assert sv["both"] == 2 and sv["steps"] == 3
+    ctx = _Ctx()
+    sv = _solver_check(ctx, run, alt(0.5 * SOLVER_RTOL), "x")
+    assert abs(sv["worst"] - 0.5 * SOLVER_RTOL / (1 + 0.5 * SOLVER_RTOL)) <= 1e-15

@@ -143,7 +143,7 @@ def _solver_check(ctx, res, alt, label) -> dict:
               f"run's solver {'/'.join(used)}; {len(both)} of {len(pairs)} steps converged in both; "
               f"iterations {its[0]} (run) vs {its[1]} (IPOPT); required <= {SOLVER_RTOL:g} (10 x IPOPT's tol)")
     return {"worst": worst, "steps": len(pairs), "both": len(both), "solvers": used,
-            "iterations": list(its)}
+            "iterations": list(its), "label": label}
 
 
 def _coefficients(res, last) -> dict:
@@ -173,11 +173,14 @@ def compute_nonlinear_optimum(ctx) -> dict:
     ref_steps = [ref_by_A.get(round(s["amplitude"], 12), {"status": "failed"}) for s in res["steps"]]
     _checks(ctx, res, None if ref is None else {"n": ref["n"], "intervals": ref["intervals"], "steps": ref_steps},
             f"norm, N = {n}, K = {K}")
-    # the same continuation by IPOPT on the full NLP: another algorithm for the same discrete
-    # problem (the runs above use the default solver, reduced Newton-KKT)
-    alt = ctx.compute("optimize", dict(_point(n, K, A_QUICK if ctx.quick else None), solver="ipopt",
+    # the coarse grid's continuation again by IPOPT on the full NLP: another algorithm for the
+    # same discrete problem (the runs above use the default solver, reduced Newton-KKT).  On the
+    # coarse grid in both modes: on N = K = 32 the IPOPT continuation to A = 3 cost 60 s (the
+    # reduced one, verification included, 32 s)
+    coarse = res if ref is None else ref
+    alt = ctx.compute("optimize", dict(_point(*COARSE, A_QUICK if ctx.quick else None), solver="ipopt",
                                        verify=False))[0]
-    solvers = _solver_check(ctx, res, alt, f"norm, N = {n}, K = {K}")
+    solvers = _solver_check(ctx, coarse, alt, f"norm, N = {COARSE[0]}, K = {COARSE[1]}")
     ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref, "norm_ipopt": alt})
     conv = [s for s in res["steps"] if ok(s)]
     work = compute_work_optimum(ctx)

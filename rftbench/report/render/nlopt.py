@@ -30,7 +30,8 @@ def _solver_text(sv) -> str:
     """One sentence on the cross-check of the two solvers (``compute.nlopt._solver_check``)."""
     if not sv:
         return ""
-    return (f"Cross-check: the same continuation by IPOPT on the full NLP (verification off) agrees at "
+    return (f"Cross-check ({sv['label']}): the same continuation by IPOPT on the full NLP (verification "
+            f"off) agrees at "
             f"{sv['both']} of {sv['steps']} steps to max |U - U_ipopt| / |U| = {sv['worst']:.2g} "
             f"({sv['iterations'][0]} iterations against IPOPT's {sv['iterations'][1]}).")
 

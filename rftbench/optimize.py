@@ -246,9 +246,11 @@ SOLVERS = ("auto", "reduced", "ipopt")
 REDUCED_MAX_ITER = 30
 #: Newton iterations of the orbit re-solve inside a Newton-KKT iteration (from the first-order
 #: prediction it takes 1-2) and step halvings when it fails: a diverging orbit solve is
-#: abandoned early (measured: W* = 0.0437, A ~ 10 at N = K = 24, with 50 iterations and
-#: 4 halvings the failed direct attempt cost ~150 s CPU).
-ORBIT_MAX_ITER = 12
+#: abandoned early.  Measured on a failing call (work only, W* = 0.0437, N = K = 24, whose
+#: linear optimum has A = 10.3: the direct step and the continuation's step A = 8 fail, as
+#: IPOPT's do): 160 s CPU with 50 iterations and 4 halvings, 58 s with 12 and 3, 15 s with 6
+#: and 3 (each diverging iteration costs ~0.17 s there).
+ORBIT_MAX_ITER = 6
 ORBIT_HALVINGS = 3
 #: Inertia correction of a Newton-KKT iteration whose reduced Hessian is not positive definite
 #: on the constraints' null space: :math:`H_r+(\epsilon\max|\mu|-\mu_{min})I` with this

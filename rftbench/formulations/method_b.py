@@ -174,6 +174,7 @@ import numpy as np
 from scipy.linalg import get_lapack_funcs
 
 from .._util import InputError, raise_if_interrupted
+from ..model import Forcing
 from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
@@ -363,6 +364,8 @@ class MethodB(Formulation):
         self.max_newton = int(max_newton)
         N = self.n
         self.h = 1.0 / N
+        self._h2 = self.h ** 2
+        self._k0_forcing, self._k0_table = None, None      # _kappa0_nodes' profile table
         self.s_nodes = np.linspace(0.0, 1.0, N + 1)
         self.s_mid = (np.arange(N) + 0.5) / N
         self._build_pattern()
@@ -379,12 +382,16 @@ class MethodB(Formulation):
         four groups (:meth:`_jacobian_groups`), each a dense array with a fixed index map:
 
         1. velocity rows of node i = 1..N-1 against :math:`\mathbf X_{i+o}`, o = -2..2:
-           2x2 blocks, shape (N-1, 5, 2, 2);
+           2x2 blocks, shape (5, 2, 2, N-1) (offset, row component, column component, node);
         2. velocity rows against :math:`\hat\tau_{i+1/2}` and :math:`\hat\tau_{i-1/2}`:
-           shape (N-1, 2, 2) (node, which tension, row component);
+           shape (2, 2, N-1) (which tension, row component, node);
         3. the end rows :math:`\mathbf F_{1/2}, \mathbf F_{N-1/2}` against
            :math:`\mathbf X_{j+o}` (o = -1..2) and :math:`\hat\tau_j`: shape (2, 2, 5);
-        4. the constraint rows against :math:`\mathbf X_j, \mathbf X_{j+1}`: shape (N, 2, 2).
+        4. the constraint rows against :math:`\mathbf X_j, \mathbf X_{j+1}`: shape
+           (2, 2, N) (which node, component, segment).
+
+        The node (segment) index is the last, contiguous axis, so that the per-entry
+        arithmetic of :meth:`_jacobian_groups` runs over arrays of length N, not 2.
 
         No (row, column) pair occurs twice, so the values are *assigned* (no summation) into a
         preallocated Fortran-ordered LAPACK ``gbsv`` band array ``ab[kl+ku+r-c, c] = J[r, c]``
@@ -400,13 +407,13 @@ class MethodB(Formulation):
         inQ_this = (j >= 1).astype(float)       # Q_j is not the boundary zero
         h3 = h ** 3
         self._Fcoef = np.stack([-inQ_this / h3, (inQ_next + 2.0 * inQ_this) / h3,
-                                (-2.0 * inQ_next - inQ_this) / h3, inQ_next / h3], axis=1)
+                                (-2.0 * inQ_next - inQ_this) / h3, inQ_next / h3])  # (4, N)
         # velocity rows i = 1..N-1 couple to F_{i+1/2} (j = i) and F_{i-1/2} (j = i-1), except
         # the boundary fluxes j = 0, N-1 (replaced by zero, see the module notes)
         i = np.arange(1, N)
         inner = ((j >= 1) & (j <= N - 2)).astype(float)
-        self._in_plus = inner[i][:, None]        # flux F_{i+1/2} enters row i
-        self._in_minus = inner[i - 1][:, None]   # flux F_{i-1/2} enters row i
+        self._in_plus = inner[i][None]           # flux F_{i+1/2} enters row i, (1, N-1)
+        self._in_minus = inner[i - 1][None]      # flux F_{i-1/2} enters row i
         two = np.arange(2)
         # group 1: rows 3i+a, cols 3(i+o)+b
         o5 = np.arange(-2, 3)
@@ -414,8 +421,8 @@ class MethodB(Formulation):
         r1 = 3 * i[:, None, None, None] + two[None, None, :, None] + 0 * k1
         c1 = 3 * k1 + two[None, None, None, :]
         ok1 = (k1 >= 0) & (k1 <= N)
-        self._eye5 = np.zeros((1, 5, 2, 2))
-        self._eye5[0, 2] = np.eye(2)
+        self._eye5 = np.zeros((5, 2, 2, 1))
+        self._eye5[2, :, :, 0] = np.eye(2)
         # group 2: rows 3i+a, cols 3i+2 (tau_{i+1/2}) and 3(i-1)+2 (tau_{i-1/2})
         r2 = 3 * i[:, None, None] + two[None, None, :] + np.zeros((1, 2, 1), int)
         c2 = (3 * (i[:, None, None] - np.array([0, 1])[None, :, None]) + 2) + 0 * r2
@@ -436,6 +443,9 @@ class MethodB(Formulation):
         ok4 = np.ones(r4.shape, bool)
         groups = [np.broadcast_arrays(*g) for g in
                   ((r1, c1, ok1), (r2, c2, ok2), (r3, c3, ok3), (r4, c4, ok4))]
+        # node axis last (the layout of _jacobian_groups)
+        groups = [[a.transpose(axes) for a in g] for g, axes in
+                  zip(groups, ((1, 2, 3, 0), (1, 2, 0), (0, 1, 2), (1, 2, 0)))]
         self._ok = [g[2].ravel() for g in groups]
         self._rows = np.concatenate([g[0].ravel()[g[2].ravel()] for g in groups])
         self._cols = np.concatenate([g[1].ravel()[g[2].ravel()] for g in groups])
@@ -454,6 +464,14 @@ class MethodB(Formulation):
             self._pos.append(p.ravel())
         self._abuf = np.zeros(spare + 1)
         self._gbsv, self._gbtrs = get_lapack_funcs(("gbsv", "gbtrs"), (self._abuf,))
+        # work arrays of the residual (Q_0 = Q_N = 0 stay zero)
+        self._wX = np.empty((N + 1, 2))
+        self._wQ = np.zeros((N + 1, 2))
+        self._wD = np.empty((N, 2))
+        self._wF = np.empty((N, 2))
+        self._wFt = np.empty((N, 2))
+        self._wG = np.empty((N - 1, 2))
+        self._ws = np.empty(N - 1)
 
     # ---------------------------------------------------------------------------- residual
     @staticmethod
@@ -474,45 +492,75 @@ class MethodB(Formulation):
         z[3 * N:] = X[N]
         return z
 
-    def _forces(self, X, tau, k0en):
-        r"""Elastic and tension parts of :math:`\mathbf F_{j+1/2}` (eq. ``Qdisc`` and below);
-        ``k0en`` is :math:`\kappa_{0,i}\mathbf e^*_{{\rm n},i}` at i = 1..N-1 (per step)."""
-        h = self.h
-        Q = np.zeros_like(X)
-        Q[1:-1] = (X[2:] - 2.0 * X[1:-1] + X[:-2]) / h ** 2 - k0en
-        D = X[1:] - X[:-1]
-        return (Q[1:] - Q[:-1]) / h, -tau[:, None] * D / h, D
-
     def _residual(self, z, ctx):
-        """Residual of the step equations, in the interleaved row order."""
+        r"""Residual of the step equations, in the interleaved row order (a new array).
+
+        :math:`\mathbf Q_i=(\mathbf X_{i+1}-2\mathbf X_i+\mathbf X_{i-1})/\Delta s^2-\kappa_{0,i}
+        \mathbf e^*_{{\rm n},i}` and :math:`\mathbf F_{j+1/2}=(\mathbf Q_{j+1}-\mathbf Q_j)/\Delta s
+        -\hat\tau_{j+1/2}\mathbf D_j/\Delta s` (eq. ``Qdisc`` and below), the velocity rows
+        :math:`\mathbf X_i-\mathbf h_i+c\,\mathbf M_i(\mathbf F_{i+1/2}-\mathbf F_{i-1/2})`
+        (boundary fluxes zero; :math:`\mathbf h` the history, :math:`c` the step factor of
+        :meth:`_context`), the end rows :math:`\mathbf F_{1/2},\mathbf F_{N-1/2}` and the
+        constraints :math:`(|\mathbf D_j|^2/\Delta s^2-1)/2` (eq. ``method_b``).  Computed in
+        preallocated work arrays, with ``out=`` ufunc calls (this is the inner loop of every
+        Newton iteration: its cost is the number of numpy calls, not the arithmetic)."""
         self.counters.rhs_evals += 1
-        N, h = self.n, self.h
-        X, tau = self._unpack(z, N)
-        Fe, Ft, D = self._forces(X, tau, ctx["k0en"])
-        F = Fe + Ft
-        Fz = ctx["bend"] * Fe + Ft          # bend = 0 only in the consistent projection
-        Fz[0] = 0.0
-        Fz[-1] = 0.0
-        G = Fz[1:] - Fz[:-1]                                   # nodes 1..N-1
-        et = ctx["et"][1:-1]
-        MG = G + self.params.gamma * et * np.sum(et * G, axis=1)[:, None]
-        Rv = X[1:-1] - ctx["hist"][1:-1] + ctx["c"] * MG
-        C = 0.5 * (np.sum(D * D, axis=1) / h ** 2 - 1.0)
+        N, h, h2 = self.n, self.h, self._h2
+        X, Q, D, F, Ft, G, s = (self._wX, self._wQ, self._wD, self._wF, self._wFt, self._wG,
+                                self._ws)
+        X[:N] = z[:3 * N].reshape(N, 3)[:, :2]
+        X[N] = z[3 * N:]
+        tau = z[2:3 * N:3]
+        Qi = Q[1:-1]
+        np.multiply(X[1:-1], 2.0, out=Qi)
+        np.subtract(X[2:], Qi, out=Qi)
+        np.add(Qi, X[:-2], out=Qi)
+        np.divide(Qi, h2, out=Qi)
+        np.subtract(Qi, ctx["k0en"], out=Qi)
+        np.subtract(X[1:], X[:-1], out=D)
+        np.subtract(Q[1:], Q[:-1], out=F)
+        np.divide(F, h, out=F)                               # elastic part Fe
+        np.multiply(D, tau[:, None], out=Ft)
+        np.divide(Ft, h, out=Ft)                             # minus the tension part
         r = np.empty(self.size)
         rr = r[:3 * N].reshape(N, 3)
-        rr[0, :2] = F[0]
-        rr[1:, :2] = Rv
-        rr[:, 2] = C
-        r[3 * N:] = F[-1]
+        bend = ctx["bend"]
+        if bend == 1.0:
+            np.subtract(F, Ft, out=F)                        # F = Fe + Ft
+            rr[0, :2] = F[0]
+            r[3 * N:] = F[-1]
+        else:                           # bend = 0 only in the consistent projection
+            rr[0, :2] = F[0] - Ft[0]
+            r[3 * N:] = F[-1] - Ft[-1]
+            np.multiply(F, bend, out=F)
+            np.subtract(F, Ft, out=F)                        # bend Fe + Ft
+        F[0] = 0.0
+        F[-1] = 0.0
+        np.subtract(F[1:], F[:-1], out=G)                    # nodes 1..N-1
+        np.multiply(ctx["eti"][:, 0], G[:, 0], out=s)
+        s += ctx["eti"][:, 1] * G[:, 1]
+        Rv = rr[1:, :2]
+        np.subtract(X[1:-1], ctx["hist_i"], out=Rv)
+        MG = np.multiply(ctx["get"], s[:, None])             # gamma e (e . G)
+        np.add(G, MG, out=MG)
+        np.multiply(MG, ctx["c"], out=MG)
+        np.add(Rv, MG, out=Rv)
+        C = rr[:, 2]
+        np.multiply(D[:, 0], D[:, 0], out=C)
+        C += D[:, 1] * D[:, 1]
+        np.divide(C, h2, out=C)
+        np.subtract(C, 1.0, out=C)
+        np.multiply(C, 0.5, out=C)
         return r
 
     # ---------------------------------------------------------------------------- Jacobian
     def _jacobian_groups(self, z, ctx):
-        r"""The Jacobian's values as the four dense groups of :meth:`_build_pattern`.
+        r"""The Jacobian's values as the four dense groups of :meth:`_build_pattern` (node axis
+        last).
 
         With :math:`\sigma_o(j)` the coefficient of :math:`\mathbf I` in
         :math:`\partial\mathbf F_{j+1/2}/\partial\mathbf X_{j+o}` (bending part
-        ``_Fcoef[j, o+1]`` plus :math:`\pm\hat\tau_{j+1/2}/\Delta s` for o = 0, 1), the velocity
+        ``_Fcoef[o+1, j]`` plus :math:`\pm\hat\tau_{j+1/2}/\Delta s` for o = 0, 1), the velocity
         block of node i against :math:`\mathbf X_{i+o}` is
         :math:`\delta_{o0}\mathbf I+c\,\sigma_o(i)\mathbf M_i-c\,\sigma_{o+1}(i-1)\mathbf M_i`
         (:math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`;
@@ -522,37 +570,37 @@ class MethodB(Formulation):
         """
         N, h = self.n, self.h
         X, tau = self._unpack(z, N)
-        D = X[1:] - X[:-1]
+        D = np.ascontiguousarray((X[1:] - X[:-1]).T)           # (2, N), node axis contiguous
         c = ctx["c"]
-        M = ctx["M"]
+        M = self._mobility(ctx)                                # (2, 2, N-1)
         sig = self._Fcoef.copy()
-        sig[:, 1] += tau * (1.0 / h)
-        sig[:, 2] += tau * (-1.0 / h)
+        sig[1] += tau * (1.0 / h)
+        sig[2] += tau * (-1.0 / h)
         if ctx["bend"] == 1.0:
             sigv = sig                                     # velocity rows
         else:
             sigv = ctx["bend"] * self._Fcoef
-            sigv[:, 1] += tau * (1.0 / h)
-            sigv[:, 2] += tau * (-1.0 / h)
+            sigv[1] += tau * (1.0 / h)
+            sigv[2] += tau * (-1.0 / h)
         # group 1: velocity rows against X_{i+o}, o = -2..2
-        P = np.zeros((N - 1, 5))
-        P[:, 1:] = c * sigv[1:N] * self._in_plus            # F_{i+1/2}: o = -1..2
-        Mn = np.zeros((N - 1, 5))
-        Mn[:, :4] = (-c) * sigv[:N - 1] * self._in_minus     # F_{i-1/2}: o = -2..1
-        Mb = M[:, None]
-        V1 = self._eye5 + P[:, :, None, None] * Mb + Mn[:, :, None, None] * Mb
+        P = np.zeros((5, N - 1))
+        P[1:] = c * sigv[:, 1:N] * self._in_plus            # F_{i+1/2}: o = -1..2
+        Mn = np.zeros((5, N - 1))
+        Mn[:4] = (-c) * sigv[:, :N - 1] * self._in_minus     # F_{i-1/2}: o = -2..1
+        V1 = self._eye5 + P[:, None, None] * M + Mn[:, None, None] * M
         # group 2: tension columns tau_{i+1/2}, tau_{i-1/2}
-        V2 = np.empty((N - 1, 2, 2))
-        V2[:, 0] = ((-c) / h) * np.einsum("kab,kb->ka", M, D[1:N]) * self._in_plus
-        V2[:, 1] = (c / h) * np.einsum("kab,kb->ka", M, D[:N - 1]) * self._in_minus
+        Di, Dm = D[:, 1:N], D[:, :N - 1]
+        V2 = np.empty((2, 2, N - 1))
+        V2[0] = ((-c) / h) * (M[:, 0] * Di[0] + M[:, 1] * Di[1]) * self._in_plus
+        V2[1] = (c / h) * (M[:, 0] * Dm[0] + M[:, 1] * Dm[1]) * self._in_minus
         # group 3: end rows F_{1/2} (j = 0) and F_{N-1/2} (j = N-1)
         V3 = np.empty((2, 2, 5))
-        V3[:, :, :4] = sig[self._jb][:, None, :]
-        V3[:, :, 4] = -D[self._jb] / h
+        V3[:, :, :4] = sig[:, self._jb].T[:, None, :]
+        V3[:, :, 4] = -D[:, self._jb].T / h
         # group 4: constraint rows (|D_j|^2/h^2 - 1)/2
-        V4 = np.empty((N, 2, 2))
-        V4[:, 0] = -D / h ** 2
-        V4[:, 1] = D / h ** 2
+        V4 = np.empty((2, 2, N))
+        V4[0] = -D / h ** 2
+        V4[1] = D / h ** 2
         return V1, V2, V3, V4
 
     def _jacobian_values(self, z, ctx):
@@ -581,14 +629,49 @@ class MethodB(Formulation):
 
     # ---------------------------------------------------------------------------- one step
     def _context(self, t_new, Xstar, hist, c, bend=1.0):
-        """Everything of a step that Newton's iterations share: frame and mobility of the
-        lagged state, :math:`\\kappa_0` at :math:`t^n`, history and step factor."""
+        """Everything of a step that Newton's iterations share: frame of the lagged state,
+        :math:`\\kappa_0` at :math:`t^n` and :math:`\\kappa_{0,i}\\mathbf e^*_{{\\rm n},i}`,
+        :math:`\\gamma\\mathbf e^*_{{\\rm t},i}`, history and step factor (the mobility
+        :math:`\\mathbf M_i`, needed only where a Jacobian is built, on first use:
+        :meth:`_mobility`)."""
         et, en = _frame(Xstar)
-        k0 = self.forcing.kappa0(self.s_nodes, t_new)
+        k0 = self._kappa0_nodes(t_new)
         eti = et[1:-1]
-        M = np.eye(2)[None] + self.params.gamma * eti[:, :, None] * eti[:, None, :]
-        return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "M": M,
-                "hist": hist, "c": c, "bend": bend}
+        return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "eti": eti,
+                "get": self.params.gamma * eti, "hist_i": hist[1:-1], "c": c, "bend": bend,
+                "M": None}
+
+    @staticmethod
+    def _mobility(ctx):
+        r""":math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`
+        of the step's frame, shape (2, 2, N-1), computed once per context."""
+        if ctx["M"] is None:
+            e = np.ascontiguousarray(ctx["eti"].T)
+            M = np.ascontiguousarray(ctx["get"].T)[:, None] * e[None]
+            M[0, 0] += 1.0
+            M[1, 1] += 1.0
+            ctx["M"] = M
+        return ctx["M"]
+
+    def _kappa0_nodes(self, t):
+        r""":math:`\kappa_0(s_i,t)` at the nodes: :meth:`Forcing.kappa0
+        <rftbench.model.Forcing.kappa0>`'s sum of harmonics
+        :math:`A_m(s_i)\cos(m\omega t)-B_m(s_i)\sin(m\omega t)`, with the profiles at the nodes
+        evaluated once per forcing (the same operations, so the same values to the bit);
+        a forcing of another class falls back to its own ``kappa0``."""
+        f = self.forcing
+        if type(f) is not Forcing:
+            return f.kappa0(self.s_nodes, t)
+        if self._k0_forcing is not f:
+            s = np.asarray(self.s_nodes, dtype=float)
+            self._k0_table = [(f.omega * hm.m, hm.A(s, 0), hm.B(s, 0)) for hm in f.harmonics]
+            self._k0_forcing = f
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(self.n + 1)
+        for wm, A, B in self._k0_table:
+            ph = wm * t
+            out = out + A * np.cos(ph) - B * np.sin(ph)
+        return out
 
     def step_matrix(self, shape, t: float = 0.0, h: float = 1e-3):
         r"""Newton matrix of the first step of size ``h`` from ``shape`` at ``t`` (dense; the
@@ -655,7 +738,7 @@ class MethodB(Formulation):
         best = (math.inf, math.inf, None)          # smallest (X step, tau step) and its iterate
         for it in range(1, self.max_newton + 1):
             r = self._residual(z, ctx)
-            if not np.all(np.isfinite(r)):
+            if not np.isfinite(r).all():
                 raise SolverFailure(f"{self.name}: non-finite residual in Newton at t={t_new:.6g}")
             self.counters.newton_iterations += 1
             if lu is None:
@@ -671,12 +754,13 @@ class MethodB(Formulation):
             if info != 0:
                 raise SolverFailure(f"{self.name}: singular Newton matrix at t={t_new:.6g} "
                                     f"(gbsv info={info})")
-            if not np.all(np.isfinite(dz)):
+            if not np.isfinite(dz).all():
                 raise SolverFailure(f"{self.name}: non-finite Newton step at t={t_new:.6g}")
             z += dz
-            dzn = dz[:3 * N].reshape(N, 3)
-            ex = max(np.max(np.abs(dzn[:, :2])), np.max(np.abs(dz[3 * N:])))
-            et_ = np.max(np.abs(dzn[:, 2])) / max(1.0, np.max(np.abs(z[2:3 * N:3])))
+            adz = np.abs(dz)
+            adzn = adz[:3 * N].reshape(N, 3)
+            ex = max(adzn[:, :2].max(), adz[3 * N:].max())
+            et_ = adzn[:, 2].max() / max(1.0, np.abs(z[2:3 * N:3]).max())
             size = max(ex, et_)
             if ex > 10.0:       # a Newton update moving nodes by ten filament lengths
                 raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "

@@ -95,6 +95,27 @@ Notes on the implementation
   from exact Newton's at round-off-to-``newton_tol`` level) saves another factor 1.3-1.7
   (1.65 at N = 100, dt = 5e-4: 3.0 iterations per step either way, one LU instead of three):
   the default in runs of at least ``LONG_RUN_STEPS`` steps (``simplified_newton=None``).
+  The residual works in preallocated arrays (``out=`` ufunc calls: its cost is the number of
+  numpy calls, ~35, not the arithmetic), the Jacobian groups are computed with the node axis
+  last (contiguous length-N loops instead of 2x2 broadcasts), the mobility only where a
+  Jacobian is built, and :math:`\kappa_0` at the nodes from profiles sampled once per forcing;
+  these give bitwise the same iterates as before (case 6 and 7, N = 100, dt = 1e-3, 2 time
+  units, both schemes) in ~1.35x less CPU per step.
+* Newton's first guess (``predictor``, :meth:`MethodB._predict`) is the polynomial
+  extrapolation of order 4 through the last five steps (order 1, the linear extrapolation of
+  the last two, before this option existed, is ``predictor=1``); in a smooth stretch of the
+  solution it lies within ``newton_tol`` of the root, so a step costs one residual, one
+  Jacobian, one factorisation and one solve instead of three iterations.  Whichever of the
+  high-order and the linear guess was closer to the solution of a step starts the next one
+  (through an unresolved initial layer the linear one is better for a few steps: counted in
+  ``linear_guesses``), and a solve that fails from the high-order guess is redone from the
+  linear one (``predictor_fallbacks``), so the failure path is the previous one.  The guess
+  changes the iteration count, not the scheme (the same step-size test ends the iteration).
+  Measured against ``predictor=1`` (same process): iterations per step 3.0 -> 1.0-1.15 at
+  N = 16..256 with dt <= 1e-3 (case 6, 7, 9, semicircle), 3-4 -> 2-3 at the coarse steps
+  dt = 8e-3, 1.6e-2; positions within 3e-15, tension within 2.4e-12 of its maximum; over
+  10 time units at N = 100 (case 6, 7; backward Euler dt = 5e-4 simplified, BDF2 dt = 1e-3
+  exact) D = x0(10) - x0(5) within 3e-15 relative of the code before these changes.
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual
@@ -106,8 +127,7 @@ Notes on the implementation
   samples reached so far are attached) -- unless the smallest step of the stalled solve is
   within ``ROUNDOFF_BAND`` (10) of the tolerances: then the solve has reached its round-off
   floor, its best iterate is accepted and counted (``counters.roundoff_accepts``; seen on
-  cases 8/9 at N = 100 after ~45 time units, steps stalling at 3e-10).  The Newton guess is the linear extrapolation of the
-  last two steps (it changes the iteration count, not the scheme).
+  cases 8/9 at N = 100 after ~45 time units, steps stalling at 3e-10).
 * Initial data: :math:`\mathbf X^0_i` = ``shape.positions(s_i)`` (exact curve points, whose
   chords are :math:`O(\Delta s^3)` shorter than :math:`\Delta s`, and which need not satisfy
   the discrete end conditions -- the semicircle violates :math:`\kappa=\kappa_0` at the ends
@@ -184,6 +204,9 @@ ROUNDOFF_BAND = 10.0
 #: the report's 50-unit swimmers (1e5 backward-Euler steps) and its Table runs (4e4); the
 #: convergence studies (at most 1e4 steps) keep exact Newton's iterates
 LONG_RUN_STEPS = 20_000
+#: Default order of the polynomial extrapolation that gives Newton its first guess
+#: (``predictor``; 1 = linear, the previous default); see :meth:`MethodB._predict`
+PREDICTOR_ORDER = 4
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "discrete_energy", "discrete_dissipation"]
@@ -316,6 +339,11 @@ class MethodB(Formulation):
         factorisations, 1.73x less CPU (93 s vs 161 s on the loaded shared machine); case 9:
         x(50) - x(5) = -1.063457768 both ways (difference 2.4e-15), positions within
         9.3e-15, 1.26x less CPU (the load varied during the pair).
+    predictor : int, optional
+        Order of the polynomial extrapolation that gives Newton its first guess
+        (:meth:`_predict`; 1..6, default :data:`PREDICTOR_ORDER` = 4; 1 is the linear guess,
+        whose iterates are those of the code before this option).  The solution is the same
+        to the Newton tolerance; the iteration count is not (module notes).
 
     Notes
     -----
@@ -348,8 +376,17 @@ class MethodB(Formulation):
 
     def __init__(self, n, params=None, forcing=None, *, newton_tol: float = 1e-10,
                  max_newton: int = 25, consistent_start: bool | None = None,
-                 simplified_newton: bool | None = None):
+                 simplified_newton: bool | None = None, predictor: int = PREDICTOR_ORDER):
         super().__init__(n, params, forcing)
+        if isinstance(predictor, bool) or int(predictor) != predictor or not 1 <= predictor <= 6:
+            raise InputError(f"predictor must be an integer in 1..6, got {predictor!r}")
+        self.predictor = int(predictor)
+        #: steps of the last run whose solve from the extrapolated guess failed and was redone
+        #: from the linear one
+        self.predictor_fallbacks = 0
+        #: steps of the last run started from the linear guess because it had been the closer
+        #: one at the step before (:meth:`_predict`)
+        self.linear_guesses = 0
         self.simplified_newton = None if simplified_newton is None else bool(simplified_newton)
         self._simplified = bool(simplified_newton)      # this run's choice (_solve_impl)
         #: steps of the last run whose simplified Newton failed and exact Newton was used
@@ -711,7 +748,50 @@ class MethodB(Formulation):
         z = self._newton(self._pack(X0, np.zeros(N)), ctx, t0)
         return self._unpack(z, N)[0]
 
-    def _newton(self, z0, ctx, t_new):
+    def _predict(self, zs, m):
+        r"""Newton's first guess for the next step from the history ``zs`` (the last
+        ``predictor + 1`` states, oldest first, :math:`z^0` with zero tension among them until
+        that many steps are done) after ``m`` solved steps: ``(guess, linear)``, ``linear``
+        the linear guess (None if ``guess`` is it), which :meth:`_solve_impl` uses instead
+        where it was the closer one at the step before, and to fall back on
+        (:meth:`_newton`).
+
+        The guess is the polynomial extrapolation of order
+        :math:`p=\min(` ``predictor`` :math:`,\ m-1)` through the last :math:`p+1` solved
+        steps (:math:`m` of them),
+        :math:`z^n_{\rm guess}=\sum_{k=1}^{p+1}(-1)^{k+1}\binom{p+1}{k}z^{n-k}`, an
+        :math:`O(\Delta t^{p+1})` approximation of :math:`z^n` on a smooth solution; before
+        three steps are solved, the linear extrapolation :math:`2z^{n-1}-z^{n-2}` (with
+        :math:`z^0`, as before this option existed) or, at the first step, :math:`z^0`.  The
+        guess changes the iteration count, not the scheme: Newton stops on the same step-size
+        test.  Measured (case 6, N = 100, dt = 1e-3, simplified Newton): 3.03 iterations per
+        step with ``predictor=1``, 2.03 with 2 and 3, 1.06 with 4 (the guess is then within
+        ``newton_tol`` of the root at most steps: one residual, one factorisation, one
+        solve)."""
+        if m == 0:
+            return zs[0], None
+        p = min(self.predictor, m - 1)
+        if p < 2:
+            return 2.0 * zs[-1] - zs[-2], None
+        g = (p + 1) * zs[-1]
+        for k in range(2, p + 2):
+            g += ((-1) ** (k + 1) * math.comb(p + 1, k)) * zs[-k]
+        return g, 2.0 * zs[-1] - zs[-2]
+
+    def _newton(self, z0, ctx, t_new, z0_linear=None):
+        """Newton's method for one step from ``z0`` (:meth:`_newton_from`); if that fails
+        and ``z0_linear`` (the linear extrapolation, :meth:`_predict`) is given, the step is
+        redone from it, counted in ``predictor_fallbacks``: a high-order extrapolation through
+        an unresolved initial layer can be a worse guess than the linear one."""
+        if z0_linear is None:
+            return self._newton_from(z0, ctx, t_new)
+        try:
+            return self._newton_from(z0, ctx, t_new)
+        except SolverFailure:
+            self.predictor_fallbacks += 1
+            return self._newton_from(z0_linear, ctx, t_new)
+
+    def _newton_from(self, z0, ctx, t_new):
         """Newton's method for one step from ``z0``.  Simplified Newton (this run's choice,
         ``_simplified``) that fails is retried from ``z0`` with exact Newton, counted in
         ``simplified_fallbacks``: its linear convergence from a frozen Jacobian can stall
@@ -809,6 +889,8 @@ class MethodB(Formulation):
         self._simplified = (nsteps >= LONG_RUN_STEPS if self.simplified_newton is None
                             else self.simplified_newton)
         self.simplified_fallbacks = 0
+        self.predictor_fallbacks = 0
+        self.linear_guesses = 0
         X = np.asarray(shape.positions(self.s_nodes), dtype=float)
         if self.consistent_start:
             X = self.consistent_state(X, t0)
@@ -825,7 +907,9 @@ class MethodB(Formulation):
                 out[key].append(ra[ia] if rb is None else (1.0 - w) * ra[ia] + w * rb[ia])
 
         prev_state, prev_rec = [X, None, t0, theta0], None
-        Xm1, taum1 = None, None                      # X^{n-2} (BDF2 history)
+        Xm1 = None                                   # X^{n-2} (BDF2 history)
+        zs = [self._pack(X, tau)]                    # z^0 (tension 0), then the steps' z^n
+        use_high = True
         bar = None
         if progress:
             import sys
@@ -845,13 +929,17 @@ class MethodB(Formulation):
                 else:                                     # backward Euler (and BDF2 start)
                     Xstar, hist, c = X, X, dte / h
                 ctx = self._context(t_new, Xstar, hist, c)
-                # Newton guess: linear extrapolation of the last two steps (does not change
-                # the scheme, only the starting point of the iteration)
-                if Xm1 is not None:
-                    guess = self._pack(2.0 * X - Xm1, 2.0 * tau - taum1)
+                high, linear = self._predict(zs, n - 1)
+                if linear is None or use_high:
+                    z = self._newton(high, ctx, t_new, linear)
                 else:
-                    guess = self._pack(X, tau)
-                z = self._newton(guess, ctx, t_new)
+                    z = self._newton(linear, ctx, t_new)
+                    self.linear_guesses += 1
+                if linear is not None:      # the guess that was closer serves the next step
+                    use_high = np.abs(z - high).max() <= np.abs(z - linear).max()
+                zs.append(z)
+                if len(zs) > self.predictor + 1:
+                    del zs[0]
                 Xn, taun = self._unpack(z, N)
                 self.counters.steps += 1
                 theta0 = _unwrap_to(_seg_angle(Xn), theta0)
@@ -871,7 +959,7 @@ class MethodB(Formulation):
                             prev_rec = prev_rec or self._record(*prev_state)
                             emit(float(t_eval[k_eval]), prev_rec, cur_rec, w)
                     k_eval += 1
-                Xm1, X, taum1, tau = X, Xn, tau, taun
+                Xm1, X, tau = X, Xn, taun
                 prev_state, prev_rec = list(cur_state), cur_rec
                 if bar is not None:
                     bar.update(1)

@@ -427,3 +427,105 @@ def test_stalled_newton_accepted_only_at_the_roundoff_floor():
     with pytest.raises(SolverFailure):
         F._roundoff_or_fail((np.inf, np.inf, None), tol, 1.0, "stalled")
     assert F.counters.roundoff_accepts == 1
+
+
+# ------------------------------------------------------------------------------ predictor
+def test_predictor_is_validated():
+    for bad in (0, 7, 1.5, True, -1):
+        with pytest.raises(ValueError, match="predictor"):
+            MethodB(8, predictor=bad)
+
+
+@pytest.mark.parametrize("order", [2, 3, 4, 5])
+def test_predictor_extrapolates_polynomials_of_its_order_exactly(order):
+    r"""``_predict`` of order p is the extrapolation
+    :math:`\sum_{k=1}^{p+1}(-1)^{k+1}\binom{p+1}{k}z^{n-k}`: exact on a history that is a
+    polynomial of degree p in the step index (and not on degree p + 1); the linear guess
+    :math:`2z^{n-1}-z^{n-2}` comes with it; before three steps are solved only the linear
+    guess (with :math:`z^0`), and at the first step :math:`z^0`."""
+    m = MethodB(8, predictor=order)
+    rng = np.random.default_rng(40 + order)
+    coef = rng.standard_normal((order + 2, m.size))
+
+    def poly(n, deg):
+        return sum(coef[d] * float(n) ** d for d in range(deg + 1))
+
+    nxt = order + 1                                  # predict z^{p+1} from z^0..z^p
+    zs = [poly(k, order) for k in range(nxt)]
+    guess, lin = m._predict(zs, nxt - 1 + 1)         # all p+1 states are solved steps
+    scale = np.abs(poly(nxt, order)).max()
+    assert np.abs(guess - poly(nxt, order)).max() <= 1e-12 * scale
+    np.testing.assert_array_equal(lin, 2.0 * zs[-1] - zs[-2])
+    zs = [poly(k, order + 1) for k in range(nxt)]
+    guess, _ = m._predict(zs, nxt)
+    assert np.abs(guess - poly(nxt, order + 1)).max() > 1e-6 * scale
+    g2, l2 = m._predict(zs[:3], 2)                   # two steps solved: linear only
+    assert l2 is None
+    np.testing.assert_array_equal(g2, 2.0 * zs[2] - zs[1])
+    g0, l0 = m._predict(zs[:1], 0)
+    assert g0 is zs[0] and l0 is None
+
+
+@pytest.mark.parametrize("name", METHODS)
+def test_high_order_guess_saves_iterations_not_accuracy(name):
+    """Case 6, N = 16, dt = 1e-3, 500 steps: the default guess (order 4) and the linear one
+    (``predictor=1``) reach the same solution to the Newton tolerance, the default in less
+    than half the Newton iterations (measured: 570 against 1510); through the straight
+    start's initial layer the linear guess is used where it was the closer one (measured
+    4 and 13 steps), and no solve needed the fallback."""
+    c = get_case("6")
+    kw = dict(t_eval=np.linspace(0.0, 0.5, 6), dt=1e-3)
+    runs = {}
+    for p in (1, 4):
+        m = get_formulation(name)(16, c.params, c.forcing, predictor=p)
+        tr = m.solve(c.shape, (0.0, 0.5), **kw)
+        assert tr.success, tr.message
+        runs[p] = (tr, m)
+    (a, ma), (b, mb) = runs[1], runs[4]
+    tol = ma.newton_tol
+    assert np.abs(a.X - b.X).max() <= tol
+    np.testing.assert_allclose(b.raw.tension, a.raw.tension, rtol=0,
+                               atol=10 * tol * np.abs(a.raw.tension).max())
+    assert b.counters.newton_iterations < 0.5 * a.counters.newton_iterations
+    assert ma.linear_guesses == 0 < mb.linear_guesses < 0.05 * b.counters.steps
+    assert mb.predictor_fallbacks == 0
+
+
+def test_failed_solve_from_the_extrapolated_guess_is_redone_from_the_linear_one():
+    """A guess from which Newton fails (here a non-finite one) is replaced by the linear
+    guess: the step's solution is the one from the linear guess, and it is counted."""
+    c = get_case("wave")
+    m = MethodB(12, c.params, c.forcing)
+    X = c.shape.positions(m.s_nodes)
+    ctx = m._context(1e-3, X, X, 1e-3 / m.h)
+    good = m._pack(X, np.zeros(m.n))
+    bad = good.copy()
+    bad[4] = np.nan
+    ref = MethodB(12, c.params, c.forcing)._newton(good, ctx, 1e-3)
+    z = m._newton(bad, ctx, 1e-3, good)
+    np.testing.assert_array_equal(z, ref)
+    assert m.predictor_fallbacks == 1
+    from rftbench.formulations.base import SolverFailure
+
+    with pytest.raises(SolverFailure, match="non-finite"):
+        m._newton(bad, ctx, 1e-3)
+
+
+def test_kappa0_at_the_nodes_is_the_forcings_to_the_bit():
+    r"""The per-forcing profile table of ``_kappa0_nodes`` gives exactly
+    ``Forcing.kappa0(s_nodes, t)``; a forcing of another class (here one overriding
+    ``kappa0``) is asked itself."""
+    from rftbench.model import Forcing
+
+    c = get_case("8")                    # profiles that are sums of eigenfunctions
+    m = MethodB(20, c.params, c.forcing)
+    for t in (0.0, 0.123, 7.77, 49.999):
+        np.testing.assert_array_equal(m._kappa0_nodes(t), c.forcing.kappa0(m.s_nodes, t))
+
+    class Plus1(Forcing):
+        def kappa0(self, s, t, deriv=0):
+            return super().kappa0(s, t, deriv) + 1.0
+
+    f = Plus1(c.forcing.harmonics, c.forcing.omega, "plus one")
+    m.forcing = f
+    np.testing.assert_array_equal(m._kappa0_nodes(0.3), c.forcing.kappa0(m.s_nodes, 0.3) + 1.0)

@@ -208,6 +208,11 @@ LONG_RUN_STEPS = 20_000
 #: (``predictor``; 1 = linear, the previous default); see :meth:`MethodB._predict`
 PREDICTOR_ORDER = 4
 
+#: coefficients of the polynomial extrapolation of order p to the next step,
+#: :math:`(-1)^{k+1}\binom{p+1}{k}` for :math:`z^{n-k}`, k = 1..p+1 (:meth:`MethodB._predict`)
+_EXTRAPOLATION = {p: tuple(float((-1) ** (k + 1) * math.comb(p + 1, k)) for k in range(1, p + 2))
+                  for p in range(1, 7)}
+
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "discrete_energy", "discrete_dissipation"]
 
@@ -217,10 +222,10 @@ __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curv
 # --------------------------------------------------------------------------------------------
 def _frame(X: np.ndarray):
     r"""Tangent :math:`\mathbf e_{{\rm t},i}` and normal :math:`\mathcal R_{\pi/2}\mathbf e_{{\rm t},i}`
-    at interior nodes i=1..N-1 (second line of eq. ``Qdisc``); rows 0 and N are zero."""
+    at the interior nodes i=1..N-1 (second line of eq. ``Qdisc``), shape (N-1, 2) each."""
     d = X[2:] - X[:-2]
-    et = np.zeros_like(X)
-    et[1:-1] = d / np.linalg.norm(d, axis=1)[:, None]
+    dd = d * d
+    et = d / np.sqrt(dd[:, 0] + dd[:, 1])[:, None]
     en = np.empty_like(et)
     en[:, 0] = -et[:, 1]
     en[:, 1] = et[:, 0]
@@ -606,8 +611,10 @@ class MethodB(Formulation):
         :math:`\pm\mathbf D_j/\Delta s^2`.
         """
         N, h = self.n, self.h
-        X, tau = self._unpack(z, N)
-        D = np.ascontiguousarray((X[1:] - X[:-1]).T)           # (2, N), node axis contiguous
+        tau = z[2::3]
+        D = np.empty((2, N))                                   # node axis contiguous
+        np.subtract(z[3::3], z[:3 * N:3], out=D[0])            # x_{j+1} - x_j (x_N = z[3N])
+        np.subtract(z[4::3], z[1:3 * N:3], out=D[1])
         c = ctx["c"]
         M = self._mobility(ctx)                                # (2, 2, N-1)
         sig = self._Fcoef.copy()
@@ -671,12 +678,10 @@ class MethodB(Formulation):
         :math:`\\gamma\\mathbf e^*_{{\\rm t},i}`, history and step factor (the mobility
         :math:`\\mathbf M_i`, needed only where a Jacobian is built, on first use:
         :meth:`_mobility`)."""
-        et, en = _frame(Xstar)
+        eti, eni = _frame(Xstar)
         k0 = self._kappa0_nodes(t_new)
-        eti = et[1:-1]
-        return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "eti": eti,
-                "get": self.params.gamma * eti, "hist_i": hist[1:-1], "c": c, "bend": bend,
-                "M": None}
+        return {"k0en": k0[1:-1, None] * eni, "eti": eti, "get": self.params.gamma * eti,
+                "hist_i": hist[1:-1], "c": c, "bend": bend, "M": None}
 
     @staticmethod
     def _mobility(ctx):
@@ -773,9 +778,10 @@ class MethodB(Formulation):
         p = min(self.predictor, m - 1)
         if p < 2:
             return 2.0 * zs[-1] - zs[-2], None
-        g = (p + 1) * zs[-1]
-        for k in range(2, p + 2):
-            g += ((-1) ** (k + 1) * math.comb(p + 1, k)) * zs[-k]
+        cf = _EXTRAPOLATION[p]
+        g = cf[0] * zs[-1]
+        for k in range(1, p + 1):
+            g += cf[k] * zs[-1 - k]
         return g, 2.0 * zs[-1] - zs[-2]
 
     def _newton(self, z0, ctx, t_new, z0_linear=None):

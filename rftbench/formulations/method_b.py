@@ -100,7 +100,12 @@ Notes on the implementation
   last (contiguous length-N loops instead of 2x2 broadcasts), the mobility only where a
   Jacobian is built, and :math:`\kappa_0` at the nodes from profiles sampled once per forcing;
   these give bitwise the same iterates as before (case 6 and 7, N = 100, dt = 1e-3, 2 time
-  units, both schemes) in ~1.35x less CPU per step.
+  units, both schemes) in ~1.35x less CPU per step.  Keeping the LU factors over several
+  steps (simplified Newton across steps with a convergence-rate test, as in stiff ODE codes)
+  was measured and not adopted: with the previous step's factors the position update
+  contracts by ~3e-3 per iteration (case 6 and 7, N = 100, dt = 1e-3 and 5e-4) but the
+  tension update only by ~0.37, so a step needs ~10 iterations where a fresh factorisation
+  needs one to three (1971 of 2000 steps failed a rate test of 0.1 and refactorised).
 * Newton's first guess (``predictor``, :meth:`MethodB._predict`) is the polynomial
   extrapolation of order 4 through the last five steps (order 1, the linear extrapolation of
   the last two, before this option existed, is ``predictor=1``); in a smooth stretch of the
@@ -113,9 +118,26 @@ Notes on the implementation
   changes the iteration count, not the scheme (the same step-size test ends the iteration).
   Measured against ``predictor=1`` (same process): iterations per step 3.0 -> 1.0-1.15 at
   N = 16..256 with dt <= 1e-3 (case 6, 7, 9, semicircle), 3-4 -> 2-3 at the coarse steps
-  dt = 8e-3, 1.6e-2; positions within 3e-15, tension within 2.4e-12 of its maximum; over
-  10 time units at N = 100 (case 6, 7; backward Euler dt = 5e-4 simplified, BDF2 dt = 1e-3
-  exact) D = x0(10) - x0(5) within 3e-15 relative of the code before these changes.
+  dt = 8e-3, 1.6e-2; positions within 3e-15, tension within 2.4e-12 of its maximum.
+  Against the code before these changes (main at 932cf2d, loaded in the same process), N = 100:
+  over 10 time units (case 6, 7; backward Euler dt = 5e-4 simplified, BDF2 dt = 1e-3 exact)
+  D = x0(10) - x0(5) within 8.1e-15 relative, positions within 2.0e-15; over the report's
+  50 units (case 9 backward Euler dt = 5e-4, 1e5 steps; case 8 BDF2 dt = 1e-3, 5e4 steps;
+  simplified) x0(50) - x0(5) within 4.2e-16 and 2.1e-15 relative, positions within 1.3e-14
+  and 6.1e-14 (CPU 172 s -> 36 s and 94 s -> 21 s, under a load that varied).  CPU per step,
+  best of 3 alternating 2-unit runs in one process (main -> this code): 594 -> 272 us
+  (method_b, case 6, N = 100, dt = 1e-3, simplified; 2.2x), 669 -> 285 us (BDF2, case 7,
+  simplified; 2.35x), 895 -> 283 us (BDF2, case 6, exact Newton; 3.2x), 897 -> 476 us and
+  914 -> 497 us at the coarse steps dt = 2e-3 / 4e-3 (exact; 1.85x: 2 iterations per step
+  there), 1424 -> 437 us at N = 256 (BDF2 exact; 3.3x), 435 -> 197 us at N = 16
+  (simplified; 2.2x).  Over the 50 units the iterations per
+  step rise (case 9: 1.02 in the first 5 units, 2.1 in the last 5; 3.0 throughout with the
+  linear guess): the tension's first Newton update from the extrapolated guess grows from
+  6e-11 to 1.6e-9 as the swimmer moves away from the origin; a straight start at (-1, 0) or
+  (0, 1) shows it at once (1.8-2.0 iterations per step), one at (2, 0) or (4, 0) does not
+  (1.06): a round-off effect of the absolute coordinates, not understood (a moving origin,
+  tried, did not cure it).  Stalled solves accepted at the round-off floor
+  (``roundoff_accepts``): 22 against 21 (case 9), 10 against 1 (case 8).
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual

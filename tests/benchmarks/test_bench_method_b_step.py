@@ -25,11 +25,14 @@ straight start, 7-31 iterations per step there with either guess).  Recorded in
 ``benchmark.extra_info``: CPU per step of both, their ratio, iterations and factorisations
 per step, the differences.
 
-Measured (full, shared 2-core machine, load ~1-3): per step 1.9-2.3x less CPU than
-``predictor=1`` (method_b case 6 simplified: 1.06 against 3.03 iterations per step), and
-against the code before this issue's changes (main at 932cf2d, loaded from its source in
-the same process): 593 -> 305 us per step (method_b, case 6, simplified), 639 -> 327 us
-(method_b_bdf2, case 7, simplified); positions within 2.6e-14, tension within 1e-11.
+Measured (full, shared 2-core machine, load ~3): CPU per step 1.46-2.39x less than
+``predictor=1`` (method_b case 6 simplified 264 against 404 us, 1.06 against 3.03 iterations
+per step; method_b_bdf2 case 7 simplified 299 against 435 us; method_b_bdf2 case 6 exact 278
+against 665 us, 1.04 against 3.01 factorisations per step); against the code before this
+issue's changes (main at 932cf2d, loaded from its source in the same process, best of 3
+alternating runs): 594 -> 272 us per step (method_b, case 6, simplified), 669 -> 285 us
+(method_b_bdf2, case 7, simplified), 895 -> 283 us (method_b_bdf2, case 6, exact); positions
+within 1.8e-14 (module notes of :mod:`rftbench.formulations.method_b` for more).
 """
 from __future__ import annotations
 

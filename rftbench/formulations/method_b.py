@@ -95,6 +95,49 @@ Notes on the implementation
   from exact Newton's at round-off-to-``newton_tol`` level) saves another factor 1.3-1.7
   (1.65 at N = 100, dt = 5e-4: 3.0 iterations per step either way, one LU instead of three):
   the default in runs of at least ``LONG_RUN_STEPS`` steps (``simplified_newton=None``).
+  The residual works in preallocated arrays (``out=`` ufunc calls: its cost is the number of
+  numpy calls, ~35, not the arithmetic), the Jacobian groups are computed with the node axis
+  last (contiguous length-N loops instead of 2x2 broadcasts), the mobility only where a
+  Jacobian is built, and :math:`\kappa_0` at the nodes from profiles sampled once per forcing;
+  these give bitwise the same iterates as before (case 6 and 7, N = 100, dt = 1e-3, 2 time
+  units, both schemes) in ~1.35x less CPU per step.  Keeping the LU factors over several
+  steps (simplified Newton across steps with a convergence-rate test, as in stiff ODE codes)
+  was measured and not adopted: with the previous step's factors the position update
+  contracts by ~3e-3 per iteration (case 6 and 7, N = 100, dt = 1e-3 and 5e-4) but the
+  tension update only by ~0.37, so a step needs ~10 iterations where a fresh factorisation
+  needs one to three (1971 of 2000 steps failed a rate test of 0.1 and refactorised).
+* Newton's first guess (``predictor``, :meth:`MethodB._predict`) is the polynomial
+  extrapolation of order 4 through the last five steps (order 1, the linear extrapolation of
+  the last two, before this option existed, is ``predictor=1``); in a smooth stretch of the
+  solution it lies within ``newton_tol`` of the root, so a step costs one residual, one
+  Jacobian, one factorisation and one solve instead of three iterations.  Whichever of the
+  high-order and the linear guess was closer to the solution of a step starts the next one
+  (through an unresolved initial layer the linear one is better for a few steps: counted in
+  ``linear_guesses``), and a solve that fails from the high-order guess is redone from the
+  linear one (``predictor_fallbacks``), so the failure path is the previous one.  The guess
+  changes the iteration count, not the scheme (the same step-size test ends the iteration).
+  Measured against ``predictor=1`` (same process): iterations per step 3.0 -> 1.0-1.15 at
+  N = 16..256 with dt <= 1e-3 (case 6, 7, 9, semicircle), 3-4 -> 2-3 at the coarse steps
+  dt = 8e-3, 1.6e-2; positions within 3e-15, tension within 2.4e-12 of its maximum.
+  Against the code before these changes (main at 932cf2d, loaded in the same process), N = 100:
+  over 10 time units (case 6, 7; backward Euler dt = 5e-4 simplified, BDF2 dt = 1e-3 exact)
+  D = x0(10) - x0(5) within 8.1e-15 relative, positions within 2.0e-15; over the report's
+  50 units (case 9 backward Euler dt = 5e-4, 1e5 steps; case 8 BDF2 dt = 1e-3, 5e4 steps;
+  simplified) x0(50) - x0(5) within 4.2e-16 and 2.1e-15 relative, positions within 1.3e-14
+  and 6.1e-14 (CPU 172 s -> 36 s and 94 s -> 21 s, under a load that varied).  CPU per step,
+  best of 3 alternating 2-unit runs in one process (main -> this code): 594 -> 272 us
+  (method_b, case 6, N = 100, dt = 1e-3, simplified; 2.2x), 669 -> 285 us (BDF2, case 7,
+  simplified; 2.35x), 895 -> 283 us (BDF2, case 6, exact Newton; 3.2x), 897 -> 476 us and
+  914 -> 497 us at the coarse steps dt = 2e-3 / 4e-3 (exact; 1.85x: 2 iterations per step
+  there), 1424 -> 437 us at N = 256 (BDF2 exact; 3.3x), 435 -> 197 us at N = 16
+  (simplified; 2.2x).  Over the 50 units the iterations per
+  step rise (case 9: 1.02 in the first 5 units, 2.1 in the last 5; 3.0 throughout with the
+  linear guess): the tension's first Newton update from the extrapolated guess grows from
+  6e-11 to 1.6e-9 as the swimmer moves away from the origin; a straight start at (-1, 0) or
+  (0, 1) shows it at once (1.8-2.0 iterations per step), one at (2, 0) or (4, 0) does not
+  (1.06): a round-off effect of the absolute coordinates, not understood (a moving origin,
+  tried, did not cure it).  Stalled solves accepted at the round-off floor
+  (``roundoff_accepts``): 22 against 21 (case 9), 10 against 1 (case 8).
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual
@@ -106,8 +149,7 @@ Notes on the implementation
   samples reached so far are attached) -- unless the smallest step of the stalled solve is
   within ``ROUNDOFF_BAND`` (10) of the tolerances: then the solve has reached its round-off
   floor, its best iterate is accepted and counted (``counters.roundoff_accepts``; seen on
-  cases 8/9 at N = 100 after ~45 time units, steps stalling at 3e-10).  The Newton guess is the linear extrapolation of the
-  last two steps (it changes the iteration count, not the scheme).
+  cases 8/9 at N = 100 after ~45 time units, steps stalling at 3e-10).
 * Initial data: :math:`\mathbf X^0_i` = ``shape.positions(s_i)`` (exact curve points, whose
   chords are :math:`O(\Delta s^3)` shorter than :math:`\Delta s`, and which need not satisfy
   the discrete end conditions -- the semicircle violates :math:`\kappa=\kappa_0` at the ends
@@ -174,6 +216,7 @@ import numpy as np
 from scipy.linalg import get_lapack_funcs
 
 from .._util import InputError, raise_if_interrupted
+from ..model import Forcing
 from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
@@ -183,6 +226,14 @@ ROUNDOFF_BAND = 10.0
 #: the report's 50-unit swimmers (1e5 backward-Euler steps) and its Table runs (4e4); the
 #: convergence studies (at most 1e4 steps) keep exact Newton's iterates
 LONG_RUN_STEPS = 20_000
+#: Default order of the polynomial extrapolation that gives Newton its first guess
+#: (``predictor``; 1 = linear, the previous default); see :meth:`MethodB._predict`
+PREDICTOR_ORDER = 4
+
+#: coefficients of the polynomial extrapolation of order p to the next step,
+#: :math:`(-1)^{k+1}\binom{p+1}{k}` for :math:`z^{n-k}`, k = 1..p+1 (:meth:`MethodB._predict`)
+_EXTRAPOLATION = {p: tuple(float((-1) ** (k + 1) * math.comb(p + 1, k)) for k in range(1, p + 2))
+                  for p in range(1, 7)}
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "discrete_energy", "discrete_dissipation"]
@@ -193,10 +244,10 @@ __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curv
 # --------------------------------------------------------------------------------------------
 def _frame(X: np.ndarray):
     r"""Tangent :math:`\mathbf e_{{\rm t},i}` and normal :math:`\mathcal R_{\pi/2}\mathbf e_{{\rm t},i}`
-    at interior nodes i=1..N-1 (second line of eq. ``Qdisc``); rows 0 and N are zero."""
+    at the interior nodes i=1..N-1 (second line of eq. ``Qdisc``), shape (N-1, 2) each."""
     d = X[2:] - X[:-2]
-    et = np.zeros_like(X)
-    et[1:-1] = d / np.linalg.norm(d, axis=1)[:, None]
+    dd = d * d
+    et = d / np.sqrt(dd[:, 0] + dd[:, 1])[:, None]
     en = np.empty_like(et)
     en[:, 0] = -et[:, 1]
     en[:, 1] = et[:, 0]
@@ -315,6 +366,11 @@ class MethodB(Formulation):
         factorisations, 1.73x less CPU (93 s vs 161 s on the loaded shared machine); case 9:
         x(50) - x(5) = -1.063457768 both ways (difference 2.4e-15), positions within
         9.3e-15, 1.26x less CPU (the load varied during the pair).
+    predictor : int, optional
+        Order of the polynomial extrapolation that gives Newton its first guess
+        (:meth:`_predict`; 1..6, default :data:`PREDICTOR_ORDER` = 4; 1 is the linear guess,
+        whose iterates are those of the code before this option).  The solution is the same
+        to the Newton tolerance; the iteration count is not (module notes).
 
     Notes
     -----
@@ -347,8 +403,17 @@ class MethodB(Formulation):
 
     def __init__(self, n, params=None, forcing=None, *, newton_tol: float = 1e-10,
                  max_newton: int = 25, consistent_start: bool | None = None,
-                 simplified_newton: bool | None = None):
+                 simplified_newton: bool | None = None, predictor: int = PREDICTOR_ORDER):
         super().__init__(n, params, forcing)
+        if isinstance(predictor, bool) or int(predictor) != predictor or not 1 <= predictor <= 6:
+            raise InputError(f"predictor must be an integer in 1..6, got {predictor!r}")
+        self.predictor = int(predictor)
+        #: steps of the last run whose solve from the extrapolated guess failed and was redone
+        #: from the linear one
+        self.predictor_fallbacks = 0
+        #: steps of the last run started from the linear guess because it had been the closer
+        #: one at the step before (:meth:`_predict`)
+        self.linear_guesses = 0
         self.simplified_newton = None if simplified_newton is None else bool(simplified_newton)
         self._simplified = bool(simplified_newton)      # this run's choice (_solve_impl)
         #: steps of the last run whose simplified Newton failed and exact Newton was used
@@ -363,6 +428,8 @@ class MethodB(Formulation):
         self.max_newton = int(max_newton)
         N = self.n
         self.h = 1.0 / N
+        self._h2 = self.h ** 2
+        self._k0_forcing, self._k0_table = None, None      # _kappa0_nodes' profile table
         self.s_nodes = np.linspace(0.0, 1.0, N + 1)
         self.s_mid = (np.arange(N) + 0.5) / N
         self._build_pattern()
@@ -379,12 +446,16 @@ class MethodB(Formulation):
         four groups (:meth:`_jacobian_groups`), each a dense array with a fixed index map:
 
         1. velocity rows of node i = 1..N-1 against :math:`\mathbf X_{i+o}`, o = -2..2:
-           2x2 blocks, shape (N-1, 5, 2, 2);
+           2x2 blocks, shape (5, 2, 2, N-1) (offset, row component, column component, node);
         2. velocity rows against :math:`\hat\tau_{i+1/2}` and :math:`\hat\tau_{i-1/2}`:
-           shape (N-1, 2, 2) (node, which tension, row component);
+           shape (2, 2, N-1) (which tension, row component, node);
         3. the end rows :math:`\mathbf F_{1/2}, \mathbf F_{N-1/2}` against
            :math:`\mathbf X_{j+o}` (o = -1..2) and :math:`\hat\tau_j`: shape (2, 2, 5);
-        4. the constraint rows against :math:`\mathbf X_j, \mathbf X_{j+1}`: shape (N, 2, 2).
+        4. the constraint rows against :math:`\mathbf X_j, \mathbf X_{j+1}`: shape
+           (2, 2, N) (which node, component, segment).
+
+        The node (segment) index is the last, contiguous axis, so that the per-entry
+        arithmetic of :meth:`_jacobian_groups` runs over arrays of length N, not 2.
 
         No (row, column) pair occurs twice, so the values are *assigned* (no summation) into a
         preallocated Fortran-ordered LAPACK ``gbsv`` band array ``ab[kl+ku+r-c, c] = J[r, c]``
@@ -400,13 +471,13 @@ class MethodB(Formulation):
         inQ_this = (j >= 1).astype(float)       # Q_j is not the boundary zero
         h3 = h ** 3
         self._Fcoef = np.stack([-inQ_this / h3, (inQ_next + 2.0 * inQ_this) / h3,
-                                (-2.0 * inQ_next - inQ_this) / h3, inQ_next / h3], axis=1)
+                                (-2.0 * inQ_next - inQ_this) / h3, inQ_next / h3])  # (4, N)
         # velocity rows i = 1..N-1 couple to F_{i+1/2} (j = i) and F_{i-1/2} (j = i-1), except
         # the boundary fluxes j = 0, N-1 (replaced by zero, see the module notes)
         i = np.arange(1, N)
         inner = ((j >= 1) & (j <= N - 2)).astype(float)
-        self._in_plus = inner[i][:, None]        # flux F_{i+1/2} enters row i
-        self._in_minus = inner[i - 1][:, None]   # flux F_{i-1/2} enters row i
+        self._in_plus = inner[i][None]           # flux F_{i+1/2} enters row i, (1, N-1)
+        self._in_minus = inner[i - 1][None]      # flux F_{i-1/2} enters row i
         two = np.arange(2)
         # group 1: rows 3i+a, cols 3(i+o)+b
         o5 = np.arange(-2, 3)
@@ -414,8 +485,8 @@ class MethodB(Formulation):
         r1 = 3 * i[:, None, None, None] + two[None, None, :, None] + 0 * k1
         c1 = 3 * k1 + two[None, None, None, :]
         ok1 = (k1 >= 0) & (k1 <= N)
-        self._eye5 = np.zeros((1, 5, 2, 2))
-        self._eye5[0, 2] = np.eye(2)
+        self._eye5 = np.zeros((5, 2, 2, 1))
+        self._eye5[2, :, :, 0] = np.eye(2)
         # group 2: rows 3i+a, cols 3i+2 (tau_{i+1/2}) and 3(i-1)+2 (tau_{i-1/2})
         r2 = 3 * i[:, None, None] + two[None, None, :] + np.zeros((1, 2, 1), int)
         c2 = (3 * (i[:, None, None] - np.array([0, 1])[None, :, None]) + 2) + 0 * r2
@@ -436,6 +507,9 @@ class MethodB(Formulation):
         ok4 = np.ones(r4.shape, bool)
         groups = [np.broadcast_arrays(*g) for g in
                   ((r1, c1, ok1), (r2, c2, ok2), (r3, c3, ok3), (r4, c4, ok4))]
+        # node axis last (the layout of _jacobian_groups)
+        groups = [[a.transpose(axes) for a in g] for g, axes in
+                  zip(groups, ((1, 2, 3, 0), (1, 2, 0), (0, 1, 2), (1, 2, 0)))]
         self._ok = [g[2].ravel() for g in groups]
         self._rows = np.concatenate([g[0].ravel()[g[2].ravel()] for g in groups])
         self._cols = np.concatenate([g[1].ravel()[g[2].ravel()] for g in groups])
@@ -454,6 +528,14 @@ class MethodB(Formulation):
             self._pos.append(p.ravel())
         self._abuf = np.zeros(spare + 1)
         self._gbsv, self._gbtrs = get_lapack_funcs(("gbsv", "gbtrs"), (self._abuf,))
+        # work arrays of the residual (Q_0 = Q_N = 0 stay zero)
+        self._wX = np.empty((N + 1, 2))
+        self._wQ = np.zeros((N + 1, 2))
+        self._wD = np.empty((N, 2))
+        self._wF = np.empty((N, 2))
+        self._wFt = np.empty((N, 2))
+        self._wG = np.empty((N - 1, 2))
+        self._ws = np.empty(N - 1)
 
     # ---------------------------------------------------------------------------- residual
     @staticmethod
@@ -474,45 +556,75 @@ class MethodB(Formulation):
         z[3 * N:] = X[N]
         return z
 
-    def _forces(self, X, tau, k0en):
-        r"""Elastic and tension parts of :math:`\mathbf F_{j+1/2}` (eq. ``Qdisc`` and below);
-        ``k0en`` is :math:`\kappa_{0,i}\mathbf e^*_{{\rm n},i}` at i = 1..N-1 (per step)."""
-        h = self.h
-        Q = np.zeros_like(X)
-        Q[1:-1] = (X[2:] - 2.0 * X[1:-1] + X[:-2]) / h ** 2 - k0en
-        D = X[1:] - X[:-1]
-        return (Q[1:] - Q[:-1]) / h, -tau[:, None] * D / h, D
-
     def _residual(self, z, ctx):
-        """Residual of the step equations, in the interleaved row order."""
+        r"""Residual of the step equations, in the interleaved row order (a new array).
+
+        :math:`\mathbf Q_i=(\mathbf X_{i+1}-2\mathbf X_i+\mathbf X_{i-1})/\Delta s^2-\kappa_{0,i}
+        \mathbf e^*_{{\rm n},i}` and :math:`\mathbf F_{j+1/2}=(\mathbf Q_{j+1}-\mathbf Q_j)/\Delta s
+        -\hat\tau_{j+1/2}\mathbf D_j/\Delta s` (eq. ``Qdisc`` and below), the velocity rows
+        :math:`\mathbf X_i-\mathbf h_i+c\,\mathbf M_i(\mathbf F_{i+1/2}-\mathbf F_{i-1/2})`
+        (boundary fluxes zero; :math:`\mathbf h` the history, :math:`c` the step factor of
+        :meth:`_context`), the end rows :math:`\mathbf F_{1/2},\mathbf F_{N-1/2}` and the
+        constraints :math:`(|\mathbf D_j|^2/\Delta s^2-1)/2` (eq. ``method_b``).  Computed in
+        preallocated work arrays, with ``out=`` ufunc calls (this is the inner loop of every
+        Newton iteration: its cost is the number of numpy calls, not the arithmetic)."""
         self.counters.rhs_evals += 1
-        N, h = self.n, self.h
-        X, tau = self._unpack(z, N)
-        Fe, Ft, D = self._forces(X, tau, ctx["k0en"])
-        F = Fe + Ft
-        Fz = ctx["bend"] * Fe + Ft          # bend = 0 only in the consistent projection
-        Fz[0] = 0.0
-        Fz[-1] = 0.0
-        G = Fz[1:] - Fz[:-1]                                   # nodes 1..N-1
-        et = ctx["et"][1:-1]
-        MG = G + self.params.gamma * et * np.sum(et * G, axis=1)[:, None]
-        Rv = X[1:-1] - ctx["hist"][1:-1] + ctx["c"] * MG
-        C = 0.5 * (np.sum(D * D, axis=1) / h ** 2 - 1.0)
+        N, h, h2 = self.n, self.h, self._h2
+        X, Q, D, F, Ft, G, s = (self._wX, self._wQ, self._wD, self._wF, self._wFt, self._wG,
+                                self._ws)
+        X[:N] = z[:3 * N].reshape(N, 3)[:, :2]
+        X[N] = z[3 * N:]
+        tau = z[2:3 * N:3]
+        Qi = Q[1:-1]
+        np.multiply(X[1:-1], 2.0, out=Qi)
+        np.subtract(X[2:], Qi, out=Qi)
+        np.add(Qi, X[:-2], out=Qi)
+        np.divide(Qi, h2, out=Qi)
+        np.subtract(Qi, ctx["k0en"], out=Qi)
+        np.subtract(X[1:], X[:-1], out=D)
+        np.subtract(Q[1:], Q[:-1], out=F)
+        np.divide(F, h, out=F)                               # elastic part Fe
+        np.multiply(D, tau[:, None], out=Ft)
+        np.divide(Ft, h, out=Ft)                             # minus the tension part
         r = np.empty(self.size)
         rr = r[:3 * N].reshape(N, 3)
-        rr[0, :2] = F[0]
-        rr[1:, :2] = Rv
-        rr[:, 2] = C
-        r[3 * N:] = F[-1]
+        bend = ctx["bend"]
+        if bend == 1.0:
+            np.subtract(F, Ft, out=F)                        # F = Fe + Ft
+            rr[0, :2] = F[0]
+            r[3 * N:] = F[-1]
+        else:                           # bend = 0 only in the consistent projection
+            rr[0, :2] = F[0] - Ft[0]
+            r[3 * N:] = F[-1] - Ft[-1]
+            np.multiply(F, bend, out=F)
+            np.subtract(F, Ft, out=F)                        # bend Fe + Ft
+        F[0] = 0.0
+        F[-1] = 0.0
+        np.subtract(F[1:], F[:-1], out=G)                    # nodes 1..N-1
+        np.multiply(ctx["eti"][:, 0], G[:, 0], out=s)
+        s += ctx["eti"][:, 1] * G[:, 1]
+        Rv = rr[1:, :2]
+        np.subtract(X[1:-1], ctx["hist_i"], out=Rv)
+        MG = np.multiply(ctx["get"], s[:, None])             # gamma e (e . G)
+        np.add(G, MG, out=MG)
+        np.multiply(MG, ctx["c"], out=MG)
+        np.add(Rv, MG, out=Rv)
+        C = rr[:, 2]
+        np.multiply(D[:, 0], D[:, 0], out=C)
+        C += D[:, 1] * D[:, 1]
+        np.divide(C, h2, out=C)
+        np.subtract(C, 1.0, out=C)
+        np.multiply(C, 0.5, out=C)
         return r
 
     # ---------------------------------------------------------------------------- Jacobian
     def _jacobian_groups(self, z, ctx):
-        r"""The Jacobian's values as the four dense groups of :meth:`_build_pattern`.
+        r"""The Jacobian's values as the four dense groups of :meth:`_build_pattern` (node axis
+        last).
 
         With :math:`\sigma_o(j)` the coefficient of :math:`\mathbf I` in
         :math:`\partial\mathbf F_{j+1/2}/\partial\mathbf X_{j+o}` (bending part
-        ``_Fcoef[j, o+1]`` plus :math:`\pm\hat\tau_{j+1/2}/\Delta s` for o = 0, 1), the velocity
+        ``_Fcoef[o+1, j]`` plus :math:`\pm\hat\tau_{j+1/2}/\Delta s` for o = 0, 1), the velocity
         block of node i against :math:`\mathbf X_{i+o}` is
         :math:`\delta_{o0}\mathbf I+c\,\sigma_o(i)\mathbf M_i-c\,\sigma_{o+1}(i-1)\mathbf M_i`
         (:math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`;
@@ -521,38 +633,40 @@ class MethodB(Formulation):
         :math:`\pm\mathbf D_j/\Delta s^2`.
         """
         N, h = self.n, self.h
-        X, tau = self._unpack(z, N)
-        D = X[1:] - X[:-1]
+        tau = z[2::3]
+        D = np.empty((2, N))                                   # node axis contiguous
+        np.subtract(z[3::3], z[:3 * N:3], out=D[0])            # x_{j+1} - x_j (x_N = z[3N])
+        np.subtract(z[4::3], z[1:3 * N:3], out=D[1])
         c = ctx["c"]
-        M = ctx["M"]
+        M = self._mobility(ctx)                                # (2, 2, N-1)
         sig = self._Fcoef.copy()
-        sig[:, 1] += tau * (1.0 / h)
-        sig[:, 2] += tau * (-1.0 / h)
+        sig[1] += tau * (1.0 / h)
+        sig[2] += tau * (-1.0 / h)
         if ctx["bend"] == 1.0:
             sigv = sig                                     # velocity rows
         else:
             sigv = ctx["bend"] * self._Fcoef
-            sigv[:, 1] += tau * (1.0 / h)
-            sigv[:, 2] += tau * (-1.0 / h)
+            sigv[1] += tau * (1.0 / h)
+            sigv[2] += tau * (-1.0 / h)
         # group 1: velocity rows against X_{i+o}, o = -2..2
-        P = np.zeros((N - 1, 5))
-        P[:, 1:] = c * sigv[1:N] * self._in_plus            # F_{i+1/2}: o = -1..2
-        Mn = np.zeros((N - 1, 5))
-        Mn[:, :4] = (-c) * sigv[:N - 1] * self._in_minus     # F_{i-1/2}: o = -2..1
-        Mb = M[:, None]
-        V1 = self._eye5 + P[:, :, None, None] * Mb + Mn[:, :, None, None] * Mb
+        P = np.zeros((5, N - 1))
+        P[1:] = c * sigv[:, 1:N] * self._in_plus            # F_{i+1/2}: o = -1..2
+        Mn = np.zeros((5, N - 1))
+        Mn[:4] = (-c) * sigv[:, :N - 1] * self._in_minus     # F_{i-1/2}: o = -2..1
+        V1 = self._eye5 + P[:, None, None] * M + Mn[:, None, None] * M
         # group 2: tension columns tau_{i+1/2}, tau_{i-1/2}
-        V2 = np.empty((N - 1, 2, 2))
-        V2[:, 0] = ((-c) / h) * np.einsum("kab,kb->ka", M, D[1:N]) * self._in_plus
-        V2[:, 1] = (c / h) * np.einsum("kab,kb->ka", M, D[:N - 1]) * self._in_minus
+        Di, Dm = D[:, 1:N], D[:, :N - 1]
+        V2 = np.empty((2, 2, N - 1))
+        V2[0] = ((-c) / h) * (M[:, 0] * Di[0] + M[:, 1] * Di[1]) * self._in_plus
+        V2[1] = (c / h) * (M[:, 0] * Dm[0] + M[:, 1] * Dm[1]) * self._in_minus
         # group 3: end rows F_{1/2} (j = 0) and F_{N-1/2} (j = N-1)
         V3 = np.empty((2, 2, 5))
-        V3[:, :, :4] = sig[self._jb][:, None, :]
-        V3[:, :, 4] = -D[self._jb] / h
+        V3[:, :, :4] = sig[:, self._jb].T[:, None, :]
+        V3[:, :, 4] = -D[:, self._jb].T / h
         # group 4: constraint rows (|D_j|^2/h^2 - 1)/2
-        V4 = np.empty((N, 2, 2))
-        V4[:, 0] = -D / h ** 2
-        V4[:, 1] = D / h ** 2
+        V4 = np.empty((2, 2, N))
+        V4[0] = -D / h ** 2
+        V4[1] = D / h ** 2
         return V1, V2, V3, V4
 
     def _jacobian_values(self, z, ctx):
@@ -581,14 +695,47 @@ class MethodB(Formulation):
 
     # ---------------------------------------------------------------------------- one step
     def _context(self, t_new, Xstar, hist, c, bend=1.0):
-        """Everything of a step that Newton's iterations share: frame and mobility of the
-        lagged state, :math:`\\kappa_0` at :math:`t^n`, history and step factor."""
-        et, en = _frame(Xstar)
-        k0 = self.forcing.kappa0(self.s_nodes, t_new)
-        eti = et[1:-1]
-        M = np.eye(2)[None] + self.params.gamma * eti[:, :, None] * eti[:, None, :]
-        return {"k0": k0, "k0en": k0[1:-1, None] * en[1:-1], "et": et, "en": en, "M": M,
-                "hist": hist, "c": c, "bend": bend}
+        """Everything of a step that Newton's iterations share: frame of the lagged state,
+        :math:`\\kappa_0` at :math:`t^n` and :math:`\\kappa_{0,i}\\mathbf e^*_{{\\rm n},i}`,
+        :math:`\\gamma\\mathbf e^*_{{\\rm t},i}`, history and step factor (the mobility
+        :math:`\\mathbf M_i`, needed only where a Jacobian is built, on first use:
+        :meth:`_mobility`)."""
+        eti, eni = _frame(Xstar)
+        k0 = self._kappa0_nodes(t_new)
+        return {"k0en": k0[1:-1, None] * eni, "eti": eti, "get": self.params.gamma * eti,
+                "hist_i": hist[1:-1], "c": c, "bend": bend, "M": None}
+
+    @staticmethod
+    def _mobility(ctx):
+        r""":math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`
+        of the step's frame, shape (2, 2, N-1), computed once per context."""
+        if ctx["M"] is None:
+            e = np.ascontiguousarray(ctx["eti"].T)
+            M = np.ascontiguousarray(ctx["get"].T)[:, None] * e[None]
+            M[0, 0] += 1.0
+            M[1, 1] += 1.0
+            ctx["M"] = M
+        return ctx["M"]
+
+    def _kappa0_nodes(self, t):
+        r""":math:`\kappa_0(s_i,t)` at the nodes: :meth:`Forcing.kappa0
+        <rftbench.model.Forcing.kappa0>`'s sum of harmonics
+        :math:`A_m(s_i)\cos(m\omega t)-B_m(s_i)\sin(m\omega t)`, with the profiles at the nodes
+        evaluated once per forcing (the same operations, so the same values to the bit);
+        a forcing of another class falls back to its own ``kappa0``."""
+        f = self.forcing
+        if type(f) is not Forcing:
+            return f.kappa0(self.s_nodes, t)
+        if self._k0_forcing is not f:
+            s = np.asarray(self.s_nodes, dtype=float)
+            self._k0_table = [(f.omega * hm.m, hm.A(s, 0), hm.B(s, 0)) for hm in f.harmonics]
+            self._k0_forcing = f
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(self.n + 1)
+        for wm, A, B in self._k0_table:
+            ph = wm * t
+            out = out + A * np.cos(ph) - B * np.sin(ph)
+        return out
 
     def step_matrix(self, shape, t: float = 0.0, h: float = 1e-3):
         r"""Newton matrix of the first step of size ``h`` from ``shape`` at ``t`` (dense; the
@@ -628,7 +775,51 @@ class MethodB(Formulation):
         z = self._newton(self._pack(X0, np.zeros(N)), ctx, t0)
         return self._unpack(z, N)[0]
 
-    def _newton(self, z0, ctx, t_new):
+    def _predict(self, zs, m):
+        r"""Newton's first guess for the next step from the history ``zs`` (the last
+        ``predictor + 1`` states, oldest first, :math:`z^0` with zero tension among them until
+        that many steps are done) after ``m`` solved steps: ``(guess, linear)``, ``linear``
+        the linear guess (None if ``guess`` is it), which :meth:`_solve_impl` uses instead
+        where it was the closer one at the step before, and to fall back on
+        (:meth:`_newton`).
+
+        The guess is the polynomial extrapolation of order
+        :math:`p=\min(` ``predictor`` :math:`,\ m-1)` through the last :math:`p+1` solved
+        steps (:math:`m` of them),
+        :math:`z^n_{\rm guess}=\sum_{k=1}^{p+1}(-1)^{k+1}\binom{p+1}{k}z^{n-k}`, an
+        :math:`O(\Delta t^{p+1})` approximation of :math:`z^n` on a smooth solution; before
+        three steps are solved, the linear extrapolation :math:`2z^{n-1}-z^{n-2}` (with
+        :math:`z^0`, as before this option existed) or, at the first step, :math:`z^0`.  The
+        guess changes the iteration count, not the scheme: Newton stops on the same step-size
+        test.  Measured (case 6, N = 100, dt = 1e-3, simplified Newton): 3.03 iterations per
+        step with ``predictor=1``, 2.03 with 2 and 3, 1.06 with 4 (the guess is then within
+        ``newton_tol`` of the root at most steps: one residual, one factorisation, one
+        solve)."""
+        if m == 0:
+            return zs[0], None
+        p = min(self.predictor, m - 1)
+        if p < 2:
+            return 2.0 * zs[-1] - zs[-2], None
+        cf = _EXTRAPOLATION[p]
+        g = cf[0] * zs[-1]
+        for k in range(1, p + 1):
+            g += cf[k] * zs[-1 - k]
+        return g, 2.0 * zs[-1] - zs[-2]
+
+    def _newton(self, z0, ctx, t_new, z0_linear=None):
+        """Newton's method for one step from ``z0`` (:meth:`_newton_from`); if that fails
+        and ``z0_linear`` (the linear extrapolation, :meth:`_predict`) is given, the step is
+        redone from it, counted in ``predictor_fallbacks``: a high-order extrapolation through
+        an unresolved initial layer can be a worse guess than the linear one."""
+        if z0_linear is None:
+            return self._newton_from(z0, ctx, t_new)
+        try:
+            return self._newton_from(z0, ctx, t_new)
+        except SolverFailure:
+            self.predictor_fallbacks += 1
+            return self._newton_from(z0_linear, ctx, t_new)
+
+    def _newton_from(self, z0, ctx, t_new):
         """Newton's method for one step from ``z0``.  Simplified Newton (this run's choice,
         ``_simplified``) that fails is retried from ``z0`` with exact Newton, counted in
         ``simplified_fallbacks``: its linear convergence from a frozen Jacobian can stall
@@ -655,7 +846,7 @@ class MethodB(Formulation):
         best = (math.inf, math.inf, None)          # smallest (X step, tau step) and its iterate
         for it in range(1, self.max_newton + 1):
             r = self._residual(z, ctx)
-            if not np.all(np.isfinite(r)):
+            if not np.isfinite(r).all():
                 raise SolverFailure(f"{self.name}: non-finite residual in Newton at t={t_new:.6g}")
             self.counters.newton_iterations += 1
             if lu is None:
@@ -671,12 +862,13 @@ class MethodB(Formulation):
             if info != 0:
                 raise SolverFailure(f"{self.name}: singular Newton matrix at t={t_new:.6g} "
                                     f"(gbsv info={info})")
-            if not np.all(np.isfinite(dz)):
+            if not np.isfinite(dz).all():
                 raise SolverFailure(f"{self.name}: non-finite Newton step at t={t_new:.6g}")
             z += dz
-            dzn = dz[:3 * N].reshape(N, 3)
-            ex = max(np.max(np.abs(dzn[:, :2])), np.max(np.abs(dz[3 * N:])))
-            et_ = np.max(np.abs(dzn[:, 2])) / max(1.0, np.max(np.abs(z[2:3 * N:3])))
+            adz = np.abs(dz)
+            adzn = adz[:3 * N].reshape(N, 3)
+            ex = max(adzn[:, :2].max(), adz[3 * N:].max())
+            et_ = adzn[:, 2].max() / max(1.0, np.abs(z[2:3 * N:3]).max())
             size = max(ex, et_)
             if ex > 10.0:       # a Newton update moving nodes by ten filament lengths
                 raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "
@@ -725,6 +917,8 @@ class MethodB(Formulation):
         self._simplified = (nsteps >= LONG_RUN_STEPS if self.simplified_newton is None
                             else self.simplified_newton)
         self.simplified_fallbacks = 0
+        self.predictor_fallbacks = 0
+        self.linear_guesses = 0
         X = np.asarray(shape.positions(self.s_nodes), dtype=float)
         if self.consistent_start:
             X = self.consistent_state(X, t0)
@@ -741,7 +935,9 @@ class MethodB(Formulation):
                 out[key].append(ra[ia] if rb is None else (1.0 - w) * ra[ia] + w * rb[ia])
 
         prev_state, prev_rec = [X, None, t0, theta0], None
-        Xm1, taum1 = None, None                      # X^{n-2} (BDF2 history)
+        Xm1 = None                                   # X^{n-2} (BDF2 history)
+        zs = [self._pack(X, tau)]                    # z^0 (tension 0), then the steps' z^n
+        use_high = True
         bar = None
         if progress:
             import sys
@@ -761,13 +957,17 @@ class MethodB(Formulation):
                 else:                                     # backward Euler (and BDF2 start)
                     Xstar, hist, c = X, X, dte / h
                 ctx = self._context(t_new, Xstar, hist, c)
-                # Newton guess: linear extrapolation of the last two steps (does not change
-                # the scheme, only the starting point of the iteration)
-                if Xm1 is not None:
-                    guess = self._pack(2.0 * X - Xm1, 2.0 * tau - taum1)
+                high, linear = self._predict(zs, n - 1)
+                if linear is None or use_high:
+                    z = self._newton(high, ctx, t_new, linear)
                 else:
-                    guess = self._pack(X, tau)
-                z = self._newton(guess, ctx, t_new)
+                    z = self._newton(linear, ctx, t_new)
+                    self.linear_guesses += 1
+                if linear is not None:      # the guess that was closer serves the next step
+                    use_high = np.abs(z - high).max() <= np.abs(z - linear).max()
+                zs.append(z)
+                if len(zs) > self.predictor + 1:
+                    del zs[0]
                 Xn, taun = self._unpack(z, N)
                 self.counters.steps += 1
                 theta0 = _unwrap_to(_seg_angle(Xn), theta0)
@@ -787,7 +987,7 @@ class MethodB(Formulation):
                             prev_rec = prev_rec or self._record(*prev_state)
                             emit(float(t_eval[k_eval]), prev_rec, cur_rec, w)
                     k_eval += 1
-                Xm1, X, taum1, tau = X, Xn, tau, taun
+                Xm1, X, tau = X, Xn, taun
                 prev_state, prev_rec = list(cur_state), cur_rec
                 if bar is not None:
                     bar.update(1)

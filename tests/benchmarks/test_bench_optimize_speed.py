@@ -48,6 +48,20 @@ REL_TOL = 1e-9
 _RUNS: dict = {}
 
 
+def _timed_once(benchmark, fn) -> dict:
+    """One round of ``fn()`` under ``benchmark``; ``{"res", "cpu" (time.process_time), "wall"}``."""
+    out = {}
+
+    def run():
+        t, w = time.process_time(), time.perf_counter()
+        out["res"] = fn()
+        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
+        return out["res"]
+
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    return out
+
+
 @pytest.mark.parametrize("gauge", GAUGES)
 @pytest.mark.parametrize("name", list(FULL))
 def test_bench_optimum_gauge(benchmark, name, gauge):
@@ -145,15 +159,7 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
     if variant == "after_cold":
         opt.clear_nlp_cache()
     built = dict(opt._NLP_CACHE.entries)
-    out = {}
-
-    def run():
-        t, w = time.process_time(), time.perf_counter()
-        out["res"] = solve_nonlinear_optimum(**cfg, **o)
-        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
-        return out["res"]
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    out = _timed_once(benchmark, lambda: solve_nonlinear_optimum(**cfg, **o))
     res = out["res"]
     rec = {"config": name, "variant": variant, "amplitude": cfg["amplitude"],
            "status": str(res.status), "iterations": res.iterations,
@@ -207,16 +213,8 @@ def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
     if benchmark.disabled and name not in SMOKE:
         pytest.skip("heavy: runs only with benchmarking enabled")
     cfg = FULL[name]
-    out = {}
-
-    def run():
-        t, w = time.process_time(), time.perf_counter()
-        out["res"] = solve_nonlinear_optimum(**cfg, amplitudes="adaptive", cache=False,
-                                             **HESSIAN_VARIANTS[variant])
-        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
-        return out["res"]
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    out = _timed_once(benchmark, lambda: solve_nonlinear_optimum(
+        **cfg, amplitudes="adaptive", cache=False, **HESSIAN_VARIANTS[variant]))
     res = out["res"]
     tm = res.details["ipopt_timing_s"]
     rec = {"config": name, "variant": variant, "status": str(res.status),
@@ -269,15 +267,7 @@ def test_bench_optimum_reduced_vs_ipopt(benchmark, name, variant):
     cfg = dict(GRIDS[name])
     n, K, k = cfg.pop("n"), cfg.pop("intervals"), cfg.pop("k_max")
     opt.clear_nlp_cache()
-    out = {}
-
-    def run():
-        t, w = time.process_time(), time.perf_counter()
-        out["res"] = optimal_forcing(n, K, k, solver=variant, **cfg)
-        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
-        return out["res"]
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    out = _timed_once(benchmark, lambda: optimal_forcing(n, K, k, solver=variant, **cfg))
     res = out["res"]
     steps = res.values["steps"]
     rec = {"config": name, "variant": variant, "status": str(res.status),

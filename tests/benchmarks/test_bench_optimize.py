@@ -24,7 +24,9 @@ Gates (accuracy and work counters):
 
 * every continuation step ``optimal``/``acceptable`` and the constraints hold to IPOPT's
   ``constraint_tol`` (1e-9);
-* total IPOPT iterations <= ``ITER_BUDGET`` (measured 63 for ``norm``, 17 for ``work``);
+* total solver iterations <= ``ITER_BUDGET`` (IPOPT, before the reduced Newton-KKT default:
+  measured 63 for ``norm``, 17 for ``work``; the default solver: 9 and 11, in
+  ``reference/benchmarks``; ``solver_per_step`` says which solver each step used);
 * the optimum is resolved: its coefficients re-solved by Newton on a refined collocation
   (N = 48 at the same K; N = 32 at K = 64) give the same mean speed to ``REL_TOL``;
 * re-verification from a straight fibre (``method_a``, window [2, 4]) at 128, 256 and 512
@@ -75,7 +77,7 @@ SMOKE_OF = {
 }
 SMOKE_REFINED_N = 20
 TARGET_WALL_S = 600.0       # issue 4: <= 10 min at N = 32 (recorded only)
-ITER_BUDGET = 150           # total IPOPT iterations over the continuation (measured 63, 17)
+ITER_BUDGET = 150           # total solver iterations over the continuation (IPOPT: 63, 17)
 CONSTRAINT_TOL = 1e-9       # solve_nonlinear_optimum's default constraint_tol
 REL_TOL = 2e-5              # see the module notes
 VERIFY_N = (128, 256, 512)  # time-stepper segments (refined by 2)
@@ -111,10 +113,11 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
         "norm_constraint": res.norm_constraint, "n_unknowns": res.details["n_unknowns"],
         "status": res.status, "return_status": res.return_status,
         "continuation_amplitudes": [s["amplitude"] for s in steps],
-        "ipopt_iterations_per_step": [s["iterations"] for s in steps],
+        "iterations_per_step": [s["iterations"] for s in steps],
+        "solver_per_step": [s["solver"] for s in steps],
         "return_status_per_step": [s["return_status"] for s in steps],
         "step_wall_s": [s["wall_time_s"] for s in steps],
-        "ipopt_iterations": res.iterations, "constraint_violation": res.constraint_violation,
+        "iterations": res.iterations, "constraint_violation": res.constraint_violation,
         "mean_speed": res.mean_speed, "work_per_period": res.work_per_period,
         "linear_optimum_speed": steps[-1]["linear_optimum_speed"],
         "nonlinear_speed_of_linear_optimum": steps[-1]["nonlinear_speed_of_linear_optimum"],
@@ -165,7 +168,7 @@ def _check_optimum(res, info, U, U_n, U_k):
         assert abs(res.b @ res.b / A2 - 1) <= CONSTRAINT_TOL
     if res.work_target is not None:
         assert abs(res.work_per_period / res.work_target - 1) <= CONSTRAINT_TOL
-    assert res.iterations <= ITER_BUDGET, info["ipopt_iterations_per_step"]
+    assert res.iterations <= ITER_BUDGET, info["iterations_per_step"]
     if res.work_target is None:
         # IPOPT starts from the scaled linear optimum, feasible here: at least as fast (with
         # the work constraint the linear optimum's *nonlinear* work differs from W*)

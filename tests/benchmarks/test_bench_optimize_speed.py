@@ -10,8 +10,9 @@ Gates (work counters and statuses, never wall time):
 * ``phase``: status ``success`` and every continuation step ``Solve_Succeeded`` (both stages);
 * ``phase`` total IPOPT iterations <= ``ITER_FRACTION`` of ``norm``'s (measured 19/39 at the
   smoke size, 22/51 at N = K = 16, k_max = 6, A = 1);
-* equal mean speeds (``REL_TOL``) at every step where ``norm`` reached ``Solve_Succeeded``
-  (its "acceptable" first step at N = K = 16 is 2.4e-6 off; measured agreement 1e-12-2e-12).
+* equal mean speeds (``REL_TOL``, IPOPT's tol) at every step where ``norm`` reached
+  ``Solve_Succeeded`` (its "acceptable" first step at N = K = 16 is 2.4e-6 off; measured
+  agreement 1e-12-2e-12, 1.5e-8 at N = K = 32).
 
 ``extra_info``: iterations and return statuses per step, CPU seconds (``time.process_time``,
 stable under load) and wall seconds of the solve, ``cpu_ratio_vs_norm``, ``iter_ratio_vs_norm``.
@@ -44,7 +45,12 @@ GRIDS = dict(SMOKE, **{"N16-K16-kmax6-A1": dict(n=16, intervals=16, k_max=6, amp
 FULL = {k: dict(v, solver="ipopt") for k, v in GRIDS.items()}
 GAUGES = ("norm", "phase")          # norm first: phase compares with it
 ITER_FRACTION = 0.75
-REL_TOL = 1e-9
+#: agreement of the two gauges' speeds where ``norm`` reached Solve_Succeeded, relative: the
+#: IPOPT ``tol`` of these solves (1e-7, solve_nonlinear_optimum's default).  Measured 1e-12 -
+#: 2e-12 at the smoke size and N = K = 16; 1.5e-8 at N = K = 32, k_max = 12, where the phase
+#: gauge stopped short (-0.0243279864 against norm's -0.0243279868 and the reduced Newton-KKT
+#: optimum -0.02432798675524, KKT error 4e-13) -- within its tolerance
+REL_TOL = 1e-7
 _RUNS: dict = {}
 
 

@@ -372,6 +372,13 @@ APPENDIX_TESTS = (("semicircle", 0.004, "fig:comparison1-2", "appendix_semicircl
 OVERLAY = {"semicircle": ([0.0005, 0.001, 0.002, 0.003, 0.004], 2000),
            "wave": ([0.17, 0.30, 0.49, 0.64, 0.86, 1.00], 100)}
 N_OVERLAY = 100
+#: quick report: the fixed step of ``method_b_bdf2`` in the wave overlay (a figure only, no
+#: check): at the test's dt 2e-4 its 5000 steps over t = 0..1 at N = 100 were the quick report's
+#: most expensive run (8.5 s in the report at 932cf2d); at dt 1e-3 (:data:`FIXED_DT`, BDF2's
+#: step of the long runs) the overlaid positions move by at most 1.8e-5 (N = 100, max over
+#: the nodes and the six overlay times, measured), 2-4 % of the plotted distance between
+#: X_a and X_b (4.5e-4..7.7e-4) and far below a pixel.  The full report keeps the test's dt.
+OVERLAY_DT_QUICK = {("wave", "method_b_bdf2"): 1e-3}
 #: further formulations held against ``method_a`` on the Appendix tests (adaptive, second
 #: order; measured cost of N = 25..200 on both tests: ~1.7 s CPU per formulation)
 APPENDIX_EXTRA = ("moreau", "moreau_links", "penalty")
@@ -396,16 +403,25 @@ def compute_appendix(ctx) -> dict:
         dt = 1e-5 if case == "semicircle" else (2e-4 if ctx.quick else 1e-4)
         linf, l2 = [], []
         extra = {m: [] for m in APPENDIX_EXTRA if m in meths}
+        t_ov, spp = OVERLAY[case]
+        dt_ov = OVERLAY_DT_QUICK.get((case, b), dt) if ctx.quick else dt
+
+        def spp_of(n):
+            """The overlay's sampling where the test run at N = ``n`` is the overlay's run (the
+            same N and end time: the semicircle), so the store computes it once; the sampling
+            does not change the steps, only which are returned."""
+            return spp if n == N_OVERLAY and t_ov[-1] == t_end and dt_ov == dt else None
+
         def distance(m, n):
             """max node distance of ``m`` from ``a`` at N = ``n`` (nan if either failed)."""
-            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
+            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9, samples_per_period=spp_of(n))
             rm, xm = sim(ctx, case, m, n, t_end, rtol=1e-9)
             return (float(np.max(np.linalg.norm(xa["X"][-1] - xm["X"][-1], axis=1)))
                     if xa is not None and xm is not None and ok(ra) and ok(rm) else np.nan)
 
         for n in Ns:
-            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9)
-            rb, xb = sim(ctx, case, b, n, t_end, dt=dt)
+            ra, xa = sim(ctx, case, a, n, t_end, rtol=1e-9, samples_per_period=spp_of(n))
+            rb, xb = sim(ctx, case, b, n, t_end, dt=dt, samples_per_period=spp_of(n))
             for m in extra:
                 extra[m].append(distance(m, parity_n(meths[m], n)))
             if xa is None or xb is None or not ok(ra) or not ok(rb):
@@ -439,9 +455,8 @@ def compute_appendix(ctx) -> dict:
         ctx.check(f"{a} vs {b}", f"{case}: order of ||X_a - X_b|| in N", slope, abs(slope - 1.0) < 0.2,
                   "paper: O(1/N); both are first order in space at best (method_b) ")
         # overlays at N = 100
-        t_ov, spp = OVERLAY[case]
         ra, xa = sim(ctx, case, a, N_OVERLAY, t_ov[-1], rtol=1e-9, samples_per_period=spp)
-        rb, xb = sim(ctx, case, b, N_OVERLAY, t_ov[-1], dt=dt, samples_per_period=spp)
+        rb, xb = sim(ctx, case, b, N_OVERLAY, t_ov[-1], dt=dt_ov, samples_per_period=spp)
         overlay = None
         if xa is not None and xb is not None and ok(ra) and ok(rb):
             ia = [int(np.argmin(np.abs(xa["t"] - tt))) for tt in t_ov]
@@ -449,5 +464,6 @@ def compute_appendix(ctx) -> dict:
             overlay = {"a": xa["X"][ia], "b": xb["X"][ib]}
         tests.append({"case": case, "t_end": t_end, "label": label, "linf": linf, "l2": l2,
                       "slope_linf": slope, "slope_l2": slope2, "overlay_times": t_ov,
+                      "overlay_dt": dt_ov,
                       "overlay": overlay, "others": others})
     return {"a": a, "b": b, "Ns": Ns, "tests": tests}

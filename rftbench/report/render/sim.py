@@ -158,7 +158,8 @@ def render_appendix(ctx, d) -> str:
                 ax.plot(Xa[:, 0], Xa[:, 1], "b-", lw=1.2)
                 ax.plot(Xb[:, 0], Xb[:, 1], "r--", lw=1.0)
             ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{case}: X_a (blue) and X_b (red dashed), N = 100, t = {t['overlay_times']}", fontsize=7)
+        ax.set_title(f"{case}: X_a (blue) and X_b (red dashed, dt {t['overlay_dt']:g}), N = 100, "
+                     f"t = {t['overlay_times']}", fontsize=7)
         text.append(f"| {case} | {t_end} | {', '.join(f'{v:.2e}' for v in t['linf'])} | {slope:.2f} | {slope2:.2f} |")
     save_figure(fig, ctx.figure_path("appendix.png"))
     others = [f"| {t['case']} | {m} | {o.get('ns', Ns)} | {', '.join(f'{v:.2e}' for v in o['linf'])}"

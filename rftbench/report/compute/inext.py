@@ -63,6 +63,7 @@ from ...cases import get_case
 from ...sweep.runners import RUNNERS, Param, register_runner
 from ..context import cap_n, formulations, method_ns
 from ..status import ok
+from .verify import WINDOW_SAMPLES
 
 __all__ = ["compute_inextensibility", "condition_1", "pareto_front", "converges", "D_REF", "NS", "EPS",
            "VERDICTS", "COND_NS", "COND_H", "ACC_CASES", "COARSEN", "COLL_REF"]
@@ -119,7 +120,9 @@ def _step(cls, quick: bool, span: float = 10.0) -> dict:
 def _coarse_steps(step: dict) -> list:
     """The coarser step controls of the cheapest path (:data:`COARSEN`) of a fine ``step``."""
     (kind, value), = step.items()
-    return [{kind: value * f} for f in COARSEN[kind]]
+    # rounded to 12 digits: 1e-9 x 1e2 is 1.0000000000000001e-07 in binary, another store
+    # point than the tolerance study's rtol 1e-07 (verify_orders) for the same run
+    return [{kind: float(f"{value * f:.12g}")} for f in COARSEN[kind]]
 
 
 def _sim(ctx, **params):
@@ -140,7 +143,7 @@ def _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step=None):
         if n < cls.min_n:
             continue
         r = _sim(ctx, case=case, method=m, n=n, t_end=t_end, window=window,
-                 samples_per_period=10, **step)
+                 samples_per_period=WINDOW_SAMPLES, **step)
         v = value(r) if ok(r) else None
         if v is None:
             pts.append({"n": n, "step": step, "value": None, "error": None, "wall": None,
@@ -174,7 +177,7 @@ def _paths(ctx, meths, quick, case, t_end, window, value, ref, fine):
     for m, cls in meths.items():
         if "dt" in coarse[m][0]:
             ctx.prefetch("simulate", {"case": case, "method": m, "t_end": t_end,
-                                      "window": window, "samples_per_period": 10},
+                                      "window": window, "samples_per_period": WINDOW_SAMPLES},
                          {"n": [n for n in _ladder(cls, quick) if n >= cls.min_n],
                           "dt": [s["dt"] for s in coarse[m]]})
     out = {}

@@ -62,6 +62,15 @@ TOL_PROP = (0.75, 1.25)  # documented window of the error-vs-rtol slope (toleran
 TOL_PROP_FACTOR = 50.0   # and |error| <= 50 rtol (as the unit test)
 #: rtol ladder of the tolerance study for a formulation without a declared ``Tuning.rtols``
 RTOLS_DEFAULT = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+#: output samples per period of the case 6 window runs of which a section reads only the
+#: observed displacement x0(10) - x0(5) (the space study on case 6, the tolerance study, the
+#: amplitude cross-check) and of the inextensibility section's accuracy runs, so that the
+#: same run requested by two sections is one store point: the sampling does not change an
+#: adaptive (IDAS) run's steps, so x0 at the window ends is the same to the last bit (measured
+#: at 10 and 50 samples per period for method_a, method_a_printed, moreau, moreau_links,
+#: penalty, spectral_ct: equal step counts and displacements).  Not for a quantity integrated
+#: over the samples (the predicted displacement, a mean speed): the Table keeps its own.
+WINDOW_SAMPLES = 10
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -295,7 +304,8 @@ def compute_verify_orders(ctx) -> dict:
         ns_m = list(own) if own and not cls.is_spectral() else method_ns(cls, ns_c6, q)
         rt = _space_kw(cls, q)["rtol"] if cls.is_spectral() else 1e-10
         for n in ns_m:
-            res, _ = sim(ctx, "6", name, n, 10.0, window=[5.0, 10.0], rtol=rt)
+            res, _ = sim(ctx, "6", name, n, 10.0, window=[5.0, 10.0], rtol=rt,
+                         samples_per_period=WINDOW_SAMPLES)
             D.append(res.get("displacement_window") if ok(res) else None)
         c6[name] = D
         if cls.is_spectral():
@@ -380,10 +390,12 @@ def compute_verify_orders(ctx) -> dict:
     rtols = list(RTOLS_DEFAULT)
     for name in ctx.items(adaptive, "tolerance study"):
         rtols = list(meths[name].get_tuning().rtols or RTOLS_DEFAULT)
-        ref, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=1e-11)
+        ref, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=1e-11,
+                     samples_per_period=WINDOW_SAMPLES)
         E = []
         for r in rtols:
-            res, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=r)
+            res, _ = sim(ctx, "6", name, 32, 10.0, window=[5.0, 10.0], rtol=r,
+                         samples_per_period=WINDOW_SAMPLES)
             E.append(abs(res["displacement_window"] - ref["displacement_window"])
                      if ok(res) and ok(ref) else float("nan"))
         slope, used, _ = fit(rtols, E)
@@ -821,8 +833,10 @@ def compute_amplitude(ctx) -> dict:
     sim_pts, sim_ns = [], None
     n1, n2 = sim_ns = (32, 64) if q else (64, 128)
     for e in ([0.1, 1.0] if q else [0.1, 0.5, 1.0, 2.0]):
-        ra, _ = sim(ctx, "6", "method_a", n1, 10.0, window=[5.0, 10.0], rtol=1e-10, amplitude=e)
-        rb, _ = sim(ctx, "6", "method_a", n2, 10.0, window=[5.0, 10.0], rtol=1e-10, amplitude=e)
+        ra, _ = sim(ctx, "6", "method_a", n1, 10.0, window=[5.0, 10.0], rtol=1e-10, amplitude=e,
+                    samples_per_period=WINDOW_SAMPLES)
+        rb, _ = sim(ctx, "6", "method_a", n2, 10.0, window=[5.0, 10.0], rtol=1e-10, amplitude=e,
+                    samples_per_period=WINDOW_SAMPLES)
         j = int(np.argmin(np.abs(E - e)))
         if not (ok(ra) and ok(rb)):
             ctx.check("method_a vs periodic", f"eps = {e:g}: mean speed", float("nan"), False,

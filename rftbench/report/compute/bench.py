@@ -52,12 +52,20 @@ RACE_NS = (25, 50, 100, 200, 400)
 RACE_RTOLS = (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
 
 
-def _sim(ctx, method, n, t_end, window=None, **step):
+def _params(method, n, t_end, window=None, **step) -> dict:
+    """The ``simulate`` point of a case 6 run of this section: 10 samples per period (over
+    t_end = 2 the output grid is then the same 101 points as at the default 50: at least 101
+    samples), so the work-precision, cost-per-step and equal-accuracy studies, which ask for
+    some of the same method_a runs, share one store point each."""
     params = {"case": CASE, "method": method, "n": n, "t_end": t_end, "samples_per_period": 10}
     if window is not None:
         params["window"] = list(window)
     params.update({k: v for k, v in step.items() if v is not None})
-    res, _ = ctx.compute("simulate", params)
+    return params
+
+
+def _sim(ctx, method, n, t_end, window=None, **step):
+    res, _ = ctx.compute("simulate", _params(method, n, t_end, window, **step))
     return res
 
 
@@ -117,14 +125,16 @@ def _scaling(ctx):
     ns = [50, 100, 200] if ctx.quick else [50, 100, 200, 400, 800]
     plans = []
     if "method_a" in meths:
-        plans.append(("method_a", 2.0, {"rtol": 1e-8}))
+        # with the window of the work-precision runs (which does not change the output grid:
+        # its ends are grid points), so N = 50, 100, 200 are its runs at rtol 1e-8
+        plans.append(("method_a", 2.0, {"rtol": 1e-8}, (1.0, 2.0)))
     if "method_b_bdf2" in meths:
-        plans.append(("method_b_bdf2", 0.2, {"dt": 1e-3}))
+        plans.append(("method_b_bdf2", 0.2, {"dt": 1e-3}, None))
     data = {}
-    for m, t_end, step in plans:
+    for m, t_end, step, window in plans:
         rows = []
         for n in ns:
-            r = _sim(ctx, m, n, t_end, **step)
+            r = _sim(ctx, m, n, t_end, window, **step)
             if ok(r) and r.get("steps"):
                 rows.append((n, r["wall_time_s"] / r["steps"], r["steps"], r["wall_time_s"]))
         if len(rows) >= 2:
@@ -304,8 +314,7 @@ def _periodic_state_race(ctx, cfg):
     grid = []                       # (N, rtol) grid of the time-stepper, all cached
     for nn in RACE_NS + (() if ctx.quick else (800,)):
         for rt in RACE_RTOLS:
-            res, arr = ctx.compute("simulate", {"case": CASE, "method": "method_a", "n": nn,
-                                                "t_end": 2.0, "window": [1.0, 2.0], "rtol": rt})
+            res, arr = ctx.compute("simulate", _params("method_a", nn, 2.0, (1.0, 2.0), rtol=rt))
             if not ok(res) or arr is None:
                 continue
             i1 = int(np.argmin(np.abs(arr["t"] - 1.0)))

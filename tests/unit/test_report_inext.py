@@ -3,8 +3,6 @@ rendered by rftbench/report/render/inext.py): its verdicts follow from the measu
 the stated criteria, and it renders from synthetic data (no solves: fast)."""
 from __future__ import annotations
 
-import pytest
-
 from rftbench.report.compute import inext as ci
 from rftbench.report.context import ReportContext
 from rftbench.report.render.inext import render_inextensibility
@@ -53,13 +51,8 @@ def test_pareto_front_is_the_cheapest_path():
 
 
 def test_coarse_steps_are_the_declared_multiples():
-    assert ci._coarse_steps({"rtol": 1e-9}) == [{"rtol": pytest.approx(1e-9 * f, rel=1e-12)}
-                                                for f in ci.COARSEN["rtol"]]
-    assert ci._coarse_steps({"dt": 1e-3}) == [{"dt": pytest.approx(1e-3 * f, rel=1e-12)}
-                                              for f in ci.COARSEN["dt"]]
-    # rounded to the decimal value, so a coarse step is the same store point as the
-    # tolerance study's (1e-9 x 1e2 is 1.0000000000000001e-07 in binary)
-    assert ci._coarse_steps({"rtol": 1e-9})[0] == {"rtol": 1e-7}
+    assert ci._coarse_steps({"rtol": 1e-9}) == [{"rtol": 1e-9 * f} for f in ci.COARSEN["rtol"]]
+    assert ci._coarse_steps({"dt": 1e-3}) == [{"dt": 1e-3 * f} for f in ci.COARSEN["dt"]]
     assert all(f > 1 for fs in ci.COARSEN.values() for f in fs)
 
 

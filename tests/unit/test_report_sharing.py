@@ -51,7 +51,8 @@ def _keys(spy, **match):
 def test_case6_runs_of_inextensibility_are_verify_orders_runs(tmp_path):
     """The inextensibility section's case 6 accuracy runs at N = 32 (fine rtol and its coarse
     multiples) that the tolerance study also runs are the same store points (the same output
-    sampling WINDOW_SAMPLES; the coarse rtol 1e-9 x 1e2 rounded to 1e-07)."""
+    sampling, WINDOW_SAMPLES: rtol 1e-9 and 1e-9 x 1e4; 1e-9 x 1e2 is not the study's 1e-07
+    in binary, and stays its own run: IDAS's steps depend on the last bit of rtol)."""
     vo = Spy(tmp_path / "vo")
     cv.compute_verify_orders(vo)
     meths = formulations()

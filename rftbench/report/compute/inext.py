@@ -120,9 +120,9 @@ def _step(cls, quick: bool, span: float = 10.0) -> dict:
 def _coarse_steps(step: dict) -> list:
     """The coarser step controls of the cheapest path (:data:`COARSEN`) of a fine ``step``."""
     (kind, value), = step.items()
-    # rounded to 12 digits: 1e-9 x 1e2 is 1.0000000000000001e-07 in binary, another store
-    # point than the tolerance study's rtol 1e-07 (verify_orders) for the same run
-    return [{kind: float(f"{value * f:.12g}")} for f in COARSEN[kind]]
+    # not rounded: 1e-9 x 1e2 is 1.0000000000000001e-07, and IDAS at rtol 1e-07 takes other
+    # steps (method_a, case 6, N = 32: 1323 against 1363; D changes by 7e-6 relative, measured)
+    return [{kind: value * f} for f in COARSEN[kind]]
 
 
 def _sim(ctx, **params):

@@ -127,7 +127,13 @@ errors 0.24-0.6 rtol (``moreau``) and 0.15-0.9 rtol (``moreau_links``) over rtol
 1e-5..1e-9, least-squares slopes 1.06 and 1.16.  Cost per IDAS step (case 6 to t = 0.5, rtol
 1e-6, N = 64, 128, 256, 512): 285, 621, 1092, 3077 us (``moreau``), 366, 607, 1139, 2229 us
 (``moreau_links``), ``method_a`` 243, 393, 816, 1640 us in the same run; about twice
-``method_a``'s steps (510-729 vs 272-342).
+``method_a``'s steps (510-729 vs 272-342).  The full report's swimmer run (case 6, 50 time
+units, N = 100, rtol 1e-9: 31849 steps, 47011 residuals, 2522 Jacobians, 3.0-3.6 s CPU
+``moreau``; ``perf``: 26 % the SX residual and Jacobian, 9190 instructions, ~40 us per
+residual; 20 % the sparse QR solves and factorisations; the rest IDAS): tried and not
+adopted (issue 14 Sec. 3) ``csparse`` instead of ``qr`` (18.4 s), CasADi's ``cse`` on the
+DAE (8762 instructions, bitwise the same D, CPU within the noise: 3.70/3.19 s against
+3.52/3.05 s), and 4 or 100 instead of 20 output samples per period (bitwise the same D).
 
 Registered variants
 -------------------

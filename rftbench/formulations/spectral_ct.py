@@ -82,7 +82,17 @@ the DAE expanded to SX (2.6x slower per residual: 6225 scalar instructions), one
 matrix product per stage (81 instead of 108 MX instructions: no change), ``lapacklu``/
 ``lapackqr``/``csparse`` instead of ``qr`` (within the noise or slower), and CasADi's JIT
 of the MX residual and Jacobian through gcc (5.8 us and 41 us per call, but 0.5 s + 6.7 s of
-compilation per (N, forcing)).  ``tests/benchmarks/test_bench_spectral_ct.py`` records the
+compilation per (N, forcing)).  At the full report's swimmer run (case 6, 50 time units,
+N = 64, rtol 1e-9: 19917 steps, 29158 residuals, 957 Jacobians, 4.2-4.6 s CPU; ``perf``: 25 %
+CasADi's dense ``mtimes``, mostly in the Jacobian, 1.6 ms per call, 21 % the QR
+factorisations, 11 % the QR solves) also tried (issue 14 Sec. 3): ``lapackqr`` (6.3 s) and
+``lapacklu`` (6.2 s); a chain-rule Jacobian (row/column scalings and two dense products,
+1.07 ms per call alone) handed to IDAS through ``custom_jacobian`` of an inner residual
+called by the DAE: CasADi 3.8 differentiates the call node by forward sweeps of 64
+directions, each evaluating it, so IDAS' Jacobian took 2.1 ms per call (5.0 s in all) and the
+adaptive path changed at the 1e-7 level; 4, 20 or 100 output samples per period: the same
+steps and bitwise the same D (IDAS interpolates; no stop at output times).
+``tests/benchmarks/test_bench_spectral_ct.py`` records the
 in-run ratio to ``method_a`` at equal accuracy (1e-6 on D): measured 0.097 s CPU (0.19 s
 wall, load 6.6) against 0.52 s CPU (1.07 s wall) for ``method_a``'s cheapest (Richardson of
 N = 50, 100 at rtol 1e-9), ratio 5.4.

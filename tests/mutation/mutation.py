@@ -91,7 +91,9 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
                  ["tests/unit/test_nlopt_work.py", "tests/unit/test_optimize_speed.py",
                   "tests/unit/test_solver_cache.py", "tests/unit/test_mutants_optimize.py",
                   # 2026-12-17 (wt15a): general tests, written for categories not samples
-                  "tests/unit/test_mutants_optimize_general.py"]),
+                  "tests/unit/test_mutants_optimize_general.py",
+                  # the reduced Newton-KKT solver (session 9)
+                  "tests/verification/test_optimize_reduced.py"]),
     "collocation_transcription": (["rftbench/collocation/transcription.py"],
                                   ["tests/unit/test_solver_cache.py",
                                    "tests/verification/test_collocation.py",

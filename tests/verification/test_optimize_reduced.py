@@ -170,6 +170,8 @@ def test_failures_are_statuses_and_auto_falls_back_to_ipopt(monkeypatch):
     s = r.steps[-1]
     assert r.status is Status.FAILED and s["solver"] == "reduced"
     assert s["phase_gauge_return_status"] == "Newton_KKT_Orbit_Failed"
+    # no polish after a failed phase stage: the step's iterations are the phase stage's
+    assert s["polish_iterations"] == 0 and s["iterations"] == s["phase_gauge_iterations"] >= 0
     r = opt.solve_nonlinear_optimum(solver="auto", **kw)
     s = r.steps[-1]
     assert r.status is Status.SUCCESS and s["solver"] == "ipopt" and s["return_status"] == "Solve_Succeeded"
@@ -177,7 +179,9 @@ def test_failures_are_statuses_and_auto_falls_back_to_ipopt(monkeypatch):
     monkeypatch.setattr(opt.OptimalForcingNLP, "newton_orbit", real)
     r = opt.solve_nonlinear_optimum(solver="reduced", max_iter=1, **kw)
     assert r.status is Status.FAILED
-    assert r.steps[-1]["phase_gauge_return_status"] == "Newton_KKT_Max_Iter"
+    s = r.steps[-1]
+    assert s["phase_gauge_return_status"] == "Newton_KKT_Max_Iter" and s["phase_gauge_iterations"] == 1
+    assert s["polish_iterations"] == 0 and s["iterations"] == 1
 
 
 @pytest.mark.parametrize("kw,msg", [
@@ -203,3 +207,20 @@ def test_cli_solver_flag(capfd):
     assert main(["optimize", "--solver", "newton"]) == 2
     err = capfd.readouterr().err
     assert err.count("\n") == 1 and "invalid choice: 'newton'" in err
+
+
+def test_step_record_sums_both_stages(monkeypatch):
+    """The step record's ``inertia_corrections`` and ``iterations`` add the phase stage's and the
+    polish's (planted counts on the real solves)."""
+    real = opt.OptimalForcingNLP.reduced_newton
+    planted = {"phase": 2, "norm": 5}
+
+    def spy(self, norm_constraint, work_constraint, gauge, *a, **kw):
+        r = real(self, norm_constraint, work_constraint, gauge, *a, **kw)
+        return dict(r, inertia_corrections=planted[gauge])
+
+    monkeypatch.setattr(opt.OptimalForcingNLP, "reduced_newton", spy)
+    r = opt.solve_nonlinear_optimum(solver="reduced", amplitude=0.5, amplitudes=[0.5], **SMALL)
+    s = r.steps[-1]
+    assert r.status is Status.SUCCESS and s["inertia_corrections"] == 7
+    assert s["iterations"] == s["phase_gauge_iterations"] + s["polish_iterations"] == r.iterations

@@ -84,11 +84,11 @@ def _human(r: dict) -> None:
             ("a", r["a"]), ("b", r["b"])]
     print(table(rows, ["quantity", "value"]))
     print()
-    print(table([(s["amplitude"], s["status"], s["iterations"], s["constraint_violation"],
+    print(table([(s["amplitude"], s["status"], s.get("solver"), s["iterations"], s["constraint_violation"],
                   s["mean_speed"], s["linear_mean_speed"], s["verified_mean_speed_extrapolated"],
                   s["delta_modulo_time_shift"], s["work_per_period"])
                  for s in r["steps"]],
-                ["A", "status", "iter", "violation", "U nonlinear", "A^2 U_lin_opt",
+                ["A", "status", "solver", "iter", "violation", "U nonlinear", "A^2 U_lin_opt",
                  "U verified", "|dc| mod shift", "W"]))
 
 

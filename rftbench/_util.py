@@ -35,7 +35,7 @@ __all__ = ["InputError", "Status", "finite_float", "jsonable", "dumps", "atomic_
            "atomic_write_text", "atomic_write_json", "atomic_write_npz", "atomic_path", "quiet_c_output",
            "redirect_fd1", "redirect_fd1_for_good",
            "check_writable", "capture_fd2", "interruptible", "raise_if_interrupted",
-           "interrupt_pending", "SolverCache"]
+           "interrupt_pending", "SolverCache", "NumericFunction"]
 
 
 class InputError(ValueError):
@@ -374,6 +374,48 @@ def interruptible():
                 signal.signal(signal.SIGINT, previous if previous is not None
                               else signal.default_int_handler)
             _SIGINT["pending"] = False
+
+
+class NumericFunction:
+    r"""Numeric evaluation of a CasADi ``Function`` with dense inputs into numpy buffers
+    (``Function.buffer``): no ``DM`` is created for the arguments or the results, and sparse
+    outputs come back as ``scipy.sparse.csc_matrix`` on the output's pattern, computed once;
+    dense outputs as arrays of the output's shape (``(n, 1)`` for a column).  Results are copies (the buffers are reused by
+    the next call); calls are serialised by a lock, so an instance shared through a cache is
+    safe to call from several threads.  Measured: the optimiser's NLP Jacobian at N = K = 32, k_max = 12 (583k
+    nonzeros) 0.064 s per evaluation against 0.27 s for the call plus ``DM.sparse()``."""
+
+    def __init__(self, f):
+        import threading
+
+        import scipy.sparse as sps
+
+        self._csc = sps.csc_matrix
+        self._lock = threading.Lock()
+        self.buf, self.run = f.buffer()
+        self.ins = []
+        for i in range(f.n_in()):
+            if not f.sparsity_in(i).is_dense():
+                raise ValueError(f"{f.name()}: input {i} is not dense")
+            self.ins.append(np.zeros(f.sparsity_in(i).nnz()))
+            self.buf.set_arg(i, memoryview(self.ins[-1]))
+        self.outs, self.pat = [], []
+        for i in range(f.n_out()):
+            sp = f.sparsity_out(i)
+            self.outs.append(np.zeros(sp.nnz()))
+            self.buf.set_res(i, memoryview(self.outs[-1]))
+            colind, row = sp.get_ccs()
+            self.pat.append((None if sp.is_dense() else np.asarray(row, dtype=np.int32),
+                             np.asarray(colind, dtype=np.int32), (sp.size1(), sp.size2())))
+
+    def __call__(self, *args) -> list:
+        with self._lock:
+            for a, v in zip(self.ins, args):
+                a[:] = np.ravel(v, order="F")      # CasADi is column-major
+            self.run()
+            outs = [o.copy() for o in self.outs]
+        return [o.reshape(shape[::-1]).T if row is None else self._csc((o, row, colind), shape=shape)
+                for o, (row, colind, shape) in zip(outs, self.pat)]
 
 
 class SolverCache:

@@ -194,7 +194,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProblem
-from ._util import InputError, SolverCache, Status, quiet_c_output, raise_if_interrupted
+from ._util import InputError, NumericFunction, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
 __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
@@ -434,42 +434,6 @@ def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
 def clear_nlp_cache() -> None:
     """Drop every NLP kept by :func:`cached_nlp` (MUMPS' banner on stdout silenced)."""
     _NLP_CACHE.clear()
-
-
-class _NumericCall:
-    r"""Numeric evaluation of a CasADi ``Function`` with dense inputs into numpy buffers
-    (``Function.buffer``): no ``DM`` is created, and sparse outputs come back as
-    ``scipy.sparse.csc_matrix`` on the output's pattern, computed once.  Measured at
-    N = K = 32, k_max = 12 (the NLP Jacobian, 583k nonzeros): 0.064 s per evaluation against
-    0.27 s for the call plus ``DM.sparse()``."""
-
-    def __init__(self, f):
-        import scipy.sparse as sps
-
-        self._csc = sps.csc_matrix
-        self.buf, self.run = f.buffer()
-        self.ins = []
-        for i in range(f.n_in()):
-            if not f.sparsity_in(i).is_dense():
-                raise ValueError(f"{f.name()}: input {i} is not dense")
-            self.ins.append(np.zeros(f.sparsity_in(i).nnz()))
-            self.buf.set_arg(i, memoryview(self.ins[-1]))
-        self.outs, self.pat = [], []
-        for i in range(f.n_out()):
-            sp = f.sparsity_out(i)
-            self.outs.append(np.zeros(sp.nnz()))
-            self.buf.set_res(i, memoryview(self.outs[-1]))
-            colind, row = sp.get_ccs()
-            self.pat.append(None if sp.is_dense() else
-                            (np.asarray(row, dtype=np.int32), np.asarray(colind, dtype=np.int32),
-                             (sp.size1(), sp.size2())))
-
-    def __call__(self, *args):
-        for a, v in zip(self.ins, args):
-            a[:] = np.ravel(v)
-        self.run()
-        return [o.copy() if pat is None else self._csc((o.copy(), pat[0], pat[1]), shape=pat[2])
-                for o, pat in zip(self.outs, self.pat)]
 
 
 class OptimalForcingNLP:
@@ -819,7 +783,7 @@ class OptimalForcingNLP:
         x = np.concatenate([w, c, [ev["mean_velocity"][0] / q[2], ev["mean_velocity"][1] / q[2],
                                    ev["mean_orientation"]]])
         gv, J = self._numeric(o_jac)(x, p)
-        J = J.tocsr()
+        gv, J = gv.ravel(), J.tocsr()
         t1 = time.perf_counter()
         hc = J[:nh][:, ic].toarray()
         Bw, Ba = J[nw:nh, :nw].toarray(), J[nw:nh][:, nw + nc:].toarray()
@@ -847,11 +811,11 @@ class OptimalForcingNLP:
         return dict(x=x, p=p, ev=ev, g=gv, Y=Y, A=A, lam_e=lam_e, lam_h=lam_h, grad_L=grad_L,
                     grad_f=grad_f)
 
-    def _numeric(self, f) -> "_NumericCall":
-        """:class:`_NumericCall` of ``f``, made once per function."""
+    def _numeric(self, f) -> NumericFunction:
+        """:class:`~rftbench._util.NumericFunction` of ``f``, made once per function."""
         key = ("numeric", f.name(), id(f))
         if key not in self._nlp_fns:
-            self._nlp_fns[key] = _NumericCall(f)
+            self._nlp_fns[key] = NumericFunction(f)
         return self._nlp_fns[key]
 
     def _reduced_index(self):

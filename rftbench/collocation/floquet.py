@@ -112,7 +112,7 @@ import weakref
 import casadi as ca
 import numpy as np
 import scipy.linalg as sla
-from .._util import InputError
+from .._util import InputError, NumericFunction
 
 __all__ = ["shape_operator", "discrete_transition_matrices", "continuous_transition_matrices",
            "exponents_from_steps", "period_map_exponents", "stability_function",
@@ -124,7 +124,7 @@ _LOG_SEPARATION_LIMIT = -20.0
 _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def _block_function(problem, n: int) -> ca.Function:
+def _block_function(problem, n: int) -> NumericFunction:
     """Mapped ``(x, z, p) -> (f_k, f_z, g_k, g_z, g)`` (dense) of the shape equations at ``n`` points."""
     cache = _BLOCKS.setdefault(problem, {})
     if "base" not in cache:
@@ -136,8 +136,8 @@ def _block_function(problem, n: int) -> ca.Function:
             "floquet_blocks", [xs, zs, ps],
             [ca.densify(ca.jacobian(ode[:m], kb)), ca.densify(ca.jacobian(ode[:m], zs)),
              ca.densify(ca.jacobian(alg, kb)), ca.densify(ca.jacobian(alg, zs)), ca.densify(alg)])
-    if n not in cache:
-        cache[n] = cache["base"].map(n)
+    if n not in cache:         # evaluated into numpy buffers (no DM per call)
+        cache[n] = NumericFunction(cache["base"].map(n))
     return cache[n]
 
 
@@ -165,7 +165,6 @@ def shape_operator(problem, X, P, Z=None) -> np.ndarray:
     F = _block_function(problem, n)
 
     def split(B):
-        B = np.asarray(B)
         return B.reshape(B.shape[0], n, -1).transpose(1, 0, 2)
 
     if Z is None:

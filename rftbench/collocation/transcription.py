@@ -101,7 +101,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .._util import InputError, SolverCache, Status, quiet_c_output, raise_if_interrupted
+from .._util import InputError, NumericFunction, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .problem import PeriodicFilamentProblem
 
 __all__ = ["Collocation", "PeriodicCollocation", "PeriodicSolution", "SCHEMES", "SOLVERS",
@@ -536,9 +536,10 @@ class PeriodicCollocation:
         functions and solvers, so they are built once per discretisation and reused.
         """
         if self.row_scale is None:
-            import scipy.sparse as sps
-
-            Jsp = sps.csr_matrix(self.jacobian()(w, p).sparse())
+            J = self.jacobian()
+            if getattr(self, "_jac_numeric", (None,))[0] is not J:     # evaluated into buffers
+                self._jac_numeric = (J, NumericFunction(J))
+            Jsp = self._jac_numeric[1](w, p)[0].tocsr()
             rn = np.asarray(abs(Jsp).max(axis=1).todense()).ravel()
             rn[rn == 0.0] = 1.0
             self.row_scale = 1.0 / rn

@@ -128,7 +128,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..model import Forcing, Shape
-from .._util import InputError, raise_if_interrupted
+from .._util import InputError, NumericFunction, raise_if_interrupted
 from .base import (Formulation, RawSolution, SolverFailure, Tuning, forcing_sx, lru_get,
                    register, run_idas, step_grid)
 
@@ -413,11 +413,9 @@ class _MethodABase(Formulation):
             c = ca.SX.sym("c")
             F = ca.vertcat(x - hist - c * ode, alg)
             J = ca.jacobian(F, y)
-            b["step_res"] = ca.Function("step_res", [y, hist, t, c], [F])
-            b["step_jac"] = ca.Function("step_jac", [y, hist, t, c], [J])
-            sparsity = J.sparsity()
-            b["step_jac_pattern"] = (np.asarray(sparsity.row(), dtype=np.int32),
-                                     np.asarray(sparsity.colind(), dtype=np.int32))
+            # evaluated into numpy buffers (no DM per call: the per-step cost of short steps)
+            b["step_res"] = NumericFunction(ca.Function("step_res", [y, hist, t, c], [F]))
+            b["step_jac"] = NumericFunction(ca.Function("step_jac", [y, hist, t, c], [J]))
         return b
 
     def _newton(self, y, hist, t, c, lu):
@@ -439,23 +437,22 @@ class _MethodABase(Formulation):
         nx, n = b["nx"], self.n
         tol_z = max(self.newton_tol * n**2, np.finfo(float).eps * float(n) ** 4)
         scale = np.concatenate([np.full(nx, self.newton_tol), np.full(b["nz"], tol_z)])
-        row, colind = b["step_jac_pattern"]
         cnt = self.counters
         yk, prev = y.copy(), math.inf
         refresh = lu[0] is None or lu[1] != c
         for it in range(self.max_newton):
             if refresh:
-                vals = np.asarray(b["step_jac"](yk, hist, t, c).nonzeros(), dtype=float)
+                Jk = b["step_jac"](yk, hist, t, c)[0]
                 cnt.jac_evals += 1
                 try:
-                    lu[0] = spla.splu(sp.csc_matrix((vals, row, colind), shape=(yk.size,) * 2))
+                    lu[0] = spla.splu(Jk)
                 except RuntimeError as exc:     # exactly singular
                     raise SolverFailure(f"{self.name}: singular step Jacobian at "
                                         f"t={t:.6g}: {exc}") from None
                 lu[1] = c
                 cnt.lu_factorizations += 1
                 prev = math.inf
-            F = np.asarray(b["step_res"](yk, hist, t, c)).ravel()
+            F = b["step_res"](yk, hist, t, c)[0].ravel()
             cnt.rhs_evals += 1
             dy = lu[0].solve(-F)
             cnt.newton_iterations += 1

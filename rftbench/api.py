@@ -48,8 +48,7 @@ from .formulations import FORMULATIONS, Formulation, get_formulation
 from .linear.optimize import solve_linear_optimum
 from .linear.theory import linear_summary
 from .model import eigenmode_forcing
-from .optimize import SOLVERS as OPTIMIZE_SOLVERS
-from .optimize import (linear_start, solve_nonlinear_optimum, verify_by_time_stepping)
+from .optimize import SOLVERS as OPTIMIZE_SOLVERS, linear_start, solve_nonlinear_optimum, verify_by_time_stepping
 from .problem import Problem
 
 __all__ = ["Problem", "Result", "LinearTheoryResult", "SimulationResult", "PeriodicOrbitResult",

@@ -201,7 +201,7 @@ __all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "Optimal
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
            "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD", "START_MU_INIT",
-           "ADAPTIVE_TOL_FACTOR", "SOLVERS", "REDUCED_MAX_ITER"]
+           "ADAPTIVE_TOL_FACTOR", "SOLVERS", "REDUCED_MAX_ITER", "phase_parameters"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -767,7 +767,6 @@ class OptimalForcingNLP:
         constraint row), ``Y``, ``A``, ``lam_e``, ``lam_h``, ``grad_L``, ``grad_f``
         (:math:`\nabla_c f(y(c),c)`, the reduced gradient of the objective).
         """
-        import scipy.sparse as sps
         import scipy.sparse.linalg as spla
 
         nw, nc = self.pc.nw, 2 * self.k_max
@@ -829,8 +828,6 @@ class OptimalForcingNLP:
         :math:`Z=(Y;I)`, at a linearisation ``kkt`` of :meth:`reduced_kkt` (the full Lagrangian
         Hessian of :meth:`_hess_lag_function`, upper triangle, applied to the 2 k_max columns
         of Z)."""
-        import scipy.sparse as sps
-
         hess = self._nlp_functions(norm_constraint, work_constraint, gauge, "exact")[2]
         iy, ic, _ = self._reduced_index()
         t0 = time.perf_counter()
@@ -1142,6 +1139,15 @@ def gauge_shift(c) -> float:
     return min((phi0 + n * math.pi / 2 for n in range(-2, 3)), key=abs)
 
 
+def phase_parameters(q, c0) -> list:
+    r"""NLP parameters of the phase-gauge stage: ``q`` followed by :math:`t/|t|^2`,
+    :math:`t=J'c_0=(-b_0,a_0)` (the phase condition :math:`t\cdot c=0` at the start ``c0``)."""
+    c0 = np.asarray(c0, dtype=float)
+    k = c0.size // 2
+    t = np.concatenate([-c0[k:], c0[:k]])
+    return list(q) + list(t / (t @ t))
+
+
 def _shift_onto_gauge(nlp, w, c, omega):
     r"""``(w_sh, c_sh, phi, ok)``: ``c`` shifted in time onto the stated gauge
     :math:`\sum a^2=\sum b^2` (:func:`gauge_shift`) and its orbit re-solved by Newton from the
@@ -1160,10 +1166,8 @@ def _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0, omega
     Returns ``(result of the last stage, stage record)``."""
     stage = {}
     if gauge == "phase":
-        k = nlp.k_max
-        tph = np.concatenate([-c0[k:], c0[:k]])
         r1 = nlp.reduced_newton(norm_constraint, work_constraint, "phase",
-                                list(q) + list(tph / (tph @ tph)), w0, c0, **kw)
+                                phase_parameters(q, c0), w0, c0, **kw)
         stage = {"phase_gauge_return_status": r1["return_status"],
                  "phase_gauge_iterations": r1["iterations"]}
         if not r1["converged"]:
@@ -1370,11 +1374,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             polish = False
             if gauge == "phase":
                 # stage 1: the weak gauge replaced by the phase condition t.c = 0 at the start c0
-                tph = np.concatenate([-c0[k_max:], c0[:k_max]])
                 S1 = nlp.nlp_solver(norm_constraint, work_constraint,
                                     dict(opts, gauge="phase", warm=lam_phase is not None,
                                          mu_init=start_mu if lam_phase is None else None))
-                sol1, st1 = _run_ipopt(S1, nlp, w0, c0, q + list(tph / (tph @ tph)), lbx, lam_phase,
+                sol1, st1 = _run_ipopt(S1, nlp, w0, c0, phase_parameters(q, c0), lbx, lam_phase,
                                        verbose, timing)
                 x1 = np.asarray(sol1["x"]).ravel()
                 w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + 2 * k_max]

@@ -103,10 +103,8 @@ def test_quadratic_convergence_from_the_linear_optimum():
     """Exact reduced Hessian: the KKT error squares (e_{k+1} <= 10 e_k^2 once e_k < 1e-2) and
     the phase stage converges in at most 4 iterations at N = 12, K = 8, A = 1."""
     nlp, w, c, q = _nlp_at(A=1.0, seed=1)
-    k = nlp.k_max
-    t = np.r_[-c[k:], c[:k]]
     msgs = []
-    r = nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w, c, tol=1e-12,
+    r = nlp.reduced_newton(True, False, "phase", opt.phase_parameters(q, c), w, c, tol=1e-12,
                            progress=msgs.append)
     e = [h["kkt_error"] for h in r["history"]]
     assert len(msgs) == len(e) and msgs[0].startswith(f"    Newton-KKT iteration 0: |grad L| = {e[0]:.3e}")
@@ -129,13 +127,11 @@ def test_a_maximum_is_flagged_and_inertia_correction_leaves_it():
     c = np.r_[lin["a"], -lin["b"]]
     nlp = opt.OptimalForcingNLP(SMALL["n"], SMALL["intervals"], 3, "radau", SMALL["k_max"], c)
     q = [0.25, lin["W"], abs(lin["U_unit"]) * 0.25]
-    k = nlp.k_max
 
     def run(c0, **kw):
         w0, ok, _, _ = nlp.newton_orbit(c0)
         assert ok
-        t = np.r_[-c0[k:], c0[:k]]
-        return nlp.reduced_newton(True, False, "phase", q + list(t / (t @ t)), w0, c0, **kw)
+        return nlp.reduced_newton(True, False, "phase", opt.phase_parameters(q, c0), w0, c0, **kw)
 
     r = run(c, inertia_correction=False)
     assert r["return_status"] == "Newton_KKT_Not_A_Minimum" and not r["converged"]

@@ -122,8 +122,9 @@ def _checks(ctx, res, ref, label) -> None:
 
 #: |U_reduced - U_ipopt| / |U| allowed between the two solvers at every common step: 10 x the
 #: IPOPT ``tol`` of the continuation (1e-7, objective scaled by the linear optimum's speed;
-#: the reduced Newton-KKT stops at KKT errors ~1e-13).  Measured: 3e-15 - 2e-12 at
-#: N = K = 12..32 (tests/verification/test_optimize_reduced.py).
+#: the reduced Newton-KKT stops at KKT errors ~1e-13).  Measured here: 1.6e-9 on N = K = 16
+#: (to A = 1 and to A = 2), 4.2e-8 on N = K = 32 to A = 3; with IPOPT at tol 1e-9, 3e-15 -
+#: 1e-13 (tests/verification/test_optimize_reduced.py).
 SOLVER_RTOL = 1e-6
 
 
@@ -164,8 +165,9 @@ def compute_nonlinear_optimum(ctx) -> dict:
         return {"unavailable": "the nonlinear optimiser has not landed"}
     grids = [COARSE] if ctx.quick else [FINE, COARSE]
     n, K = grids[0]
-    res = ctx.compute("optimize", _point(n, K, A_QUICK if ctx.quick else None))[0]
-    ref = ctx.compute("optimize", _point(*grids[1]))[0] if len(grids) > 1 else None
+    points = {g: _point(*g, A_QUICK if ctx.quick else None) for g in grids}
+    res = ctx.compute("optimize", points[grids[0]])[0]
+    ref = ctx.compute("optimize", points[grids[1]])[0] if len(grids) > 1 else None
     for r in (res, ref):
         if r is not None and "steps" not in r:
             return {"failed": r.get("message")}
@@ -178,8 +180,7 @@ def compute_nonlinear_optimum(ctx) -> dict:
     # coarse grid in both modes: on N = K = 32 the IPOPT continuation to A = 3 cost 60 s (the
     # reduced one, verification included, 32 s)
     coarse = res if ref is None else ref
-    alt = ctx.compute("optimize", dict(_point(*COARSE, A_QUICK if ctx.quick else None), solver="ipopt",
-                                       verify=False))[0]
+    alt = ctx.compute("optimize", dict(points[COARSE], solver="ipopt", verify=False))[0]
     solvers = _solver_check(ctx, coarse, alt, f"norm, N = {COARSE[0]}, K = {COARSE[1]}")
     ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref, "norm_ipopt": alt})
     conv = [s for s in res["steps"] if ok(s)]

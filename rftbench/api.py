@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -42,6 +42,7 @@ from ._util import InputError, Status, finite_float, interruptible, jsonable, qu
 from .collocation import (Collocation, PeriodicCollocation, PeriodicFilamentProblem,
                           cached_transcription, collocation_method)
 from .collocation.floquet import period_map_exponents
+from .composition import COMPOSE_TOL, compose_samples, composed_times, rigid_fit
 from .collocation.transcription import SCHEMES, SOLVERS
 from .eigen import K_MAX_SUPPORTED, eigenvalues
 from .formulations import FORMULATIONS, Formulation, get_formulation
@@ -340,7 +341,8 @@ def linear_theory(problem, k_max: int = 12, *, amplitude=None, gamma=None,
 def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=None, rtol=None,
              dt=None, samples_per_period: int = 50, amplitude=None, gamma=None, omega=None,
              trajectory: bool = False, progress: bool = False,
-             allow_large: bool = False) -> SimulationResult:
+             allow_large: bool = False, compose_after=None,
+             compose_tol: float = COMPOSE_TOL) -> SimulationResult:
     r"""Time-step the problem from its initial shape with one formulation.
 
     Parameters
@@ -369,6 +371,15 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
         Run even above the documented limits (:data:`MAX_STEPS` fixed steps,
         :data:`MAX_SAMPLES` output samples, :data:`MAX_MEMORY_BYTES` estimated memory),
         which otherwise raise :class:`InputError` before anything runs.
+    compose_after : int, optional
+        Integrate only the first ``compose_after`` (>= 2) forcing periods and compose the rest
+        of the run from the last one's rigid motion (:mod:`rftbench.composition`), if the shape
+        one period apart agrees there to ``compose_tol`` (max node distance); otherwise the
+        whole span is integrated (``composition``: why).  Exact to round-off for a fixed-step
+        run whose step divides the period; a tolerance-driven run's per-period motion varies at
+        its tolerance.
+    compose_tol : float
+        Largest shape residual at which the run is composed (default :data:`COMPOSE_TOL`).
 
     Returns
     -------
@@ -382,7 +393,11 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
         ``swim_speed1``), final-time ``x0_final``, ``end_to_end_final``,
         ``elastic_energy_final``, ``centroid_displacement_final``, ``inextensibility_error_max``,
         ``wall_time_s``, the work counters, ``space_order``/``time_order``.  Quantities that
-        cannot be evaluated (a window not reached before a failure) are ``None``.
+        cannot be evaluated (a window not reached before a failure) are ``None``.  With
+        ``compose_after``: ``composition`` (``"composed"``, or why not), ``periods_integrated``,
+        ``composition_residual``, ``rotation_per_period``; the counters and ``wall_time_s``
+        are those of the integrated periods (of both runs where the whole span was integrated
+        after all).
     """
     p = _problem(problem, amplitude, gamma, omega)
     cls = formulation_class(method)
@@ -400,8 +415,13 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
     m = T / (p.period / spp)
     _check_cost(n, T, dt, int(min(m, 1e15)) + 1, allow_large)    # before allocating anything
     t_eval = output_times(T, p.period, spp, window)
-    traj = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, rtol=rtol, dt=dt,
-                             progress=progress)
+    steps = {"rtol": rtol, "dt": dt, "progress": progress}
+    if compose_after is None:
+        traj = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, **steps)
+        comp = {}
+    else:
+        traj, comp = _solve_composed(formulation, p, T, t_eval, _int(compose_after,
+                                     "compose_after", 2), compose_tol, steps)
     ok = traj.t.size > 0
     vals = {"case": p.name, "method": cls.name, "n": n, "t_end": T, "gamma": p.gamma,
             "omega": p.omega, "window": list(window) if window else None,
@@ -422,6 +442,7 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
                 predicted_displacement_window=dg.predicted_displacement(traj, window) if reached else None,
                 wall_time_s=traj.wall_time_s)
     vals.update(traj.counters.as_dict())
+    vals.update(comp)
     arrays = None
     if trajectory:
         arrays = {"t": traj.t, "X": traj.X, "kappa": traj.raw.kappa, "s_kappa": traj.raw.s_kappa}
@@ -431,6 +452,40 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
                 arrays[key] = np.asarray(val)
     status = Status.SUCCESS if traj.success else Status.FAILED
     return _result(SimulationResult, status, traj.message, traj.status, p, vals, arrays)
+
+
+def _solve_composed(formulation, p, T, t_eval, m, tol, steps):
+    """:func:`simulate`'s run with ``compose_after = m``: (trajectory, composition record)."""
+    tol = finite_float(tol, "compose_tol")
+    if not tol > 0:
+        raise InputError(f"compose_tol must be > 0, got {tol:g}")
+    P = p.period
+    info = {"compose_after": m, "compose_tol": tol, "periods_integrated": T / P,
+            "composition_residual": None, "rotation_per_period": None}
+    if T <= m * P * (1 + 1e-9):
+        return (formulation.solve(p.shape, (0.0, T), t_eval=t_eval, **steps),
+                dict(info, composition=f"not needed: t_end = {T:g} is within {m} periods"))
+    t_int, src, j = composed_times(t_eval, P, m)
+    part = formulation.solve(p.shape, (0.0, m * P), t_eval=t_int, **steps)
+    info["periods_integrated"] = m
+    if not part.success:
+        return part, dict(info, composition="failed within the integrated periods")
+    ia, ib = (int(np.argmin(np.abs(t_int - k * P))) for k in (m - 1, m))
+    phi, shift, res = rigid_fit(part.X[ia], part.X[ib])
+    info.update(composition_residual=res, rotation_per_period=phi,
+                # the later samples are rigid copies: their stretch is their source's, measured
+                # here without the copies' rotation round-off
+                inextensibility_error_max=dg.inextensibility_error(part))
+    if res <= tol:
+        raw = compose_samples(part.raw, t_eval, src, j, phi, shift)
+        return (replace(part, raw=raw, options=dict(part.options, t_span=(0.0, T))),
+                dict(info, composition="composed"))
+    full = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, **steps)
+    full.wall_time_s += part.wall_time_s
+    del info["inextensibility_error_max"]
+    return full, dict(info, periods_integrated=T / P, composition=(
+        f"integrated in full: the shape residual over period {m}, {res:.2e}, exceeds "
+        f"compose_tol = {tol:g}"))
 
 
 # --------------------------------------------------------------------------------------------

@@ -45,6 +45,10 @@ def register(sub) -> None:
                        help="fixed time step (a fixed-step run; not with --rtol)")
     p.add_argument("--samples-per-period", type=positive_int(4, "samples per period"),
                    default=50, help="output samples per forcing period (default 50)")
+    p.add_argument("--compose-after", type=positive_int(2, "compose-after"), default=None,
+                   metavar="M", help="integrate M periods and compose the rest from the last "
+                   "period's rigid motion, if the shape is periodic there (exact for a fixed "
+                   "step dividing the period; else the whole span is integrated)")
     p.add_argument("--save", metavar="FILE.npz", default=None,
                    help="write t, X, kappa, s_kappa (+ theta, tension) and the result JSON")
     p.add_argument("--animate", metavar="FILE.gif", default=None,
@@ -69,9 +73,15 @@ _ROWS = (("status", "status"), ("message", "message"), ("problem", "problem"),
          ("x0_final", "X(0, t_end)"), ("end_to_end_final", "end-to-end distance at t_end"),
          ("elastic_energy_final", "elastic energy at t_end"),
          ("inextensibility_error_max", "max inextensibility error"),
+         ("composition", "composition (--compose-after)"),
+         ("composition_residual", "shape residual over the last integrated period"),
          ("wall_time_s", "wall time (s)"), ("steps", "steps"),
          ("rejected_steps", "rejected steps"), ("newton_iterations", "Newton iterations"),
          ("lu_factorizations", "LU factorisations"))
+
+
+#: rows shown only when the run has them
+_OPTIONAL = ("beta", "composition", "composition_residual")
 
 
 def run_simulate(args) -> int:
@@ -85,7 +95,8 @@ def run_simulate(args) -> int:
     res = simulate(problem_from_args(args), method, args.n, t_end=args.t_end,
                    window=args.window, rtol=args.rtol, dt=args.dt,
                    samples_per_period=args.samples_per_period, trajectory=keep,
-                   progress=not args.json, allow_large=args.allow_large)
+                   progress=not args.json, allow_large=args.allow_large,
+                   compose_after=args.compose_after)
     out = res.to_dict()
     if args.beta is not None:
         out["beta"] = method.default_beta
@@ -101,7 +112,7 @@ def run_simulate(args) -> int:
 
     def human(r):
         rows = [(label, status_line(r) if key == "status" else r.get(key)) for key, label in _ROWS
-                if key != "beta" or key in r]
+                if key not in _OPTIONAL or key in r]
         rows += [(k, r[k]) for k in ("saved", "animation") if k in r]
         print(table(rows, ["quantity", "value"]))
     emit(out, args.json, human)

@@ -360,12 +360,14 @@ def _run_linear(p):
     Param("rtol", "float", None, nullable=True, minimum=0.0, exclusive=True),
     Param("dt", "float", None, nullable=True, minimum=0.0, exclusive=True),
     Param("samples_per_period", "int", 50, minimum=4),
+    Param("compose_after", "int", None, nullable=True, minimum=2,
+          help="integrate this many periods, compose the rest (rftbench.composition)"),
 ), description="time-stepping simulation (rftbench simulate)", validate=lambda p: _check_simulate(p))
 def _run_simulate(p):
     return _split(simulate(_problem(p), p["method"], p["n"], t_end=p["t_end"],
                            window=tuple(p["window"]) if p["window"] else None, rtol=p["rtol"],
                            dt=p["dt"], samples_per_period=p["samples_per_period"],
-                           trajectory=True))
+                           trajectory=True, compose_after=p["compose_after"]))
 
 
 @register_runner("periodic", params=_PROBLEM + (

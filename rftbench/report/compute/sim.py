@@ -57,18 +57,29 @@ FIXED_DT = {"method_b_bdf2": 1e-3, "method_b": 2.5e-4}
 SWIM_DT = dict(FIXED_DT, method_b=5e-4)
 
 
+#: the swimmers' and the Table's fixed-step runs integrate this many periods from the straight
+#: start and compose the rest from the last period's rigid motion (:mod:`rftbench.composition`:
+#: exact to round-off for a fixed step dividing the period; the shape after periods 1 and 2
+#: already agrees to 3e-16, case 6, N = 100).  Tolerance-driven runs are integrated in full:
+#: their per-period motion varies at their tolerance, and they are cheap (method_a, case 6,
+#: N = 100, 50 units at rtol 1e-9: 1.5 s CPU).
+COMPOSE_AFTER = 3
+
+
 def step_options(meths, m, quick, table=FIXED_DT):
-    """Step control of ``m``: the tables above for the built-in fixed-step methods; a
-    tolerance where the method offers one; else the method's declared fine step
-    (``Tuning.dt_swim`` for the long runs of :data:`SWIM_DT`, ``Tuning.dt_fine`` otherwise)."""
+    """Step control of ``m`` in the long runs from the straight start (swimmers, Table, drift):
+    the tables above for the built-in fixed-step methods; a tolerance where the method offers
+    one; else the method's declared fine step (``Tuning.dt_swim`` for the long runs of
+    :data:`SWIM_DT`, ``Tuning.dt_fine`` otherwise).  A fixed step comes with
+    ``compose_after`` = :data:`COMPOSE_AFTER`."""
     if m in table:
-        return {"dt": table[m]}
+        return {"dt": table[m], "compose_after": COMPOSE_AFTER}
     cls = meths[m]
     if "rtol" not in cls.step_modes:
         tun = cls.get_tuning()
         dt = tun.dt_swim if table is SWIM_DT else tun.dt_fine
         if dt:
-            return {"dt": dt}
+            return {"dt": dt, "compose_after": COMPOSE_AFTER}
     return _step_opts(cls, quick)
 
 

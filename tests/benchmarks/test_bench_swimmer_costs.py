@@ -124,3 +124,36 @@ def test_bench_swimmer_cost_per_formulation(benchmark):
         over = {k: (row[k], w) for k, w in zip(KEYS, MEASURED[(mode, m)])
                 if row[k] > BUDGET * w}
         assert not over, (m, over)
+
+
+def test_bench_composed_vs_integrated(benchmark):
+    """The section's fixed-step runs composed after 3 periods (``compose_after``, the report's
+    setting) against the same run integrated over all 50 units, in one process: the CPU
+    ratio per formulation (extra_info ``ratio``).  Gated on the result, never on time: the
+    composition happened and the centroid displacement agrees to 1e-10 relative.  Full: case
+    6, N = 100, 50 units; smoke: N = 16, 8 units."""
+    n, t_end = (16, 8.0) if benchmark.disabled else _config(False)
+    out = {}
+
+    def measure():
+        out.clear()
+        for m in ("method_b", "method_b_bdf2"):
+            opts = step_options(FORMULATIONS, m, False, SWIM_DT)
+            full = {k: v for k, v in opts.items() if k != "compose_after"}
+            row = {}
+            for label, o in (("integrated", full), ("composed", opts)):
+                start = time.process_time()
+                res = simulate(CASE, m, n, t_end=t_end, samples_per_period=20,
+                               trajectory=True, **o)
+                row[label] = (res, time.process_time() - start)
+            out[m] = row
+
+    benchmark.pedantic(measure, rounds=1, iterations=1)
+    for m, row in out.items():
+        (full, t_full), (comp, t_comp) = row["integrated"], row["composed"]
+        assert full.success and comp.success and comp.composition == "composed", m
+        a, b = centroid_dx(full.arrays, t_end / 10), centroid_dx(comp.arrays, t_end / 10)
+        assert abs(a - b) <= 1e-10 * abs(a), (m, a, b)
+        benchmark.extra_info[m] = {"cpu_integrated_s": t_full, "cpu_composed_s": t_comp,
+                                   "ratio": t_comp / t_full, "dx": b, "dx_integrated": a,
+                                   "residual": comp.composition_residual}

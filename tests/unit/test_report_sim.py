@@ -109,3 +109,31 @@ def test_appendix_holds_further_formulations_against_method_a(tmp_path):
     assert ("| wave | penalty | [25, 50, 100] | 1.60e-03, 4.00e-04, 1.00e-04 | 2.00 | 2 | — |"
             in md)
     assert "| wave | moreau | [26, 50, 100] |" in md and "N = 25: 4.00e-02 |" in md
+
+
+def test_composition_check_compares_against_the_full_run(tmp_path, monkeypatch):
+    """The Table section's check of the composed fixed-step runs (``_composition_checks``):
+    passes on the real runs (method_b, N = 8: composed and integrated in full agree to
+    round-off), skips tolerance-driven formulations, and fails when the composed window
+    displacement is off by 1e-9 relative (planted)."""
+    from rftbench.report.context import ReportContext
+
+    plan = {"method_b": [8, 16], "method_a": [8]}
+    opts = {"method_b": {"dt": 5e-3, "compose_after": 3}, "method_a": {"rtol": 1e-7}}
+    ctx = ReportContext(out=tmp_path, quick=True)
+    rows = ss._composition_checks(ctx, plan, opts)
+    assert [(r["method"], r["n"]) for r in rows] == [("method_b", 8)]
+    assert rows[0]["relative_difference"] <= 1e-12 and rows[0]["residual"] <= 1e-14
+    assert len(ctx.matrix) == 1 and ctx.matrix[0]["passed"]
+    real = ss.sim
+
+    def skewed(ctx, case, method, n, t_end, **kw):
+        res, arr = real(ctx, case, method, n, t_end, **kw)
+        if "compose_after" in kw:
+            res = dict(res, displacement_window=res["displacement_window"] * (1 + 1e-9))
+        return res, arr
+
+    monkeypatch.setattr(ss, "sim", skewed)
+    ctx = ReportContext(out=tmp_path, quick=True)
+    ss._composition_checks(ctx, plan, opts)
+    assert not ctx.matrix[0]["passed"] and "1.0e-09" in ctx.matrix[0]["detail"]

@@ -14,6 +14,10 @@ r"""Computations of the sections built on the time-steppers.
 * ``appendix`` (``app:num``): :math:`\|X_a-X_b\|` of Methods (a) and (b) at the final time, its
   order in N (the paper: :math:`O(1/N)`).
 
+The fixed-step runs of the swimmers and the Table integrate :data:`COMPOSE_AFTER` periods and
+compose the rest (``simulate(compose_after=)``, :mod:`rftbench.composition`); the Table
+section verifies that against runs integrated in full (:func:`_composition_checks`).
+
 Every simulation goes through the sweep store (``ctx.compute("simulate", params)``), so a rerun
 recomputes only what changed.
 """
@@ -370,10 +374,51 @@ def compute_table(ctx) -> dict:
                       f"{ref}'s", after, after <= 0.25 * before or after <= 1e-5,
                       f"finest N={e['n'][-1]} differs by {before:.2e}, extrapolated by {after:.2e} "
                       f"(pass: extrapolation removes >= 75 % of it, or <= 1e-5)")
+    composition = _composition_checks(ctx, plan, opts)
     ctx.save_json("table_comparison.json", {"runs": list(results.values()),
                                             "extrapolated": {f"{c}/{m}": e for (c, m), e in extrap.items()},
-                                            "not_compared": not_compared})
-    return {"chosen": chosen, "options": opts, "rows": rows, "not_compared": not_compared}
+                                            "not_compared": not_compared,
+                                            "composition": composition})
+    return {"chosen": chosen, "options": opts, "rows": rows, "not_compared": not_compared,
+            "composition": composition}
+
+
+#: a composed run against the same run integrated in full: the window displacements agree to
+#: this (relative; measured 2e-14-4e-14 for method_b / method_b_bdf2, cases 6-8, 10 units)
+COMPOSE_RTOL = 1e-10
+COMPOSE_CHECK_CASE = "8"
+
+
+def _composition_checks(ctx, plan, opts) -> list:
+    """Each composed formulation's coarsest-N Table run of :data:`COMPOSE_CHECK_CASE` again,
+    integrated over all 10 units: the composition (:data:`COMPOSE_AFTER`) is verified, not
+    assumed (a formulation that is not frame-indifferent, or whose period map is not
+    autonomous, fails here)."""
+    out = []
+    for m, o in opts.items():
+        if "compose_after" not in o:
+            continue
+        n = plan[m][0]
+        full_opts = {k: v for k, v in o.items() if k != "compose_after"}
+        comp, _ = sim(ctx, COMPOSE_CHECK_CASE, m, n, 10.0, window=[5.0, 10.0], **o)
+        full, _ = sim(ctx, COMPOSE_CHECK_CASE, m, n, 10.0, window=[5.0, 10.0], **full_opts)
+        meth = (f"case {COMPOSE_CHECK_CASE}, N = {n}, {options_text(full_opts)}: "
+                f"{o['compose_after']} periods + composition against 10 units integrated")
+        if not (ok(comp) and ok(full) and comp.get("composition") == "composed"):
+            ctx.check(m, "composed run = the run integrated in full", float("nan"), False,
+                      f"{meth}; composition: {comp.get('composition')}, statuses "
+                      f"{comp.get('status')}/{full.get('status')}")
+            continue
+        rel = max(abs(comp[k] - full[k]) / abs(full[k])
+                  for k in ("displacement_window", "predicted_displacement_window"))
+        ctx.check(m, "composed run = the run integrated in full (window displacements)", rel,
+                  rel <= COMPOSE_RTOL, f"{meth}; shape residual {comp['composition_residual']:.1e}"
+                  f"; relative difference {rel:.1e} <= {COMPOSE_RTOL:g}; wall {comp['wall_time_s']:.3g}"
+                  f" s against {full['wall_time_s']:.3g} s")
+        out.append({"method": m, "n": n, "relative_difference": rel,
+                    "residual": comp["composition_residual"], "wall_composed": comp["wall_time_s"],
+                    "wall_full": full["wall_time_s"]})
+    return out
 
 
 # ------------------------------------------------------------------------------ appendix

@@ -249,7 +249,9 @@ def render_inextensibility(ctx, d) -> str:
              "N = 32 above (the full report runs case 6 to t = 50)." if q else
              "max_(t,i) ||X_i+1 - X_i| N - 1| (or the formulation's own curve) over case 6 "
              "from straight to t = 50 (the runs of the section "
-             "\"Swimmer numerics over 50 time units\", read from the store):"), "", "| method | N | t_end | max stretch |",
+             "\"Swimmer numerics over 50 time units\", read from the store; a composed "
+             "fixed-step run's maximum is over its 3 integrated periods, the later samples "
+             "being rigid copies of the last one):"), "", "| method | N | t_end | max stretch |",
             "|---|---|---|---|"]
     for m, r in d["drift"].items():
         out.append(f"| {m} | {r['n']} | {r['t_end']:g} | {_e(r['value'])} |")

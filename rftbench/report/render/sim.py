@@ -12,6 +12,14 @@ GROUPS = (("nonswimmers", ["1", "2"], "fig:nonswimmers"), ("badswimmers", ["3", 
           ("goodswimmers", ["6", "7", "8", "9"], "fig:goodswimmers"))
 
 
+#: what ``compose_after`` in a step control means (swimmers and Table sections)
+COMPOSED = (" `compose_after = 3`: the fixed-step run integrates 3 periods from the straight "
+            "start and composes the rest from the last period's rigid motion "
+            "(`rftbench.composition`; exact to round-off for a step dividing the period, and "
+            "verified against runs integrated in full in the Table section); its wall time is "
+            "that of the 3 periods.")
+
+
 def render_swimmers(ctx, d) -> str:
     if d.get("unavailable"):
         return "## Swimmer numerics\n\n**Not available yet:** no time-stepping formulation is registered."
@@ -53,7 +61,8 @@ def render_swimmers(ctx, d) -> str:
         f"{steps}. Centroid x-displacement over [5, 50] per formulation (the spread between "
         "formulations is their space error at this N: first order for all but `method_a`, see "
         "the Table section for the convergence in N). Snapshots (coloured by time) from "
-        f"`{default}`.",
+        f"`{default}`." + (COMPOSED if any("compose_after" in o for o in d["options"].values())
+                           else ""),
         "",
         f"| case | group | {heads} | wall (s) per formulation |",
         "|---|---|" + "---|" * len(chosen) + "---|",
@@ -110,6 +119,16 @@ def _table_row(r) -> str:
     return f"| {c} | **paper (N=100)** | 100 | {r['predicted']} | {r['observed']} | printed |"
 
 
+def _composition_lines(rows) -> list:
+    if not rows:
+        return []
+    return ["", "Composition verified (case 8, the coarsest N, 10 units integrated in full): " +
+            "; ".join(f"`{r['method']}` N = {r['n']}: window displacements within "
+                      f"{r['relative_difference']:.1e} relative (shape residual "
+                      f"{r['residual']:.1e}), wall {r['wall_composed']:.3g} s against "
+                      f"{r['wall_full']:.3g} s" for r in rows) + "."]
+
+
 def render_table(ctx, d) -> str:
     if d.get("unavailable"):
         return "## Table `tab:comparison`\n\n**Not available yet:** no formulation registered."
@@ -129,9 +148,11 @@ def render_table(ctx, d) -> str:
         "otherwise the cell gives the finest value, not bold, and says which observed order "
         "contradicts p. Backward Euler (`method_b`) "
         "carries a time error ~8 dt in the predicted and ~0.4 dt per unit time in the observed "
-        "column at its dt (method_b docstring), not removed by the extrapolation in N.",
+        "column at its dt (method_b docstring), not removed by the extrapolation in N." +
+        (COMPOSED if any("compose_after" in o for o in d["options"].values()) else ""),
         "",
         *rows,
+        *_composition_lines(d.get("composition") or []),
         *([] if not d.get("not_compared") else
           ["", "Not cross-checked (the reference formulation has no limit there): "
            + "; ".join(d["not_compared"]) + "."]),

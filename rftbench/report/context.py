@@ -157,6 +157,19 @@ class ReportContext:
         from ..sweep import run_sweep
 
         run_sweep({"command": command, "fixed": fixed, "axes": axes}, store=self.store,
-                  jobs=self.jobs, progress=self.bar,
-                  log=None if self.bar or self.log is None else
-                  (lambda line: self.log(f"{self.section} {command} {line}")))
+                  jobs=self.jobs, progress=self.bar, log=self._point_log(command))
+
+    def prefetch_points(self, command: str, points) -> None:
+        """As :meth:`prefetch`, for an explicit list of parameter dicts (points no product of
+        axes spans), all in one pool, so that one long run does not hold up the others."""
+        if self.store is None or (self.jobs or 1) == 1 or not points:
+            return
+        from ..sweep import run_points
+
+        run_points(command, points, store=self.store, jobs=self.jobs, progress=self.bar,
+                   log=self._point_log(command))
+
+    def _point_log(self, command):
+        if self.bar or self.log is None:
+            return None
+        return lambda line: self.log(f"{self.section} {command} {line}")

@@ -13,7 +13,7 @@ from .runners import get_runner
 from .spec import SweepSpec, load_spec
 from .store import DEFAULT_STORE, Record, ResultStore, code_version, point_key, record_key
 
-__all__ = ["run_sweep", "run_point", "SweepResult"]
+__all__ = ["run_sweep", "run_points", "run_point", "SweepResult"]
 
 
 @dataclass
@@ -202,12 +202,39 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
     """
     t0 = time.perf_counter()
     sp = load_spec(spec)
-    runner = get_runner(sp.command)
     points = sp.points()
-    executor = make_executor(jobs, dask, dask_local, n_tasks=len(points))
+    records, name, workers, computed = _compute(
+        sp.command, points, sp.name or sp.command, store=store,
+        executor=make_executor(jobs, dask, dask_local, n_tasks=len(points)),
+        reuse_stale=reuse_stale, retry_failed=retry_failed, progress=progress,
+        durable=durable, log=log)
+    return SweepResult(spec=sp, records=records, store=None if store is None else str(
+                       Path(store.path if isinstance(store, ResultStore) else store)),
+                       executor=name, workers=workers, computed=computed,
+                       cached=len(points) - computed, wall_time=time.perf_counter() - t0)
+
+
+def run_points(command: str, points, *, store=DEFAULT_STORE, jobs: int | None = None,
+               progress: bool | None = None, log=None) -> list:
+    """Like :func:`run_sweep`, for an explicit list of parameter points of one runner (points
+    that no product of axes spans, e.g. each formulation with its own step control): compute
+    those the store lacks in one pool of ``jobs`` workers; returns their records in order."""
+    runner = get_runner(command)
+    pts = [runner.normalize(dict(p)) for p in points]
+    return _compute(command, pts, command, store=store,
+                    executor=make_executor(jobs, None, None, n_tasks=len(pts)),
+                    reuse_stale=False, retry_failed=False, progress=progress, durable=False,
+                    log=log)[0]
+
+
+def _compute(command, points, label, *, store, executor, reuse_stale, retry_failed, progress,
+             durable, log):
+    """The records of ``points`` (normalised params of runner ``command``): the store's, the
+    others computed by ``executor``.  Returns (records, executor name, workers, computed)."""
+    runner = get_runner(command)
     st = _open_store(store)
     try:
-        keys = [point_key(sp.command, p) for p in points]
+        keys = [point_key(command, p) for p in points]
         found = st.lookup(keys) if st is not None else {}
         records: list = [None] * len(points)
         todo = []
@@ -222,12 +249,12 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
             from tqdm import tqdm
 
             show = sys.stderr.isatty() if progress is None else bool(progress)
-            with executor as ex, tqdm(total=len(todo), desc=sp.name or sp.command, unit="pt",
+            with executor as ex, tqdm(total=len(todo), desc=label, unit="pt",
                                       disable=not show, file=sys.stderr,
                                       dynamic_ncols=True) as bar:
                 name, workers = ex.name, ex.workers
                 for done, (i, outcome) in enumerate(ex.run(runner.func, todo), 1):
-                    records[i] = _save(st, sp.command, points[i], _check_version(outcome),
+                    records[i] = _save(st, command, points[i], _check_version(outcome),
                                        durable)
                     bar.update(1)
                     if log is not None:
@@ -236,10 +263,7 @@ def run_sweep(spec, *, store=DEFAULT_STORE, jobs: int | None = None, dask: str |
                             f"({float(w) if isinstance(w, (int, float)) else float('nan'):.1f} s)")
                     if not records[i].ok:
                         bar.set_postfix_str(f"{records[i].status}: {records[i].message}"[:40])
-        return SweepResult(spec=sp, records=records,
-                           store=str(Path(st.path)) if st is not None else None,
-                           executor=name, workers=workers, computed=len(todo),
-                           cached=len(points) - len(todo), wall_time=time.perf_counter() - t0)
+        return records, name, workers, len(todo)
     finally:
         if st is not None and st is not store:
             st.close()

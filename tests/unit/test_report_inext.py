@@ -188,9 +188,10 @@ class _Recorder:
 
 def test_full_mode_shares_runs_through_the_store_keys():
     """Full mode: the drift asks for exactly the swimmers section's case-6 points (every
-    formulation), and the robustness run at eps = 1 is the accuracy curve's N = 64 point, so
-    neither is computed twice (before: 8 drift runs of 50 time units at N = 32 and 8 eps = 1
-    runs of their own)."""
+    formulation), so none is computed twice (before: 8 drift runs of 50 time units at N = 32);
+    and the section's up-front prefetch (``_planned_points``) holds every point its serial
+    loops ask for (curves at every step control, robustness ladders), so no run of them is
+    left to the section's own process."""
     import json
 
     from rftbench.report.compute.sim import compute_swimmers
@@ -204,11 +205,15 @@ def test_full_mode_shares_runs_through_the_store_keys():
     ci._drift(rec, meths, False, {})
     drift = [key(p) for p in rec.points]
     assert len(drift) == len(meths) and set(drift) <= swim
-    for m in ("method_a", "method_b"):
-        rec.points.clear()
-        ci._curve(rec, m, meths[m], False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF)
-        curve = {key(p) for p in rec.points}
-        rec.points.clear()
-        ci._robustness(rec, {m: meths[m]}, False)
-        robust = [key(p) for p in rec.points]
-        assert robust[0] in curve, m                           # eps = 1 at N = 64
+    planned = {key(rec.norm(dict(p))) for p in ci._planned_points(
+        meths, False, [("6", 10.0, [5.0, 10.0]), ("semicircle", ci.SEMI_T, None)])}
+    rec.points.clear()
+    fine = {m: ci._curve(rec, m, c, False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF)
+            for m, c in meths.items()}
+    ci._paths(rec, meths, False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF, fine)
+    ci._robustness(rec, meths, False)
+    asked = [key(p) for p in rec.points]
+    assert asked and set(asked) <= planned
+    assert any(json.loads(k).get("amplitude") == 1024.0 for k in planned)
+    assert {json.loads(k)["t_end"] for k in planned
+            if json.loads(k).get("amplitude") not in (None, 1.0)} == {3.0}

@@ -29,7 +29,7 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   (quick: 128, 256; rtol 1e-10), same ladders.
 * **Robustness**: the largest forcing amplitude :math:`\varepsilon` of the ladder
   :data:`EPS` (case 6, :math:`\varepsilon\kappa_0`) a formulation integrates without a solver
-  failure (N = 64, 10 periods, eps up to 1024, until the first failure; quick: N = 16, one period, eps <= 16: at eps = 64 one period
+  failure (N = 64, 3 periods (:data:`ROBUST`), eps up to 1024, until the first failure; quick: N = 16, one period, eps <= 16: at eps = 64 one period
   cost up to 18 s per formulation on the loaded machine, at eps = 256 up to 33 s), and the
   smallest N of the ladder at
   which case 6's D is within 1 % of :data:`D_REF`.  Quick mode runs the tolerance-driven
@@ -134,16 +134,21 @@ def _ladder(cls, quick):
     return method_ns(cls, NS[0] if quick else NS[1], quick)
 
 
+def _curve_params(m, cls, quick, case, t_end, window, step) -> list:
+    """The ``simulate`` points of :func:`_curve` (its ladder at ``step``)."""
+    return [{k: v for k, v in dict(case=case, method=m, n=n, t_end=t_end, window=window,
+                                   samples_per_period=WINDOW_SAMPLES, **step).items()
+             if v is not None} for n in _ladder(cls, quick) if n >= cls.min_n]
+
+
 def _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step=None):
     """Runs of formulation ``m`` along its ladder at ``step`` (default: its fine step
     control, :func:`_step`): [{n, step, value, error (relative to ``ref``), wall, steps, ...}]."""
     step = step or _step(cls, quick, t_end)
     pts = []
-    for n in _ladder(cls, quick):
-        if n < cls.min_n:
-            continue
-        r = _sim(ctx, case=case, method=m, n=n, t_end=t_end, window=window,
-                 samples_per_period=WINDOW_SAMPLES, **step)
+    for params in _curve_params(m, cls, quick, case, t_end, window, step):
+        n = params["n"]
+        r = _sim(ctx, **params)
         v = value(r) if ok(r) else None
         if v is None:
             pts.append({"n": n, "step": step, "value": None, "error": None, "wall": None,
@@ -171,22 +176,32 @@ def pareto_front(pts) -> list:
 
 def _paths(ctx, meths, quick, case, t_end, window, value, ref, fine):
     """Every formulation's (N, step) points for one problem: its fine-step curve ``fine[m]``
-    plus the coarser steps (:func:`_coarse_steps`); returns {m: {"points", "front"}}.  The
-    fixed-step runs (seconds each) are computed first in the report's process pool."""
-    coarse = {m: _coarse_steps(_step(cls, quick, t_end)) for m, cls in meths.items()}
-    for m, cls in meths.items():
-        if "dt" in coarse[m][0]:
-            ctx.prefetch("simulate", {"case": case, "method": m, "t_end": t_end,
-                                      "window": window, "samples_per_period": WINDOW_SAMPLES},
-                         {"n": [n for n in _ladder(cls, quick) if n >= cls.min_n],
-                          "dt": [s["dt"] for s in coarse[m]]})
+    plus the coarser steps (:func:`_coarse_steps`); returns {m: {"points", "front"}}."""
     out = {}
     for m, cls in meths.items():
         pts = list(fine[m])
-        for step in coarse[m]:
+        for step in _coarse_steps(_step(cls, quick, t_end)):
             pts += _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step)
         out[m] = {"points": pts, "front": pareto_front(pts)}
     return out
+
+
+def _planned_points(meths, quick, problems) -> list:
+    """Every ``simulate`` point of the accuracy-per-cost curves (``problems``: (case, t_end,
+    window) with a reference) and of the robustness ladders, robustness first (its large
+    amplitudes are the section's longest runs), then the curves, finest N first: computed
+    up front in one process pool (:meth:`ReportContext.prefetch_points`) so the section's
+    serial loops below read the store.  A ladder's amplitudes past its first failure are
+    computed too (cheap: the failures measured happen within the first 0.3 periods)."""
+    robust = [_robust_params(m, cls, quick, eps) for m, cls in meths.items()
+              for eps in EPS[0 if quick else 1]]
+    curves = []
+    for case, t_end, window in problems:
+        for m, cls in meths.items():
+            fine = _step(cls, quick, t_end)
+            for step in [fine] + _coarse_steps(fine):
+                curves += _curve_params(m, cls, quick, case, t_end, window, step)
+    return robust + sorted(curves, key=lambda p: -p["n"])
 
 
 def _case7_reference(ctx, window):
@@ -222,18 +237,29 @@ def _cheapest(pts, target):
     return min(good, key=lambda p: p["wall"]) if good else None
 
 
+#: (N, periods) of the robustness runs (quick, full).  Full: 3 periods (10 until
+#: 2026-12-18): every failure of the 10-period ladders happened in the first period (at
+#: t <= 0.26, measured at 285d531: method_b and method_b_bdf2 at eps = 64, moreau at 64,
+#: method_a_printed at 1024, penalty at 1024), so the verdicts are the same, and the longest
+#: run (method_a_printed at eps = 256: 4.5e6 IDAS steps, 417 s) costs 3/10 of it
+ROBUST = ((16, 1.0), (64, 3.0))
+
+
+def _robust_params(m, cls, quick, eps) -> dict:
+    n, t_end = ROBUST[0 if quick else 1]
+    nn = min(max(n, cls.min_n), cls.max_n or n)
+    return dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps, samples_per_period=10,
+                **_step(cls, quick))
+
+
 def _robustness(ctx, meths, quick):
-    n, t_end = (16, 1.0) if quick else (64, 10.0)
     out = {}
     for m, cls in meths.items():
-        nn = min(max(n, cls.min_n), cls.max_n or n)
         runs = []
         for eps in EPS[0 if quick else 1]:
-            # the window of the accuracy runs: at eps = 1 (full mode) the same store point as
-            # the case-6 curve's N = 64 run, not a second run
-            r = _sim(ctx, case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
-                     window=[5.0, 10.0] if t_end == 10.0 else None,
-                     samples_per_period=10, **_step(cls, quick))
+            params = _robust_params(m, cls, quick, eps)
+            nn, t_end = params["n"], params["t_end"]
+            r = _sim(ctx, **params)
             good = ok(r)
             runs.append({"eps": eps, "ok": good, "status": r.get("status"),
                          "message": (r.get("message") or "")[:160], "wall": r.get("wall_time_s"),
@@ -532,11 +558,18 @@ def compute_inextensibility(ctx) -> dict:
                    "7": (lambda r: (None if r.get("speed_magnitude") is None else
                                     (window[1] - window[0]) * r["speed_magnitude"]), None,
                          "|X_c(10) - X_c(5)| (centroid, frame-free)", "|dX_c|", None)}
+    refs = {}
+    for case in ACC_CASES[0 if q else 1]:
+        ref, how = observables[case][1], observables[case][4]
+        refs[case] = _case7_reference(ctx, window) if ref is None else (ref, how)
+    semi_ref, semi_unc, semi_ns = _semicircle_reference(ctx)
+    ctx.prefetch_points("simulate", _planned_points(
+        meths, q, [(c, 10.0, window) for c, (r, _) in refs.items() if r is not None] +
+        ([("semicircle", SEMI_T, None)] if semi_ref is not None else [])))
     cases = {}
     for case in ACC_CASES[0 if q else 1]:
-        value, ref, what, short, how = observables[case]
-        if ref is None:
-            ref, how = _case7_reference(ctx, window)
+        value, _, what, short, _ = observables[case]
+        ref, how = refs[case]
         if ref is None:
             cases[case] = {"what": what, "short": short, "ref": None, "ref_how": how,
                            "fine": {}, "paths": {}}
@@ -546,7 +579,6 @@ def compute_inextensibility(ctx) -> dict:
         cases[case] = {"what": what, "short": short, "ref": ref, "ref_how": how, "fine": fine,
                        "paths": _paths(ctx, meths, q, case, 10.0, window, value, ref, fine)}
     case6 = cases["6"]["fine"]
-    semi_ref, semi_unc, semi_ns = _semicircle_reference(ctx)
     semi, semi_paths = {}, {}
     if semi_ref is not None:
         def end_to_end(r):

@@ -218,13 +218,19 @@ def run_points(command: str, points, *, store=DEFAULT_STORE, jobs: int | None = 
                progress: bool | None = None, log=None) -> list:
     """Like :func:`run_sweep`, for an explicit list of parameter points of one runner (points
     that no product of axes spans, e.g. each formulation with its own step control): compute
-    those the store lacks in one pool of ``jobs`` workers; returns their records in order."""
+    those the store lacks in one pool of ``jobs`` workers (a point given twice is computed
+    once); returns their records in the order given."""
     runner = get_runner(command)
     pts = [runner.normalize(dict(p)) for p in points]
-    return _compute(command, pts, command, store=store,
-                    executor=make_executor(jobs, None, None, n_tasks=len(pts)),
+    first = {}
+    for p in pts:
+        first.setdefault(point_key(command, p), p)
+    recs = _compute(command, list(first.values()), command, store=store,
+                    executor=make_executor(jobs, None, None, n_tasks=len(first)),
                     reuse_stale=False, retry_failed=False, progress=progress, durable=False,
                     log=log)[0]
+    by_key = dict(zip(first, recs))
+    return [by_key[point_key(command, p)] for p in pts]
 
 
 def _compute(command, points, label, *, store, executor, reuse_stale, retry_failed, progress,

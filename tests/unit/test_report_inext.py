@@ -188,10 +188,11 @@ class _Recorder:
 
 def test_full_mode_shares_runs_through_the_store_keys():
     """Full mode: the drift asks for exactly the swimmers section's case-6 points (every
-    formulation), so none is computed twice (before: 8 drift runs of 50 time units at N = 32);
-    and the section's up-front prefetch (``_planned_points``) holds every point its serial
-    loops ask for (curves at every step control, robustness ladders), so no run of them is
-    left to the section's own process."""
+    formulation), and the robustness run at eps = 1 is the accuracy curve's N = 64 point, so
+    neither is computed twice (before: 8 drift runs of 50 time units at N = 32 and 8 eps = 1
+    runs of their own); the section's up-front prefetch (``_planned_points``) holds every
+    point of its curves at every step control and the robustness amplitudes up to 16, so
+    none of them is left to the section's own process."""
     import json
 
     from rftbench.report.compute.sim import compute_swimmers
@@ -210,10 +211,46 @@ def test_full_mode_shares_runs_through_the_store_keys():
     rec.points.clear()
     fine = {m: ci._curve(rec, m, c, False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF)
             for m, c in meths.items()}
+    curve64 = {key(p) for p in rec.points if p["n"] == 64}
     ci._paths(rec, meths, False, "6", 10.0, [5.0, 10.0], lambda r: None, ci.D_REF, fine)
-    ci._robustness(rec, meths, False)
     asked = [key(p) for p in rec.points]
     assert asked and set(asked) <= planned
-    assert any(json.loads(k).get("amplitude") == 1024.0 for k in planned)
-    assert {json.loads(k)["t_end"] for k in planned
-            if json.loads(k).get("amplitude") not in (None, 1.0)} == {3.0}
+    for m in meths:
+        rec.points.clear()
+        ci._robustness(rec, {m: meths[m]}, False)      # every run fails here: eps = 1 only
+        (robust,) = [key(p) for p in rec.points]
+        assert robust in planned, m
+        if 64 in ci._ladder(meths[m], False):
+            assert robust in curve64, m                 # eps = 1 is the N = 64 point
+    eps = {json.loads(k).get("amplitude") for k in planned}
+    assert eps == {1.0, 4.0, 16.0}                 # larger ones: rounds of survivors
+
+
+def test_robustness_rounds_run_exactly_the_serial_loops_points():
+    """Full mode: the amplitudes above 16 are prefetched round by round for the formulations
+    that survived the previous amplitude (planted failures: moreau at 64, penalty at 256), so
+    the pool computes the same runs as the serial loop and none past a failure."""
+    meths = {m: c for m, c in ci.formulations().items() if m in ("method_a", "moreau", "penalty")}
+    fail = {("moreau", 64.0), ("penalty", 256.0)}
+
+    class Ctx(_Recorder):
+        store, jobs = object(), 2
+
+        def __init__(self):
+            super().__init__()
+            self.rounds = []
+
+        def prefetch_points(self, command, points):
+            self.rounds.append(sorted((p["method"], p["amplitude"]) for p in points))
+
+        def compute(self, command, params):
+            bad = (params["method"], params.get("amplitude", 1.0)) in fail
+            return {"status": "failed" if bad else "success", "message": ""}, None
+
+    ctx = Ctx()
+    ci._prefetch_robustness(ctx, meths, False)
+    assert ctx.rounds == [[("method_a", 64.0), ("moreau", 64.0), ("penalty", 64.0)],
+                          [("method_a", 256.0), ("penalty", 256.0)], [("method_a", 1024.0)]]
+    robust = ci._robustness(ctx, meths, False)
+    assert {m: r["largest"] for m, r in robust.items()} == {"method_a": 1024.0, "moreau": 16.0,
+                                                           "penalty": 64.0}

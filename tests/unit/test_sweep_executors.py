@@ -131,13 +131,15 @@ def test_missing_dask_is_a_usage_error_before_the_store_is_touched(tmp_path, mon
 
 def test_run_points_matches_the_sweep_and_reads_the_store(tmp_path, serial_run, fixed_version):
     """``run_points`` (an explicit point list, the report's ``prefetch_points``): the same
-    records as the sweep of those points, in the order given, in a pool of 2; a second call
-    computes nothing."""
+    records as the sweep of those points, in the order given (a repeated point computed
+    once), in a pool of 2; a second call computes nothing."""
     from rftbench.sweep import run_points
 
     pts = [dict(r.params) for r in serial_run.records][::-1]
-    recs = run_points(SPEC["command"], pts, store=tmp_path / "s", jobs=2)
-    same_records(recs, serial_run.records[::-1])
+    recs = run_points(SPEC["command"], pts + pts[:2], store=tmp_path / "s", jobs=2)
+    same_records(recs, serial_run.records[::-1] + serial_run.records[::-1][:2])
+    with ResultStore(tmp_path / "s", version=TEST_VERSION) as st:
+        assert len(st.records(all_versions=True)) == len(pts)     # the repeats once
     again = run_points(SPEC["command"], pts, store=tmp_path / "s", jobs=2)
-    assert [r.key for r in again] == [r.key for r in recs] and all(r.cached for r in again
-                                                                   if r.ok)
+    assert [r.key for r in again] == [r.key for r in recs[:len(pts)]]
+    assert all(r.cached for r in again if r.ok)

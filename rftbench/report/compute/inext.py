@@ -29,7 +29,7 @@ sweep store (``ctx.compute``; wall times are those recorded when a point was com
   (quick: 128, 256; rtol 1e-10), same ladders.
 * **Robustness**: the largest forcing amplitude :math:`\varepsilon` of the ladder
   :data:`EPS` (case 6, :math:`\varepsilon\kappa_0`) a formulation integrates without a solver
-  failure (N = 64, 3 periods (:data:`ROBUST`), eps up to 1024, until the first failure; quick: N = 16, one period, eps <= 16: at eps = 64 one period
+  failure (N = 64, 10 periods, eps up to 1024, until the first failure; quick: N = 16, one period, eps <= 16: at eps = 64 one period
   cost up to 18 s per formulation on the loaded machine, at eps = 256 up to 33 s), and the
   smallest N of the ladder at
   which case 6's D is within 1 % of :data:`D_REF`.  Quick mode runs the tolerance-driven
@@ -188,20 +188,19 @@ def _paths(ctx, meths, quick, case, t_end, window, value, ref, fine):
 
 def _planned_points(meths, quick, problems) -> list:
     """Every ``simulate`` point of the accuracy-per-cost curves (``problems``: (case, t_end,
-    window) with a reference) and of the robustness ladders, robustness first (its large
-    amplitudes are the section's longest runs), then the curves, finest N first: computed
-    up front in one process pool (:meth:`ReportContext.prefetch_points`) so the section's
-    serial loops below read the store.  A ladder's amplitudes past its first failure are
-    computed too (cheap: the failures measured happen within the first 0.3 periods)."""
+    window) with a reference) and the robustness ladders' amplitudes up to
+    :data:`ROBUST_PREFETCH_EPS` (the larger ones: :func:`_prefetch_robustness`), finest N
+    first: computed up front in one process pool (:meth:`ReportContext.prefetch_points`) so
+    the section's serial loops below read the store."""
     robust = [_robust_params(m, cls, quick, eps) for m, cls in meths.items()
-              for eps in EPS[0 if quick else 1]]
+              for eps in EPS[0 if quick else 1] if eps <= ROBUST_PREFETCH_EPS]
     curves = []
     for case, t_end, window in problems:
         for m, cls in meths.items():
             fine = _step(cls, quick, t_end)
             for step in [fine] + _coarse_steps(fine):
                 curves += _curve_params(m, cls, quick, case, t_end, window, step)
-    return robust + sorted(curves, key=lambda p: -p["n"])
+    return sorted(robust + curves, key=lambda p: -p["n"])
 
 
 def _case7_reference(ctx, window):
@@ -237,19 +236,41 @@ def _cheapest(pts, target):
     return min(good, key=lambda p: p["wall"]) if good else None
 
 
-#: (N, periods) of the robustness runs (quick, full).  Full: 3 periods (10 until
-#: 2026-12-18): every failure of the 10-period ladders happened in the first period (at
-#: t <= 0.26, measured at 285d531: method_b and method_b_bdf2 at eps = 64, moreau at 64,
-#: method_a_printed at 1024, penalty at 1024), so the verdicts are the same, and the longest
-#: run (method_a_printed at eps = 256: 4.5e6 IDAS steps, 417 s) costs 3/10 of it
-ROBUST = ((16, 1.0), (64, 3.0))
+#: (N, t_end, window) of the robustness runs (quick, full).  Full: at eps = 1 the window of the
+#: accuracy runs, so that run is the case-6 curve's N = 64 point, not a second run.  Not
+#: shortened: IDAS's step budget ``max_num_steps`` is per output interval, so a shorter run
+#: (101 samples at least: ``output_times``) has shorter intervals and other failures (measured
+#: at 919a5f4: over 3 periods, output every 0.03, penalty integrates eps = 1024 in 448 190
+#: steps; over 10 periods, output every 0.1, it fails at t = 0.04 with "too many steps")
+ROBUST = ((16, 1.0, None), (64, 10.0, [5.0, 10.0]))
+#: amplitudes the up-front prefetch computes for every formulation (cheap); the larger ones
+#: are computed round by round for the formulations that survived the previous amplitude
+ROBUST_PREFETCH_EPS = 16.0
 
 
 def _robust_params(m, cls, quick, eps) -> dict:
-    n, t_end = ROBUST[0 if quick else 1]
+    n, t_end, window = ROBUST[0 if quick else 1]
     nn = min(max(n, cls.min_n), cls.max_n or n)
-    return dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps, samples_per_period=10,
-                **_step(cls, quick))
+    return {k: v for k, v in dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
+                                  window=window, samples_per_period=WINDOW_SAMPLES,
+                                  **_step(cls, quick)).items() if v is not None}
+
+
+def _prefetch_robustness(ctx, meths, quick) -> None:
+    """The robustness ladders' larger amplitudes in rounds: each round computes, in one pool,
+    the next amplitude of every formulation that survived the previous one, so the runs are
+    exactly those of the serial loop (:func:`_robustness`: none past a failure) but run side
+    by side."""
+    if ctx.store is None or (ctx.jobs or 1) == 1:
+        return                          # no pool: the serial loop computes each run once
+    ladder = EPS[0 if quick else 1]
+    alive = {m: cls for m, cls in meths.items()
+             if all(ok(_sim(ctx, **_robust_params(m, cls, quick, e)))
+                    for e in ladder if e <= ROBUST_PREFETCH_EPS)}
+    for eps in (e for e in ladder if e > ROBUST_PREFETCH_EPS):
+        params = {m: _robust_params(m, cls, quick, eps) for m, cls in alive.items()}
+        ctx.prefetch_points("simulate", list(params.values()))
+        alive = {m: alive[m] for m, p in params.items() if ok(_sim(ctx, **p))}
 
 
 def _robustness(ctx, meths, quick):
@@ -591,6 +612,7 @@ def compute_inextensibility(ctx) -> dict:
     for m, pts in case6.items():
         hit = next((p["n"] for p in pts if p["error"] is not None and p["error"] <= 1e-2), None)
         within[m] = hit
+    _prefetch_robustness(ctx, meths, q)
     robust = _robustness(ctx, meths, q)
     drift = _drift(ctx, meths, q, case6)
     cond = _conditioning(ctx, every, q)

@@ -235,8 +235,8 @@ def render_inextensibility(ctx, d) -> str:
             "### Robustness", ""]
     rb = next(iter(d["robust"].values()))
     out += [f"Case 6 with eps kappa0, eps in {list(EPS[0 if q else 1])} (larger ones are not "
-            f"counted after a failure), N = {rb['n']}, t in [0, {rb['t_end']:g}]"
-            f"{f' (quick mode; the full report runs N = 64 over 3 periods, eps up to {EPS[1][-1]:g})' if q else ' (3 periods: every failure of the earlier 10-period ladders happened within the first, at t <= 0.26)'}"
+            f"tried after a failure), N = {rb['n']}, t in [0, {rb['t_end']:g}]"
+            f"{f' (quick mode; the full report runs N = 64 over 10 periods, eps up to {EPS[1][-1]:g})' if q else ''}"
             "; and the smallest N of the ladder whose D is within 1 % of D_ref:", "",
             "| method | largest eps survived | first failure | smallest N within 1 % |",
             "|---|---|---|---|"]

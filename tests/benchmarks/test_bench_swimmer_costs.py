@@ -31,7 +31,10 @@ Measured (CPU s, case 6, 50 units, N = 100, one process, shared 2-core machine, 
 ``moreau`` 3.08, ``moreau_links`` 2.92, ``penalty`` 1.50, ``spectral_ct`` (N = 64) 3.86; total
 62.8, of which the fixed-step tension DAE (``method_b``, ``method_b_bdf2``) 77 %.
 Separate processes, load 4: 1.56, 1.47, 28.8 (5 units x 10), 14.9 (5 units x 10), 3.50, 3.05,
-1.77, 4.15.
+1.77, 4.15.  Since the fixed-step runs compose after 3 periods (``step_options`` gives
+``compose_after = 3``; idle machine, reference/benchmarks 0004): ``method_b`` 1.64,
+``method_b_bdf2`` 0.86, total 16.9; :func:`test_bench_composed_vs_integrated` CPU ratio 0.058
+and 0.052 against the runs integrated over all 50 units.
 """
 from __future__ import annotations
 

@@ -16,9 +16,13 @@ motion :math:`g=(R_\phi,\mathbf b)`, the same for every later period, so
 A fixed-step scheme whose step divides :math:`T` has an autonomous discrete period map, which
 contracts the shape like the continuous one: composing is then exact to round-off
 (measured, case 6, N = 100: the shape after one period and after two agree to 3e-16 for
-``method_b`` at dt = 5e-4 and ``method_b_bdf2`` at dt = 1e-3).  A tolerance-driven run takes
-other steps in every period, so its per-period motion varies at its tolerance (method_a at
-rtol 1e-9: shape residual 1e-11-1e-10, :math:`\phi` varying by 1e-8 from period to period).
+``method_b`` at dt = 5e-4 and ``method_b_bdf2`` at dt = 1e-3).  A window end off the uniform output
+grid makes the grid non-uniform; the fixed step (:func:`~rftbench.formulations.base.step_grid`)
+then need not divide the period, and the residual says so (``novel.toml``, method_b, N = 16,
+dt = 2e-3, window (2, 4.111): 2.9e-6, so the run is integrated in full).  A tolerance-driven
+run takes other steps in every period, so its per-period motion varies at its tolerance
+(method_a at rtol 1e-9: shape residual 1e-11-1e-10, :math:`\phi` varying by 1e-8 from period
+to period).
 
 :func:`compose_run` integrates the first ``m`` periods only, measures the shape residual
 :func:`rigid_fit` leaves between the states at :math:`(m-1)T` and :math:`mT`, and, if it is

@@ -7,6 +7,7 @@ round-off; where the shape is not periodic to ``compose_tol`` the whole span is 
 swimmer turns by ~2e-5 rad per period) makes an unrotated or wrongly indexed composition visible.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -128,6 +129,17 @@ def test_not_periodic_integrates_in_full_and_says_why(rotating):
     for key in SCALARS + ("x0_final", "steps", "inextensibility_error_max"):
         assert comp[key] == full[key], key
     assert comp["wall_time_s"] > full["wall_time_s"] * 0.5      # both runs' cost
+
+
+def test_step_not_dividing_the_period_is_caught():
+    """A window end off the output grid: the fixed step no longer divides the period, the
+    shape one period apart differs (2.9e-6 at N = 16), and the run is integrated in full."""
+    kw = dict(samples_per_period=20, dt=2e-3, t_end=6.0, window=(2.0, 4.111))
+    novel = str(Path(__file__).resolve().parents[2] / "examples" / "problems" / "novel.toml")
+    full = api.simulate(novel, "method_b", 16, **kw)
+    comp = api.simulate(novel, "method_b", 16, compose_after=3, **kw)
+    assert comp.composition.startswith("integrated in full") and comp.composition_residual > 1e-8
+    assert comp.displacement_window == full.displacement_window
 
 
 def test_short_run_and_failure_paths():

@@ -42,8 +42,8 @@ from ._util import InputError, Status, finite_float, interruptible, jsonable, qu
 from .collocation import (Collocation, PeriodicCollocation, PeriodicFilamentProblem,
                           cached_transcription, collocation_method)
 from .collocation.floquet import period_map_exponents
-from .composition import COMPOSE_TOL, compose_samples, composed_times, rigid_fit
 from .collocation.transcription import SCHEMES, SOLVERS
+from .composition import COMPOSE_TOL, compose_samples, composed_times, rigid_fit
 from .eigen import K_MAX_SUPPORTED, eigenvalues
 from .formulations import FORMULATIONS, Formulation, get_formulation
 from .linear.optimize import solve_linear_optimum

@@ -384,7 +384,8 @@ def compute_table(ctx) -> dict:
 
 
 #: a composed run against the same run integrated in full: the window displacements agree to
-#: this (relative; measured 2e-14-4e-14 for method_b / method_b_bdf2, cases 6-8, 10 units)
+#: this (relative; measured 2e-14-4e-14 for method_b / method_b_bdf2, cases 6-8, N = 50-100,
+#: and in the full report at 76c9210, case 8, N = 50: 7.2e-14 and 1.4e-13)
 COMPOSE_RTOL = 1e-10
 COMPOSE_CHECK_CASE = "8"
 

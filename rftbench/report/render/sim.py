@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.sim import options_text
+from ..compute.sim import COMPOSE_AFTER, COMPOSE_CHECK_CASE, options_text
 from ..context import fmt
 from ..io import pyplot, save_figure
 
@@ -12,12 +12,16 @@ GROUPS = (("nonswimmers", ["1", "2"], "fig:nonswimmers"), ("badswimmers", ["3", 
           ("goodswimmers", ["6", "7", "8", "9"], "fig:goodswimmers"))
 
 
-#: what ``compose_after`` in a step control means (swimmers and Table sections)
-COMPOSED = (" `compose_after = 3`: the fixed-step run integrates 3 periods from the straight "
-            "start and composes the rest from the last period's rigid motion "
-            "(`rftbench.composition`; exact to round-off for a step dividing the period, and "
-            "verified against runs integrated in full in the Table section); its wall time is "
-            "that of the 3 periods.")
+def _composed_note(options) -> str:
+    """What ``compose_after`` in a step control means (swimmers and Table sections), if any
+    formulation's ``options`` have it."""
+    if not any("compose_after" in o for o in options.values()):
+        return ""
+    return (f" `compose_after = {COMPOSE_AFTER}`: the fixed-step run integrates {COMPOSE_AFTER} "
+            "periods from the straight start and composes the rest from the last period's "
+            "rigid motion (`rftbench.composition`; exact to round-off for a step dividing the "
+            "period, and verified against runs integrated in full in the Table section); its "
+            f"wall time is that of the {COMPOSE_AFTER} periods.")
 
 
 def render_swimmers(ctx, d) -> str:
@@ -61,8 +65,7 @@ def render_swimmers(ctx, d) -> str:
         f"{steps}. Centroid x-displacement over [5, 50] per formulation (the spread between "
         "formulations is their space error at this N: first order for all but `method_a`, see "
         "the Table section for the convergence in N). Snapshots (coloured by time) from "
-        f"`{default}`." + (COMPOSED if any("compose_after" in o for o in d["options"].values())
-                           else ""),
+        f"`{default}`." + _composed_note(d["options"]),
         "",
         f"| case | group | {heads} | wall (s) per formulation |",
         "|---|---|" + "---|" * len(chosen) + "---|",
@@ -122,7 +125,8 @@ def _table_row(r) -> str:
 def _composition_lines(rows) -> list:
     if not rows:
         return []
-    return ["", "Composition verified (case 8, the coarsest N, 10 units integrated in full): " +
+    return ["", f"Composition verified (case {COMPOSE_CHECK_CASE}, the coarsest N, 10 units "
+            "integrated in full): " +
             "; ".join(f"`{r['method']}` N = {r['n']}: window displacements within "
                       f"{r['relative_difference']:.1e} relative (shape residual "
                       f"{r['residual']:.1e}), wall {r['wall_composed']:.3g} s against "
@@ -149,7 +153,7 @@ def render_table(ctx, d) -> str:
         "contradicts p. Backward Euler (`method_b`) "
         "carries a time error ~8 dt in the predicted and ~0.4 dt per unit time in the observed "
         "column at its dt (method_b docstring), not removed by the extrapolation in N." +
-        (COMPOSED if any("compose_after" in o for o in d["options"].values()) else ""),
+        _composed_note(d["options"]),
         "",
         *rows,
         *_composition_lines(d.get("composition") or []),

@@ -472,17 +472,16 @@ def _solve_composed(formulation, p, T, t_eval, m, tol, steps):
         return part, dict(info, composition="failed within the integrated periods")
     ia, ib = (int(np.argmin(np.abs(t_int - k * P))) for k in (m - 1, m))
     phi, shift, res = rigid_fit(part.X[ia], part.X[ib])
-    info.update(composition_residual=res, rotation_per_period=phi,
-                # the later samples are rigid copies: their stretch is their source's, measured
-                # here without the copies' rotation round-off
-                inextensibility_error_max=dg.inextensibility_error(part))
+    info.update(composition_residual=res, rotation_per_period=phi)
     if res <= tol:
         raw = compose_samples(part.raw, t_eval, src, j, phi, shift)
+        # the later samples are rigid copies: their stretch is their source's, measured here
+        # without the copies' rotation round-off
         return (replace(part, raw=raw, options=dict(part.options, t_span=(0.0, T))),
-                dict(info, composition="composed"))
+                dict(info, composition="composed",
+                     inextensibility_error_max=dg.inextensibility_error(part)))
     full = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, **steps)
     full.wall_time_s += part.wall_time_s
-    del info["inextensibility_error_max"]
     return full, dict(info, periods_integrated=T / P, composition=(
         f"integrated in full: the shape residual over period {m}, {res:.2e}, exceeds "
         f"compose_tol = {tol:g}"))

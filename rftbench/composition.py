@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from .formulations.base import RawSolution
+
 __all__ = ["rigid_fit", "composed_times", "compose_samples", "COMPOSE_TOL"]
 
 #: default largest shape residual (max node distance, filament length 1) between the states one
@@ -112,8 +114,6 @@ def compose_samples(raw, t_eval, src, j, phi: float, shift: np.ndarray):
     :class:`~rftbench.formulations.base.RawSolution` at ``t_int``): sample ``src[k]`` moved
     by :math:`g^{j_k}`; the curvature and tension are frame-indifferent (copied), the tangent
     angles turn by :math:`j\phi`."""
-    from .formulations.base import RawSolution
-
     jmax = int(j.max(initial=0))
     # g^j = (R_{j phi}, b_j), b_{j+1} = R_phi b_j + b: the rotation by its angle, not by powers
     Rs = np.stack([rotation(k * phi) for k in range(jmax + 1)])

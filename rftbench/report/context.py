@@ -146,13 +146,19 @@ class ReportContext:
         rec = run_point(command, params, self.store)
         return rec.result, rec.arrays
 
+    @property
+    def pooled(self) -> bool:
+        """Whether prefetches run (a store and more than one job); else each point is computed
+        by :meth:`compute` where it is asked for."""
+        return self.store is not None and (self.jobs or 1) > 1
+
     def prefetch(self, command: str, fixed: dict, axes: dict) -> None:
         """Compute the points of ``fixed`` x ``axes`` (a sweep spec) that the store lacks, in
         a process pool of ``jobs`` workers; later :meth:`compute` calls of those points read
         the store.  A no-op without a store or with ``jobs == 1`` (each point is then computed
         by :meth:`compute` in this process, with the same result).  Progress as
         :meth:`items`: the sweep's bar on a terminal, else a line per computed point."""
-        if self.store is None or (self.jobs or 1) == 1:
+        if not self.pooled:
             return
         from ..sweep import run_sweep
 
@@ -162,7 +168,7 @@ class ReportContext:
     def prefetch_points(self, command: str, points) -> None:
         """As :meth:`prefetch`, for an explicit list of parameter dicts (points no product of
         axes spans), all in one pool, so that one long run does not hold up the others."""
-        if self.store is None or (self.jobs or 1) == 1 or not points:
+        if not self.pooled or not points:
             return
         from ..sweep import run_points
 

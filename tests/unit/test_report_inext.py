@@ -234,7 +234,7 @@ def test_robustness_rounds_run_exactly_the_serial_loops_points():
     fail = {("moreau", 64.0), ("penalty", 256.0)}
 
     class Ctx(_Recorder):
-        store, jobs = object(), 2
+        pooled = True
 
         def __init__(self):
             super().__init__()

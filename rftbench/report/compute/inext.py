@@ -136,9 +136,9 @@ def _ladder(cls, quick):
 
 def _curve_params(m, cls, quick, case, t_end, window, step) -> list:
     """The ``simulate`` points of :func:`_curve` (its ladder at ``step``)."""
-    return [{k: v for k, v in dict(case=case, method=m, n=n, t_end=t_end, window=window,
-                                   samples_per_period=WINDOW_SAMPLES, **step).items()
-             if v is not None} for n in _ladder(cls, quick) if n >= cls.min_n]
+    return [dict(case=case, method=m, n=n, t_end=t_end, window=window,
+                 samples_per_period=WINDOW_SAMPLES, **step)
+            for n in _ladder(cls, quick) if n >= cls.min_n]
 
 
 def _curve(ctx, m, cls, quick, case, t_end, window, value, ref, step=None):
@@ -251,9 +251,8 @@ ROBUST_PREFETCH_EPS = 16.0
 def _robust_params(m, cls, quick, eps) -> dict:
     n, t_end, window = ROBUST[0 if quick else 1]
     nn = min(max(n, cls.min_n), cls.max_n or n)
-    return {k: v for k, v in dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps,
-                                  window=window, samples_per_period=WINDOW_SAMPLES,
-                                  **_step(cls, quick)).items() if v is not None}
+    return dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps, window=window,
+                samples_per_period=WINDOW_SAMPLES, **_step(cls, quick))
 
 
 def _prefetch_robustness(ctx, meths, quick) -> None:
@@ -261,7 +260,7 @@ def _prefetch_robustness(ctx, meths, quick) -> None:
     the next amplitude of every formulation that survived the previous one, so the runs are
     exactly those of the serial loop (:func:`_robustness`: none past a failure) but run side
     by side."""
-    if ctx.store is None or (ctx.jobs or 1) == 1:
+    if not ctx.pooled:
         return                          # no pool: the serial loop computes each run once
     ladder = EPS[0 if quick else 1]
     alive = {m: cls for m, cls in meths.items()

@@ -416,6 +416,9 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
     _check_cost(n, T, dt, int(min(m, 1e15)) + 1, allow_large)    # before allocating anything
     t_eval = output_times(T, p.period, spp, window)
     steps = {"rtol": rtol, "dt": dt, "progress": progress}
+    compose_tol = finite_float(compose_tol, "compose_tol")      # checked with or without
+    if not compose_tol > 0:                                      # compose_after
+        raise InputError(f"compose_tol must be > 0, got {compose_tol:g}")
     if compose_after is None:
         traj = formulation.solve(p.shape, (0.0, T), t_eval=t_eval, **steps)
         comp = {}
@@ -456,9 +459,6 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
 
 def _solve_composed(formulation, p, T, t_eval, m, tol, steps):
     """:func:`simulate`'s run with ``compose_after = m``: (trajectory, composition record)."""
-    tol = finite_float(tol, "compose_tol")
-    if not tol > 0:
-        raise InputError(f"compose_tol must be > 0, got {tol:g}")
     P = p.period
     info = {"compose_after": m, "compose_tol": tol, "periods_integrated": T / P,
             "composition_residual": None, "rotation_per_period": None}

@@ -115,7 +115,7 @@ def test_composition_check_compares_against_the_full_run(tmp_path, monkeypatch):
     """The Table section's check of the composed fixed-step runs (``_composition_checks``):
     passes on the real runs (method_b, N = 8: composed and integrated in full agree to
     round-off), skips tolerance-driven formulations, and fails when the composed window
-    displacement is off by 1e-9 relative (planted)."""
+    displacement is off by 2e-10 relative (planted: twice the tolerance)."""
     from rftbench.report.context import ReportContext
 
     plan = {"method_b": [8, 16], "method_a": [8]}
@@ -130,10 +130,10 @@ def test_composition_check_compares_against_the_full_run(tmp_path, monkeypatch):
     def skewed(ctx, case, method, n, t_end, **kw):
         res, arr = real(ctx, case, method, n, t_end, **kw)
         if "compose_after" in kw:
-            res = dict(res, displacement_window=res["displacement_window"] * (1 + 1e-9))
+            res = dict(res, displacement_window=res["displacement_window"] * (1 + 2e-10))
         return res, arr
 
     monkeypatch.setattr(ss, "sim", skewed)
     ctx = ReportContext(out=tmp_path, quick=True)
     ss._composition_checks(ctx, plan, opts)
-    assert not ctx.matrix[0]["passed"] and "1.0e-09" in ctx.matrix[0]["detail"]
+    assert not ctx.matrix[0]["passed"] and "2.0e-10" in ctx.matrix[0]["detail"]

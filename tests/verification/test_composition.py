@@ -158,6 +158,7 @@ def test_short_run_and_failure_paths():
     ({"compose_after": 2.5}, "compose_after must be an integer"),
     ({"compose_after": 3, "compose_tol": float("nan")}, "compose_tol"),
     ({"compose_after": 3, "compose_tol": -1.0}, "compose_tol must be > 0"),
+    ({"compose_tol": 0.0}, "compose_tol must be > 0"),         # without compose_after too
 ])
 def test_bad_composition_input(kw, msg):
     with pytest.raises(InputError, match=msg):

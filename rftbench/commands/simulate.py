@@ -15,6 +15,7 @@ import os
 
 from .._util import InputError, atomic_write_npz, check_writable, dumps
 from ..api import methods, simulate
+from ..composition import COMPOSE_TOL
 from ._common import (add_beta_arg, add_problem_args, add_run_guards, emit, finite_float_arg,
                       method_with_beta, positive_float, positive_int, problem_from_args,
                       status_line, strict_exit, table)
@@ -49,6 +50,9 @@ def register(sub) -> None:
                    metavar="M", help="integrate M periods and compose the rest from the last "
                    "period's rigid motion, if the shape is periodic there (exact for a fixed "
                    "step dividing the period; else the whole span is integrated)")
+    p.add_argument("--compose-tol", type=positive_float("compose-tol"), default=COMPOSE_TOL,
+                   metavar="TOL", help="largest shape residual over the last integrated period "
+                   f"(max node distance) at which --compose-after composes (default {COMPOSE_TOL:g})")
     p.add_argument("--save", metavar="FILE.npz", default=None,
                    help="write t, X, kappa, s_kappa (+ theta, tension) and the result JSON")
     p.add_argument("--animate", metavar="FILE.gif", default=None,
@@ -96,7 +100,7 @@ def run_simulate(args) -> int:
                    window=args.window, rtol=args.rtol, dt=args.dt,
                    samples_per_period=args.samples_per_period, trajectory=keep,
                    progress=not args.json, allow_large=args.allow_large,
-                   compose_after=args.compose_after)
+                   compose_after=args.compose_after, compose_tol=args.compose_tol)
     out = res.to_dict()
     if args.beta is not None:
         out["beta"] = method.default_beta

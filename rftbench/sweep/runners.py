@@ -49,6 +49,7 @@ import numpy as np
 
 from .._util import InputError
 from ..api import OPTIMIZE_SOLVERS, Problem, linear_theory, optimal_forcing, periodic_orbit, simulate
+from ..composition import COMPOSE_TOL
 from ..formulations import get_formulation
 from ..formulations.base import formulation_fingerprint
 
@@ -362,12 +363,15 @@ def _run_linear(p):
     Param("samples_per_period", "int", 50, minimum=4),
     Param("compose_after", "int", None, nullable=True, minimum=2,
           help="integrate this many periods, compose the rest (rftbench.composition)"),
+    Param("compose_tol", "float", COMPOSE_TOL, minimum=0.0, exclusive=True,
+          help="largest shape residual (max node distance) at which a run is composed"),
 ), description="time-stepping simulation (rftbench simulate)", validate=lambda p: _check_simulate(p))
 def _run_simulate(p):
     return _split(simulate(_problem(p), p["method"], p["n"], t_end=p["t_end"],
                            window=tuple(p["window"]) if p["window"] else None, rtol=p["rtol"],
                            dt=p["dt"], samples_per_period=p["samples_per_period"],
-                           trajectory=True, compose_after=p["compose_after"]))
+                           trajectory=True, compose_after=p["compose_after"],
+                           compose_tol=p["compose_tol"]))
 
 
 @register_runner("periodic", params=_PROBLEM + (

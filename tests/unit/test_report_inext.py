@@ -254,3 +254,46 @@ def test_robustness_rounds_run_exactly_the_serial_loops_points():
     robust = ci._robustness(ctx, meths, False)
     assert {m: r["largest"] for m, r in robust.items()} == {"method_a": 1024.0, "moreau": 16.0,
                                                            "penalty": 64.0}
+
+
+def test_robustness_composes_past_eps_1_in_full_mode_only():
+    """The full report's robustness runs past eps = 1 integrate 3 periods and compose the rest
+    (tolerance ROBUST_COMPOSE_TOL); eps = 1 (the accuracy curve's N = 64 point) and quick mode
+    integrate everything."""
+    cls = ci.formulations()["method_a"]
+    assert "compose_after" not in ci._robust_params("method_a", cls, False, 1.0)
+    assert "compose_after" not in ci._robust_params("method_a", cls, True, 4.0)
+    p = ci._robust_params("method_a", cls, False, 4.0)
+    assert (p["compose_after"], p["compose_tol"], p["t_end"]) == (3, 1e-6, 10.0)
+
+
+def test_robustness_text_gives_the_residual_and_the_runs_integrated_in_full():
+    from rftbench.report.render.inext import _robust_composition_lines
+
+    runs = lambda *xs: {"runs": [dict(zip(("eps", "composition", "composition_residual"), x))  # noqa: E731
+                                 for x in xs]}
+    robust = {"a": runs((1.0, None, None), (4.0, "composed", 3e-10), (16.0, "composed", 2.5e-9)),
+              "b": runs((1.0, None, None), (4.0, "integrated in full: residual 2e-6", 2e-6)),
+              "c": runs((1.0, None, None), (4.0, "failed within the integrated periods", None))}
+    (text,) = [x for x in _robust_composition_lines(robust) if x]
+    assert "the largest residual of the 2 composed runs is 2.50e-09 (a, eps = 16)" in text
+    assert text.endswith("Integrated in full: b at eps = 4 (integrated in full: residual 2e-6).")
+    assert _robust_composition_lines({"a": runs((1.0, None, None))}) == []   # quick mode
+
+
+def test_a_composed_robustness_run_has_the_verdict_of_the_full_run():
+    """method_a at eps = 4 (N = 64, 10 periods, rtol 1e-9): composed after 3 periods it
+    succeeds like the run integrated over all 10, in fewer steps, and the composed shape
+    residual is far below the tolerance."""
+    from rftbench import api
+
+    p = ci._robust_params("method_a", ci.formulations()["method_a"], False, 4.0)
+    q = {k: v for k, v in p.items() if k not in ("case", "method", "n")}
+    full_q = {k: v for k, v in q.items() if not k.startswith("compose")}
+    comp = api.simulate(p["case"], p["method"], p["n"], **q).to_dict()
+    full = api.simulate(p["case"], p["method"], p["n"], **full_q).to_dict()
+    assert comp["status"] == full["status"] == "success"
+    assert comp["composition"] == "composed" and comp["composition_residual"] < 1e-8
+    assert comp["steps"] < 0.5 * full["steps"]
+    # the composed periods repeat the last integrated one: D to the per-period variation
+    assert abs(comp["displacement_window"] - full["displacement_window"]) < 1e-6

@@ -246,13 +246,27 @@ ROBUST = ((16, 1.0, None), (64, 10.0, [5.0, 10.0]))
 #: amplitudes the up-front prefetch computes for every formulation (cheap); the larger ones
 #: are computed round by round for the formulations that survived the previous amplitude
 ROBUST_PREFETCH_EPS = 16.0
+#: Full mode, eps > 1: integrate the first ROBUST_COMPOSE_AFTER periods and compose the rest
+#: (``simulate(compose_after=)``) when the shape one period apart agrees there to
+#: ROBUST_COMPOSE_TOL (max node distance, length 1), else integrate all 10.  The verdict is
+#: survival: every failure of the 10-period runs is within the first 0.3 time units
+#: (76c9210), the output grid of the integrated part is the 10-period run's (so the same
+#: per-interval step budget and the same run up to t = 3), and the composed periods repeat a
+#: periodic one.  1e-6 is 400x the largest residual measured at rtol 1e-9 (2.5e-9: method_a,
+#: eps = 1024) and far from the transient (decays like exp(-lambda_1 t)).  eps = 1 is not
+#: composed: that run is the accuracy curve's N = 64 point.
+ROBUST_COMPOSE_AFTER = 3
+ROBUST_COMPOSE_TOL = 1e-6
 
 
 def _robust_params(m, cls, quick, eps) -> dict:
     n, t_end, window = ROBUST[0 if quick else 1]
     nn = min(max(n, cls.min_n), cls.max_n or n)
-    return dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps, window=window,
-                samples_per_period=WINDOW_SAMPLES, **_step(cls, quick))
+    p = dict(case="6", method=m, n=nn, t_end=t_end, amplitude=eps, window=window,
+             samples_per_period=WINDOW_SAMPLES, **_step(cls, quick))
+    if not quick and eps != 1.0:
+        p.update(compose_after=ROBUST_COMPOSE_AFTER, compose_tol=ROBUST_COMPOSE_TOL)
+    return p
 
 
 def _prefetch_robustness(ctx, meths, quick) -> None:
@@ -283,7 +297,8 @@ def _robustness(ctx, meths, quick):
             good = ok(r)
             runs.append({"eps": eps, "ok": good, "status": r.get("status"),
                          "message": (r.get("message") or "")[:160], "wall": r.get("wall_time_s"),
-                         "steps": r.get("steps")})
+                         "steps": r.get("steps"), "composition": r.get("composition"),
+                         "composition_residual": r.get("composition_residual")})
             if not good:
                 break                   # larger amplitudes are not tried once one fails
         survived = [x["eps"] for x in runs if x["ok"]]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ..compute.inext import COARSEN, EPS, SEMI_T, TARGETS
+from ..compute.inext import (COARSEN, EPS, ROBUST_COMPOSE_AFTER, ROBUST_COMPOSE_TOL, SEMI_T,
+                             TARGETS)
 from . import markers as marker_cycle
 from ..io import pyplot, save_figure
 
@@ -244,6 +245,7 @@ def render_inextensibility(ctx, d) -> str:
         f = r["first_failure"]
         ff = f"eps = {f['eps']:g}: {f['message'] or f['status']}" if f else "none"
         out.append(f"| {m} | {_g(r['largest'])} | {ff} | {_g(d['within_1pct'].get(m))} |")
+    out += _robust_composition_lines(d["robust"])
     out += ["", "### Inextensibility drift", "",
             ("Quick mode: max_(t,i) ||X_i+1 - X_i| N - 1| over the 10-period case-6 runs at "
              "N = 32 above (the full report runs case 6 to t = 50)." if q else
@@ -284,3 +286,23 @@ def _fmt_val(x):
     if isinstance(x, (tuple, list)):            # (-eps, wall at eps = 1)
         return f"eps {-x[0]:g}"
     return f"{x:.3g} s"
+
+
+def _robust_composition_lines(robust) -> list:
+    """What the robustness runs past eps = 1 composed (full mode, :data:`ROBUST_COMPOSE_AFTER`):
+    the largest shape residual of a composed run and the runs integrated in full after all."""
+    runs = [(m, x) for m, r in robust.items() for x in r["runs"] if x.get("composition")]
+    if not runs:
+        return []
+    done = [(x["composition_residual"], m, x["eps"]) for m, x in runs
+            if x["composition"] == "composed"]
+    full = [f"{m} at eps = {x['eps']:g} ({x['composition']})" for m, x in runs
+            if x["composition"].startswith("integrated in full")]
+    worst = (f"; the largest residual of the {len(done)} composed runs is {_e(max(done)[0])} "
+             f"({max(done)[1]}, eps = {max(done)[2]:g})") if done else ""
+    return ["", f"Past eps = 1 the runs integrate the first {ROBUST_COMPOSE_AFTER} periods and "
+            "compose the rest from the last one's rigid motion when the shape one period apart "
+            f"agrees to {ROBUST_COMPOSE_TOL:g} (max node distance; `simulate(compose_after=)`), "
+            "else they integrate all 10: a failure is a failure within the integrated periods, "
+            f"on the same output grid as the 10-period run{worst}. Integrated in full: "
+            f"{'; '.join(full) if full else 'none'}."]

@@ -111,6 +111,13 @@ COST_HINT = {
 }
 
 
+#: Worker processes of a section's own prefetch pool in a parallel quick report: 1, none (the
+#: points are computed where they are asked for).  A nested pool costs each of its spawned
+#: workers ~1 s of imports and its own symbolic builds, for points of 0.1-1.5 s; the sections
+#: run side by side anyway.
+QUICK_NESTED_JOBS = 1
+
+
 def _section(ctx: ReportContext, sec) -> str:
     """Compute and render one section on ``ctx``; its wall time into ``ctx.timings``."""
     t0 = time.perf_counter()
@@ -191,7 +198,9 @@ def _run_parallel(ctx: ReportContext, secs, jobs: int, progress: bool, log) -> l
 
     Sections share results only through the store (SQLite, safe across processes); each
     section's own prefetches still use a pool of ``jobs`` (``ctx.jobs``), so a section of
-    many long runs (the full report's swimmers) is not serialised.  Item lines of
+    many long runs (the full report's swimmers) is not serialised.  Not in quick mode
+    (:data:`QUICK_NESTED_JOBS`): its prefetched points take 0.1-1.5 s each, and the sections
+    already keep the cores busy.  Item lines of
     :meth:`ReportContext.items` reach ``log`` through a queue as they happen.
 
     The workers run single-threaded BLAS (``OMP_NUM_THREADS=1`` etc., as the sweep's pools):
@@ -228,8 +237,9 @@ def _run_parallel(ctx: ReportContext, secs, jobs: int, progress: bool, log) -> l
             pool = process_pool(min(jobs, len(secs)), _init_section_worker, (queue,))
             try:
                 with children_ignore_sigint():
+                    inner = QUICK_NESTED_JOBS if ctx.quick else jobs
                     futs = {pool.submit(_section_job, s, str(ctx.out), ctx.quick,
-                                        store_path, jobs): s.key for s in order}
+                                        store_path, inner): s.key for s in order}
                 from concurrent.futures import as_completed
 
                 for fut in as_completed(futs):

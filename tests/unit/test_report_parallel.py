@@ -50,3 +50,29 @@ def test_parallel_sections_write_the_serial_report(tmp_path, monkeypatch):
 def test_unknown_section_is_a_one_line_input_error(tmp_path):
     with pytest.raises(InputError, match="unknown report section"):
         build.build_report(tmp_path / "o", sections=("eigenpairs", "nope"))
+
+
+@pytest.mark.parametrize("quick, inner", [(True, build.QUICK_NESTED_JOBS), (False, 2)])
+def test_nested_prefetch_pools_only_in_the_full_report(tmp_path, monkeypatch, quick, inner):
+    """A parallel report hands each section worker the job count of its own prefetch pool:
+    ``jobs`` in the full report, :data:`QUICK_NESTED_JOBS` (no nested pool) in quick mode."""
+    from concurrent.futures import Future
+
+    from rftbench.sweep import executors
+
+    seen = []
+
+    class Inline:                        # runs each section job here, recording its arguments
+        def submit(self, fn, *args):
+            seen.append(args)
+            fut = Future()
+            fut.set_result({"md": "", "time": 0.0, "claims": {}, "matrix": []})
+            return fut
+
+        def shutdown(self, **kw):
+            pass
+
+    monkeypatch.setattr(executors, "process_pool", lambda *a, **k: Inline())
+    build.build_report(tmp_path / "o", quick=quick, jobs=2, store=tmp_path / "s",
+                       sections=KEYS)
+    assert [a[-1] for a in seen] == [inner] * len(KEYS)

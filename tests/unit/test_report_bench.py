@@ -104,3 +104,24 @@ def test_total_error_ladder_keeps_the_declared_parity():
     full = method_ns(meths["spectral_ct"], ns, False)
     assert lad[0] == full[0] and len(lad) == len(full)
     assert all(b - a == max((full[1] - full[0]) // 2, 1) for a, b in zip(lad, lad[1:]))
+
+
+def test_each_benchmark_from_its_newest_saved_run(tmp_path, monkeypatch):
+    """A saved run may hold a few benchmarks only: the baseline takes each benchmark from the
+    newest run that has it (here b from 0002, a from 0001), and names both runs."""
+    d = tmp_path / "m"
+    d.mkdir()
+    old, new = _doc(["test_a", "test_b"]), _doc(["test_b"])
+    new["benchmarks"][0]["stats"]["mean"] = 0.25
+    new["commit_info"]["id"] = "fedcba9876543210"
+    (d / "0001_baseline.json").write_text(json.dumps(old))
+    (d / "0002_partial.json").write_text(json.dumps(new))
+    monkeypatch.setattr(sb, "benchmark_files", lambda root=None, _f=sb.benchmark_files: _f(tmp_path))
+    ctx = ReportContext(out=tmp_path / "out", quick=True)
+    b = sb.compute_baseline(ctx)
+    assert [(r["name"], r["run"], r["mean"]) for r in b["rows"]] == [
+        ("test_x::test_b", "0002", 0.25), ("test_x::test_a", "0001", 0.5)]
+    text = "\n".join(baseline_lines(b))
+    assert "each of the 2 benchmarks" in text and "fedcba987654" in text and "abcdef123456" in text
+    assert "| `test_x::test_b` | 0002 | 0.25 |" in text
+    assert "2 benchmarks from 2 saved runs" in ctx.matrix[0]["detail"]

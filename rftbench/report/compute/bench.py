@@ -87,36 +87,51 @@ def benchmark_files(root: Path | None = None) -> list[Path]:
     return []
 
 
+def _bench_name(b) -> str:
+    name = b.get("fullname", b.get("name", "?")).split("::")
+    return f"{Path(name[0]).stem}::{name[-1]}" if len(name) > 1 else name[0]
+
+
 def compute_baseline(ctx) -> dict:
-    """The newest committed pytest-benchmark run: machine, commit, and per benchmark its
-    timing statistics and work counters (``extra_info`` without the redundant keys)."""
+    """The committed pytest-benchmark baseline: per benchmark its newest saved run in the
+    newest run's machine folder (a run may record a few benchmarks only: session 10's
+    ``0004`` has 2 of 84), with its timing statistics and work counters (``extra_info``
+    without the redundant keys); the machine of the newest run, and the runs used."""
     files = benchmark_files()
     if not files:
         return {"missing": True}
-    path = files[-1]
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        ctx.check("benchmarks", "baseline JSON readable", str(path.name), False, str(exc))
-        return {"unreadable": path.name, "error": str(exc)}
-    mi, ci = doc.get("machine_info", {}), doc.get("commit_info", {})
+    newest = files[-1]
+    rows, runs, seen, head = [], [], set(), None
+    for path in reversed([p for p in files if p.parent == newest.parent]):
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            ctx.check("benchmarks", "baseline JSON readable", str(path.name), False, str(exc))
+            return {"unreadable": path.name, "error": str(exc)}
+        head = head or doc
+        new = [b for b in doc.get("benchmarks", []) if _bench_name(b) not in seen]
+        if not new:
+            continue
+        ci = doc.get("commit_info", {})
+        run = path.name.split("_")[0]
+        runs.append({"file": path.as_posix().split("reference/benchmarks/")[-1], "run": run,
+                     "count": len(new), "datetime": doc.get("datetime", "?"),
+                     "commit": str(ci.get("id", "?"))[:12], "dirty": bool(ci.get("dirty"))})
+        for b in new:
+            seen.add(_bench_name(b))
+            st = b.get("stats", {})
+            info = {k: v for k, v in (b.get("extra_info") or {}).items() if k not in SKIP_INFO}
+            rows.append({"name": _bench_name(b), "run": run, "mean": st.get("mean"),
+                         "stddev": st.get("stddev"), "rounds": st.get("rounds", "—"),
+                         "info": dict(list(info.items())[:INFO_CELLS])})
+    mi = head.get("machine_info", {})
     cpu = mi.get("cpu", {}) if isinstance(mi.get("cpu"), dict) else {}
-    rel = path.as_posix().split("reference/benchmarks/")[-1]
-    rows = []
-    for b in doc.get("benchmarks", []):
-        st = b.get("stats", {})
-        info = {k: v for k, v in (b.get("extra_info") or {}).items() if k not in SKIP_INFO}
-        name = b.get("fullname", b.get("name", "?")).split("::")
-        name = f"{Path(name[0]).stem}::{name[-1]}" if len(name) > 1 else name[0]
-        rows.append({"name": name, "mean": st.get("mean"), "stddev": st.get("stddev"),
-                     "rounds": st.get("rounds", "—"), "info": dict(list(info.items())[:INFO_CELLS])})
-    ctx.check("benchmarks", "committed baseline present and readable", rel, True,
-              f"{len(doc.get('benchmarks', []))} benchmarks")
-    return {"file": rel, "count": len(doc.get("benchmarks", [])), "datetime": doc.get("datetime", "?"),
-            "version": doc.get("version", "?"), "cpu": cpu.get("brand_raw", mi.get("processor", "?")),
+    ctx.check("benchmarks", "committed baseline present and readable", runs[0]["file"], True,
+              f"{len(rows)} benchmarks from {len(runs)} saved runs")
+    return {"file": runs[0]["file"], "count": len(rows), "runs": runs,
+            "version": head.get("version", "?"), "cpu": cpu.get("brand_raw", mi.get("processor", "?")),
             "cpus": cpu.get("count", "?"), "system": mi.get("system", "?"), "release": mi.get("release", ""),
-            "python": mi.get("python_version", "?"), "commit": str(ci.get("id", "?"))[:12],
-            "dirty": bool(ci.get("dirty")), "rows": rows}
+            "python": mi.get("python_version", "?"), "rows": rows}
 
 
 # --------------------------------------------------------------------- (b) cost per step vs N

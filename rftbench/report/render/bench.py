@@ -45,21 +45,22 @@ def baseline_lines(b) -> list[str]:
                 "(create it with the command in README, section Benchmarks)."]
     if "unreadable" in b:
         return [f"**Baseline unreadable:** `{b['unreadable']}`: {b['error']}"]
+    runs = "; ".join(f"`{r['file']}` ({r['count']}, {r['datetime']}, commit `{r['commit']}`"
+                     f"{' dirty' if r['dirty'] else ''})" for r in b["runs"])
     lines = [
-        f"Latest baseline: `reference/benchmarks/{b['file']}` ({b['count']} "
-        f"benchmarks, {b['datetime']}, pytest-benchmark {b['version']}). "
-        f"Machine: {b['cpu']}, "
-        f"{b['cpus']} logical CPUs, {b['system']} {b['release']}, "
-        f"Python {b['python']}; commit `{b['commit']}`"
-        f"{' (dirty tree)' if b['dirty'] else ''}. The machine was shared with other jobs "
-        "when the baseline was recorded: absolute times are noisy, the in-run ratios and work "
-        "counters in the last column are what the benchmarks gate on.",
+        f"Baseline: the newest saved run of each of the {b['count']} benchmarks, from "
+        f"`reference/benchmarks/`: {runs}. pytest-benchmark {b['version']}. Machine: "
+        f"{b['cpu']}, {b['cpus']} logical CPUs, {b['system']} {b['release']}, Python "
+        f"{b['python']}. The machine was shared with other jobs when the baselines were "
+        "recorded: absolute times are noisy, the in-run ratios and work counters in the last "
+        "column are what the benchmarks gate on.",
         "",
-        "| benchmark | mean (s) | stddev (s) | rounds | extra_info (work counters, accuracy, ratios) |",
-        "|---|---|---|---|---|"]
+        "| benchmark | run | mean (s) | stddev (s) | rounds | extra_info (work counters, accuracy, ratios) |",
+        "|---|---|---|---|---|---|"]
     for r in b["rows"]:
         cell = "; ".join(f"{k}={_g(v)}" for k, v in r["info"].items())
-        lines.append(f"| `{r['name']}` | {_g(r['mean'])} | {_g(r['stddev'])} | {r['rounds']} | {cell} |")
+        lines.append(f"| `{r['name']}` | {r['run']} | {_g(r['mean'])} | {_g(r['stddev'])} | "
+                     f"{r['rounds']} | {cell} |")
     return lines
 
 

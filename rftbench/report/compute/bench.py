@@ -95,7 +95,7 @@ def _bench_name(b) -> str:
 def compute_baseline(ctx) -> dict:
     """The committed pytest-benchmark baseline: per benchmark its newest saved run in the
     newest run's machine folder (a run may record a few benchmarks only: session 10's
-    ``0004`` has 2 of 84), with its timing statistics and work counters (``extra_info``
+    ``0004`` has 2 of the 85), with its timing statistics and work counters (``extra_info``
     without the redundant keys); the machine of the newest run, and the runs used."""
     files = benchmark_files()
     if not files:

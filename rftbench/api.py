@@ -396,8 +396,8 @@ def simulate(problem, method="method_a", n: int = 100, *, t_end=None, window=Non
         cannot be evaluated (a window not reached before a failure) are ``None``.  With
         ``compose_after``: ``composition`` (``"composed"``, or why not), ``periods_integrated``,
         ``composition_residual``, ``rotation_per_period``; the counters and ``wall_time_s``
-        are those of the integrated periods (of both runs where the whole span was integrated
-        after all).
+        are those of the integrated periods; where the whole span was integrated after all,
+        the counters are that run's and ``wall_time_s`` is that of both runs.
     """
     p = _problem(problem, amplitude, gamma, omega)
     cls = formulation_class(method)

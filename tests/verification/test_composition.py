@@ -175,3 +175,18 @@ def test_cli_compose_after(capfd):
     assert main(["simulate", "6", "--compose-after", "1"]) == 2
     err = capfd.readouterr().err
     assert "compose-after must be >= 2" in err and "Traceback" not in err
+
+
+def test_cli_compose_tol(capfd):
+    """``--compose-tol`` reaches ``simulate``: below the run's shape residual (round-off,
+    ~1e-16) the run is integrated in full, and a non-positive value is a one-line error."""
+    import json
+
+    assert main(["simulate", "6", "--method", "method_b", "--n", "8", "--dt", "5e-3",
+                 "--t-end", "6", "--compose-after", "3", "--compose-tol", "1e-30",
+                 "--json"]) == 0
+    out = json.loads(capfd.readouterr().out)
+    assert out["composition"].startswith("integrated in full") and out["steps"] == 1200
+    assert main(["simulate", "6", "--compose-after", "3", "--compose-tol", "0"]) == 2
+    err = capfd.readouterr().err
+    assert "compose-tol must be > 0" in err and "Traceback" not in err

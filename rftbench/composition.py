@@ -24,7 +24,7 @@ run takes other steps in every period, so its per-period motion varies at its to
 (method_a at rtol 1e-9: shape residual 1e-11-1e-10, :math:`\phi` varying by 1e-8 from period
 to period).
 
-:func:`compose_run` integrates the first ``m`` periods only, measures the shape residual
+:func:`rftbench.api.simulate` (``compose_after = m``) integrates the first ``m`` periods only, measures the shape residual
 :func:`rigid_fit` leaves between the states at :math:`(m-1)T` and :math:`mT`, and, if it is
 at most ``tol``, builds the samples after :math:`mT` from those of the last period; otherwise
 the caller integrates the whole span (the composition is never a silent approximation).
@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from .diagnostics import rotation_matrix
 from .formulations.base import RawSolution
 
 __all__ = ["rigid_fit", "composed_times", "compose_samples", "COMPOSE_TOL"]
@@ -42,12 +43,6 @@ __all__ = ["rigid_fit", "composed_times", "compose_samples", "COMPOSE_TOL"]
 #: default largest shape residual (max node distance, filament length 1) between the states one
 #: period apart at which the run is composed
 COMPOSE_TOL = 1e-10
-
-
-def rotation(phi) -> np.ndarray:
-    """The 2 x 2 rotation by ``phi``."""
-    c, s = math.cos(phi), math.sin(phi)
-    return np.array([[c, -s], [s, c]])
 
 
 def rigid_fit(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray, float]:
@@ -66,7 +61,7 @@ def rigid_fit(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray, float]:
     a, b = A - ca, B - cb
     phi = math.atan2(float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])),
                      float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
-    R = rotation(phi)
+    R = rotation_matrix(phi)
     shift = cb - R @ ca
     res = float(np.max(np.linalg.norm(B - (A @ R.T + shift), axis=1)))
     return phi, shift, res
@@ -116,9 +111,9 @@ def compose_samples(raw, t_eval, src, j, phi: float, shift: np.ndarray):
     angles turn by :math:`j\phi`."""
     jmax = int(j.max(initial=0))
     # g^j = (R_{j phi}, b_j), b_{j+1} = R_phi b_j + b: the rotation by its angle, not by powers
-    Rs = np.stack([rotation(k * phi) for k in range(jmax + 1)])
+    Rs = np.stack([rotation_matrix(k * phi) for k in range(jmax + 1)])
     bs = np.zeros((jmax + 1, 2))
-    R1 = rotation(phi)
+    R1 = rotation_matrix(phi)
     for k in range(1, jmax + 1):
         bs[k] = R1 @ bs[k - 1] + shift
     X = np.einsum("kab,knb->kna", Rs[j], raw.X[src]) + bs[j][:, None, :]

@@ -16,7 +16,8 @@ from hypothesis import given, settings, strategies as st
 from rftbench import api
 from rftbench._util import InputError
 from rftbench.cli import main
-from rftbench.composition import composed_times, compose_samples, rigid_fit, rotation
+from rftbench.composition import composed_times, compose_samples, rigid_fit
+from rftbench.diagnostics import rotation_matrix
 from rftbench.formulations.base import RawSolution
 
 ROTATING = """name = "rotating"
@@ -47,7 +48,7 @@ def _curve(rng, n=9):
        seed=st.integers(0, 2**16))
 def test_rigid_fit_recovers_a_rigid_motion(phi, bx, by, seed):
     A = _curve(np.random.default_rng(seed))
-    B = A @ rotation(phi).T + np.array([bx, by])
+    B = A @ rotation_matrix(phi).T + np.array([bx, by])
     p, b, res = rigid_fit(A, B)
     assert abs(math.remainder(p - phi, 2 * math.pi)) <= 1e-12
     assert np.max(np.abs(b - [bx, by])) <= 1e-12 and res <= 1e-12
@@ -83,7 +84,7 @@ def test_compose_samples_moves_copies_by_powers_of_g():
     def g_pow(k, X):
         Y = X
         for _ in range(k):
-            Y = Y @ rotation(phi).T + b
+            Y = Y @ rotation_matrix(phi).T + b
         return Y
     def at(tt):
         k, tau = divmod(tt, 1.0)

@@ -254,9 +254,11 @@ ROBUST_PREFETCH_EPS = 16.0
 #: per-interval step budget, and for IDAS the same run up to t = 3), and the composed periods
 #: repeat a periodic one.  method_b's 3 periods are fewer than ``LONG_RUN_STEPS``: exact
 #: Newton instead of simplified, other iterates at ``newton_tol`` (its eps = 64 failure, at
-#: t = 0.26 either way, quotes a last scaled step of 0.502 instead of 0.511).  1e-6 is 400x the largest residual measured at rtol 1e-9 (2.5e-9: method_a,
-#: eps = 1024) and far from the transient (decays like exp(-lambda_1 t)).  eps = 1 is not
-#: composed: that run is the accuracy curve's N = 64 point.
+#: t = 0.26 either way, quotes a last scaled step of 0.502 instead of 0.511).  1e-6 is 400x
+#: the largest residual measured at rtol 1e-9 (2.5e-9: method_a, eps = 1024) and far from the
+#: transient (decays like exp(-lambda_1 t)).  eps = 1 is not composed: that run is the
+#: accuracy curve's N = 64 point.  (Composing keeps the 10-period output grid, unlike the
+#: shortened horizon of ROBUST's comment.)
 ROBUST_COMPOSE_AFTER = 3
 ROBUST_COMPOSE_TOL = 1e-6
 

@@ -298,8 +298,9 @@ def _robust_composition_lines(robust) -> list:
             if x["composition"] == "composed"]
     full = [f"{m} at eps = {x['eps']:g} ({x['composition']})" for m, x in runs
             if x["composition"].startswith("integrated in full")]
-    worst = (f"; the largest residual of the {len(done)} composed runs is {_e(max(done)[0])} "
-             f"({max(done)[1]}, eps = {max(done)[2]:g})") if done else ""
+    res, m, eps = max(done) if done else (None, None, None)
+    worst = (f"; the largest residual of the {len(done)} composed runs is {_e(res)} "
+             f"({m}, eps = {eps:g})") if done else ""
     return ["", f"Past eps = 1 the runs integrate the first {ROBUST_COMPOSE_AFTER} periods and "
             "compose the rest from the last one's rigid motion when the shape one period apart "
             f"agrees to {ROBUST_COMPOSE_TOL:g} (max node distance; `simulate(compose_after=)`), "

@@ -219,13 +219,19 @@ from .._util import InputError, raise_if_interrupted
 from ..model import Forcing
 from .base import Formulation, RawSolution, SolverFailure, Tuning, register, step_grid
 
+#: outcomes of a step's Newton solve (both paths, :meth:`MethodB._newton_iterations`)
+CONVERGED, ROUNDOFF, NONFINITE_RESIDUAL, SINGULAR, NONFINITE_STEP, DIVERGED, GREW, \
+    MAX_ITERATIONS = range(8)
+
 #: A stalled Newton solve is accepted at the round-off floor if its smallest step is within
-#: this factor of the tolerance (see :meth:`MethodB._roundoff_or_fail`).
+#: this factor of the tolerance (see :meth:`MethodB._outcome`).
 ROUNDOFF_BAND = 10.0
 #: Runs of at least this many steps use simplified Newton by default (``simplified_newton``):
 #: the report's 50-unit swimmers (1e5 backward-Euler steps) and its Table runs (4e4); the
 #: convergence studies (at most 1e4 steps) keep exact Newton's iterates
 LONG_RUN_STEPS = 20_000
+#: values of ``kernel`` (:class:`MethodB`): None = numba where it imports, else numpy
+KERNELS = (None, "numba", "numpy")
 #: Default order of the polynomial extrapolation that gives Newton its first guess
 #: (``predictor``; 1 = linear, the previous default); see :meth:`MethodB._predict`
 PREDICTOR_ORDER = 4
@@ -371,6 +377,13 @@ class MethodB(Formulation):
         (:meth:`_predict`; 1..6, default :data:`PREDICTOR_ORDER` = 4; 1 is the linear guess,
         whose iterates are those of the code before this option).  The solution is the same
         to the Newton tolerance; the iteration count is not (module notes).
+    kernel : {None, "numba", "numpy"}, optional
+        Implementation of a step's Newton solve: ``"numba"``, the compiled kernel
+        (:mod:`rftbench.formulations._method_b_kernel`), or ``"numpy"``, the vectorised
+        methods of this class.  Both give the same iterates to the bit (the same operations
+        in the same order, the same LAPACK calls; tested), so the choice changes the cost
+        only.  Default ``None``: the compiled kernel where numba is installed (a dependency
+        of rftbench), else numpy.
 
     Notes
     -----
@@ -403,8 +416,14 @@ class MethodB(Formulation):
 
     def __init__(self, n, params=None, forcing=None, *, newton_tol: float = 1e-10,
                  max_newton: int = 25, consistent_start: bool | None = None,
-                 simplified_newton: bool | None = None, predictor: int = PREDICTOR_ORDER):
+                 simplified_newton: bool | None = None, predictor: int = PREDICTOR_ORDER,
+                 kernel: str | None = None):
         super().__init__(n, params, forcing)
+        if kernel not in KERNELS:
+            raise InputError(f"kernel must be one of {', '.join(map(repr, KERNELS))}, got "
+                             f"{kernel!r}")
+        self.kernel = kernel
+        self._kernel_module = None          # the compiled kernel, imported on first use
         if isinstance(predictor, bool) or int(predictor) != predictor or not 1 <= predictor <= 6:
             raise InputError(f"predictor must be an integer in 1..6, got {predictor!r}")
         self.predictor = int(predictor)
@@ -569,6 +588,7 @@ class MethodB(Formulation):
         preallocated work arrays, with ``out=`` ufunc calls (this is the inner loop of every
         Newton iteration: its cost is the number of numpy calls, not the arithmetic)."""
         self.counters.rhs_evals += 1
+        ctx = self._frame_terms(ctx)
         N, h, h2 = self.n, self.h, self._h2
         X, Q, D, F, Ft, G, s = (self._wX, self._wQ, self._wD, self._wF, self._wFt, self._wG,
                                 self._ws)
@@ -633,6 +653,7 @@ class MethodB(Formulation):
         :math:`\pm\mathbf D_j/\Delta s^2`.
         """
         N, h = self.n, self.h
+        ctx = self._frame_terms(ctx)
         tau = z[2::3]
         D = np.empty((2, N))                                   # node axis contiguous
         np.subtract(z[3::3], z[:3 * N:3], out=D[0])            # x_{j+1} - x_j (x_N = z[3N])
@@ -699,18 +720,27 @@ class MethodB(Formulation):
         :math:`\\kappa_0` at :math:`t^n` and :math:`\\kappa_{0,i}\\mathbf e^*_{{\\rm n},i}`,
         :math:`\\gamma\\mathbf e^*_{{\\rm t},i}`, history and step factor (the mobility
         :math:`\\mathbf M_i`, needed only where a Jacobian is built, on first use:
-        :meth:`_mobility`)."""
-        eti, eni = _frame(Xstar)
-        k0 = self._kappa0_nodes(t_new)
-        return {"k0en": k0[1:-1, None] * eni, "eti": eti, "get": self.params.gamma * eti,
-                "hist_i": hist[1:-1], "c": c, "bend": bend, "M": None}
+        :meth:`_mobility`).  The frame terms are computed on first use by the numpy path
+        (:meth:`_frame_terms`); the compiled kernel computes them itself from ``Xstar`` and
+        ``k0`` (:func:`~rftbench.formulations._method_b_kernel._frame`)."""
+        return {"Xstar": Xstar, "k0": self._kappa0_nodes(t_new), "hist": hist, "c": c,
+                "bend": bend, "M": None}
+
+    def _frame_terms(self, ctx):
+        """``ctx`` with the numpy path's frame terms (``eti``, ``k0en``, ``get``, ``hist_i``)
+        of :meth:`_context`, computed once."""
+        if "eti" not in ctx:
+            eti, eni = _frame(ctx["Xstar"])
+            ctx.update(k0en=ctx["k0"][1:-1, None] * eni, eti=eti, get=self.params.gamma * eti,
+                       hist_i=ctx["hist"][1:-1])
+        return ctx
 
     @staticmethod
     def _mobility(ctx):
         r""":math:`\mathbf M_i=\mathbf I+\gamma\mathbf e^*_{{\rm t},i}\mathbf e^{*\rm T}_{{\rm t},i}`
         of the step's frame, shape (2, 2, N-1), computed once per context."""
         if ctx["M"] is None:
-            e = np.ascontiguousarray(ctx["eti"].T)
+            e = np.ascontiguousarray(ctx["eti"].T)      # (after _frame_terms: _jacobian_groups)
             M = np.ascontiguousarray(ctx["get"].T)[:, None] * e[None]
             M[0, 0] += 1.0
             M[1, 1] += 1.0
@@ -836,7 +866,49 @@ class MethodB(Formulation):
 
     def _newton_iterations(self, z0, ctx, t_new, reuse: bool):
         """The Newton iterations of :meth:`_newton`; ``reuse``: keep the first factorisation
-        (simplified Newton)."""
+        (simplified Newton).  Runs the compiled kernel (:meth:`_compiled`) or the numpy
+        methods (:meth:`_iterate`), which give the same iterates; a failed or stalled solve
+        ends in :meth:`_outcome`."""
+        kern = self._compiled()
+        tol_t = max(self.newton_tol, self._tau_floor)
+        if kern is None:
+            return self._outcome(*self._iterate(z0, ctx, reuse, tol_t), t_new)
+        z = z0.copy()
+        counts = np.zeros(4, np.int64)
+        lo, up = self.lu_band
+        con = np.ascontiguousarray
+        code, it, value = kern.newton(
+            z, self.n, self.h, self._h2, con(ctx["Xstar"], dtype=float), ctx["k0"],
+            float(self.params.gamma), con(ctx["hist"], dtype=float), float(ctx["c"]),
+            float(ctx["bend"]), self._Fcoef, self._in_plus[0], self._in_minus[0], lo, up,
+            self.newton_tol, tol_t, ROUNDOFF_BAND, self.max_newton, bool(reuse), counts)
+        cn = self.counters
+        cn.rhs_evals += int(counts[0])
+        cn.newton_iterations += int(counts[1])
+        cn.jac_evals += int(counts[2])
+        cn.lu_factorizations += int(counts[3])
+        return self._outcome(code, it, value, z, t_new)
+
+    def _compiled(self):
+        """The compiled kernel module of this instance's ``kernel`` choice (imported once),
+        or None for the numpy path."""
+        if self.kernel == "numpy":
+            return None
+        if self._kernel_module is None:
+            try:
+                from . import _method_b_kernel as kern
+            except ImportError as exc:
+                if self.kernel == "numba":
+                    raise InputError(f"{self.name}: kernel='numba' needs numba ({exc}); "
+                                     "kernel='numpy' runs without it") from None
+                self.kernel = "numpy"
+                return None
+            self._kernel_module = kern
+        return self._kernel_module
+
+    def _iterate(self, z0, ctx, reuse: bool, tol_t: float):
+        """The numpy path of :meth:`_newton_iterations`: ``(code, iteration, value, z)`` with
+        the codes of :mod:`~rftbench.formulations._method_b_kernel` (:data:`OUTCOMES`)."""
         z = z0.copy()
         N = self.n
         lo, up = self.lu_band
@@ -844,10 +916,11 @@ class MethodB(Formulation):
         prev = math.inf
         growth = 0
         best = (math.inf, math.inf, None)          # smallest (X step, tau step) and its iterate
+        size = math.inf
         for it in range(1, self.max_newton + 1):
             r = self._residual(z, ctx)
             if not np.isfinite(r).all():
-                raise SolverFailure(f"{self.name}: non-finite residual in Newton at t={t_new:.6g}")
+                return NONFINITE_RESIDUAL, it, 0.0, z
             self.counters.newton_iterations += 1
             if lu is None:
                 ab = self._banded(z, ctx)
@@ -860,10 +933,9 @@ class MethodB(Formulation):
             else:                                   # simplified Newton: reuse the factors
                 dz, info = self._gbtrs(lu[0], lo, up, -r, lu[1], overwrite_b=1)
             if info != 0:
-                raise SolverFailure(f"{self.name}: singular Newton matrix at t={t_new:.6g} "
-                                    f"(gbsv info={info})")
+                return SINGULAR, it, float(info), z
             if not np.isfinite(dz).all():
-                raise SolverFailure(f"{self.name}: non-finite Newton step at t={t_new:.6g}")
+                return NONFINITE_STEP, it, 0.0, z
             z += dz
             adz = np.abs(dz)
             adzn = adz[:3 * N].reshape(N, 3)
@@ -871,34 +943,47 @@ class MethodB(Formulation):
             et_ = adzn[:, 2].max() / max(1.0, np.abs(z[2:3 * N:3]).max())
             size = max(ex, et_)
             if ex > 10.0:       # a Newton update moving nodes by ten filament lengths
-                raise SolverFailure(f"{self.name}: Newton diverged at t={t_new:.6g} "
-                                    f"(|dX|={ex:.3g} at iteration {it})")
-            tol_t = max(self.newton_tol, self._tau_floor)
+                return DIVERGED, it, ex, z
             if ex <= self.newton_tol and et_ <= tol_t:
-                return z
+                return CONVERGED, it, 0.0, z
             if size < max(best[0], best[1]):
                 best = (ex, et_, z.copy())
             growth = growth + 1 if size > prev else 0
             if growth >= 4:
-                return self._roundoff_or_fail(best, tol_t, t_new, f"Newton diverged at t={t_new:.6g} "
-                                              f"(step grew for 4 iterations, |step|={size:.3g})")
+                break
             prev = size
-        return self._roundoff_or_fail(best, max(self.newton_tol, self._tau_floor), t_new,
-                                      f"Newton did not converge in {self.max_newton} iterations "
-                                      f"at t={t_new:.6g} (last scaled step {size:.3g}, tol "
-                                      f"{self.newton_tol:g})")
+        ex, et_, zb = best
+        # a stalled solve: its best iterate, if the steps stagnated at the round-off floor
+        if zb is not None and ex <= ROUNDOFF_BAND * self.newton_tol and et_ <= ROUNDOFF_BAND * tol_t:
+            return ROUNDOFF, it, size, zb
+        return (GREW if growth >= 4 else MAX_ITERATIONS), it, size, z
 
-    def _roundoff_or_fail(self, best, tol_t, t_new, message):
-        r"""A Newton solve that stalls: accept its best iterate if the steps stagnated at the
-        round-off floor, within ``ROUNDOFF_BAND`` of the tolerances (counted in
-        ``counters.roundoff_accepts``), else raise :class:`SolverFailure` with ``message``.
-        Seen on cases 8/9 at N = 100 after ~45 time units: steps stalling at 3e-10 against
-        ``newton_tol`` = 1e-10 (the residual carries :math:`1/\Delta s^4`: its round-off,
-        amplified by the Newton matrix, sits near the tolerance at this N)."""
-        ex, et_, z = best
-        if z is not None and ex <= ROUNDOFF_BAND * self.newton_tol and et_ <= ROUNDOFF_BAND * tol_t:
+    def _outcome(self, code, it, value, z, t_new):
+        r"""The result of a step's Newton solve: its solution ``z``, or
+        :class:`SolverFailure` with the message of the failure ``code``.
+
+        A solve that stalls (its step grew for 4 iterations, or ``max_newton`` iterations)
+        returns its best iterate if that is within ``ROUNDOFF_BAND`` of the tolerances: the
+        solve has reached its round-off floor (code ``ROUNDOFF``, counted in
+        ``counters.roundoff_accepts``).  Seen on cases 8/9 at N = 100 after ~45 time units:
+        steps stalling at 3e-10 against ``newton_tol`` = 1e-10 (the residual carries
+        :math:`1/\Delta s^4`: its round-off, amplified by the Newton matrix, sits near the
+        tolerance at this N)."""
+        if code == CONVERGED:
+            return z
+        if code == ROUNDOFF:
             self.counters.roundoff_accepts += 1
             return z
+        at = f"at t={t_new:.6g}"
+        message = {
+            NONFINITE_RESIDUAL: f"non-finite residual in Newton {at}",
+            SINGULAR: f"singular Newton matrix {at} (gbsv info={int(value)})",
+            NONFINITE_STEP: f"non-finite Newton step {at}",
+            DIVERGED: f"Newton diverged {at} (|dX|={value:.3g} at iteration {it})",
+            GREW: f"Newton diverged {at} (step grew for 4 iterations, |step|={value:.3g})",
+            MAX_ITERATIONS: f"Newton did not converge in {self.max_newton} iterations {at} "
+                            f"(last scaled step {value:.3g}, tol {self.newton_tol:g})",
+        }[code]
         raise SolverFailure(f"{self.name}: {message}")
 
     # ---------------------------------------------------------------------------- outputs

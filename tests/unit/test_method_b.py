@@ -409,27 +409,27 @@ def test_iteration_cap_is_a_failure_status(name):
     assert tr.t.size <= 1
 
 
-def test_stalled_newton_accepted_only_at_the_roundoff_floor():
+@pytest.mark.parametrize("kernel", ["numpy", "numba"])
+def test_stalled_newton_accepted_only_at_the_roundoff_floor(kernel):
     """A stalled Newton solve (steps no longer decreasing) is accepted, and counted, only when
-    its best step is within ROUNDOFF_BAND of the tolerances; otherwise it is a failure."""
-    from rftbench.formulations.base import SolverFailure
-    from rftbench.formulations.method_b import ROUNDOFF_BAND, MethodB
+    its best step is within ROUNDOFF_BAND of the tolerances; otherwise it is a failure.  Case 6,
+    N = 64: the position update stalls near 1e-16 (measured), so newton_tol = 1e-16 converges,
+    3e-17 (band 3e-16) is accepted at the floor at every step, and 1e-18 fails."""
+    c = get_case("6")
 
-    F = MethodB(8)
-    z = np.arange(3.0)
-    tol = F.newton_tol
-    out = F._roundoff_or_fail((0.5 * ROUNDOFF_BAND * tol, tol, z), tol, 1.0, "stalled")
-    assert out is z and F.counters.roundoff_accepts == 1
-    with pytest.raises(SolverFailure, match="stalled"):
-        F._roundoff_or_fail((2.0 * ROUNDOFF_BAND * tol, tol, z), tol, 1.0, "stalled")
-    with pytest.raises(SolverFailure):
-        F._roundoff_or_fail((tol, 2.0 * ROUNDOFF_BAND * tol, z), tol, 1.0, "stalled")
-    with pytest.raises(SolverFailure):
-        F._roundoff_or_fail((np.inf, np.inf, None), tol, 1.0, "stalled")
-    assert F.counters.roundoff_accepts == 1
+    def run(tol):
+        m = MethodB(64, c.params, c.forcing, newton_tol=tol, kernel=kernel)
+        tr = m.solve(c.shape, (0.0, 0.02), dt=1e-3, t_eval=[0.0, 0.01, 0.02])
+        return tr, m.counters.roundoff_accepts
 
+    tr, accepts = run(1e-16)
+    assert tr.success and accepts == 0
+    tr, accepts = run(3e-17)
+    assert tr.success and accepts == 20                   # every one of the 20 steps
+    tr, accepts = run(1e-18)
+    assert tr.status == -1 and accepts == 0
+    assert "did not converge in 25 iterations at t=0.001" in tr.message
 
-# ------------------------------------------------------------------------------ predictor
 def test_predictor_is_validated():
     for bad in (0, 7, 1.5, True, -1):
         with pytest.raises(ValueError, match="predictor"):

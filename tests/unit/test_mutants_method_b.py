@@ -86,7 +86,7 @@ def test_step_matrix_is_the_first_newton_matrix_of_a_solve():
     a step other than the default and other than :math:`\Delta s`."""
     c = get_case("wave")
     for h in (2e-3, 5e-4):
-        m = MethodB(12, c.params, c.forcing)
+        m = MethodB(12, c.params, c.forcing, kernel="numpy")   # spies on the numpy path
         seen = []
         banded = m._banded
 
@@ -109,7 +109,7 @@ def test_tension_updates_are_accepted_at_the_roundoff_floor():
     planted update of 1.5e-10 (positions exact) ends the iteration at once, without a
     round-off acceptance."""
     c = get_case("wave")
-    m = MethodB(100, c.params, c.forcing)
+    m = MethodB(100, c.params, c.forcing, kernel="numpy")     # plants into the numpy path
     X = c.shape.positions(m.s_nodes)
     ctx = m._context(1e-3, X, X, 1e-3 / m.h)
     dz = np.zeros(m.size)

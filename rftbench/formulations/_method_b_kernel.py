@@ -1,0 +1,299 @@
+r"""Compiled Newton solve of one ``method_b`` step (numba), bit for bit the numpy path's.
+
+:func:`newton` is :meth:`MethodB._newton_iterations
+<rftbench.formulations.method_b.MethodB._newton_iterations>` with its residual
+(:meth:`~rftbench.formulations.method_b.MethodB._residual`) and banded Jacobian
+(:meth:`~rftbench.formulations.method_b.MethodB._banded`) written as scalar loops, and the
+same LAPACK routines (``dgbsv``, ``dgbtrs`` of SciPy's LAPACK, called through
+:mod:`scipy.linalg.cython_lapack`), so that one step costs one compiled call instead of ~80
+numpy calls.
+
+Equal iterates, not merely close ones: every value is computed by the same IEEE operations
+in the same order as the numpy expressions it replaces (the comments quote them), numba
+compiles without ``fastmath`` (no reassociation, no fused multiply-add) and with numpy's
+error model (division by zero gives inf/nan, as numpy does), and the factorisation is the
+same LAPACK call on the same band array.  ``tests/unit/test_method_b_kernel.py`` checks
+equality to the bit of the iterates, the counters and the failures of both paths.
+
+The LAPACK symbols are registered with LLVM at import (:func:`llvmlite.binding.add_symbol`)
+under names of their own and called as :class:`numba.types.ExternalFunction`, so the compiled
+code refers to them by name and numba's on-disk cache (``cache=True``) stays valid across
+processes.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+
+import llvmlite.binding as _llvm
+import numba
+import numpy as np
+from numba import types
+from scipy.linalg import cython_lapack
+
+# the outcome codes of a step's Newton solve, shared with the numpy path
+from .method_b import (CONVERGED, DIVERGED, GREW, MAX_ITERATIONS, NONFINITE_RESIDUAL,
+                       NONFINITE_STEP, ROUNDOFF, SINGULAR)
+
+__all__ = ["newton"]
+
+
+def _lapack_address(name: str) -> int:
+    """Address of SciPy's LAPACK routine ``name`` (the PyCapsule of ``cython_lapack``)."""
+    capsule = cython_lapack.__pyx_capi__[name]
+    get_name = ctypes.pythonapi.PyCapsule_GetName
+    get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
+    get_pointer = ctypes.pythonapi.PyCapsule_GetPointer
+    get_pointer.restype = ctypes.c_void_p
+    get_pointer.argtypes = [ctypes.py_object, ctypes.c_char_p]
+    return get_pointer(capsule, get_name(capsule))
+
+
+for _name in ("dgbsv", "dgbtrs"):
+    _llvm.add_symbol(f"rftbench_{_name}", _lapack_address(_name))
+
+_ip, _dp, _cp = types.CPointer(types.int32), types.CPointer(types.float64), types.CPointer(types.int8)
+#: dgbsv(n, kl, ku, nrhs, ab, ldab, ipiv, b, ldb, info)
+_dgbsv = types.ExternalFunction("rftbench_dgbsv",
+                                types.void(_ip, _ip, _ip, _ip, _dp, _ip, _ip, _dp, _ip, _ip))
+#: dgbtrs(trans, n, kl, ku, nrhs, ab, ldab, ipiv, b, ldb, info)
+_dgbtrs = types.ExternalFunction("rftbench_dgbtrs",
+                                 types.void(_cp, _ip, _ip, _ip, _ip, _dp, _ip, _ip, _dp, _ip, _ip))
+
+_jit = numba.njit(cache=True, error_model="numpy")
+
+
+@_jit
+def _residual(z, N, h, h2, k0en, eti, get, hist_i, c, bend, r):
+    """:meth:`MethodB._residual` into ``r`` (same operations; returns whether it is finite)."""
+    # Q_i = ((X_{i+1} - 2 X_i) + X_{i-1}) / h^2 - k0en_i  (Q_0 = Q_N = 0); node N is z[3N:]
+    Q = np.zeros((N + 1, 2))
+    for i in range(1, N):
+        for a in range(2):
+            xn = z[3 * (i + 1) + a]
+            Q[i, a] = ((xn - z[3 * i + a] * 2.0) + z[3 * (i - 1) + a]) / h2 - k0en[i - 1, a]
+    F = np.empty((N, 2))
+    Ft = np.empty((N, 2))
+    for j in range(N):
+        for a in range(2):
+            d = z[3 * (j + 1) + a] - z[3 * j + a]                    # D = X[1:] - X[:-1]
+            F[j, a] = (Q[j + 1, a] - Q[j, a]) / h                     # Fe
+            Ft[j, a] = (d * z[3 * j + 2]) / h                         # D tau / h
+        d0 = z[3 * j + 3] - z[3 * j]
+        d1 = z[3 * j + 4] - z[3 * j + 1]
+        r[3 * j + 2] = ((d0 * d0 + d1 * d1) / h2 - 1.0) * 0.5      # (|D|^2 / h^2 - 1) / 2
+    for a in range(2):                       # end rows F_{1/2}, F_{N-1/2}: Fe - Ft (unbent)
+        r[a] = F[0, a] - Ft[0, a]
+        r[3 * N + a] = F[N - 1, a] - Ft[N - 1, a]
+    for j in range(N):
+        for a in range(2):
+            if bend == 1.0:
+                F[j, a] = F[j, a] - Ft[j, a]
+            else:
+                F[j, a] = F[j, a] * bend - Ft[j, a]
+    for a in range(2):
+        F[0, a] = 0.0
+        F[N - 1, a] = 0.0
+    for k in range(N - 1):                                          # node i = k + 1
+        g0 = F[k + 1, 0] - F[k, 0]
+        g1 = F[k + 1, 1] - F[k, 1]
+        s = eti[k, 0] * g0 + eti[k, 1] * g1                         # e . G
+        i = k + 1
+        # (X_i - hist_i) + ((G + gamma e (e . G)) c)
+        r[3 * i] = (z[3 * i] - hist_i[k, 0]) + (g0 + get[k, 0] * s) * c
+        r[3 * i + 1] = (z[3 * i + 1] - hist_i[k, 1]) + (g1 + get[k, 1] * s) * c
+    for m in range(r.size):
+        if not math.isfinite(r[m]):
+            return False
+    return True
+
+
+@_jit
+def _band(z, N, h, h2, eti, get, c, bend, fcoef, in_plus, in_minus, kv, ldab, ab):
+    """:meth:`MethodB._banded` into the flat Fortran band buffer ``ab`` (``ab[col * ldab +
+    kv + row - col]``, ``kv = kl + ku``; zero elsewhere), the values of
+    :meth:`MethodB._jacobian_groups`."""
+    ab[:] = 0.0
+    D = np.empty((2, N))
+    for j in range(N):
+        D[0, j] = z[3 * j + 3] - z[3 * j]
+        D[1, j] = z[3 * j + 4] - z[3 * j + 1]
+    # M_i = I + gamma e e^T: M[a, b] = get_a e_b (+ 1 on the diagonal)
+    M = np.empty((2, 2, N - 1))
+    for k in range(N - 1):
+        for a in range(2):
+            for b in range(2):
+                M[a, b, k] = get[k, a] * eti[k, b]
+        M[0, 0, k] += 1.0
+        M[1, 1, k] += 1.0
+    ih, mih = 1.0 / h, -1.0 / h
+    sig = np.empty((4, N))
+    sigv = np.empty((4, N))
+    for j in range(N):
+        t = z[3 * j + 2]
+        for q in range(4):
+            sig[q, j] = fcoef[q, j]
+            sigv[q, j] = fcoef[q, j] if bend == 1.0 else bend * fcoef[q, j]
+        sig[1, j] += t * ih
+        sig[2, j] += t * mih
+        sigv[1, j] += t * ih
+        sigv[2, j] += t * mih
+    mc = -c
+    # group 1: velocity rows of node i = k + 1 against X_{i+o}, o = q - 2
+    for k in range(N - 1):
+        i = k + 1
+        for q in range(5):
+            node = i + q - 2
+            if node < 0 or node > N:
+                continue
+            P = 0.0 if q == 0 else (c * sigv[q - 1, k + 1]) * in_plus[k]
+            Mn = 0.0 if q == 4 else (mc * sigv[q, k]) * in_minus[k]
+            for a in range(2):
+                for b in range(2):
+                    eye = 1.0 if (q == 2 and a == b) else 0.0
+                    col = 3 * node + b
+                    ab[col * ldab + kv + 3 * i + a - col] = (eye + P * M[a, b, k]) + Mn * M[a, b, k]
+    # group 2: tension columns tau_{i+1/2} (3i+2) and tau_{i-1/2} (3(i-1)+2)
+    sp, sm = mc / h, c / h
+    for k in range(N - 1):
+        i = k + 1
+        for a in range(2):
+            col = 3 * i + 2
+            v = (sp * (M[a, 0, k] * D[0, k + 1] + M[a, 1, k] * D[1, k + 1])) * in_plus[k]
+            ab[col * ldab + kv + 3 * i + a - col] = v
+            col = 3 * (i - 1) + 2
+            v = (sm * (M[a, 0, k] * D[0, k] + M[a, 1, k] * D[1, k])) * in_minus[k]
+            ab[col * ldab + kv + 3 * i + a - col] = v
+    # group 3: end rows F_{1/2} (rows 0, 1; j = 0) and F_{N-1/2} (rows 3N, 3N+1; j = N-1)
+    for e in range(2):
+        j = 0 if e == 0 else N - 1
+        r0 = 0 if e == 0 else 3 * N
+        for d in range(2):
+            row = r0 + d
+            for q in range(4):
+                node = j + q - 1
+                if node < 0 or node > N:
+                    continue
+                col = 3 * node + d
+                ab[col * ldab + kv + row - col] = sig[q, j]
+            col = 3 * j + 2
+            ab[col * ldab + kv + row - col] = -D[d, j] / h
+    # group 4: constraint rows 3j+2 against X_j (-D_j/h^2) and X_{j+1} (+D_j/h^2)
+    for j in range(N):
+        row = 3 * j + 2
+        for d in range(2):
+            col = 3 * j + d
+            ab[col * ldab + kv + row - col] = -D[d, j] / h2
+            col = 3 * (j + 1) + d
+            ab[col * ldab + kv + row - col] = D[d, j] / h2
+
+
+@_jit
+def _scaled_steps(dz, z, N):
+    """(X step, relative tension step) of :meth:`MethodB._newton_iterations`."""
+    ex = 0.0
+    et = 0.0
+    tmax = 0.0
+    for j in range(N):
+        ex = max(ex, abs(dz[3 * j]), abs(dz[3 * j + 1]))
+        et = max(et, abs(dz[3 * j + 2]))
+        tmax = max(tmax, abs(z[3 * j + 2]))
+    ex = max(ex, abs(dz[3 * N]), abs(dz[3 * N + 1]))
+    return ex, et / max(1.0, tmax)
+
+
+@_jit
+def _frame(Xs, k0, gamma):
+    r""":meth:`MethodB._context`'s frame terms of the lagged state ``Xs``: the tangent
+    :math:`\mathbf e^*_{{\rm t},i}` (``eti``), :math:`\kappa_{0,i}\mathbf e^*_{{\rm n},i}`
+    (``k0en``) and :math:`\gamma\mathbf e^*_{{\rm t},i}` (``get``), i = 1..N-1."""
+    n1 = Xs.shape[0] - 2
+    eti = np.empty((n1, 2))
+    k0en = np.empty((n1, 2))
+    get = np.empty((n1, 2))
+    for k in range(n1):
+        d0 = Xs[k + 2, 0] - Xs[k, 0]                            # d = X[2:] - X[:-2]
+        d1 = Xs[k + 2, 1] - Xs[k, 1]
+        nrm = math.sqrt(d0 * d0 + d1 * d1)
+        e0, e1 = d0 / nrm, d1 / nrm
+        eti[k, 0], eti[k, 1] = e0, e1
+        k0en[k, 0], k0en[k, 1] = k0[k + 1] * -e1, k0[k + 1] * e0    # en = R(pi/2) et
+        get[k, 0], get[k, 1] = gamma * e0, gamma * e1
+    return eti, k0en, get
+
+
+@_jit
+def newton(z, N, h, h2, Xs, k0, gamma, hist, c, bend, fcoef, in_plus, in_minus, kl, ku,
+           tol, tol_t, band_factor, max_newton, reuse, counts):
+    r"""The Newton iterations of one step from ``z`` (overwritten by the result), with the
+    frame of the lagged state ``Xs`` (:func:`_frame`), :math:`\kappa_0` at the nodes ``k0``
+    and the history ``hist`` (N+1, 2) of :meth:`MethodB._context`.
+
+    Returns ``(code, iteration, value)`` (the codes of :mod:`~rftbench.formulations.method_b`):
+    ``CONVERGED`` or ``ROUNDOFF`` (``z`` the
+    solution, resp. the best iterate of a stalled solve within ``band_factor`` of the
+    tolerances), else a failure code with the iteration and the value its message quotes
+    (the gbsv info, ``|dX|``, or the last scaled step).  ``counts`` (int64) accumulates
+    ``[residuals, newton iterations, Jacobians, factorisations]``.
+    """
+    eti, k0en, get = _frame(Xs, k0, gamma)
+    hist_i = hist[1:N]
+    size_ = z.size
+    kv = kl + ku
+    ldab = 2 * kl + ku + 1
+    ab = np.empty(ldab * size_)
+    r = np.empty(size_)
+    piv = np.zeros(size_, np.int32)
+    # LAPACK's scalar arguments: n, kl, ku, nrhs, ldab, ldb, info
+    iw = np.array([size_, kl, ku, 1, ldab, size_, 0], np.int32)
+    trans = np.array([ord("N")], np.int8)
+    have_lu = False
+    prev = np.inf
+    growth = 0
+    best_ex, best_et = np.inf, np.inf
+    best_z = np.empty(size_)
+    have_best = False
+    size = np.inf
+    for it in range(1, max_newton + 1):
+        counts[0] += 1
+        if not _residual(z, N, h, h2, k0en, eti, get, hist_i, c, bend, r):
+            return NONFINITE_RESIDUAL, it, 0.0
+        counts[1] += 1
+        for m in range(size_):
+            r[m] = -r[m]
+        if not have_lu:
+            _band(z, N, h, h2, eti, get, c, bend, fcoef, in_plus, in_minus, kv, ldab, ab)
+            counts[2] += 1
+            counts[3] += 1
+            _dgbsv(iw[0:].ctypes, iw[1:].ctypes, iw[2:].ctypes, iw[3:].ctypes, ab.ctypes,
+                   iw[4:].ctypes, piv.ctypes, r.ctypes, iw[5:].ctypes, iw[6:].ctypes)
+            if reuse and iw[6] == 0:
+                have_lu = True
+        else:
+            _dgbtrs(trans.ctypes, iw[0:].ctypes, iw[1:].ctypes, iw[2:].ctypes, iw[3:].ctypes,
+                    ab.ctypes, iw[4:].ctypes, piv.ctypes, r.ctypes, iw[5:].ctypes, iw[6:].ctypes)
+        if iw[6] != 0:
+            return SINGULAR, it, float(iw[6])
+        for m in range(size_):
+            if not math.isfinite(r[m]):
+                return NONFINITE_STEP, it, 0.0
+        for m in range(size_):
+            z[m] += r[m]
+        ex, et = _scaled_steps(r, z, N)
+        size = max(ex, et)
+        if ex > 10.0:
+            return DIVERGED, it, ex
+        if ex <= tol and et <= tol_t:
+            return CONVERGED, it, 0.0
+        if size < max(best_ex, best_et):
+            best_ex, best_et = ex, et
+            best_z[:] = z
+            have_best = True
+        growth = growth + 1 if size > prev else 0
+        if growth >= 4:
+            break
+        prev = size
+    if have_best and best_ex <= band_factor * tol and best_et <= band_factor * tol_t:
+        z[:] = best_z
+        return ROUNDOFF, it, size
+    return (GREW if growth >= 4 else MAX_ITERATIONS), it, size

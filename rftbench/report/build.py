@@ -96,18 +96,21 @@ EXPECTED_FAILURES = {
 }
 
 
-#: Section wall times (s) measured on main at bdfdb4f (quick: from scratch, idle 2-core
-#: machine; full: load 6-14, so ~2-3x inflated, inextensibility's own worktree estimate).
-#: Only the order in which :func:`_run_parallel` hands sections to its workers (longest
-#: first, so the workers finish together) depends on them: no number of the report does.
+#: Section wall times (s), quick: measured on main at bdfdb4f (from scratch, idle 2-core
+#: machine); full: measured at 63fb85d (from scratch, idle 2-core machine, two sections at a
+#: time).  Only the order in which :func:`_run_parallel` hands sections to its workers
+#: (longest first, so the workers finish together) depends on them: no number of the report
+#: does.  (The full-mode hints before were those of bdfdb4f, 2-13x the present times and in
+#: another order: the nonlinear optimum, 119 s, was handed out eighth and ran last.)
 COST_HINT = {
     True: {"verify_orders": 72.5, "performance": 37.3, "periodic": 21.9,
            "verify_energy": 21.7, "nonlinear_optimum": 21.1, "inextensibility": 16.0,
            "appendix": 12.8, "table": 9.8, "swimmers": 6.9, "amplitude": 4.9,
            "linear_optimisation": 1.6, "eigenpairs": 1.2, "intterm": 0.8, "linear": 0.4},
-    False: {"swimmers": 2489.0, "inextensibility": 1882.0, "table": 982.0,
-            "verify_orders": 199.0, "performance": 163.0, "periodic": 127.0, "battery": 113.0,
-            "nonlinear_optimum": 67.0, "verify_energy": 47.0},
+    False: {"inextensibility": 489.3, "swimmers": 191.9, "table": 186.9, "verify_orders": 142.7,
+            "nonlinear_optimum": 119.1, "performance": 65.7, "periodic": 39.6, "battery": 36.3,
+            "amplitude": 18.6, "verify_energy": 17.8, "appendix": 8.9,
+            "linear_optimisation": 3.4, "intterm": 0.5, "eigenpairs": 0.4, "linear": 0.4},
 }
 
 

@@ -91,3 +91,37 @@ def test_bench_method_b_per_step_cost(benchmark, name, case, simplified):
     assert dx <= tol
     assert dten <= 10 * tol * float(np.abs(b.raw.tension).max())
     assert ka.newton_iterations < 0.5 * kb.newton_iterations
+
+
+KERNEL_NS = (16, 64, 256)
+
+
+@pytest.mark.parametrize("n", KERNEL_NS)
+@pytest.mark.parametrize("name,case,simplified", PROBLEMS,
+                         ids=[f"{p[0]}-case{p[1]}-{'simplified' if p[2] else 'exact'}"
+                              for p in PROBLEMS])
+def test_bench_method_b_kernel(benchmark, name, case, simplified, n):
+    """The compiled Newton kernel (``kernel="numba"``, the default) against the numpy path
+    (``kernel="numpy"``) in the same process: CPU per step (best of the rounds, after a warm-up
+    run that loads the compiled code), at N = 16, 64, 256, dt = 1e-3 over [0, 2] (smoke mode:
+    [0, 0.1]).  Gated: the trajectories and tensions are equal to the bit, and so are the work
+    counters.  Recorded: both CPU times per step and their ratio."""
+    t_end, rounds = (0.1, 1) if benchmark.disabled else (2.0, 3)
+    _run(name, case, n, 0.01, simplified, kernel="numba")          # load (or compile) the kernel
+    best = {}
+    for _ in range(rounds):
+        for kernel in ("numba", "numpy"):
+            tr, per_step, m = _run(name, case, n, t_end, simplified, kernel=kernel)
+            if kernel not in best or per_step < best[kernel][1]:
+                best[kernel] = (tr, per_step, m)
+    benchmark.pedantic(_run, args=(name, case, n, t_end, simplified), rounds=1, iterations=1)
+    (a, ca, _), (b, cb, _) = best["numba"], best["numpy"]
+    benchmark.extra_info.update({
+        "method": name, "case": case, "n": n, "dt": 1e-3, "t_end": t_end,
+        "simplified_newton": simplified, "steps": a.counters.steps,
+        "cpu_per_step_numba_s": ca, "cpu_per_step_numpy_s": cb,
+        "cpu_ratio_numpy_over_numba": cb / ca,
+        "iterations_per_step": a.counters.newton_iterations / a.counters.steps})
+    assert a.X.tobytes() == b.X.tobytes()
+    assert a.raw.tension.tobytes() == b.raw.tension.tobytes()
+    assert a.counters.__dict__ == b.counters.__dict__

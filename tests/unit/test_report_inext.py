@@ -165,6 +165,7 @@ class _Recorder:
 
         self.norm = get_runner("simulate").normalize
         self.points = []
+        self.prefetched = []
 
     def compute(self, command, params):
         if command == "simulate":
@@ -173,6 +174,10 @@ class _Recorder:
 
     def prefetch(self, *a, **k):
         pass
+
+    def prefetch_points(self, command, points):
+        if command == "simulate":
+            self.prefetched += [self.norm(dict(p)) for p in points]
 
     def check(self, *a, **k):
         pass
@@ -226,6 +231,24 @@ def test_full_mode_shares_runs_through_the_store_keys():
     assert eps == {1.0, 4.0, 16.0}                 # larger ones: rounds of survivors
 
 
+def test_swimmers_and_table_prefetch_exactly_their_runs_in_one_pool():
+    """Full mode: the swimmers and the Table hand all their runs to one prefetch (one pool per
+    section, not one per formulation), and the section then asks for exactly those points (a
+    point missing from the prefetch would be computed serially in the section's process)."""
+    import json
+
+    from rftbench.report.compute.sim import compute_swimmers, compute_table
+
+    key = lambda p: json.dumps(p, sort_keys=True)              # noqa: E731
+    for compute in (compute_swimmers, compute_table):
+        rec = _Recorder()
+        compute(rec)
+        asked = [key(p) for p in rec.points]
+        fetched = [key(p) for p in rec.prefetched]
+        assert len(set(fetched)) == len(fetched) > len(ci.formulations())
+        assert set(asked) == set(fetched), compute.__name__
+
+
 def test_robustness_rounds_run_exactly_the_serial_loops_points():
     """Full mode: the amplitudes above 16 are prefetched round by round for the formulations
     that survived the previous amplitude (planted failures: moreau at 64, penalty at 256), so
@@ -257,14 +280,14 @@ def test_robustness_rounds_run_exactly_the_serial_loops_points():
 
 
 def test_robustness_composes_past_eps_1_in_full_mode_only():
-    """The full report's robustness runs past eps = 1 integrate 3 periods and compose the rest
+    """The full report's robustness runs past eps = 1 integrate 2 periods and compose the rest
     (tolerance ROBUST_COMPOSE_TOL); eps = 1 (the accuracy curve's N = 64 point) and quick mode
     integrate everything."""
     cls = ci.formulations()["method_a"]
     assert "compose_after" not in ci._robust_params("method_a", cls, False, 1.0)
     assert "compose_after" not in ci._robust_params("method_a", cls, True, 4.0)
     p = ci._robust_params("method_a", cls, False, 4.0)
-    assert (p["compose_after"], p["compose_tol"], p["t_end"]) == (3, 1e-6, 10.0)
+    assert (p["compose_after"], p["compose_tol"], p["t_end"]) == (2, 1e-6, 10.0)
 
 
 def test_robustness_text_gives_the_residual_and_the_runs_integrated_in_full():
@@ -282,7 +305,7 @@ def test_robustness_text_gives_the_residual_and_the_runs_integrated_in_full():
 
 
 def test_a_composed_robustness_run_has_the_verdict_of_the_full_run():
-    """method_a at eps = 4 (N = 64, 10 periods, rtol 1e-9): composed after 3 periods it
+    """method_a at eps = 4 (N = 64, 10 periods, rtol 1e-9): composed after 2 periods it
     succeeds like the run integrated over all 10, in fewer steps, and the composed shape
     residual is far below the tolerance."""
     from rftbench import api

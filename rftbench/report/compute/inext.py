@@ -251,15 +251,19 @@ ROBUST_PREFETCH_EPS = 16.0
 #: ROBUST_COMPOSE_TOL (max node distance, length 1), else integrate all 10.  The verdict is
 #: survival: every failure of the 10-period runs is within the first 0.3 time units
 #: (76c9210), the output grid of the integrated part is the 10-period run's (so the same
-#: per-interval step budget, and for IDAS the same run up to t = 3), and the composed periods
-#: repeat a periodic one.  method_b's 3 periods are fewer than ``LONG_RUN_STEPS``: exact
-#: Newton instead of simplified, other iterates at ``newton_tol`` (its eps = 64 failure, at
-#: t = 0.26 either way, quotes a last scaled step of 0.502 instead of 0.511).  1e-6 is 400x
-#: the largest residual measured at rtol 1e-9 (2.5e-9: method_a, eps = 1024) and far from the
-#: transient (decays like exp(-lambda_1 t)).  eps = 1 is not composed: that run is the
-#: accuracy curve's N = 64 point.  (Composing keeps the 10-period output grid, unlike the
-#: shortened horizon of ROBUST's comment.)
-ROBUST_COMPOSE_AFTER = 3
+#: per-interval step budget, and for IDAS the same run up to t = 2), and the composed periods
+#: repeat a periodic one.  Measured against the 10-period runs of 76c9210 (all 33 runs past
+#: eps = 1): the same status and failure time in each, the same message in each but
+#: method_b's at eps = 64: its 2 periods are fewer than ``LONG_RUN_STEPS``, so exact Newton
+#: instead of simplified, other iterates at ``newton_tol`` (the failure, at t = 0.26 either
+#: way, quotes a last scaled step of 0.502 instead of 0.511; so did 3 periods); shape
+#: residuals after period 2 at most 2.5e-9 (method_a, eps = 1024; the same after period 3),
+#: so 1e-6 is 400x the largest at rtol 1e-9 and far from the transient (decays like
+#: exp(-lambda_1 t)).  2 periods instead of 3 (565e985): method_a_printed at eps = 256 in
+#: 89 s instead of 139 s (9.0e5 against 1.35e6 IDAS steps; 447 s and 4.5e6 over 10 periods).
+#: eps = 1 is not composed: that run is the accuracy curve's N = 64 point.  (Composing keeps
+#: the 10-period output grid, unlike the shortened horizon of ROBUST's comment.)
+ROBUST_COMPOSE_AFTER = 2
 ROBUST_COMPOSE_TOL = 1e-6
 
 

@@ -166,6 +166,13 @@ def compute_nonlinear_optimum(ctx) -> dict:
     grids = [COARSE] if ctx.quick else [FINE, COARSE]
     n, K = grids[0]
     points = {g: _point(*g, A_QUICK if ctx.quick else None) for g in grids}
+    alt_point = dict(points[COARSE], solver="ipopt", verify=False)
+    if not ctx.quick:
+        # every optimisation of the section (below, compute_work_optimum, _sweep_rows) in one
+        # pool, so that the section's runs are side by side from its start
+        ctx.prefetch_points("optimize", [points[g] for g in grids] + [
+            work_point(m, work=W_TARGET[False]) for m in reversed(W_LADDER[False])]
+            + [p for name in SWEEPS for p in _sweep_points(name)] + [alt_point])
     res = ctx.compute("optimize", points[grids[0]])[0]
     ref = ctx.compute("optimize", points[grids[1]])[0] if len(grids) > 1 else None
     for r in (res, ref):
@@ -180,7 +187,7 @@ def compute_nonlinear_optimum(ctx) -> dict:
     # coarse grid in both modes: on N = K = 32 the IPOPT continuation to A = 3 cost 60 s (the
     # reduced one, verification included, 32 s)
     coarse = res if ref is None else ref
-    alt = ctx.compute("optimize", dict(points[COARSE], solver="ipopt", verify=False))[0]
+    alt = ctx.compute("optimize", alt_point)[0]
     solvers = _solver_check(ctx, coarse, alt, f"norm, N = {COARSE[0]}, K = {COARSE[1]}")
     ctx.save_json("nonlinear_optimum.json", {"norm": res, "norm_coarser_grid": ref, "norm_ipopt": alt})
     conv = [s for s in res["steps"] if ok(s)]
@@ -304,13 +311,22 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
                   f"; required: falling, and <= {DEPARTURE_FRACTION:g} at the last step")
 
 
-def _sweep_rows(ctx, name) -> dict:
-    """One built-in sweep (:data:`SWEEPS`): its axis, and per point the final step's numbers."""
+def _sweep_points(name) -> list:
+    """The ``optimize`` points of the built-in sweep ``name`` (one axis)."""
     from ...sweep import load_spec
 
     spec = load_spec(name)
     (axis, values), = spec.axes
-    ctx.prefetch(spec.command, dict(spec.fixed), {axis: list(values)})
+    return [{**spec.fixed, axis: v} for v in values]
+
+
+def _sweep_rows(ctx, name) -> dict:
+    """One built-in sweep (:data:`SWEEPS`): its axis, and per point the final step's numbers
+    (computed by the section's prefetch, :func:`compute_nonlinear_optimum`)."""
+    from ...sweep import load_spec
+
+    spec = load_spec(name)
+    (axis, values), = spec.axes
     pts = []
     for v in values:
         r = ctx.compute(spec.command, {**spec.fixed, axis: v})[0]

@@ -164,10 +164,11 @@ def compute_swimmers(ctx) -> dict:
     chosen = [default] if ctx.quick else [default] + [m for m in meths if m != default]
     cases = [str(i) for i in range(1, 10)]
     opts = {m: step_options(meths, m, ctx.quick, SWIM_DT) for m in chosen}
-    for m in chosen:
-        ctx.prefetch("simulate", {"method": m, "n": cap_n(meths[m], n), "t_end": 50.0,
-                                  "samples_per_period": 20,
-                                  **opts[m]}, {"case": cases})
+    # one pool for all the runs (not one per formulation: each pool spawns its workers, ~1 s
+    # of imports each, and idles a core while its last run finishes)
+    ctx.prefetch_points("simulate", [
+        {"case": c, "method": m, "n": cap_n(meths[m], n), "t_end": 50.0,
+         "samples_per_period": 20, **opts[m]} for m in chosen for c in cases])
     runs, disp = {}, {}
     table = {c: {"group": CASES[c].group} for c in cases}
     for m in chosen:
@@ -290,9 +291,13 @@ def compute_table(ctx) -> dict:
     plan = table_plan(meths, ctx.quick)
     chosen = list(plan)
     opts = {m: step_options(meths, m, ctx.quick) for m in chosen}
-    for m in chosen:
-        ctx.prefetch("simulate", {"method": m, "t_end": 10.0, "window": [5.0, 10.0],
-                                  **opts[m]}, {"case": list(TABLE_CASES), "n": plan[m]})
+    # one pool for all the runs, the composition checks' full runs first, then finest N first
+    # (see compute_swimmers)
+    ctx.prefetch_points("simulate", [
+        _table_point(COMPOSE_CHECK_CASE, m, plan[m][0], _uncomposed(o))
+        for m, o in opts.items() if "compose_after" in o] + sorted(
+        (_table_point(c, m, n, opts[m]) for m in chosen for c in TABLE_CASES for n in plan[m]),
+        key=lambda p: -p["n"]))
     rows, results, extrap, lasts = [], {}, {}, {}
     for case in TABLE_CASES:
         for m in chosen:
@@ -390,6 +395,16 @@ COMPOSE_RTOL = 1e-10
 COMPOSE_CHECK_CASE = "8"
 
 
+def _table_point(case, m, n, opts) -> dict:
+    """The ``simulate`` parameters of one Table run."""
+    return {"case": case, "method": m, "n": n, "t_end": 10.0, "window": [5.0, 10.0], **opts}
+
+
+def _uncomposed(opts) -> dict:
+    """Step options ``opts`` without ``compose_after``: the run integrated in full."""
+    return {k: v for k, v in opts.items() if k != "compose_after"}
+
+
 def _composition_checks(ctx, plan, opts) -> list:
     """Each composed formulation's coarsest-N Table run of :data:`COMPOSE_CHECK_CASE` again,
     integrated over all 10 units: the composition (:data:`COMPOSE_AFTER`) is verified, not
@@ -400,7 +415,7 @@ def _composition_checks(ctx, plan, opts) -> list:
         if "compose_after" not in o:
             continue
         n = plan[m][0]
-        full_opts = {k: v for k, v in o.items() if k != "compose_after"}
+        full_opts = _uncomposed(o)
         comp, _ = sim(ctx, COMPOSE_CHECK_CASE, m, n, 10.0, window=[5.0, 10.0], **o)
         full, _ = sim(ctx, COMPOSE_CHECK_CASE, m, n, 10.0, window=[5.0, 10.0], **full_opts)
         meth = (f"case {COMPOSE_CHECK_CASE}, N = {n}, {options_text(full_opts)}: "

@@ -22,8 +22,11 @@ processes.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import math
+import os
+import tempfile
 
 import llvmlite.binding as _llvm
 import numba
@@ -35,7 +38,7 @@ from scipy.linalg import cython_lapack
 from .method_b import (CONVERGED, DIVERGED, GREW, MAX_ITERATIONS, NONFINITE_RESIDUAL,
                        NONFINITE_STEP, ROUNDOFF, SINGULAR)
 
-__all__ = ["newton"]
+__all__ = ["newton", "advance", "first_call"]
 
 
 def _lapack_address(name: str) -> int:
@@ -61,6 +64,45 @@ _dgbtrs = types.ExternalFunction("rftbench_dgbtrs",
                                  types.void(_cp, _ip, _ip, _ip, _ip, _dp, _ip, _ip, _dp, _ip, _ip))
 
 _jit = numba.njit(cache=True, error_model="numpy")
+
+#: entry points already called in this process (their compiled code is loaded)
+_LOADED: set = set()
+
+
+@contextlib.contextmanager
+def first_call(name: str):
+    """Hold an inter-process file lock around this process's first call of the entry point
+    ``name``: its compilation (~15 s, once per installed source; later processes load numba's
+    on-disk cache in ~0.5 s) is then done by one process while the others wait for the cache,
+    instead of by each of a report's workers at once.  No lock where ``fcntl`` is missing."""
+    if name in _LOADED:
+        yield
+        return
+    try:
+        import fcntl
+    except ImportError:                    # not POSIX: concurrent first calls compile twice
+        fcntl = None
+    uid = getattr(os, "getuid", lambda: 0)()
+    with open(os.path.join(tempfile.gettempdir(), f"rftbench-numba-{uid}.lock"), "a") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+        _LOADED.add(name)
+
+
+@_jit
+def _copy(dst, src):
+    """``dst[:] = src`` for 1-D arrays (a loop: numba's slice assignment costs compile time)."""
+    for i in range(src.size):
+        dst[i] = src[i]
+
+
+@_jit
+def _copy2(dst, src):
+    """``dst[:] = src`` for 2-D arrays."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
 
 
 @_jit
@@ -113,7 +155,8 @@ def _band(z, N, h, h2, eti, get, c, bend, fcoef, in_plus, in_minus, kv, ldab, ab
     """:meth:`MethodB._banded` into the flat Fortran band buffer ``ab`` (``ab[col * ldab +
     kv + row - col]``, ``kv = kl + ku``; zero elsewhere), the values of
     :meth:`MethodB._jacobian_groups`."""
-    ab[:] = 0.0
+    for m in range(ab.size):
+        ab[m] = 0.0
     D = np.empty((2, N))
     for j in range(N):
         D[0, j] = z[3 * j + 3] - z[3 * j]
@@ -195,10 +238,12 @@ def _scaled_steps(dz, z, N):
     et = 0.0
     tmax = 0.0
     for j in range(N):
-        ex = max(ex, abs(dz[3 * j]), abs(dz[3 * j + 1]))
+        ex = max(ex, abs(dz[3 * j]))
+        ex = max(ex, abs(dz[3 * j + 1]))
         et = max(et, abs(dz[3 * j + 2]))
         tmax = max(tmax, abs(z[3 * j + 2]))
-    ex = max(ex, abs(dz[3 * N]), abs(dz[3 * N + 1]))
+    ex = max(ex, abs(dz[3 * N]))
+    ex = max(ex, abs(dz[3 * N + 1]))
     return ex, et / max(1.0, tmax)
 
 
@@ -245,8 +290,10 @@ def newton(z, N, h, h2, Xs, k0, gamma, hist, c, bend, fcoef, in_plus, in_minus, 
     r = np.empty(size_)
     piv = np.zeros(size_, np.int32)
     # LAPACK's scalar arguments: n, kl, ku, nrhs, ldab, ldb, info
-    iw = np.array([size_, kl, ku, 1, ldab, size_, 0], np.int32)
-    trans = np.array([ord("N")], np.int8)
+    iw = np.empty(7, np.int32)
+    iw[0], iw[1], iw[2], iw[3], iw[4], iw[5], iw[6] = size_, kl, ku, 1, ldab, size_, 0
+    trans = np.empty(1, np.int8)
+    trans[0] = 78                                                   # "N"
     have_lu = False
     prev = np.inf
     growth = 0
@@ -287,13 +334,138 @@ def newton(z, N, h, h2, Xs, k0, gamma, hist, c, bend, fcoef, in_plus, in_minus, 
             return CONVERGED, it, 0.0
         if size < max(best_ex, best_et):
             best_ex, best_et = ex, et
-            best_z[:] = z
+            _copy(best_z, z)
             have_best = True
         growth = growth + 1 if size > prev else 0
         if growth >= 4:
             break
         prev = size
     if have_best and best_ex <= band_factor * tol and best_et <= band_factor * tol_t:
-        z[:] = best_z
+        _copy(z, best_z)
         return ROUNDOFF, it, size
     return (GREW if growth >= 4 else MAX_ITERATIONS), it, size
+
+
+@_jit
+def _attempt(z0, N, h, h2, Xs, k0, gamma, hist, c, fcoef, in_plus, in_minus, kl, ku, tol,
+             tol_t, band_factor, max_newton, simplified, counts, z):
+    """:meth:`MethodB._newton_from`: simplified Newton (if ``simplified``) from ``z0``, redone
+    by exact Newton if it fails (``counts[6]``: simplified fallbacks); the solution in ``z``.
+    Returns the outcome of the last solve.  (One call site of :func:`newton`: LLVM inlines
+    it, and each further call site costs compile time.)"""
+    code, it, value = CONVERGED, 0, 0.0
+    for reuse in ((True, False) if simplified else (False, False)):
+        _copy(z, z0)
+        code, it, value = newton(z, N, h, h2, Xs, k0, gamma, hist, c, 1.0, fcoef, in_plus,
+                                 in_minus, kl, ku, tol, tol_t, band_factor, max_newton, reuse,
+                                 counts)
+        if code <= ROUNDOFF or not reuse:
+            break
+        counts[6] += 1
+    return code, it, value
+
+
+@_jit
+def _max_abs_diff(a, b):
+    m = 0.0
+    for i in range(a.size):
+        m = max(m, abs(a[i] - b[i]))
+    return m
+
+
+@_jit
+def advance(Zh, iv, cf, X, Xm1, theta, K0, t0, dte, bdf, N, h, h2, gamma, fcoef, in_plus,
+            in_minus, kl, ku, tol, tol_t, band_factor, max_newton, simplified, counts, fail):
+    r"""Steps ``iv[4] .. iv[4] + K0.shape[0] - 1`` of :meth:`MethodB._solve_impl`'s loop
+    (:math:`\kappa_0` at the nodes of each step in the rows of ``K0``): the lagged frame and
+    history (backward Euler, or BDF2 once ``X^{n-2}`` exists), Newton's first guess
+    (:meth:`MethodB._predict`, with the history ring ``Zh``), the solve with its fallbacks
+    (:meth:`MethodB._newton`), the closer guess for the next step, the segment angle; the same
+    operations as the numpy loop, so the same values to the bit.
+
+    In/out: ``Zh`` (predictor + 1, 3N+2) the last solved states, ``iv`` = [newest row, rows
+    held, use the high-order guess, X^{n-2} exists, first step], ``X`` / ``Xm1`` the last two
+    positions, ``theta`` = [angle at the step before, at the last step], ``counts`` =
+    [residuals, Newton iterations, Jacobians, factorisations, round-off accepts, steps,
+    simplified fallbacks, predictor fallbacks, linear guesses].  Returns the number of steps
+    done; a step whose solve fails ends the call, with ``fail`` = [code, iteration, value].
+    """
+    L = Zh.shape[0]
+    P = L - 1
+    size_ = Zh.shape[1]
+    high = np.empty(size_)
+    linear = np.empty(size_)
+    z = np.empty(size_)
+    Xs = np.empty((N + 1, 2))
+    hist = np.empty((N + 1, 2))
+    for b in range(K0.shape[0]):
+        n = iv[4] + b
+        t_new = t0 + n * dte
+        head, count = iv[0], iv[1]
+        if bdf == 2 and iv[3] == 1:
+            for i in range(N + 1):
+                for a in range(2):
+                    Xs[i, a] = 2.0 * X[i, a] - Xm1[i, a]        # extrapolated frame
+                    hist[i, a] = (4.0 * X[i, a] - Xm1[i, a]) / 3.0
+            c = 2.0 * dte / (3.0 * h)
+        else:
+            _copy2(Xs, X)
+            _copy2(hist, X)
+            c = dte / h
+        # Newton's first guess from the m = n - 1 solved steps (MethodB._predict)
+        m = n - 1
+        has_linear = False
+        if m == 0:
+            _copy(high, Zh[head])
+        else:
+            p = min(P, m - 1)
+            z1 = Zh[head]
+            z2 = Zh[(head - 1) % L]
+            if p < 2:
+                for i in range(size_):
+                    high[i] = 2.0 * z1[i] - z2[i]
+            else:
+                for i in range(size_):
+                    high[i] = cf[p, 0] * z1[i]
+                for k in range(1, p + 1):
+                    zk = Zh[(head - k) % L]
+                    for i in range(size_):
+                        high[i] += cf[p, k] * zk[i]
+                for i in range(size_):
+                    linear[i] = 2.0 * z1[i] - z2[i]
+                has_linear = True
+        # the high-order guess, then the linear one if that fails (MethodB._newton); or the
+        # linear one alone where it was the closer one at the step before
+        first_high = not has_linear or iv[2] == 1
+        code, it, value = CONVERGED, 0, 0.0
+        for attempt in range(2):
+            guess = high if (first_high and attempt == 0) else linear
+            code, it, value = _attempt(guess, N, h, h2, Xs, K0[b], gamma, hist, c, fcoef,
+                                       in_plus, in_minus, kl, ku, tol, tol_t, band_factor,
+                                       max_newton, simplified, counts, z)
+            if code <= ROUNDOFF or not (first_high and has_linear) or attempt == 1:
+                break
+            counts[7] += 1
+        if code <= ROUNDOFF and not first_high:
+            counts[8] += 1
+        if code == ROUNDOFF:
+            counts[4] += 1
+        elif code != CONVERGED:
+            fail[0], fail[1], fail[2] = code, it, value
+            return b
+        if has_linear:
+            iv[2] = 1 if _max_abs_diff(z, high) <= _max_abs_diff(z, linear) else 0
+        head = (head + 1) % L
+        _copy(Zh[head], z)
+        iv[0], iv[1] = head, min(count + 1, L)
+        counts[5] += 1
+        _copy2(Xm1, X)
+        for i in range(N):
+            X[i, 0], X[i, 1] = z[3 * i], z[3 * i + 1]
+        X[N, 0], X[N, 1] = z[3 * N], z[3 * N + 1]
+        iv[3] = 1
+        # the first segment's angle, unwrapped next to the last one (_unwrap_to, _seg_angle)
+        a = math.atan2(X[1, 1] - X[0, 1], X[1, 0] - X[0, 0])
+        theta[0] = theta[1]
+        theta[1] = a + 2.0 * math.pi * np.rint((theta[1] - a) / (2.0 * math.pi))
+    return K0.shape[0]

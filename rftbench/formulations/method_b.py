@@ -230,6 +230,8 @@ ROUNDOFF_BAND = 10.0
 #: the report's 50-unit swimmers (1e5 backward-Euler steps) and its Table runs (4e4); the
 #: convergence studies (at most 1e4 steps) keep exact Newton's iterates
 LONG_RUN_STEPS = 20_000
+#: the compiled kernel advances at most this many steps per call (Ctrl-C, progress bar)
+STEP_BATCH = 1000
 #: values of ``kernel`` (:class:`MethodB`): None = numba where it imports, else numpy
 KERNELS = (None, "numba", "numpy")
 #: Default order of the polynomial extrapolation that gives Newton its first guess
@@ -240,6 +242,10 @@ PREDICTOR_ORDER = 4
 #: :math:`(-1)^{k+1}\binom{p+1}{k}` for :math:`z^{n-k}`, k = 1..p+1 (:meth:`MethodB._predict`)
 _EXTRAPOLATION = {p: tuple(float((-1) ** (k + 1) * math.comb(p + 1, k)) for k in range(1, p + 2))
                   for p in range(1, 7)}
+#: the extrapolation coefficients as a table (row p, column k-1), for the compiled kernel
+_EXTRAPOLATION_TABLE = np.zeros((7, 8))
+for _p, _cf in _EXTRAPOLATION.items():
+    _EXTRAPOLATION_TABLE[_p, :len(_cf)] = _cf
 
 __all__ = ["MethodB", "MethodBBDF2", "tension_from_tau_hat", "turning_angle_curvature",
            "discrete_energy", "discrete_dissipation"]
@@ -877,11 +883,12 @@ class MethodB(Formulation):
         counts = np.zeros(4, np.int64)
         lo, up = self.lu_band
         con = np.ascontiguousarray
-        code, it, value = kern.newton(
-            z, self.n, self.h, self._h2, con(ctx["Xstar"], dtype=float), ctx["k0"],
-            float(self.params.gamma), con(ctx["hist"], dtype=float), float(ctx["c"]),
-            float(ctx["bend"]), self._Fcoef, self._in_plus[0], self._in_minus[0], lo, up,
-            self.newton_tol, tol_t, ROUNDOFF_BAND, self.max_newton, bool(reuse), counts)
+        with kern.first_call("newton"):
+            code, it, value = kern.newton(
+                z, self.n, self.h, self._h2, con(ctx["Xstar"], dtype=float), ctx["k0"],
+                float(self.params.gamma), con(ctx["hist"], dtype=float), float(ctx["c"]),
+                float(ctx["bend"]), self._Fcoef, self._in_plus[0], self._in_minus[0], lo, up,
+                self.newton_tol, tol_t, ROUNDOFF_BAND, self.max_newton, bool(reuse), counts)
         cn = self.counters
         cn.rhs_evals += int(counts[0])
         cn.newton_iterations += int(counts[1])
@@ -1019,10 +1026,30 @@ class MethodB(Formulation):
             for ia, key in enumerate(("X", "kappa", "theta", "tension")):
                 out[key].append(ra[ia] if rb is None else (1.0 - w) * ra[ia] + w * rb[ia])
 
-        prev_state, prev_rec = [X, None, t0, theta0], None
-        Xm1 = None                                   # X^{n-2} (BDF2 history)
-        zs = [self._pack(X, tau)]                    # z^0 (tension 0), then the steps' z^n
-        use_high = True
+        st = {"prev": [X, None, t0, theta0], "prev_rec": None, "k": 0}
+
+        def emit_due(n, cur_state):
+            """Emit the output samples due at the end of step ``n`` (state ``cur_state``;
+            ``st["prev"]`` the state of step n - 1), then make ``cur_state`` the previous."""
+            prev_state, prev_rec, k_eval = st["prev"], st["prev_rec"], st["k"]
+            if prev_state[1] is None:                # tension at t0: first step's (notes)
+                prev_state[1] = cur_state[1]
+            cur_rec = None
+            while k_eval < t_eval.size and pos[k_eval] <= n + 1e-9:
+                w = pos[k_eval] - (n - 1)
+                if w <= 1e-9:
+                    prev_rec = prev_rec or self._record(*prev_state)
+                    emit(float(t_eval[k_eval]), prev_rec)
+                else:
+                    cur_rec = cur_rec or self._record(*cur_state)
+                    if w >= 1.0 - 1e-9:
+                        emit(float(t_eval[k_eval]), cur_rec)
+                    else:
+                        prev_rec = prev_rec or self._record(*prev_state)
+                        emit(float(t_eval[k_eval]), prev_rec, cur_rec, w)
+                k_eval += 1
+            st.update(prev=list(cur_state), prev_rec=cur_rec, k=k_eval)
+
         bar = None
         if progress:
             import sys
@@ -1031,54 +1058,17 @@ class MethodB(Formulation):
                 from tqdm import tqdm
 
                 bar = tqdm(total=nsteps, desc=self.name, leave=False)
+        kern = self._compiled()
         try:
-            for n in range(1, nsteps + 1):
-                raise_if_interrupted()        # CasADi calls swallow Ctrl-C: check every step
-                t_new = t0 + n * dte
-                if self._bdf == 2 and Xm1 is not None:
-                    Xstar = 2.0 * X - Xm1                # second-order extrapolated frame
-                    hist = (4.0 * X - Xm1) / 3.0
-                    c = 2.0 * dte / (3.0 * h)
-                else:                                     # backward Euler (and BDF2 start)
-                    Xstar, hist, c = X, X, dte / h
-                ctx = self._context(t_new, Xstar, hist, c)
-                high, linear = self._predict(zs, n - 1)
-                if linear is None or use_high:
-                    z = self._newton(high, ctx, t_new, linear)
-                else:
-                    z = self._newton(linear, ctx, t_new)
-                    self.linear_guesses += 1
-                if linear is not None:      # the guess that was closer serves the next step
-                    use_high = np.abs(z - high).max() <= np.abs(z - linear).max()
-                zs.append(z)
-                if len(zs) > self.predictor + 1:
-                    del zs[0]
-                Xn, taun = self._unpack(z, N)
-                self.counters.steps += 1
-                theta0 = _unwrap_to(_seg_angle(Xn), theta0)
-                if prev_state[1] is None:                # tension at t0: first step's (notes)
-                    prev_state[1] = taun
-                cur_state, cur_rec = (Xn, taun, t_new, theta0), None
-                while k_eval < t_eval.size and pos[k_eval] <= n + 1e-9:
-                    w = pos[k_eval] - (n - 1)
-                    if w <= 1e-9:
-                        prev_rec = prev_rec or self._record(*prev_state)
-                        emit(float(t_eval[k_eval]), prev_rec)
-                    else:
-                        cur_rec = cur_rec or self._record(*cur_state)
-                        if w >= 1.0 - 1e-9:
-                            emit(float(t_eval[k_eval]), cur_rec)
-                        else:
-                            prev_rec = prev_rec or self._record(*prev_state)
-                            emit(float(t_eval[k_eval]), prev_rec, cur_rec, w)
-                    k_eval += 1
-                Xm1, X, tau = X, Xn, taun
-                prev_state, prev_rec = list(cur_state), cur_rec
-                if bar is not None:
-                    bar.update(1)
+            if kern is None:
+                self._python_steps(X, tau, theta0, t0, dte, nsteps, emit_due, bar)
+            else:
+                self._compiled_steps(kern, X, tau, theta0, t0, dte, nsteps, pos, t_eval,
+                                     emit_due, st, bar)
         except SolverFailure as exc:
-            if k_eval == 0 and pos[0] <= 1e-9:
+            if st["k"] == 0 and pos[0] <= 1e-9:
                 # failed in the first step: keep the initial sample (no tension is known yet)
+                prev_state = st["prev"]
                 emit(float(t_eval[0]), self._record(prev_state[0], np.full(N, np.nan), t0,
                                                     prev_state[3]))
             exc.partial = self._raw(out) if out["t"] else None
@@ -1087,6 +1077,105 @@ class MethodB(Formulation):
             if bar is not None:
                 bar.close()
         return self._raw(out)
+
+    def _python_steps(self, X, tau, theta0, t0, dte, nsteps, emit_due, bar):
+        """The steps of :meth:`_solve_impl` one by one (the numpy path): the lagged frame
+        and history, Newton's first guess (:meth:`_predict`), the solve (:meth:`_newton`),
+        the closer guess for the next step, the segment angle; output through ``emit_due``."""
+        N, h = self.n, self.h
+        Xm1 = None                                   # X^{n-2} (BDF2 history)
+        zs = [self._pack(X, tau)]                    # z^0 (tension 0), then the steps' z^n
+        use_high = True
+        for n in range(1, nsteps + 1):
+            raise_if_interrupted()        # CasADi calls swallow Ctrl-C: check every step
+            t_new = t0 + n * dte
+            if self._bdf == 2 and Xm1 is not None:
+                Xstar = 2.0 * X - Xm1                # second-order extrapolated frame
+                hist = (4.0 * X - Xm1) / 3.0
+                c = 2.0 * dte / (3.0 * h)
+            else:                                     # backward Euler (and BDF2 start)
+                Xstar, hist, c = X, X, dte / h
+            ctx = self._context(t_new, Xstar, hist, c)
+            high, linear = self._predict(zs, n - 1)
+            if linear is None or use_high:
+                z = self._newton(high, ctx, t_new, linear)
+            else:
+                z = self._newton(linear, ctx, t_new)
+                self.linear_guesses += 1
+            if linear is not None:      # the guess that was closer serves the next step
+                use_high = np.abs(z - high).max() <= np.abs(z - linear).max()
+            zs.append(z)
+            if len(zs) > self.predictor + 1:
+                del zs[0]
+            Xn, taun = self._unpack(z, N)
+            self.counters.steps += 1
+            theta0 = _unwrap_to(_seg_angle(Xn), theta0)
+            emit_due(n, (Xn, taun, t_new, theta0))
+            Xm1, X = X, Xn
+            if bar is not None:
+                bar.update(1)
+
+    def _compiled_steps(self, kern, X, tau, theta0, t0, dte, nsteps, pos, t_eval, emit_due,
+                        st, bar):
+        """The steps of :meth:`_solve_impl` by the compiled kernel
+        (:func:`~rftbench.formulations._method_b_kernel.advance`, the same iterates as
+        :meth:`_python_steps`), in batches that end where an output sample is due (at most
+        :data:`STEP_BATCH` steps, so that Ctrl-C and the progress bar are served)."""
+        N = self.n
+        L = self.predictor + 1
+        Zh = np.empty((L, self.size))
+        Zh[0] = self._pack(X, tau)
+        iv = np.array([0, 1, 1, 0, 1], np.int64)      # newest row, rows, use_high, X^{n-2}, n
+        X = np.array(X, dtype=float, order="C")
+        Xm1 = X.copy()
+        theta = np.array([theta0, theta0])
+        lo, up = self.lu_band
+        tol_t = max(self.newton_tol, self._tau_floor)
+        fail = np.zeros(3)
+        n = 0
+        while n < nsteps:
+            raise_if_interrupted()
+            k = st["k"]
+            stop = nsteps
+            if k < t_eval.size:                # the first step at whose end a sample is due
+                stop = max(n + 1, math.ceil(float(pos[k]) - 1e-9))
+                while stop > n + 1 and pos[k] <= stop - 1 + 1e-9:
+                    stop -= 1
+                while not pos[k] <= stop + 1e-9:
+                    stop += 1
+                stop = min(stop, nsteps)
+            stop = min(stop, n + STEP_BATCH)
+            K0 = np.array([self._kappa0_nodes(t0 + m * dte) for m in range(n + 1, stop + 1)])
+            counts = np.zeros(9, np.int64)
+            iv[4] = n + 1
+            with kern.first_call("advance"):
+                done = kern.advance(Zh, iv, _EXTRAPOLATION_TABLE, X, Xm1, theta, K0,
+                                    float(t0), float(dte), self._bdf, N, self.h, self._h2,
+                                    float(self.params.gamma), self._Fcoef, self._in_plus[0],
+                                    self._in_minus[0], lo, up, self.newton_tol, tol_t,
+                                    ROUNDOFF_BAND, self.max_newton, bool(self._simplified),
+                                    counts, fail)
+            cn = self.counters
+            cn.rhs_evals += int(counts[0])
+            cn.newton_iterations += int(counts[1])
+            cn.jac_evals += int(counts[2])
+            cn.lu_factorizations += int(counts[3])
+            cn.roundoff_accepts += int(counts[4])
+            cn.steps += int(counts[5])
+            self.simplified_fallbacks += int(counts[6])
+            self.predictor_fallbacks += int(counts[7])
+            self.linear_guesses += int(counts[8])
+            if bar is not None:
+                bar.update(done)
+            if done < stop - n:                     # the step n + done + 1 failed
+                self._outcome(int(fail[0]), int(fail[1]), float(fail[2]), None,
+                              t0 + (n + done + 1) * dte)
+            if stop - n > 1:                        # the state before the last step is new
+                st["prev"] = [Xm1.copy(), Zh[(iv[0] - 1) % L][2:3 * N:3].copy(),
+                              t0 + (stop - 1) * dte, float(theta[0])]
+                st["prev_rec"] = None
+            n = stop
+            emit_due(n, (X.copy(), Zh[iv[0]][2:3 * N:3].copy(), t0 + n * dte, float(theta[1])))
 
     def _raw(self, out):
         return RawSolution(

@@ -1,12 +1,14 @@
-r"""Compiled Newton solve of one ``method_b`` step (numba), bit for bit the numpy path's.
+r"""Compiled steps of ``method_b`` / ``method_b_bdf2`` (numba), bit for bit the numpy path's.
 
 :func:`newton` is :meth:`MethodB._newton_iterations
 <rftbench.formulations.method_b.MethodB._newton_iterations>` with its residual
 (:meth:`~rftbench.formulations.method_b.MethodB._residual`) and banded Jacobian
 (:meth:`~rftbench.formulations.method_b.MethodB._banded`) written as scalar loops, and the
 same LAPACK routines (``dgbsv``, ``dgbtrs`` of SciPy's LAPACK, called through
-:mod:`scipy.linalg.cython_lapack`), so that one step costs one compiled call instead of ~80
-numpy calls.
+:mod:`scipy.linalg.cython_lapack`); :func:`advance` is the step loop of
+:meth:`MethodB._python_steps <rftbench.formulations.method_b.MethodB._python_steps>` around
+it (frame, history, predictor, fallbacks), so that the steps between two output samples cost
+one compiled call instead of ~80 numpy calls each.
 
 Equal iterates, not merely close ones: every value is computed by the same IEEE operations
 in the same order as the numpy expressions it replaces (the comments quote them), numba

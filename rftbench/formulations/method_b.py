@@ -138,6 +138,15 @@ Notes on the implementation
   (1.06): a round-off effect of the absolute coordinates, not understood (a moving origin,
   tried, did not cure it).  Stalled solves accepted at the round-off floor
   (``roundoff_accepts``): 22 against 21 (case 9), 10 against 1 (case 8).
+* The steps run in a compiled kernel (:mod:`rftbench.formulations._method_b_kernel`, numba;
+  ``kernel="numpy"`` runs the vectorised methods of this module instead): the same
+  operations in the same order (no fastmath, no fused multiply-add) and the same LAPACK band
+  solver, so the same iterates to the bit; trajectories, tensions, work counters and failure
+  messages are tested equal (``tests/unit/test_method_b_kernel.py``).  The kernel advances
+  the steps between two output samples in one call (at most ``STEP_BATCH``).  Measured (case
+  6, dt = 1e-3, best of 3 in one process): 10-11x less CPU per step at N = 16 (210 against
+  20 us), 5x at N = 64 (255 against 51 us), 2.5-3x at N = 256 (428 against 173 us), where the
+  banded LU is most of the step.
 * Newton stops on the size of the step, :math:`\max|\delta\mathbf X|\le` ``newton_tol`` (in
   units of the filament length) and :math:`\max|\delta\hat\tau|\le\max(` ``newton_tol``
   :math:`,\ \varepsilon_{\rm mach}N^3)\max(1,\max|\hat\tau|)`; never on the raw residual
@@ -914,8 +923,9 @@ class MethodB(Formulation):
         return self._kernel_module
 
     def _iterate(self, z0, ctx, reuse: bool, tol_t: float):
-        """The numpy path of :meth:`_newton_iterations`: ``(code, iteration, value, z)`` with
-        the codes of :mod:`~rftbench.formulations._method_b_kernel` (:data:`OUTCOMES`)."""
+        """The numpy path of :meth:`_newton_iterations`: ``(code, iteration, value, z)``, the
+        outcome codes of this module (``CONVERGED``, ``ROUNDOFF``, the failures), as the
+        compiled kernel returns them."""
         z = z0.copy()
         N = self.n
         lo, up = self.lu_band
@@ -1141,7 +1151,7 @@ class MethodB(Formulation):
                 stop = max(n + 1, math.ceil(float(pos[k]) - 1e-9))
                 while stop > n + 1 and pos[k] <= stop - 1 + 1e-9:
                     stop -= 1
-                while not pos[k] <= stop + 1e-9:
+                while stop < nsteps and not pos[k] <= stop + 1e-9:
                     stop += 1
                 stop = min(stop, nsteps)
             stop = min(stop, n + STEP_BATCH)

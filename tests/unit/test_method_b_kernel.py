@@ -49,6 +49,26 @@ def test_compiled_kernel_gives_the_numpy_iterates(name, case, n, simplified):
 
 
 @pytest.mark.parametrize("name", SCHEMES)
+@pytest.mark.parametrize("t_eval", [[0.0, 0.0123, 0.05, 0.0777, 0.1], [0.1], [0.003, 0.004, 0.1]])
+@pytest.mark.parametrize("batch", [1000, 7])
+def test_compiled_kernel_on_irregular_output_times(name, t_eval, batch, monkeypatch):
+    """Output times between steps (interpolated samples), a single sample at the end (one
+    batch of 100 steps, or batches of 7: ``STEP_BATCH``), and a first sample after t0: the
+    same samples to the bit."""
+    import rftbench.formulations.method_b as mb
+
+    monkeypatch.setattr(mb, "STEP_BATCH", batch)
+    c = get_case("7")
+    runs = []
+    for k in ("numpy", "numba"):
+        m = FORMULATIONS[name](32, c.params, c.forcing, kernel=k)
+        tr = m.solve(c.shape, (0.0, 0.1), dt=1e-3, t_eval=np.array(t_eval))
+        runs.append((tr, dict(m.counters.__dict__)))
+    assert runs[0][0].success and runs[0][0].raw.t.size == len(t_eval)
+    _assert_same_run(*runs)
+
+
+@pytest.mark.parametrize("name", SCHEMES)
 def test_compiled_kernel_fails_where_numpy_fails(name):
     """The robustness study's failing amplitude (case 6, eps = 64, N = 64; here on an output
     grid of 11 samples over 0.3): the same message, time and partial trajectory."""

@@ -312,12 +312,13 @@ def _work_checks(ctx, results: dict, rows: list, work: float, verify_n: int = W_
 
 
 def _sweep_points(name) -> list:
-    """The ``optimize`` points of the built-in sweep ``name`` (one axis)."""
+    """The ``optimize`` points of the built-in sweep ``name`` (one axis; the sweeps of
+    :data:`SWEEPS` are ``optimize`` sweeps, and another command prefetches nothing here)."""
     from ...sweep import load_spec
 
     spec = load_spec(name)
     (axis, values), = spec.axes
-    return [{**spec.fixed, axis: v} for v in values]
+    return [{**spec.fixed, axis: v} for v in values] if spec.command == "optimize" else []
 
 
 def _sweep_rows(ctx, name) -> dict:

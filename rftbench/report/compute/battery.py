@@ -46,9 +46,11 @@ def compute_battery(ctx) -> dict:
     if not meths:
         return {"unavailable": True, "quick": bool(ctx.quick)}
 
+    point = lambda m: {"method": m, "quick": bool(ctx.quick)}      # noqa: E731
+    ctx.prefetch_points("_report_battery", [point(m) for m in meths])   # side by side (a pool)
     out = []
     for m in meths:
-        res, _ = ctx.compute("_report_battery", {"method": m, "quick": bool(ctx.quick)})
+        res, _ = ctx.compute("_report_battery", point(m))
         rows = res.get("rows") or []
         if not rows:
             ctx.check(m, "battery: ran", float("nan"), False, res.get("message", "no result"))

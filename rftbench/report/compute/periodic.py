@@ -40,20 +40,27 @@ def compute_periodic(ctx) -> dict:
     n, K = (32, 16) if ctx.quick else (48, 32)
     n_ref = 48 if ctx.quick else 64
     ts_rtol = 1e-7 if ctx.quick else 1e-9
+    cases = [str(i) for i in range(1, 10)]
+    orbit = lambda case, nn, **kw: {"case": case, "n": nn, "intervals": K, "degree": 3,  # noqa: E731
+                                    "scheme": "radau", "solver": "newton", **kw}
+    stepper = lambda case, nt: {"case": case, "method": "method_a", "n": nt, "t_end": 10.0,  # noqa: E731
+                                "window": [5.0, 10.0], "rtol": ts_rtol}
+    # the section's runs side by side (where the report runs a pool): the orbits, the Floquet
+    # study's (_floquet_study) and the time-stepper runs of the Table cases
+    ctx.prefetch_points("periodic", [orbit(c, n, floquet=True) for c in cases]
+                        + [orbit(c, n_ref) for c in cases] + _floquet_points(n, K))
+    ctx.prefetch_points("simulate", [stepper(c, nt) for c in cases if c in TABLE_CASES
+                                     for nt in TS_NS])
     rows, data = [], {}
-    for case in ctx.items([str(i) for i in range(1, 10)], "case"):
-        res, _ = ctx.compute("periodic", {"case": case, "n": n, "intervals": K, "degree": 3,
-                                          "scheme": "radau", "solver": "newton", "floquet": True})
-        ref, _ = ctx.compute("periodic", {"case": case, "n": n_ref, "intervals": K, "degree": 3,
-                                          "scheme": "radau", "solver": "newton"})
+    for case in ctx.items(cases, "case"):
+        res, _ = ctx.compute("periodic", orbit(case, n, floquet=True))
+        ref, _ = ctx.compute("periodic", orbit(case, n_ref))
         lin = linear_theory(case, 12).mean_speed_converged
         ts = None
         mags = []
         if case in TABLE_CASES:
             for nt in TS_NS:
-                tsr, tsa = ctx.compute("simulate", {"case": case, "method": "method_a", "n": nt,
-                                                    "t_end": 10.0, "window": [5.0, 10.0],
-                                                    "rtol": ts_rtol})
+                tsr, tsa = ctx.compute("simulate", stepper(case, nt))
                 if nt == TS_NS[0]:
                     ts = tsr.get("displacement_window")
                 mags.append(_displacement_magnitude(tsa) if ok(tsr) else None)
@@ -96,11 +103,23 @@ def compute_periodic(ctx) -> dict:
     return {"n": n, "intervals": K, "n_ref": n_ref, "lambda_1": lam1, "rows": rows, "floquet": floquet}
 
 
+def _floquet_base(n, K) -> dict:
+    """The case-6 orbit of the Floquet study."""
+    return {"case": "6", "n": n, "intervals": K, "degree": 3, "scheme": "radau",
+            "solver": "newton", "floquet": True}
+
+
+def _floquet_points(n, K) -> list:
+    """The ``periodic`` points of :func:`_floquet_study`."""
+    base = _floquet_base(n, K)
+    return ([dict(base, amplitude=a) for a in FLOQUET_AMPLITUDES]
+            + [dict(base, floquet_substeps=S) for S in FLOQUET_SUBSTEPS])
+
+
 def _floquet_study(ctx, n, K, lam1):
     """Case 6: Floquet exponent vs amplitude (eps -> 0 limit -lambda_1, O(eps^2) departure)
     and vs Magnus sub-steps (convergence); checks into the verification matrix."""
-    base = {"case": "6", "n": n, "intervals": K, "degree": 3, "scheme": "radau",
-            "solver": "newton", "floquet": True}
+    base = _floquet_base(n, K)
     out = {"lambda_1": lam1, "amplitude": {}, "substeps": {}}
     for a in ctx.items(FLOQUET_AMPLITUDES, "Floquet amplitude"):
         r, _ = ctx.compute("periodic", dict(base, amplitude=a))

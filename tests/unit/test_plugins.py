@@ -198,6 +198,7 @@ def test_report_sections_include_plugins(plugin_env):
               "wall_time_s": 1.0, "rows": [{"check": "space order", "value": 1.0,
                                             "passed": False, "detail": "declared 2"}]}
     ctx = SimpleNamespace(quick=True, compute=lambda cmd, p: (canned, None),
+                          prefetch_points=lambda cmd, points: None,
                           check=lambda *a: checks.append(a))
     d = compute_battery(ctx)
     assert [m["method"] for m in d["methods"]] == battery_methods(True)

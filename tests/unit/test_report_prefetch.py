@@ -31,14 +31,10 @@ class _Recorder:
     def items(self, xs, what=None):
         return list(xs)
 
-    def check(self, *a, **k):
-        pass
+    def _ignore(self, *a, **k):
+        return None
 
-    def claim(self, *a, **k):
-        pass
-
-    def save_json(self, *a, **k):
-        pass
+    check = claim = save_json = _ignore
 
 
 @pytest.mark.parametrize("section", ["periodic", "battery"])

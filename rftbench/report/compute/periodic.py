@@ -41,8 +41,7 @@ def compute_periodic(ctx) -> dict:
     n_ref = 48 if ctx.quick else 64
     ts_rtol = 1e-7 if ctx.quick else 1e-9
     cases = [str(i) for i in range(1, 10)]
-    orbit = lambda case, nn, **kw: {"case": case, "n": nn, "intervals": K, "degree": 3,  # noqa: E731
-                                    "scheme": "radau", "solver": "newton", **kw}
+    orbit = lambda case, nn, **kw: _orbit(case, nn, K, **kw)       # noqa: E731
     stepper = lambda case, nt: {"case": case, "method": "method_a", "n": nt, "t_end": 10.0,  # noqa: E731
                                 "window": [5.0, 10.0], "rtol": ts_rtol}
     # the section's runs side by side (where the report runs a pool): the orbits, the Floquet
@@ -103,10 +102,16 @@ def compute_periodic(ctx) -> dict:
     return {"n": n, "intervals": K, "n_ref": n_ref, "lambda_1": lam1, "rows": rows, "floquet": floquet}
 
 
+def _orbit(case, n, K, **kw) -> dict:
+    """The ``periodic`` parameters of one orbit of this section (Radau collocation, degree 3,
+    Newton)."""
+    return {"case": case, "n": n, "intervals": K, "degree": 3, "scheme": "radau",
+            "solver": "newton", **kw}
+
+
 def _floquet_base(n, K) -> dict:
     """The case-6 orbit of the Floquet study."""
-    return {"case": "6", "n": n, "intervals": K, "degree": 3, "scheme": "radau",
-            "solver": "newton", "floquet": True}
+    return _orbit("6", n, K, floquet=True)
 
 
 def _floquet_points(n, K) -> list:

@@ -423,3 +423,23 @@ def test_forcing_data_is_linear_in_modal_coefficients():
     for t in (0.0, 0.3, 0.71):
         ref = prob.forcing_data([t])[:, 0]
         assert np.max(np.abs(Pc(t) @ a - Ps(t) @ b - ref)) <= 1e-12 * np.max(np.abs(ref))
+
+
+def test_periodic_check_rtol():
+    """The report's collocation-vs-method_a check (periodic section) bounds method_a's error by
+    its Richardson correction over N = 100, 200, a space error: at the section's IDAS tolerance
+    the time error (against a 10x tighter run) must be far below that correction. Case 7, the
+    tightest of the Table cases (rtol 1e-7: 6.8e-6 against a correction of 2.3e-6)."""
+    from rftbench.api import simulate
+    from rftbench.diagnostics import richardson
+    from rftbench.report.compute.periodic import TS_NS, TS_RTOL, _displacement_magnitude
+
+    def mag(n, rtol):
+        r = simulate("7", "method_a", n, t_end=10.0, window=(5.0, 10.0), rtol=rtol, trajectory=True)
+        assert r.status == "success", r.message
+        return _displacement_magnitude(r.arrays)
+
+    coarse, fine = mag(TS_NS[0], TS_RTOL), mag(TS_NS[1], TS_RTOL)
+    correction = abs(richardson(coarse, fine, 2.0) - fine)
+    time_error = abs(fine - mag(TS_NS[1], TS_RTOL / 10))
+    assert time_error < 0.1 * correction, (time_error, correction)

@@ -24,6 +24,12 @@ FLOQUET_SUBSTEPS = (4, 8, 16)
 #: |X(0,10) - X(0,5)| at rtol 1e-9: 0.1216276, 0.1215402, 0.1215174 at N = 100, 200, 400,
 #: local orders 1.69, 1.93; Richardson 200/400 0.1215097 vs collocation 0.1215096)
 TS_NS = (100, 200)
+#: IDAS tolerance of those runs, in both modes. The check's bound holds method_a's space error
+#: (the Richardson correction) and the collocation's change in N, not its time error, which
+#: must therefore be far below them: case 7, N = 200, |X(0,10) - X(0,5)| moves by 6.8e-6
+#: between rtol 1e-7 and 1e-9 (above the correction 2.3e-6: the quick report's check failed
+#: there) and by 4.6e-8 between 1e-9 and 1e-10 (correction 4.1e-6); test_periodic_check_rtol
+TS_RTOL = 1e-9
 
 
 def _displacement_magnitude(arr, t1=5.0) -> float:
@@ -39,7 +45,7 @@ def compute_periodic(ctx) -> dict:
 
     n, K = (32, 16) if ctx.quick else (48, 32)
     n_ref = 48 if ctx.quick else 64
-    ts_rtol = 1e-7 if ctx.quick else 1e-9
+    ts_rtol = TS_RTOL
     cases = [str(i) for i in range(1, 10)]
     orbit = lambda case, nn, **kw: _orbit(case, nn, K, **kw)       # noqa: E731
     stepper = lambda case, nt: {"case": case, "method": "method_a", "n": nt, "t_end": 10.0,  # noqa: E731

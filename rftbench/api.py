@@ -49,7 +49,8 @@ from .formulations import FORMULATIONS, Formulation, get_formulation
 from .linear.optimize import solve_linear_optimum
 from .linear.theory import linear_summary
 from .model import eigenmode_forcing
-from .optimize import SOLVERS as OPTIMIZE_SOLVERS, linear_start, solve_nonlinear_optimum, verify_by_time_stepping
+from .optimize import (SOLVERS as OPTIMIZE_SOLVERS, check_time_resolution, linear_start,
+                       solve_nonlinear_optimum, verify_by_time_stepping)
 from .problem import Problem
 
 __all__ = ["Problem", "Result", "LinearTheoryResult", "SimulationResult", "PeriodicOrbitResult",
@@ -687,8 +688,10 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                     solver: str = "auto") -> OptimalForcingResult:
     r"""The nonlinear optimal stroke: maximise the periodic orbit's leftward mean speed.
 
-    Over :math:`\kappa_0=\sum_{k\le k_{max}}(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)`,
-    subject to :math:`\sum a^2=\sum b^2=A^2` (``norm_constraint``, analogue of eq.
+    Over :math:`\kappa_0=\sum_{m\le m_{max}}\sum_{k\le k_{max}}(a_{m,k}\cos m\omega t-b_{m,k}
+    \sin m\omega t)\psi_k(s)` (eq. ``optimization``; ``m_max = 1`` by default: ``a``, ``b`` of
+    shape ``(k_max,)``, else ``(m_max, k_max)`` with ``harmonic_share`` per step),
+    subject to :math:`\sum a^2=\sum b^2=A^2` (sums over all harmonics; ``norm_constraint``, analogue of eq.
     ``optimization2``) and/or the nonlinear mean power :math:`W=W^*` (``work``: the work per
     unit time of eq. ``work``, the work per period over T; without
     the norm constraint the analogue of eq. ``optimization``), on the collocation NLP
@@ -726,10 +729,7 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     if not norm_constraint and work is None:
         raise InputError("give a work target (--work) or keep the norm constraint")
     verify_n = _int(verify_n, "verify_n", 16)
-    if isinstance(m_max, bool) or m_max != 1:
-        raise InputError(f"m_max must be 1, got {m_max!r}: the nonlinear optimiser forces one "
-                         "temporal harmonic (the paper's eq. optimization, m_max = 3, puts the "
-                         "optimum in m = 1; for m_max > 1 use optimize-linear)")
+    m_max = _int(m_max, "m_max", 1)
     verify_rtol = finite_float(verify_rtol, "verify_rtol")
     if not verify_rtol > 0:
         raise InputError(f"verify_rtol must be > 0, got {verify_rtol!r}")
@@ -737,20 +737,23 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
     if all(isinstance(v, (int, float, np.integer)) and not isinstance(v, bool) and math.isfinite(v)
            and v == int(v) and v >= 1 for v in sizes):        # else the solver's one-line error
         collocation_cost(*map(int, sizes), optimize=True, allow_large=allow_large)
-    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
+        if isinstance(k_max, (int, np.integer)) and not isinstance(k_max, bool) and k_max >= 1:
+            check_time_resolution(int(intervals), m_max, int(k_max), int(degree), "radau", omega)
+    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega, m_max)
     c_lin = np.concatenate([lin["a"], lin["b"]])
     with quiet_c_output():
         res = solve_nonlinear_optimum(n=n, intervals=intervals, k_max=k_max, degree=degree,
                                       amplitude=amplitude, work=work,
                                       norm_constraint=norm_constraint, max_iter=max_iter,
                                       gamma=gamma, omega=omega, progress=progress, solver=solver,
+                                      m_max=m_max,
                                       amplitudes="adaptive" if first is None else
                                       _continuation_steps(lin["amplitude"], first, ratio))
     order = get_formulation("method_a").space_order
     window = tuple(k * 2 * math.pi / omega for k in VERIFY_WINDOW_PERIODS)
     steps = []
     for s in res.steps:
-        c = np.concatenate([s["a"], s["b"]])
+        c = np.concatenate([np.ravel(s["a"]), np.ravel(s["b"])])
         cl = c_lin * (s["amplitude"] / lin["amplitude"])
         nn = np.linalg.norm(c) * np.linalg.norm(cl)
         row = {k: s[k] for k in ("amplitude", "status", "return_status", "iterations",
@@ -758,7 +761,8 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
                                  "work_per_period", "mean_power", "linear_speed_of_coefficients",
                                  "nonlinear_speed_of_linear_optimum",
                                  "nonlinear_work_of_linear_optimum", "delta_coefficients",
-                                 "delta_modulo_time_shift", "a", "b", "wall_time_s", "solver")}
+                                 "delta_modulo_time_shift", "a", "b", "harmonic_share",
+                                 "wall_time_s", "solver")}
         row.update({k: s.get(k) for k in ("phase_gauge_return_status", "phase_gauge_iterations",
                                           "polish_iterations", "shift_to_gauge", "kkt_error",
                                           "min_reduced_eigenvalue", "inertia_corrections",
@@ -791,21 +795,25 @@ def optimal_forcing(n: int = 16, intervals: int = 16, k_max: int = 6, *, amplitu
             _verdict(row, verify_rtol)
         steps.append(row)
     last = steps[-1]
+    # per harmonic (rows m = 1..m_max) as the optimum's a, b; m_max = 1: (k_max,) as before
+    lin_a, lin_b = ((lin["a"], lin["b"]) if m_max == 1 else
+                    (lin["a"].reshape(m_max, -1), lin["b"].reshape(m_max, -1)))
     status, msg = _optimum_status(res.converged, steps, verify, verify_rtol)
     vals = {k: last[k] for k in last if k not in ("status", "amplitude", "wall_time_s",
                                                    "solver_status")}
     vals.update(iterations=res.iterations, amplitude=res.amplitude, n=n, intervals=intervals,
-                degree=degree, k_max=k_max, gamma=gamma, omega=omega,
-                norm_constraint=norm_constraint, work_target=work, linear_a=lin["a"],
-                linear_b=lin["b"], linear_speed_unit=lin["U_unit"], linear_source=lin["source"],
+                degree=degree, k_max=k_max, m_max=m_max, gamma=gamma, omega=omega,
+                norm_constraint=norm_constraint, work_target=work, linear_a=lin_a,
+                linear_b=lin_b, linear_speed_unit=lin["U_unit"], linear_source=lin["source"],
                 linear_optimum_speed=res.steps[-1]["linear_optimum_speed"], steps=steps,
                 wall_time_s=res.wall_time_s,
                 verify_wall_time_s=sum(r.get("verify_wall_time_s", 0.0) for r in steps),
                 verify_rtol=verify_rtol if verify else None)
     arrays = {"amplitudes": np.array([r["amplitude"] for r in steps]),
               "a": np.array([r["a"] for r in steps]), "b": np.array([r["b"] for r in steps]),
-              "linear_a": lin["a"], "linear_b": lin["b"]}
+              "linear_a": lin_a, "linear_b": lin_b}
     shown = Problem(eigenmode_forcing(np.atleast_2d(last["a"]), np.atleast_2d(last["b"]), omega),
                     gamma=gamma, name="nonlinear optimum",
-                    source={"optimal_forcing": {"n": n, "intervals": intervals, "k_max": k_max}})
+                    source={"optimal_forcing": {"n": n, "intervals": intervals, "k_max": k_max,
+                                                "m_max": m_max}})
     return _result(OptimalForcingResult, status, msg, last["return_status"], shown, vals, arrays)

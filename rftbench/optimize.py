@@ -197,11 +197,12 @@ from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProbl
 from ._util import InputError, NumericFunction, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
-__all__ = ["time_shift", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
+__all__ = ["time_shift", "shift_generator", "delta_modulo_time_shift", "NonlinearOptimum", "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
            "cached_nlp", "clear_nlp_cache", "NLP_CACHE_SIZE", "ADAPTIVE_MAX_ITER", "HESSIAN_AD", "START_MU_INIT",
-           "ADAPTIVE_TOL_FACTOR", "SOLVERS", "REDUCED_MAX_ITER", "phase_parameters"]
+           "ADAPTIVE_TOL_FACTOR", "SOLVERS", "REDUCED_MAX_ITER", "phase_parameters",
+           "harmonic_share", "TIME_RTOL", "time_response_error", "check_time_resolution"]
 
 #: Smallest Chebyshev N accepted (the spectral space needs N >= 8 in practice).
 MIN_N = 8
@@ -271,28 +272,96 @@ def continuation_amplitudes(amplitude: float, first: float = 0.25) -> list[float
     return out
 
 
-def time_shift(c, phi: float) -> np.ndarray:
-    r"""The forcing ``c = (a, b)`` shifted in time by :math:`\phi/\omega`:
-    :math:`(a,b)\mapsto(\cos\phi\,a-\sin\phi\,b,\ \sin\phi\,a+\cos\phi\,b)`."""
+def _harmonics(c, m_max: int):
+    """``(a, b)`` of ``c = (a.ravel(), b.ravel())`` as arrays ``(m_max, k_max)`` (views)."""
     c = np.asarray(c, dtype=float)
-    k = c.size // 2
-    a, b = c[:k], c[k:]
-    return np.concatenate([math.cos(phi) * a - math.sin(phi) * b,
-                           math.sin(phi) * a + math.cos(phi) * b])
+    n = c.size // 2
+    return c[:n].reshape(int(m_max), -1), c[n:].reshape(int(m_max), -1)
 
 
-def delta_modulo_time_shift(c, c_ref) -> tuple[float, float]:
-    r""":math:`\min_\phi|J_\phi c-c_{ref}|` and the minimising :math:`\phi` (closed form:
-    :math:`c_{ref}\cdot J_\phi c=C\cos\phi+S\sin\phi`).  Speeds and works (nonlinear and
-    linear) are invariant under :math:`J_\phi`; the norm constraint pins the phase only
-    weakly (for case 8, :math:`|a(\phi)|^2-|b(\phi)|^2` has amplitude :math:`2|a\cdot b|\approx0.021`),
-    so this is the meaningful distance between forcings."""
+def _harmonic_arrays(c, m_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)`` as returned to the caller: ``(k_max,)`` each for ``m_max = 1`` (the layout
+    before there were harmonics), else ``(m_max, k_max)``, row ``m - 1`` harmonic ``m``."""
+    a, b = _harmonics(c, m_max)
+    return (a[0], b[0]) if m_max == 1 else (a, b)
+
+
+def harmonic_share(c, m_max: int = 1) -> list:
+    r"""Share of each harmonic in the coefficient norm:
+    :math:`\sqrt{(|a_m|^2+|b_m|^2)/(|a|^2+|b|^2)}`, :math:`m=1..m_{max}`."""
+    a, b = _harmonics(c, m_max)
+    e = np.sum(a * a + b * b, axis=1)
+    return (np.sqrt(e / np.sum(e)) if np.sum(e) > 0 else np.zeros(len(e))).tolist()
+
+
+def time_shift(c, phi: float, m_max: int = 1) -> np.ndarray:
+    r"""The forcing ``c = (a, b)`` shifted in time by :math:`\phi/\omega`.
+
+    ``c`` is the decision vector: ``a.ravel()`` then ``b.ravel()``, each row-major over
+    :math:`(m,k)` (the layout of :func:`rftbench.linear.theory.quadratic_forms`).  Since
+    :math:`a\cos(m(\omega t+\phi))-b\sin(m(\omega t+\phi))=a'\cos m\omega t-b'\sin m\omega t`
+    with
+
+    .. math:: (a'_{m},b'_{m})=(\cos m\phi\,a_m-\sin m\phi\,b_m,\ \sin m\phi\,a_m+\cos m\phi\,b_m),
+
+    the shift :math:`J_\phi` rotates each pair :math:`(a_{m,k},b_{m,k})` of harmonic :math:`m`
+    by :math:`m\phi` (eq. ``optimization``'s expansion); ``m_max = 1`` is the rotation by
+    :math:`\phi`.  Speeds and works are invariant under :math:`J_\phi`."""
+    a, b = _harmonics(c, m_max)
+    if m_max == 1:
+        cs, sn = math.cos(phi), math.sin(phi)
+    else:
+        m = np.arange(1, m_max + 1)[:, None]
+        cs, sn = np.cos(m * phi), np.sin(m * phi)
+    return np.concatenate([(cs * a - sn * b).ravel(), (sn * a + cs * b).ravel()])
+
+
+def shift_generator(c, m_max: int = 1) -> np.ndarray:
+    r"""The generator :math:`t=\frac{d}{d\phi}J_\phi c\,|_{\phi=0}` of the time shifts
+    (:func:`time_shift`): :math:`(t_a,t_b)_m=m\,(-b_m,a_m)`; ``m_max = 1``: :math:`(-b,a)`."""
+    a, b = _harmonics(c, m_max)
+    if m_max == 1:
+        return np.concatenate([-b.ravel(), a.ravel()])
+    m = np.arange(1, m_max + 1)[:, None]
+    return np.concatenate([(-m * b).ravel(), (m * a).ravel()])
+
+
+def _trig_roots(f, period: float, samples: int) -> np.ndarray:
+    """Sign changes of the ``period``-periodic ``f`` on ``samples`` points of one period
+    centred on 0, refined by Brent's method (simple roots only)."""
+    from scipy.optimize import brentq
+
+    x = np.linspace(-period / 2, period / 2, samples + 1)
+    y = np.array([f(v) for v in x])
+    roots = [x[i] for i in np.flatnonzero(y[:-1] == 0.0)]
+    roots += [brentq(f, x[i], x[i + 1], xtol=1e-15)
+              for i in np.flatnonzero(y[:-1] * y[1:] < 0)]
+    return np.array(roots)
+
+
+def delta_modulo_time_shift(c, c_ref, m_max: int = 1) -> tuple[float, float]:
+    r""":math:`\min_\phi|J_\phi c-c_{ref}|` and the minimising :math:`\phi`.
+
+    :math:`c_{ref}\cdot J_\phi c=\sum_m C_m\cos m\phi+S_m\sin m\phi` with
+    :math:`C_m=a_m\cdot a_{ref,m}+b_m\cdot b_{ref,m}`, :math:`S_m=b_{ref,m}\cdot a_m-a_{ref,m}\cdot b_m`:
+    closed form :math:`\phi=\operatorname{atan2}(S_1,C_1)` for ``m_max = 1``, else the
+    stationary points of that trigonometric polynomial (:func:`_trig_roots` of its derivative)
+    compared.  Speeds and works (nonlinear and linear) are invariant under :math:`J_\phi`; the
+    norm constraint pins the phase only weakly (for case 8, :math:`|a(\phi)|^2-|b(\phi)|^2` has
+    amplitude :math:`2|a\cdot b|\approx0.021`), so this is the meaningful distance between
+    forcings."""
     c, r = np.asarray(c, dtype=float), np.asarray(c_ref, dtype=float)
-    k = c.size // 2
-    a, b, ar, br = c[:k], c[k:], r[:k], r[k:]
-    C, S = a @ ar + b @ br, br @ a - ar @ b
-    phi = math.atan2(S, C)
-    return float(np.linalg.norm(time_shift(c, phi) - r)), phi
+    (a, b), (ar, br) = _harmonics(c, m_max), _harmonics(r, m_max)
+    C = np.array([x @ y + u @ v for x, y, u, v in zip(a, ar, b, br)])
+    S = np.array([v @ x - y @ u for x, y, u, v in zip(a, ar, b, br)])
+    if m_max == 1:
+        phi = math.atan2(S[0], C[0])
+    else:
+        m = np.arange(1, m_max + 1)
+        cands = np.append(_trig_roots(lambda x: float(m @ (S * np.cos(m * x) - C * np.sin(m * x))),
+                                      2 * math.pi, 64 * m_max), 0.0)
+        phi = float(max(cands, key=lambda x: float(C @ np.cos(m * x) + S @ np.sin(m * x))))
+    return float(np.linalg.norm(time_shift(c, phi, m_max) - r)), phi
 
 
 @lru_cache(maxsize=None)
@@ -330,12 +399,92 @@ def _check_resolution(n: int, k_max: int) -> None:
         f"k_max <= {kr} (rates within {MODE_RTOL:g}); k_max = {k_max} needs N >= {n_min}")
 
 
-def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree):
+#: Largest relative error of the collocation's periodic response of a forced mode to the
+#: highest harmonic (:func:`time_response_error`): beyond it ``m_max`` is refused for the given
+#: K, d, scheme.  Measured (Radau, d = 3, the worst of psi_1..psi_10, always psi_1): harmonic
+#: m = 1, 2, 3 at K = 8: 5.1e-7, 3.1e-5, 3.2e-4; K = 16: 1.6e-8, 1.0e-6, 1.1e-5; K = 32:
+#: 5.1e-10, 3.2e-8, 3.6e-7 (order 5 in h = T/K).  1e-4 asks of the highest harmonic what every
+#: grid K >= 4 gives harmonic 1 (1.6e-5 at K = 4), and keeps this leading-order error a small
+#: part of the nonlinear departures the optimiser resolves (1e-3 .. 1e-2 of U).  With d = 3 it
+#: is implied by the aliasing bound K > 4 m_max (:func:`check_time_resolution`).
+TIME_RTOL = 1e-4
+
+
+def time_response_error(intervals: int, m: int, k_max: int, degree: int = 3,
+                        scheme: str = "radau", omega: float = 2 * math.pi) -> float:
+    r"""Relative error of the collocation's period average :math:`\langle\bar f\,x\rangle` for
+    the periodic response of each relaxation mode to harmonic ``m``, the worst over
+    :math:`k\le k_{max}`.
+
+    To leading order (eq. ``coeffsCD``) the coefficient of :math:`\psi_k` obeys
+    :math:`\dot x=-\lambda_kx+f`, :math:`f=e^{i\nu t}`, :math:`\nu=m\omega`, with the periodic
+    response :math:`x=f/(\lambda_k+i\nu)`; speed and work (eqs. ``swim_speed2``, ``work``) are
+    period averages of :math:`\bar f x`-products.  The collocation (Butcher :math:`A,b`, nodes
+    :math:`c`, step :math:`h=T/K`) has the discrete periodic solution
+    :math:`x_n=\xi e^{i\nu t_n}`, stages :math:`X=(I+h\lambda A)^{-1}(\xi\mathbf1+hAe)`,
+    :math:`e_l=e^{i\nu c_lh}`, and
+    :math:`\xi(e^{i\nu h}-1+h\lambda b^T(I+h\lambda A)^{-1}\mathbf1)=hb^T(e-\lambda(I+h\lambda A)^{-1}hAe)`;
+    its average :math:`\sum_lb_l\bar e_lX_l` is compared with :math:`1/(\lambda_k+i\nu)`.
+    Continuum rates :math:`\lambda_k=\xi_k^4` (the space's own are checked by
+    :func:`resolved_modes`)."""
+    from .eigen import eigenvalues
+
+    meth = Collocation(int(intervals), int(degree), scheme)
+    A, b, cn = meth.A, meth.b, meth.tau[1:]
+    h, nu = 2 * math.pi / omega / meth.intervals, m * omega
+    e = np.exp(1j * nu * cn * h)
+    worst = 0.0
+    for lam in eigenvalues(int(k_max)):
+        Mi = np.linalg.inv(np.eye(meth.degree) + h * lam * A)
+        u, v = Mi.sum(axis=1), Mi @ (h * A @ e)
+        xi = h * (b @ (e - lam * v)) / (np.exp(1j * nu * h) - 1 + h * lam * (b @ u))
+        worst = max(worst, abs(np.sum(b * np.conj(e) * (xi * u + v)) * (lam + 1j * nu) - 1))
+    return float(worst)
+
+
+def check_time_resolution(intervals, m_max, k_max, degree=3, scheme="radau",
+                          omega=2 * math.pi) -> None:
+    r"""``InputError`` unless the K intervals resolve harmonic ``m_max`` (not applied to
+    ``m_max = 1``, whose grids K >= 2 were accepted before).
+
+    Two conditions.  (1) No aliasing of the leading nonlinear terms: the composite collocation
+    quadrature of a period average, :math:`h\sum_{k,j}b_je^{in\omega(t_k+c_jh)}`, vanishes
+    unless :math:`K\,|\,n`, so the discrete speed and work are invariant under time shifts
+    (and equal to the continuum averages of the harmonics) only if no harmonic :math:`n` of the
+    integrands reaches :math:`K`.  At :math:`O(A^4)`, the first nonlinear correction, the
+    integrands carry :math:`n\le4m_{max}`: we require :math:`K>4m_{max}`.  Measured (N = 12,
+    k_max = 4, the norm-only linear optimum in harmonic m, relative spread of the discrete
+    :math:`\bar U` over time shifts within one grid step; nonlinear departure 8.5e-3 at A = 0.5,
+    3.4e-2 at A = 1): m = 1, K = 4: 6.2e-4 (A = 0.5), 2.4e-3 (A = 1); K = 5: 4.3e-9, 2.3e-7;
+    m = 2, K = 8: 3.5e-4, 1.3e-3; K = 9: 8e-10, 4e-10; m = 3, K = 12: 2.7e-4, 1.0e-3;
+    K = 13: 5e-10, 8e-11 (K = 6m aliases the sextic terms: m = 2, K = 12: 5e-7, 6.8e-6).  At
+    m = 2, K = 8, A = 0.5 the reduced Newton-KKT's polish on the stated gauge failed (the
+    spread moves the discrete optimum along the weakly pinned shift orbit); at K = 16 it
+    converged in 4 iterations.  (2) The linear response of harmonic ``m_max``
+    (:func:`time_response_error`) within :data:`TIME_RTOL` (binding for d < 3)."""
+    if m_max == 1:
+        return
+    err = time_response_error(intervals, m_max, k_max, degree, scheme, omega)
+    if intervals > 4 * m_max and err <= TIME_RTOL:
+        return
+    k_min = 4 * m_max + 1
+    while k_min < 4096 and time_response_error(k_min, m_max, k_max, degree, scheme, omega) > TIME_RTOL:
+        k_min += 1
+    why = (f"the collocation's response to harmonic {m_max} is off by {err:.2g} relative "
+           f"(> {TIME_RTOL:g})" if err > TIME_RTOL else
+           f"K <= 4 m_max aliases the O(A^4) harmonics n <= {4 * m_max} onto the mean speed")
+    raise InputError(f"m_max = {m_max} is not resolved in time at K = {intervals} (d = {degree}, "
+                     f"{scheme}): {why}; m_max = {m_max} needs K >= {k_min}")
+
+
+def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree, m_max=1,
+                  scheme="radau", omega=2 * math.pi):
     for name, v, lo in (("n", n, MIN_N), ("intervals", intervals, 2), ("k_max", k_max, 1),
-                        ("degree", degree, 1)):
+                        ("degree", degree, 1), ("m_max", m_max, 1)):
         if isinstance(v, bool) or int(v) != v or v < lo:
             raise InputError(f"{name} must be an integer >= {lo}, got {v!r}")
     _check_resolution(int(n), int(k_max))
+    check_time_resolution(int(intervals), int(m_max), int(k_max), int(degree), scheme, omega)
     if not norm_constraint and work is None:
         raise InputError("no constraint: give --work and/or keep the norm constraint "
                          "(the speed is unbounded otherwise)")
@@ -354,49 +503,65 @@ def _check_inputs(n, intervals, k_max, amplitude, work, norm_constraint, degree)
     elif amplitude is not None:
         raise InputError("without the norm constraint the amplitude is fixed by --work; "
                          "do not pass --amplitude")
-    return int(n), int(intervals), int(k_max), amplitude, work, int(degree)
+    return int(n), int(intervals), int(k_max), amplitude, work, int(degree), int(m_max)
 
 
 def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_constraint: bool,
-                 gamma: float = 1.0, omega: float = 2 * math.pi) -> dict:
+                 gamma: float = 1.0, omega: float = 2 * math.pi, m_max: int = 1) -> dict:
     r"""Linear optimum of the same constraint set, at the *target* amplitude/work.
 
-    Returns ``a, b`` (k_max,), ``amplitude`` :math:`\sqrt{(|a|^2+|b|^2)/2}`, ``U`` :math:`=c^TQc`,
-    ``W`` :math:`=c^TDc`, ``U_unit`` (the optimum per unit :math:`A^2`), ``source``.
+    Returns ``a, b`` (``(k_max,)`` for ``m_max = 1``, else flattened ``(m_max k_max,)``,
+    row-major over :math:`(m,k)`: the decision-vector layout of :func:`time_shift`),
+    ``amplitude`` :math:`\sqrt{(|a|^2+|b|^2)/2}`, ``U`` :math:`=c^TQc`, ``W`` :math:`=c^TDc`
+    (:math:`U_{m_{max},k_{max}}`, :math:`W_{m_{max},k_{max}}` of eq. ``optimization``),
+    ``U_unit`` (the optimum per unit :math:`A^2`), ``source``.
 
-    * norm only: :math:`A\,\cdot` case 8 of :func:`norm_constrained_optima` (closed form);
+    * norm only: :math:`A\,\cdot` case 8 of :func:`norm_constrained_optima` (closed form;
+      ``m_max > 1``: :func:`solve_linear_optimum`, whose optimum is in the *highest* harmonic,
+      :math:`r_{m,k}=\omega^2m^2/(\omega^2m^2+\lambda_k^2)` grows with :math:`m`);
     * norm + work: unit-norm optimum with work :math:`W^*/A^2` (IPOPT multistart; infeasible
       targets raise ``ValueError``);
-    * work only: the work-constrained optimum (IPOPT multistart), then time-shifted to the
-      gauge :math:`|a|=|b|` (module notes) — linear :math:`U`, :math:`W` are shift-invariant.
+    * work only: the work-constrained optimum (IPOPT multistart; for the paper's
+      ``m_max = 3`` in harmonic 1), then time-shifted to the gauge :math:`|a|=|b|`
+      (:func:`gauge_shift`, module notes) — linear :math:`U`, :math:`W` are shift-invariant.
     """
     from .linear.optimize import norm_constrained_optima, solve_linear_optimum
     from .linear.theory import quadratic_forms
 
-    Q, D = quadratic_forms(1, k_max, omega, gamma)
-    if norm_constraint and work is None:
+    Q, D = quadratic_forms(m_max, k_max, omega, gamma)
+    if norm_constraint and work is None and m_max == 1:
         opt = norm_constrained_optima(k_max, gamma, omega)[0]
         a, b, src = np.array(opt.a), np.array(opt.b), "norm_constrained_optima()[0] (case 8)"
+    elif norm_constraint and work is None:
+        lo = solve_linear_optimum(m_max, k_max, work_constraint=False, norm_constraint=True,
+                                  gamma=gamma, omega=omega)
+        a, b, src = lo.a.ravel(), lo.b.ravel(), "solve_linear_optimum(norm)"
     elif norm_constraint:
-        lo = solve_linear_optimum(1, k_max, work_constraint=True, norm_constraint=True,
+        lo = solve_linear_optimum(m_max, k_max, work_constraint=True, norm_constraint=True,
                                   work=work / amplitude ** 2, gamma=gamma, omega=omega)
         if not lo.feasible:
             wmin, wmax = lo.work_range_under_norms
             raise InputError(f"work {work:g} is infeasible at amplitude {amplitude:g} for linear "
                              f"theory: W must be in [{wmin * amplitude**2:.6g}, "
                              f"{wmax * amplitude**2:.6g}]")
-        a, b, src = lo.a[0].copy(), lo.b[0].copy(), "solve_linear_optimum(work+norm)"
+        a, b = (lo.a[0].copy(), lo.b[0].copy()) if m_max == 1 else (lo.a.ravel(), lo.b.ravel())
+        src = "solve_linear_optimum(work+norm)"
     else:
-        lo = solve_linear_optimum(1, k_max, work_constraint=True, norm_constraint=False,
+        lo = solve_linear_optimum(m_max, k_max, work_constraint=True, norm_constraint=False,
                                   work=work, gamma=gamma, omega=omega)
         if not lo.feasible:
             raise InputError(f"linear work-constrained optimum failed: {lo.status}")
-        a, b = lo.a[0].copy(), lo.b[0].copy()
-        # time shift (a, b) -> (cos phi a - sin phi b, sin phi a + cos phi b) to |a| = |b|
-        A2, B2, AB = a @ a, b @ b, a @ b
-        phi = 0.5 * math.atan2(A2 - B2, 2 * AB)     # cos2phi(A2-B2) - 2 sin2phi AB = 0
-        c, s = math.cos(phi), math.sin(phi)
-        a, b = c * a - s * b, s * a + c * b
+        if m_max == 1:
+            a, b = lo.a[0].copy(), lo.b[0].copy()
+            # time shift (a, b) -> (cos phi a - sin phi b, sin phi a + cos phi b) to |a| = |b|
+            A2, B2, AB = a @ a, b @ b, a @ b
+            phi = 0.5 * math.atan2(A2 - B2, 2 * AB)     # cos2phi(A2-B2) - 2 sin2phi AB = 0
+            c, s = math.cos(phi), math.sin(phi)
+            a, b = c * a - s * b, s * a + c * b
+        else:
+            x = np.concatenate([lo.a.ravel(), lo.b.ravel()])
+            x = time_shift(x, gauge_shift(x, m_max), m_max)
+            a, b = x[:x.size // 2], x[x.size // 2:]
         src = "solve_linear_optimum(work), time-shifted to |a| = |b|"
     if norm_constraint:
         a, b = amplitude * a / np.linalg.norm(a), amplitude * b / np.linalg.norm(b)
@@ -404,7 +569,7 @@ def linear_start(k_max: int, amplitude: float | None, work: float | None, norm_c
     A = math.sqrt(0.5 * (x @ x))
     U, W = float(x @ Q @ x), float(x @ D @ x)
     return {"a": a, "b": b, "amplitude": A, "U": U, "W": W, "U_unit": U / A ** 2,
-            "source": src, "Q": Q, "D": D}
+            "source": src, "Q": Q, "D": D, "m_max": int(m_max)}
 
 
 #: Most NLPs kept by :func:`cached_nlp` (least recently used dropped first); one N = K = 32,
@@ -414,20 +579,20 @@ _NLP_CACHE = SolverCache(NLP_CACHE_SIZE)
 
 
 def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
-               omega=2 * math.pi, hessian_ad: str = "mx") -> "OptimalForcingNLP":
+               omega=2 * math.pi, hessian_ad: str = "mx", m_max: int = 1) -> "OptimalForcingNLP":
     r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
 
     Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
-    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega`, ``hessian_ad`` — and reset to ``c_ref``
+    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega`, ``hessian_ad``, ``m_max`` — and reset to ``c_ref``
     (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
     parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
     built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
     (LRU).  :func:`clear_nlp_cache` empties it.
     """
     key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega),
-           str(hessian_ad))
+           str(hessian_ad), int(m_max))
     return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
-                                                         gamma, omega, hessian_ad),
+                                                         gamma, omega, hessian_ad, m_max),
                           lambda nlp: nlp.reset(c_ref))
 
 
@@ -452,31 +617,40 @@ class OptimalForcingNLP:
     n, intervals, degree, scheme : discretisation (Chebyshev N; K, d, scheme of
         :class:`~rftbench.collocation.Collocation`).
     k_max : int
-    c_ref : array (2 k_max,)
+    c_ref : array (2 m_max k_max,)
         Reference coefficients: the forcing object of the problem (its linear guess and row
-        scaling are taken at ``c_ref``).
+        scaling are taken at ``c_ref``).  Layout of :func:`time_shift`: ``a.ravel()`` then
+        ``b.ravel()``, row-major over :math:`(m,k)`.
     gamma, omega : float
     hessian_ad : {'mx', 'sx'}
         How the pointwise Lagrangian Hessian blocks are differentiated (:meth:`_hessian_blocks`,
         :data:`HESSIAN_AD`): ``'mx'`` (default) keeps the Chebyshev derivative matrices as
         dense matrix products, ``'sx'`` (the former method, kept for comparison) expands them
         into scalar instructions.  Same Hessian to round-off.
+    m_max : int
+        Temporal harmonics :math:`m=1..m_{max}` (eq. ``optimization``): :math:`M=(P^c_1\cdots
+        P^c_{m_{max}}\;-P^s_1\cdots-P^s_{m_{max}})` stacked over the collocation times,
+        :math:`P^{c,s}_m` of :meth:`PeriodicFilamentProblem.forcing_basis` at harmonic ``m``;
+        ``nc`` :math:`=2m_{max}k_{max}` decision coefficients.
     """
 
     def __init__(self, n, intervals, degree, scheme, k_max, c_ref, gamma=1.0, omega=2 * math.pi,
-                 hessian_ad: str = "mx"):
+                 hessian_ad: str = "mx", m_max: int = 1):
         if hessian_ad not in HESSIAN_AD:
             raise InputError(f"hessian_ad must be one of {', '.join(HESSIAN_AD)}, got {hessian_ad!r}")
         self.hessian_ad = hessian_ad
         self.k_max = k = int(k_max)
+        self.m_max = int(m_max)
+        self.nc = 2 * self.m_max * k
         c_ref = np.asarray(c_ref, dtype=float)
-        forcing = eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], omega)
+        forcing = eigenmode_forcing(*_harmonics(c_ref, self.m_max), omega)
         params = Params(gamma=gamma, omega=omega)
         self.problem = prob = PeriodicFilamentProblem(forcing, params, n)
         with quiet_c_output():
             self.pc = pc = PeriodicCollocation(prob, Collocation(intervals, degree, scheme))
-        Pc, Ps = prob.forcing_basis([Eigenmode(j + 1) for j in range(k)])
-        self.M = np.vstack([np.hstack([Pc(t), -Ps(t)]) for t in pc.t_coll])
+        modes = [Eigenmode(j + 1) for j in range(k)]
+        Pc, Ps = zip(*(prob.forcing_basis(modes, m) for m in range(1, self.m_max + 1)))
+        self.M = np.vstack([np.hstack([P(t) for P in Pc] + [-P(t) for P in Ps]) for t in pc.t_coll])
         self.c_ref = c_ref
         self._nlp_solvers, self._nlp_fns = {}, {}
         self._build_functionals()
@@ -490,9 +664,8 @@ class OptimalForcingNLP:
         guess) and the row scaling (set again by the next :meth:`newton_orbit` at the same
         point) — so a solve through a reset instance repeats a fresh one's arithmetic.
         """
-        k = self.k_max
         c_ref = np.asarray(c_ref, dtype=float)
-        self.pc.set_forcing(eigenmode_forcing(c_ref[None, :k], c_ref[None, k:],
+        self.pc.set_forcing(eigenmode_forcing(*_harmonics(c_ref, self.m_max),
                                               self.problem.forcing.omega))
         self.c_ref = c_ref
         return self
@@ -534,7 +707,7 @@ class OptimalForcingNLP:
         K, d, nb, nx, nz = pc.K, pc.d, pc.nb, pc.nx, pc.nz
         Fm = f.map(K * d)
         w = ca.MX.sym("w", pc.nw)
-        c = ca.MX.sym("c", 2 * self.k_max)
+        c = ca.MX.sym("c", self.nc)
         Wm = ca.reshape(w, nb, K)
         Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
         Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
@@ -556,8 +729,12 @@ class OptimalForcingNLP:
 
         At collocation point :math:`(k,j)` the only nonlinear terms of the Lagrangian are
         :math:`\nu^T(f,g)(x,z,p(c))+\mu^T(V_x,V_y,P)(x,z,p(c))` with
-        :math:`p=L(\cos\omega t\,a-\sin\omega t\,b,\ \sin\omega t\,a+\cos\omega t\,b)`;
-        its Hessian in :math:`(x,z,c)` is a dense block of size :math:`n_x+n_z+2k_{max}`.
+        :math:`p=L(\alpha,\beta)`, :math:`\alpha=\sum_m\cos m\omega t\,a_m-\sin m\omega t\,b_m`
+        (:math:`\kappa_0` and its s-derivatives) and
+        :math:`\beta=\sum_m m(\sin m\omega t\,a_m+\cos m\omega t\,b_m)`
+        (:math:`\dot\kappa_0=-\omega\sum_k\beta_k\psi_k`); inputs ``cs``, ``sn``:
+        :math:`\cos m\omega t`, :math:`\sin m\omega t`, :math:`m=1..m_{max}`.  Its Hessian in
+        :math:`(x,z,c)` is a dense block of size :math:`n_x+n_z+2m_{max}k_{max}`.
         """
         if hasattr(self, "_hblk"):
             return self._hblk
@@ -567,11 +744,16 @@ class OptimalForcingNLP:
         V = [np.stack([_E(j + 1)(s, dd) for j in range(k)], axis=1) for dd in range(3)]
         om = prob.forcing.omega
         sym = {"mx": ca.MX, "sx": ca.SX}[self.hessian_ad].sym
-        xs, zs, cc = sym("x", prob.nx), sym("z", prob.nz), sym("c", 2 * k)
-        cs, sn = sym("cs"), sym("sn")
+        xs, zs, cc = sym("x", prob.nx), sym("z", prob.nz), sym("c", self.nc)
+        cs, sn = sym("cs", self.m_max), sym("sn", self.m_max)
         nu, mu = sym("nu", prob.nx + prob.nz), sym("mu", 3)
-        al = cs * cc[:k] - sn * cc[k:]
-        be = sn * cc[:k] + cs * cc[k:]
+        nh = self.nc // 2
+        al = be = None
+        for j in range(self.m_max):           # harmonic m = j + 1
+            aj, bj = cc[j * k:(j + 1) * k], cc[nh + j * k:nh + (j + 1) * k]
+            al_j, be_j = cs[j] * aj - sn[j] * bj, sn[j] * aj + cs[j] * bj
+            be_j = be_j if j == 0 else (j + 1) * be_j
+            al, be = (al_j, be_j) if j == 0 else (al + al_j, be + be_j)
         ps = ca.vertcat(ca.mtimes(ca.DM(V[0]), al), ca.mtimes(ca.DM(V[1]), al),
                         ca.mtimes(ca.DM(V[2]), al), -om * ca.mtimes(ca.DM(V[0]), be))
         ode, alg = (prob.dae() if self.hessian_ad == "sx" else prob.residual_expressions)(xs, zs, ps)
@@ -696,21 +878,21 @@ class OptimalForcingNLP:
         key = (norm_constraint, work_constraint, gauge, hessian)
         if key in self._nlp_fns:
             return self._nlp_fns[key]
-        pc, k, prob = self.pc, self.k_max, self.problem
+        pc, nh, prob = self.pc, self.nc // 2, self.problem
         nw, T = pc.nw, prob.period
         g_scaled = pc.scaled_residual_function()
         w, c = self._w, self._c
         aux = ca.MX.sym("aux", 3)
-        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        q = ca.MX.sym("q", 3 + (2 * nh if gauge == "phase" else 0) + nw)
         A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
-        a, b = c[:k], c[k:]
+        a, b = c[:nh], c[nh:]
         integ = self._integ
         cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c), rs),
                 aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
         if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
             if norm_constraint:
                 cons += [ca.dot(c, c) / (2 * A2) - 1]
-            cons += [ca.dot(q[3:3 + 2 * k], c)]
+            cons += [ca.dot(q[3:3 + 2 * nh], c)]
         elif norm_constraint:
             cons += [ca.dot(a, a) / A2 - 1, ca.dot(b, b) / A2 - 1]
         else:
@@ -769,7 +951,7 @@ class OptimalForcingNLP:
         """
         import scipy.sparse.linalg as spla
 
-        nw, nc = self.pc.nw, 2 * self.k_max
+        nw, nc = self.pc.nw, self.nc
         nlp, o_jac, _ = self._nlp_functions(norm_constraint, work_constraint, gauge, "exact")
         gkey = ("grad_f", gauge)
         if gkey not in self._nlp_fns:
@@ -820,7 +1002,7 @@ class OptimalForcingNLP:
     def _reduced_index(self):
         """``(iy, ic, nh)``: indices of :math:`y=(w,\\text{aux})` and :math:`c` in the NLP vector,
         and the number of rows of :math:`h` (collocation + auxiliary)."""
-        nw, nc = self.pc.nw, 2 * self.k_max
+        nw, nc = self.pc.nw, self.nc
         return np.r_[np.arange(nw), nw + nc + np.arange(3)], nw + np.arange(nc), nw + 3
 
     def reduced_hessian(self, norm_constraint, work_constraint, gauge, kkt, timing=None) -> np.ndarray:
@@ -880,7 +1062,7 @@ class OptimalForcingNLP:
         ``history`` (per iterate: KKT error, violation, speed).
         """
         cons = (norm_constraint, work_constraint, gauge)
-        nw, nc = self.pc.nw, 2 * self.k_max
+        nw, nc = self.pc.nw, self.nc
         nh = self._reduced_index()[2]
         timing = {} if timing is None else timing
         t_begin = time.perf_counter()
@@ -944,24 +1126,24 @@ class OptimalForcingNLP:
         """``Function(x, p, lam_f, lam_g) -> triu(Hessian of the Lagrangian)`` (exact)."""
         import scipy.sparse as sps
 
-        pc, k, prob = self.pc, self.k_max, self.problem
+        pc, nh, prob = self.pc, self.nc // 2, self.problem
         K, d, nx, nz, nb, nw = pc.K, pc.d, pc.nx, pc.nz, pc.nb, pc.nw
         T = prob.period
-        nv = nw + 2 * k + 3
+        nv = nw + 2 * nh + 3
         fhm, spb = self._hessian_blocks()
         rb, cb = (np.asarray(v) for v in spb.get_triplet())
         npt = K * d
         pts = np.arange(npt)
         kk, jj = pts % K, pts // K + 1
         base = kk * nb + nx + (jj - 1) * (nx + nz)
-        loc = np.arange(nx + nz + 2 * k)
+        loc = np.arange(nx + nz + 2 * nh)
         G = np.where(loc[None, :] < nx + nz, base[:, None] + loc[None, :],
                      nw + (loc[None, :] - nx - nz))                     # (npt, nloc)
         R = [G[:, rb].ravel()]
         C = [G[:, cb].ravel()]
         # extra entries (in this order): c diagonal (2k), aux (dx,th), (dy,th), (th,th)
-        ic = nw + np.arange(2 * k)
-        ia = nw + 2 * k
+        ic = nw + np.arange(2 * nh)
+        ia = nw + 2 * nh
         R += [ic, np.array([ia, ia + 1, ia + 2])]
         C += [ic, np.array([ia + 2, ia + 2, ia + 2])]
         R, C = np.concatenate(R), np.concatenate(C)
@@ -977,11 +1159,11 @@ class OptimalForcingNLP:
         sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
 
         x = ca.MX.sym("x", nv)
-        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        q = ca.MX.sym("p", 3 + (2 * nh if gauge == "phase" else 0) + nw)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", ng)
         A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
-        w, c, aux = x[:nw], x[nw:nw + 2 * k], x[nw + 2 * k:]
+        w, c, aux = x[:nw], x[nw:nw + 2 * nh], x[nw + 2 * nh:]
         Wm = ca.reshape(w, nb, K)
         Xs = ca.horzcat(*[Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)])
         Zs = ca.horzcat(*[Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)])
@@ -995,17 +1177,17 @@ class OptimalForcingNLP:
         wq = ca.DM(self.wq).T
         icons = nw + 3
         if gauge == "phase":          # |c|^2 / (2 A^2) - 1 (norm), then the linear phase row
-            ca_diag = ca.repmat(lg[icons] / A2 if norm_constraint else ca.MX(0), 2 * k, 1)
+            ca_diag = ca.repmat(lg[icons] / A2 if norm_constraint else ca.MX(0), 2 * nh, 1)
             icons += 2 if norm_constraint else 1
         elif norm_constraint:
-            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / A2, k, 1), ca.repmat(2 * lg[icons + 1] / A2, k, 1))
+            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / A2, nh, 1), ca.repmat(2 * lg[icons + 1] / A2, nh, 1))
             icons += 2
         else:
-            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / Wt, k, 1), ca.repmat(-2 * lg[icons] / Wt, k, 1))
+            ca_diag = ca.vertcat(ca.repmat(2 * lg[icons] / Wt, nh, 1), ca.repmat(-2 * lg[icons] / Wt, nh, 1))
             icons += 1
         lw = lg[icons] / Wt if work_constraint else ca.MX(0)
         mu = ca.vertcat(-lg[i0] / (T * fs) * wq, -lg[i0 + 1] / (T * fs) * wq, lw * wq)
-        tt = ca.DM(pc.t_coll).T * prob.forcing.omega
+        tt = ca.vertcat(*[ca.DM(pc.t_coll).T * (prob.forcing.omega * m) for m in range(1, self.m_max + 1)])
         Hb = fhm(Xs, Zs, ca.repmat(c, 1, npt), ca.cos(tt), ca.sin(tt), lg_pts, mu)
         th = aux[2]
         extra = ca.vertcat(ca_diag, -lf * ca.sin(th), lf * ca.cos(th),
@@ -1023,7 +1205,8 @@ class NonlinearOptimum:
     ``status`` — ``"success"``/``"acceptable"`` (an optimum; :class:`rftbench._util.Status`) or ``"failed"`` (numbers kept, not an
     optimum); ``steps`` — one record per continuation amplitude (IPOPT ``return_status``,
     iterations, ``constraint_violation``, speeds, works, coefficient change ...);
-    ``a``, ``b``, ``mean_speed``, ``work_per_period`` refer to the last step attempted
+    ``a``, ``b`` (``(k_max,)``, or ``(m_max, k_max)`` for ``m_max > 1``: row m-1 is harmonic m),
+    ``mean_speed``, ``work_per_period`` refer to the last step attempted
     (``details["mean_power"]`` = ``work_per_period`` / T, the quantity ``work_target`` fixes).
     """
 
@@ -1048,6 +1231,7 @@ class NonlinearOptimum:
     wall_time_s: float
     details: dict = field(default_factory=dict)
     w: np.ndarray | None = field(default=None, repr=False)
+    m_max: int = 1
 
     @property
     def converged(self) -> bool:
@@ -1059,7 +1243,7 @@ class NonlinearOptimum:
              "mean_speed": self.mean_speed, "work_per_period": self.work_per_period,
              "a": np.asarray(self.a).tolist(), "b": np.asarray(self.b).tolist(),
              "amplitude": self.amplitude, "n": self.n, "intervals": self.intervals,
-             "degree": self.degree, "scheme": self.scheme, "k_max": self.k_max,
+             "degree": self.degree, "scheme": self.scheme, "k_max": self.k_max, "m_max": self.m_max,
              "norm_constraint": self.norm_constraint, "work_target": self.work_target,
              "wall_time_s": self.wall_time_s, "steps": self.steps,
              "linear_optimum": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
@@ -1127,33 +1311,54 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     return sol, st
 
 
-def gauge_shift(c) -> float:
-    r"""The smallest time shift :math:`\phi` with :math:`|a(\phi)|=|b(\phi)|` for
-    :math:`J_\phi c` (:func:`time_shift`): the roots of
-    :math:`\cos2\phi(|a|^2-|b|^2)-2\sin2\phi\,a\cdot b` are
-    :math:`\phi_0+n\pi/2`, :math:`\phi_0=\tfrac12\operatorname{atan2}(|a|^2-|b|^2,2a\cdot b)`."""
-    c = np.asarray(c, dtype=float)
-    k = c.size // 2
-    a, b = c[:k], c[k:]
-    phi0 = 0.5 * math.atan2(a @ a - b @ b, 2 * (a @ b))
-    return min((phi0 + n * math.pi / 2 for n in range(-2, 3)), key=abs)
+def gauge_shift(c, m_max: int = 1) -> float:
+    r"""The smallest time shift :math:`\phi` with :math:`\sum_{m,k}a_{m,k}^2=\sum_{m,k}b_{m,k}^2`
+    for :math:`J_\phi c` (:func:`time_shift`; the gauge of eq. ``optimization2`` over all
+    harmonics).
+
+    By the rotation of harmonic :math:`m` by :math:`m\phi`,
+
+    .. math:: g(\phi)=|a(\phi)|^2-|b(\phi)|^2=\sum_m\cos2m\phi\,(|a_m|^2-|b_m|^2)
+              -2\sin2m\phi\,a_m\cdot b_m,
+
+    a trigonometric polynomial of period :math:`\pi` without constant term: it has zero mean,
+    so a root always exists.  ``m_max = 1``: the roots are :math:`\phi_0+n\pi/2`,
+    :math:`\phi_0=\tfrac12\operatorname{atan2}(|a|^2-|b|^2,2a\cdot b)`; else the simple roots
+    on :math:`[-\pi/2,\pi/2]` by :func:`_trig_roots` (a root of even multiplicity only,
+    non-generic, falls back to the minimiser of :math:`|g|` on the samples)."""
+    a, b = _harmonics(c, m_max)
+    P = np.array([x @ x - y @ y for x, y in zip(a, b)])
+    R = np.array([x @ y for x, y in zip(a, b)])
+    if m_max == 1:
+        phi0 = 0.5 * math.atan2(P[0], 2 * R[0])
+        return min((phi0 + n * math.pi / 2 for n in range(-2, 3)), key=abs)
+    m2 = 2 * np.arange(1, m_max + 1)
+
+    def g(x):
+        return float(P @ np.cos(m2 * x) - 2 * R @ np.sin(m2 * x))
+    roots = _trig_roots(g, math.pi, 64 * m_max)
+    if roots.size == 0:
+        x = np.linspace(-math.pi / 2, math.pi / 2, 64 * m_max + 1)
+        return float(x[np.argmin([abs(g(v)) for v in x])])
+    return float(min(roots, key=abs))
 
 
-def phase_parameters(q, c0) -> list:
-    r"""NLP parameters of the phase-gauge stage: ``q`` followed by :math:`t/|t|^2`,
-    :math:`t=J'c_0=(-b_0,a_0)` (the phase condition :math:`t\cdot c=0` at the start ``c0``)."""
-    c0 = np.asarray(c0, dtype=float)
-    k = c0.size // 2
-    t = np.concatenate([-c0[k:], c0[:k]])
+def phase_parameters(q, c0, m_max: int = 1) -> list:
+    r"""NLP parameters of the phase-gauge stage: ``q`` followed by :math:`t/|t|^2`, ``t`` the
+    shift generator at the start ``c0`` (:func:`shift_generator`: :math:`m(-b_{0,m},a_{0,m})`
+    per harmonic), so that the phase condition :math:`t\cdot c=0` is transverse to the
+    time-shift orbit :math:`J_\phi c_0` at ``c0``."""
+    t = shift_generator(c0, m_max)
     return list(q) + list(t / (t @ t))
 
 
 def _shift_onto_gauge(nlp, w, c, omega):
     r"""``(w_sh, c_sh, phi, ok)``: ``c`` shifted in time onto the stated gauge
-    :math:`\sum a^2=\sum b^2` (:func:`gauge_shift`) and its orbit re-solved by Newton from the
-    time-shifted ``w`` (:meth:`PeriodicCollocation.time_shifted_guess`)."""
-    phi = gauge_shift(c)
-    c_sh = time_shift(c, phi)
+    :math:`\sum a^2=\sum b^2` (:func:`gauge_shift`, all harmonics of ``nlp``) and its orbit
+    re-solved by Newton from ``w`` shifted by :math:`\phi/\omega` in time
+    (:meth:`PeriodicCollocation.time_shifted_guess`: one time shift for every harmonic)."""
+    phi = gauge_shift(c, nlp.m_max)
+    c_sh = time_shift(c, phi, nlp.m_max)
     g_sh = nlp.pc.time_shifted_guess(w, phi / omega, nlp.params_of(c_sh))
     w_sh, ok, _, _ = nlp.newton_orbit(c_sh, guess=g_sh)
     return w_sh, c_sh, phi, ok
@@ -1167,7 +1372,7 @@ def _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0, omega
     stage = {}
     if gauge == "phase":
         r1 = nlp.reduced_newton(norm_constraint, work_constraint, "phase",
-                                phase_parameters(q, c0), w0, c0, **kw)
+                                phase_parameters(q, c0, nlp.m_max), w0, c0, **kw)
         stage = {"phase_gauge_return_status": r1["return_status"],
                  "phase_gauge_iterations": r1["iterations"]}
         if not r1["converged"]:
@@ -1192,7 +1397,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                             lbfgs_history: int = 20, gauge: str = "auto",
                             cache: bool = True, hessian_ad: str = "mx",
                             start_mu: float | None = START_MU_INIT,
-                            solver: str = "auto") -> NonlinearOptimum:
+                            solver: str = "auto", m_max: int = 1) -> NonlinearOptimum:
     r"""Maximise the leftward nonlinear mean speed (module notes) with continuation, by the
     reduced Newton-KKT solver and/or IPOPT (``solver``).
 
@@ -1202,6 +1407,11 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         Chebyshev :math:`N\ge8`; collocation :math:`K\ge2`, :math:`d`, scheme.
     k_max : int
         Eigenmodes :math:`\psi_1..\psi_{k_{max}}` (``>= 2`` with the norm constraint).
+    m_max : int
+        Temporal harmonics :math:`\cos m\omega t,\sin m\omega t`, :math:`m\le m_{max}`
+        (eq. ``optimization``; default 1).  The norm constraint and the gauge sum over all
+        harmonics (eq. ``optimization2``); the K intervals must resolve harmonic ``m_max``
+        (:data:`TIME_RTOL`, else ``InputError``).
     amplitude : float or None
         :math:`A` of :math:`\sum a^2=\sum b^2=A^2` (norm constraint on); must be ``None`` without
         the norm constraint (the amplitude is then fixed by ``work``).
@@ -1255,8 +1465,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     NonlinearOptimum
         Bad input raises ``ValueError``; solver failures are a ``status``, never an exception.
     """
-    n, intervals, k_max, amplitude, work, degree = _check_inputs(
-        n, intervals, k_max, amplitude, work, norm_constraint, degree)
+    n, intervals, k_max, amplitude, work, degree, m_max = _check_inputs(
+        n, intervals, k_max, amplitude, work, norm_constraint, degree, m_max, scheme, omega)
     if gauge == "auto":
         gauge = "phase" if norm_constraint else "norm"
     if gauge not in GAUGES:
@@ -1278,7 +1488,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                   constraint_tol=constraint_tol, gamma=gamma, omega=omega, progress=progress,
                   verbose=verbose, max_wall_time=max_wall_time, bound_factor=bound_factor,
                   hessian=hessian, lbfgs_history=lbfgs_history, gauge=gauge, cache=cache,
-                  hessian_ad=hessian_ad, start_mu=start_mu, solver=solver)
+                  hessian_ad=hessian_ad, start_mu=start_mu, solver=solver, m_max=m_max)
         direct = solve_nonlinear_optimum(amplitudes=[1.0], max_iter=min(max_iter, ADAPTIVE_MAX_ITER),
                                          tol=tol * ADAPTIVE_TOL_FACTOR, **kw)
         attempt = {"amplitudes": [direct.amplitude], "status": str(direct.status),
@@ -1289,7 +1499,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         res.wall_time_s = time.perf_counter() - t0
         return res
     t_start = time.perf_counter()
-    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega)
+    lin = linear_start(k_max, amplitude, work, norm_constraint, gamma, omega, m_max)
     A_target = lin["amplitude"]
     if amplitudes is None:
         amps = continuation_amplitudes(A_target)
@@ -1302,7 +1512,8 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
     work_constraint = work is not None
     period = 2 * math.pi / omega
     nlp = (cached_nlp if cache else OptimalForcingNLP)(n, intervals, degree, scheme, k_max, c_lin,
-                                                       gamma, omega, hessian_ad)
+                                                       gamma, omega, hessian_ad, m_max)
+    nc = nlp.nc                                             # 2 m_max k_max coefficients
     Q = lin["Q"]
     steps = []
     c_prev = w_prev = lam_g = lam_x = lam_phase = None
@@ -1338,7 +1549,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                      f"{'ok' if nok else 'FAILED'}, {nit} it, violation {nviol:.2e})")
             if cb is None:
                 ng = nlp.pc.nw + 3 + 2 + (1 if work_constraint else 0) - (0 if norm_constraint else 1)
-                cb = _ipopt_iterations_callback(progress)(nlp.pc.nw + 2 * k_max + 3, ng)
+                cb = _ipopt_iterations_callback(progress)(nlp.pc.nw + nc + 3, ng)
             cb.it = 0
         opts = {"max_iter": max_iter, "tol": tol, "constraint_tol": constraint_tol,
                 "verbose": verbose, "warm": lam_g is not None, "iteration_callback": cb,
@@ -1351,7 +1562,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
         # an inactive box at 1.001 A (1.5 A) that keeps IPOPT's first steps in the region of
         # the orbit (without it the continuation step A = 0.5 diverged at N = K = 16)
         cb_ = (1.001 if norm_constraint else 1.5) * Aj
-        lbx = np.concatenate([np.full(nlp.pc.nw, -wb), np.full(2 * k_max, -cb_), np.full(3, -np.inf)])
+        lbx = np.concatenate([np.full(nlp.pc.nw, -wb), np.full(nc, -cb_), np.full(3, -np.inf)])
         red, stage, solver_used = None, {}, "ipopt"
         if solver != "ipopt":
             red, stage = _reduced_step(nlp, norm_constraint, work_constraint, gauge, q, w0, c0,
@@ -1377,10 +1588,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                 S1 = nlp.nlp_solver(norm_constraint, work_constraint,
                                     dict(opts, gauge="phase", warm=lam_phase is not None,
                                          mu_init=start_mu if lam_phase is None else None))
-                sol1, st1 = _run_ipopt(S1, nlp, w0, c0, phase_parameters(q, c0), lbx, lam_phase,
+                sol1, st1 = _run_ipopt(S1, nlp, w0, c0, phase_parameters(q, c0, m_max), lbx, lam_phase,
                                        verbose, timing)
                 x1 = np.asarray(sol1["x"]).ravel()
-                w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+                w1, c1 = x1[:nlp.pc.nw], x1[nlp.pc.nw:nlp.pc.nw + nc]
                 its1 = int(st1.get("iter_count", -1))
                 it_total += max(its1, 0)
                 stage.update({"phase_gauge_return_status": str(st1.get("return_status", "")),
@@ -1398,7 +1609,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             sol, st = _run_ipopt(S, nlp, w0, c0, q, lbx,
                                  None if (polish or lam_g is None) else (lam_g, lam_x), verbose, timing)
             x = np.asarray(sol["x"]).ravel()
-            w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + 2 * k_max]
+            w, c = x[:nlp.pc.nw], x[nlp.pc.nw:nlp.pc.nw + nc]
             ret = str(st.get("return_status", ""))
             its = int(st.get("iter_count", -1))
             it_total += max(its, 0)
@@ -1421,7 +1632,7 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
             # the model, whatever IPOPT's status (seen once: "acceptable" at W = -1.05)
             status = Status.FAILED
             ret = f"{ret}; rejected: work per period {ev['work_per_period']:.3g} <= 0"
-        a, b = c[:k_max], c[k_max:]
+        a, b = _harmonic_arrays(c, m_max)
         if "phase_gauge_iterations" in stage:
             stage["polish_iterations"] = its
         rec = {"amplitude": Aj, "status": status, "return_status": ret,
@@ -1438,9 +1649,10 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "nonlinear_work_of_linear_optimum": lin_nl["work_per_period"] if lin_nl else math.nan,
                "delta_coefficients": float(np.linalg.norm(c - c_lin_j)),
                "relative_delta_coefficients": float(np.linalg.norm(c - c_lin_j) / np.linalg.norm(c_lin_j)),
-               "delta_modulo_time_shift": delta_modulo_time_shift(c, c_lin_j)[0],
-               "phase_shift": delta_modulo_time_shift(c, c_lin_j)[1],
+               "delta_modulo_time_shift": delta_modulo_time_shift(c, c_lin_j, m_max)[0],
+               "phase_shift": delta_modulo_time_shift(c, c_lin_j, m_max)[1],
                "norm_a": float(np.linalg.norm(a)), "norm_b": float(np.linalg.norm(b)),
+               "harmonic_share": harmonic_share(c, m_max),
                "newton_start_converged": nok, "a": a.tolist(), "b": b.tolist(), **stage,
                "solver": solver_used, "wall_time_s": time.perf_counter() - t0}
         if solver_used == "reduced":
@@ -1467,14 +1679,14 @@ def solve_nonlinear_optimum(n: int = 16, intervals: int = 16, k_max: int = 6,
                "nonlinear_speed_of_linear_optimum": rec["nonlinear_speed_of_linear_optimum"],
                "delta_coefficients": rec["delta_coefficients"],
                "delta_modulo_time_shift": rec["delta_modulo_time_shift"],
-               "n_unknowns": nlp.pc.nw + 2 * k_max + 3, "ipopt_timing_s": timing,
+               "n_unknowns": nlp.pc.nw + nc + 3, "ipopt_timing_s": timing,
                "reduced_timing_s": timing_reduced, "solver": solver, "gamma": gamma, "omega": omega,
                "objective": "minimise D.e(thbar)/T (negative = leftward)"}
     return NonlinearOptimum(status, rec["return_status"], it_total, rec["constraint_violation"],
-                            rec["mean_speed"], rec["work_per_period"], c[:k_max].copy(),
-                            c[k_max:].copy(), rec["amplitude"], n, intervals, degree, scheme,
+                            rec["mean_speed"], rec["work_per_period"], *_harmonic_arrays(c.copy(), m_max),
+                            rec["amplitude"], n, intervals, degree, scheme,
                             k_max, norm_constraint, work, lin, steps,
-                            time.perf_counter() - t_start, details, w)
+                            time.perf_counter() - t_start, details, w, m_max)
 
 
 def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float = 1e-9,
@@ -1493,9 +1705,9 @@ def verify_by_time_stepping(a, b, n: int = 128, window=(2.0, 4.0), rtol: float =
     from .formulations import get_formulation
     from .model import straight
 
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    forcing = eigenmode_forcing(a[None, :], b[None, :], omega)
+    a = np.atleast_2d(np.asarray(a, dtype=float))      # (k_max,) or (m_max, k_max)
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    forcing = eigenmode_forcing(a, b, omega)
     params = Params(gamma=gamma, omega=omega)
     T = params.period
     T1, T2 = float(window[0]), float(window[1])

@@ -1,7 +1,8 @@
 """``rftbench optimize``: the nonlinear optimal stroke on the periodic orbit (:func:`rftbench.api.optimal_forcing`).
 
-Maximises the leftward mean speed of the T-periodic orbit over :math:`a_{1,k}, b_{1,k}`
-(:math:`k\\le k_{max}`) subject to :math:`\\sum a^2=\\sum b^2=A^2` (default; analogue of eq.
+Maximises the leftward mean speed of the T-periodic orbit over :math:`a_{m,k}, b_{m,k}`
+(:math:`m\\le m_{max}`, :math:`k\\le k_{max}`; JSON ``a``, ``b`` per harmonic for
+``--m-max`` > 1) subject to :math:`\\sum a^2=\\sum b^2=A^2` (default; analogue of eq.
 ``optimization2``) and/or the nonlinear mean power :math:`W=W^*` (work per unit time, eq.
 ``work``; ``--work``; with
 ``--no-norm-constraint`` the analogue of eq. ``optimization``), with continuation in the
@@ -27,7 +28,8 @@ def register(sub) -> None:
     p.add_argument("--k-max", type=positive_int(1, "k_max"), default=6,
                    help="eigenmodes psi_1..psi_kmax (default 6)")
     p.add_argument("--m-max", type=positive_int(1, "m_max"), default=1,
-                   help="temporal harmonics: only 1 (the optimum of eq. optimization is m = 1)")
+                   help="temporal harmonics cos(m w t), sin(m w t), m <= m_max (eq. optimization; "
+                        "default 1); needs --intervals > 4 m_max")
     p.add_argument("--amplitude", type=positive_float("amplitude"), default=None,
                    help="A in sum a^2 = sum b^2 = A^2 (default 1; not with --no-norm-constraint)")
     p.add_argument("--work", type=positive_float("work"), default=None,
@@ -68,7 +70,7 @@ def _human(r: dict) -> None:
     if r["work_target"] is not None:
         cons.append(f"W = {r['work_target']:g}")
     print(f"max leftward mean speed  N={r['n']}  K={r['intervals']}  d={r['degree']}  "
-          f"k_max={r['k_max']}  gamma={r['gamma']:g}  omega={r['omega']:.6g}  "
+          f"k_max={r['k_max']}  m_max={r.get('m_max', 1)}  gamma={r['gamma']:g}  omega={r['omega']:.6g}  "
           f"subject to {', '.join(cons)}")
     rows = [("status", status_line(r)), ("message", r["message"]),
             ("iterations (all steps)", r["iterations"]),
@@ -82,6 +84,8 @@ def _human(r: dict) -> None:
             ("verified relative difference", r["verified_relative_difference"]),
             ("wall_time_s", r["wall_time_s"]),
             ("a", r["a"]), ("b", r["b"])]
+    if r.get("m_max", 1) > 1:
+        rows.append(("share of the coefficient norm per harmonic", r.get("harmonic_share")))
     print(table(rows, ["quantity", "value"]))
     print()
     print(table([(s["amplitude"], s["status"], s.get("solver"), s["iterations"], s["constraint_violation"],

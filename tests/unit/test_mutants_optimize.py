@@ -47,8 +47,8 @@ def test_documented_defaults_reach_the_nlp(monkeypatch):
     monkeypatch.setattr(opt, "cached_nlp", fake)
     with pytest.raises(Stop):
         opt.solve_nonlinear_optimum()
-    n, K, d, scheme, k_max, c, gamma, omega, ad = seen["args"]
-    assert (n, K, d, scheme, k_max, gamma, omega, ad) == (16, 16, 3, "radau", 6, 1.0, 2 * math.pi, "mx")
+    n, K, d, scheme, k_max, c, gamma, omega, ad, m_max = seen["args"]
+    assert (n, K, d, scheme, k_max, gamma, omega, ad, m_max) == (16, 16, 3, "radau", 6, 1.0, 2 * math.pi, "mx", 1)
     assert np.linalg.norm(c[:6]) == pytest.approx(1.0, rel=1e-14)
     assert np.linalg.norm(c[6:]) == pytest.approx(1.0, rel=1e-14)
 
@@ -285,7 +285,7 @@ def test_as_dict_of_a_planted_result():
         "status": Status.SUCCESS, "return_status": "Solve_Succeeded", "iterations": 7,
         "constraint_violation": 1e-11, "mean_speed": -0.01, "work_per_period": 0.02,
         "a": [0.1, 0.2], "b": [0.3, 0.4], "amplitude": 0.5, "n": 8, "intervals": 4,
-        "degree": 3, "scheme": "radau", "k_max": 2, "norm_constraint": True,
+        "degree": 3, "scheme": "radau", "k_max": 2, "m_max": 1, "norm_constraint": True,
         "work_target": None, "wall_time_s": 1.5, "steps": [{"amplitude": 0.5}],
         "linear_optimum": {"a": [1.0, 2.0], "U": -0.5}, "extra": 3}
 

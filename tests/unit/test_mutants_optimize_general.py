@@ -350,7 +350,7 @@ def test_adaptive_passes_every_option_and_falls_back(monkeypatch):
                  degree=2, scheme="legendre", constraint_tol=2e-9, gamma=0.9, omega=5.0,
                  progress=prog, verbose=True, max_wall_time=77.0, bound_factor=3.0,
                  hessian="limited-memory", lbfgs_history=9, cache=False, hessian_ad="sx",
-                 start_mu=1e-3)
+                 start_mu=1e-3, m_max=1)
     r = real(amplitudes="adaptive", max_iter=500, tol=1e-6, gauge="auto", **given)
     assert len(calls) == 2
     want = dict(given, gauge="phase", solver="ipopt")      # limited-memory: IPOPT's only
@@ -650,9 +650,9 @@ def test_documented_solver_defaults_and_arguments_reach_the_nlp(monkeypatch):
         opt.solve_nonlinear_optimum(n=9, intervals=5, k_max=2, degree=2, scheme="legendre",
                                     amplitude=0.25, gamma=0.8, omega=5.0, hessian_ad="sx",
                                     cache=False)
-    assert seen["ls"] == (2, 0.25, None, True, 0.8, 5.0)
+    assert seen["ls"] == (2, 0.25, None, True, 0.8, 5.0, 1)
     args = seen["nlp"]
-    assert args[:5] == (9, 5, 2, "legendre", 2) and args[6:] == (0.8, 5.0, "sx")
+    assert args[:5] == (9, 5, 2, "legendre", 2) and args[6:] == (0.8, 5.0, "sx", 1)
     lin = real_ls(2, 0.25, None, True, 0.8, 5.0)
     np.testing.assert_array_equal(args[5], np.concatenate([lin["a"], lin["b"]]))
     for amps in ([0.1, 0.0, 0.25], [0.1, math.inf]):
@@ -903,8 +903,8 @@ def test_reset_cache_keys_and_hessian_ad(monkeypatch):
     for args in [(9, 4, 3, "radau"), (8, 5, 3, "radau"), (8, 4, 2, "radau"), (8, 4, 3, "legendre")]:
         opt.cached_nlp(*args, 2, c1)
     assert len(built) == 7
-    assert built[0][6:] == (0.5, 2 * math.pi, "mx") and built[1][6:] == (1.0, 3.0, "mx")
-    assert built[2][6:] == (1.0, 2 * math.pi, "sx")
+    assert built[0][6:] == (0.5, 2 * math.pi, "mx", 1) and built[1][6:] == (1.0, 3.0, "mx", 1)
+    assert built[2][6:] == (1.0, 2 * math.pi, "sx", 1)
     opt.clear_nlp_cache()
     assert len(opt._NLP_CACHE) == 0
     monkeypatch.undo()

@@ -57,7 +57,8 @@ def test_optimum_status(rows, converged, verify, want, msg):
     assert st is want and msg in m, m
 
 
-@pytest.mark.parametrize("kw, msg", [({"m_max": 3}, "m_max must be 1"), ({"verify_rtol": 0.0}, "verify_rtol"),
+@pytest.mark.parametrize("kw, msg", [({"m_max": 4}, "m_max = 4 is not resolved in time at K = 16"),
+                                     ({"m_max": 0}, "m_max must be >= 1"), ({"verify_rtol": 0.0}, "verify_rtol"),
                                      ({"verify_rtol": math.nan}, "verify_rtol")])
 def test_bad_input(kw, msg):
     with pytest.raises(InputError, match=msg):

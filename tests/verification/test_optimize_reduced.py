@@ -17,13 +17,15 @@ from rftbench.cli import main
 SMALL = dict(n=12, intervals=8, k_max=4)
 
 
-def _nlp_at(A=0.5, work=None, norm=True, gamma=1.0, omega=2 * math.pi, seed=0):
-    """An NLP, a perturbed scaled linear optimum c (seeded), its orbit w and the parameters q."""
-    lin = opt.linear_start(SMALL["k_max"], A if norm else None, work, norm, gamma, omega)
+def _nlp_at(A=0.5, work=None, norm=True, gamma=1.0, omega=2 * math.pi, seed=0, m_max=1):
+    """An NLP, a perturbed scaled linear optimum c (seeded), its orbit w and the parameters q
+    (``m_max > 1``: K = 4 m_max + 1, the coarsest grid ``check_time_resolution`` accepts)."""
+    lin = opt.linear_start(SMALL["k_max"], A if norm else None, work, norm, gamma, omega, m_max)
     c = np.concatenate([lin["a"], lin["b"]])
     c = c + 0.05 * np.linalg.norm(c) * np.random.default_rng(seed).standard_normal(c.size) / math.sqrt(c.size)
-    nlp = opt.OptimalForcingNLP(SMALL["n"], SMALL["intervals"], 3, "radau", SMALL["k_max"], c,
-                                gamma, omega)
+    K = SMALL["intervals"] if m_max == 1 else 4 * m_max + 1
+    nlp = opt.OptimalForcingNLP(SMALL["n"], K, 3, "radau", SMALL["k_max"], c, gamma, omega,
+                                m_max=m_max)
     w, ok, _, _ = nlp.newton_orbit(c)
     assert ok
     T = 2 * math.pi / omega
@@ -38,13 +40,19 @@ def _orbit(nlp, c, w):
     return w2
 
 
+@pytest.mark.parametrize("m_max", [1, 2])
 @pytest.mark.parametrize("norm,work", [(True, False), (False, True), (True, True)])
-def test_reduced_derivatives_against_finite_differences(norm, work):
+def test_reduced_derivatives_against_finite_differences(norm, work, m_max):
     r"""``grad_f`` = d/dc of :math:`\bar U(w(c),c)/f_s` along the orbits, ``A`` = d/dc of the
     kept constraint rows, and the reduced Hessian = d/dc of :math:`\nabla_cL` at fixed
-    :math:`\lambda_e` — all by central differences of Newton orbits (h = 1e-5)."""
-    nlp, w, c, q = _nlp_at(work=1e-3 if work else None, norm=norm)
-    cons = (norm, work, "norm")
+    :math:`\lambda_e` — all by central differences of Newton orbits (h = 1e-5).  With
+    ``m_max = 2`` (8 coefficients per harmonic pair) the same for the forcing basis of harmonic
+    2 (frequency 2 omega in p = Mc and in the Hessian blocks), and the phase gauge's row
+    :math:`t\cdot c` with the generator :math:`t=m(-b_m,a_m)`."""
+    nlp, w, c, q = _nlp_at(work=1e-3 if work else None, norm=norm, m_max=m_max)
+    cons = (norm, work, "norm" if m_max == 1 or not norm else "phase")
+    if cons[2] == "phase":
+        q = opt.phase_parameters(q, c, m_max)
     K = nlp.reduced_kkt(*cons, q, w, c)
     lam = K["lam_e"] + 0.3                    # any fixed multipliers: the identity holds for all
     K = nlp.reduced_kkt(*cons, q, w, c, lam)

@@ -200,9 +200,11 @@ def compute_nonlinear_optimum(ctx) -> dict:
 
 # ------------------------------------------------------------------ the work-constrained optimum
 #: The nonlinear analogue of eq. ``optimization`` (maximise the speed at fixed work per period):
-#: m_max = 1 (the paper's m_max = 3 optimum forces m = 1 only; the optimiser forces one
-#: harmonic) and k_max = W_K_MAX (the paper's 10 needs N >= 20 for the linear rates alone and
-#: puts the optimum on psi_8..psi_10: beyond the ladder this report can afford).
+#: m_max = 1 (the paper's m_max = 3 optimum forces m = 1 only; the optimiser's m_max = 3 at
+#: W* = 1.6e-3, k_max = 6, puts 1.8e-3 of the coefficient norm in m = 3 and is 2e-3 of the
+#: departure faster: :mod:`rftbench.optimize` notes) and k_max = W_K_MAX (the paper's 10 puts
+#: the optimum on psi_8..psi_10 at A = 5.6 and needs N >= 48: N = K = 32 is 4.7 % off the
+#: time-stepper, measured in the same notes; beyond the ladder this report can afford).
 W_K_MAX = 6
 #: Work per period W* of the ladder per mode (quick, full): the linear optimum's amplitude is
 #: 0.99 (steps A = 0.25, 0.5, 0.99) and 1.98 (A = 0.25, 0.5, 1, 1.98).

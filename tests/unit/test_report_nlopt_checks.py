@@ -149,3 +149,30 @@ def test_solver_cross_check_row():
     ctx = _Ctx()
     sv = _solver_check(ctx, run, alt(0.5 * SOLVER_RTOL), "x")
     assert abs(sv["worst"] - 0.5 * SOLVER_RTOL / (1 + 0.5 * SOLVER_RTOL)) <= 1e-15
+
+
+def test_coarse_grid_steps_left_out_are_shown_with_the_reason():
+    """The full report's fine continuation against the coarse reference grid: a coarse step whose
+    verification failed (planted 3.1e-3 > verify_rtol) keeps its change in the table, marked, and
+    is named with its measured difference in the resolution check and in the text; a step the
+    coarse continuation did not run is named as such."""
+    from rftbench.report.render.nlopt import _coarse_text
+
+    fine = [_step(A, rd=1e-6) for A in (0.5, 1.0, 2.0, 3.0)]
+    coarse = [_step(0.5), _step(1.0), _step(2.0, "failed", "disagrees", 3.1e-3),
+              {"status": "failed", "not_run": True,
+               "message": "the N = 16, K = 16 continuation ends at A = 2"}]
+    ctx = _Ctx()
+    _checks(ctx, {"steps": fine, "amplitude": 3.0, "status": "success", "solver_status": "x",
+                  "message": "m"}, {"n": 16, "intervals": 16, "steps": coarse}, "lbl")
+    (res_row,) = [r for r in ctx.rows if "relative change of U_opt vs N = 16" in r[1]]
+    assert "the 2 amplitudes" in res_row[4]
+    assert "A = 2: failed: its time-stepper differs by 0.0031 relative (> verify_rtol 0.001)" in res_row[4]
+    assert "A = 3: not run (the N = 16, K = 16 continuation ends at A = 2)" in res_row[4]
+    cell = _row(fine[2], coarse[2]).split("|")[-2].strip()
+    assert cell.endswith("(coarse step failed)") and cell[0].isdigit()      # the change is shown
+    assert _row(fine[3], coarse[3]).split("|")[-2].strip() == "(coarse step not run)"
+    assert _row(fine[1], coarse[1]).split("|")[-2].strip()[0].isdigit()
+    text = _coarse_text({"steps": fine}, coarse, [(32, 32), (16, 16)])
+    assert "N = 16, K = 16" in text and "0.0031" in text and "not run" in text
+    assert _coarse_text({"steps": fine[:2]}, coarse[:2], [(32, 32), (16, 16)]) == ""

@@ -24,9 +24,10 @@ K_MAX = 6
 #: the store).
 COARSE, FINE = (16, 16), (32, 32)
 #: Target amplitude of the continuation per grid (the coarse grid stops where its steps stay
-#: on physical orbits, W > 0).  In the full report the coarse grid is the resolution reference
-#: and shows its own verification failing at A = 2 (3.1e-3 relative against verify_rtol 1e-3:
-#: N = K = 16 does not resolve it; N = K = 32 does, 8.5e-5).
+#: on physical orbits, W > 0).  In the full report the coarse grid is the resolution reference;
+#: its step at A = 2 fails its verification (3.1e-3 relative against verify_rtol 1e-3: N = K = 16
+#: does not resolve it; N = K = 32 does, 8.5e-5), which the table and the resolution check
+#: state (:func:`coarse_step_text`).
 A_MAX = {COARSE: 2.0, FINE: 3.0}
 #: Quick mode's target on the coarse grid: the largest continuation amplitude it resolves
 #: (measured at N = K = 16: the time-stepper within 2.5e-5, 1.1e-4, 4.7e-4 of the speed at
@@ -113,11 +114,26 @@ def _checks(ctx, res, ref, label) -> None:
         q = [abs(s["mean_speed"] - r["mean_speed"]) / abs(s["mean_speed"])
              / abs(1.0 - s["mean_speed"] / s["linear_mean_speed"]) for s, r in pairs]
         worst = max(q, default=math.nan)
+        left = "; ".join(f"A = {s['amplitude']:.4g}: {coarse_step_text(r)}"
+                         for s, r in zip(steps, ref["steps"]) if ok(s) and not ok(r))
         ctx.check("nonlinear optimum", f"{label}: relative change of U_opt vs N = {ref['n']}, "
                   f"K = {ref['intervals']}, in units of the nonlinear departure", worst,
                   bool(q) and worst <= VERIFY_FRACTION,
-                  f"max over the {len(pairs)} common amplitudes; required <= {VERIFY_FRACTION:g} (the "
-                  "coarse grid resolves the departure from the linear optimum)")
+                  f"max over the {len(pairs)} amplitudes where both grids' steps succeeded; required <= "
+                  f"{VERIFY_FRACTION:g} (the coarse grid resolves the departure from the linear optimum)"
+                  + (f"; not compared: {left}" if left else ""))
+
+
+def coarse_step_text(r) -> str:
+    """Why a step of the coarse (reference) grid is not compared: not run, its solver failed,
+    or its time-stepper verification disagrees (with the measured difference)."""
+    if r.get("not_run"):
+        return f"not run ({r['message']})"
+    rd, tol = r.get("verified_relative_difference"), r.get("verify_rtol")
+    if solved(r) and rd is not None:
+        return (f"{r['status']}: its time-stepper differs by {rd:.2g} relative"
+                + (f" (> verify_rtol {tol:g}): that grid does not resolve it" if tol else ""))
+    return f"{r.get('status')}: {r.get('return_status') or r.get('message') or 'solver failed'}"
 
 
 #: |U_reduced - U_ipopt| / |U| allowed between the two solvers at every common step: 10 x the
@@ -179,7 +195,9 @@ def compute_nonlinear_optimum(ctx) -> dict:
         if r is not None and "steps" not in r:
             return {"failed": r.get("message")}
     ref_by_A = {} if ref is None else {round(s["amplitude"], 12): s for s in ref["steps"]}
-    ref_steps = [ref_by_A.get(round(s["amplitude"], 12), {"status": "failed"}) for s in res["steps"]]
+    absent = {"status": "failed", "not_run": True, "message": f"the N = {COARSE[0]}, K = {COARSE[1]} "
+              f"continuation ends at A = {A_MAX[COARSE]:g}"}
+    ref_steps = [ref_by_A.get(round(s["amplitude"], 12), absent) for s in res["steps"]]
     _checks(ctx, res, None if ref is None else {"n": ref["n"], "intervals": ref["intervals"], "steps": ref_steps},
             f"norm, N = {n}, K = {K}")
     # the coarse grid's continuation again by IPOPT on the full NLP: another algorithm for the

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, window_text
+from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, coarse_step_text,
+                            window_text)
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok, solved
@@ -15,8 +16,11 @@ def _row(s, ref=None) -> str:
     good = solved(s)        # shown also when only its verification disagrees
     ratio = s["mean_speed"] / s["linear_mean_speed"] if good else None
     dres = None
-    if ref is not None and good and ok(ref):
+    if ref is not None and good and solved(ref):
         dres = "%.2g, %.2g" % tuple(abs(s[k] - ref[k]) / abs(s[k]) for k in ("mean_speed", "work_per_period"))
+    if ref is not None and good and not ok(ref):        # shown, and said why it is not compared
+        dres = ((f"{dres} " if dres else "")
+                + f"(coarse step {'not run' if ref.get('not_run') else ref.get('status')})")
     return (f"| {s['amplitude']:.4g} | {s['status']} | {s.get('solver', 'ipopt')} {s['iterations']} | "
             f"{fmt(s['mean_speed'] if good else None)} | "
             f"{fmt(s['linear_mean_speed'])} | {fmt(ratio, 5)} | {fmt(s['nonlinear_speed_of_linear_optimum'])} | "
@@ -24,6 +28,19 @@ def _row(s, ref=None) -> str:
             f"{fmt(s['coefficient_overlap_modulo_shift'] if good else None, 7)} | {fmt(s.get('verified_mean_speed'))} | "
             f"{fmt(s.get('verified_mean_speed_extrapolated'))} | {fmt(s.get('verified_relative_difference'), 2)} | "
             f"{dres or '—'} |")
+
+
+def _coarse_text(res, ref_steps, grids) -> str:
+    """The coarse (reference) grid's steps that are not compared with the run's, and why
+    (:func:`~rftbench.report.compute.nlopt.coarse_step_text`)."""
+    if ref_steps is None:
+        return ""
+    left = [f"A = {s['amplitude']:.4g}: {coarse_step_text(r)}" for s, r in zip(res["steps"], ref_steps)
+            if not ok(r)]
+    if not left:
+        return ""
+    return (f"Coarse grid N = {grids[1][0]}, K = {grids[1][1]}, steps left out of the resolution check: "
+            + "; ".join(left) + ".")
 
 
 def _solver_text(sv) -> str:
@@ -114,8 +131,7 @@ def render_nonlinear_optimum(ctx, d) -> str:
         ("Quick mode stops at A = 1, the largest continuation amplitude N = K = 16 resolves (its time-stepper "
          "differs by 3.1e-3 relative at A = 2, above verify_rtol 1e-3; the full report shows that step on its "
          "coarse-grid reference). " if ctx.quick else "")
-        + "Not reported: A > 2 on N = K = 16 (the step to A = 2.5 ended 'acceptable' at W < 0, impossible on a "
-        "periodic orbit, and A = 3 diverged; N = K = 32 reaches A = 3).",
+        + _coarse_text(res, ref_steps, grids),
         "",
         "![nonlinear optimum](figures/nonlinear_optimum.png)",
         "", render_work_optimum(ctx, d["work"]) if d.get("work") else "",

@@ -127,7 +127,7 @@ def test_builtin_sweep_specs():
     for name in cn.SWEEPS:
         s = load_spec(name)
         assert s.command == "optimize" and s.size == 4
-        assert s.fixed["n"] == s.fixed["intervals"] == 24
+        assert s.fixed["n"] == s.fixed["intervals"] == 32
 
 
 def test_cli_json_reports_the_unresolved_optimum_as_failed(capsys):

@@ -176,3 +176,50 @@ def test_coarse_grid_steps_left_out_are_shown_with_the_reason():
     text = _coarse_text({"steps": fine}, coarse, [(32, 32), (16, 16)])
     assert "N = 16, K = 16" in text and "0.0031" in text and "not run" in text
     assert _coarse_text({"steps": fine[:2]}, coarse[:2], [(32, 32), (16, 16)]) == ""
+
+
+def test_sweep_rows_check_the_verification_against_the_departure():
+    """A built-in sweep's rows (planted results for each of its points): the time-stepper within
+    DEPARTURE_FRACTION of |U_opt - U_lin| at every point passes; one point at twice that fails."""
+    from rftbench.report.compute.nlopt import DEPARTURE_FRACTION, _sweep_rows
+
+    class Sweep(_Ctx):
+        def __init__(self, off):
+            super().__init__()
+            self.off = off
+
+        def compute(self, command, params):
+            U_lin, U = -0.01, -0.0099                              # departure 1e-4
+            ts = U + self.off(params) * 1e-4
+            step = {"linear_mean_speed": U_lin, "linear_work": 1e-3, "a": [0.1, 0.2],
+                    "b": [0.2, -0.1], "verified_mean_speed_extrapolated": ts}
+            return {"status": "success", "message": "m", "mean_speed": U, "work_per_period": 1e-3,
+                    "amplitude": 1.0, "steps": [step], "linear_a": [0.1, 0.2],
+                    "linear_b": [0.2, -0.1], "gamma": params.get("gamma", 1.0)}, None
+
+    good = Sweep(lambda p: 0.5 * DEPARTURE_FRACTION)
+    sw = _sweep_rows(good, "nlopt_gamma")
+    (row,) = [r for r in good.rows if "|U_ts - U_opt| / |U_opt - U_lin|" in r[1]]
+    assert row[3] is True and abs(row[2] - 0.5 * DEPARTURE_FRACTION) < 1e-12 and sw["n"] == 32
+    bad = Sweep(lambda p: 2 * DEPARTURE_FRACTION if p["gamma"] == 2.0 else 0.0)
+    _sweep_rows(bad, "nlopt_gamma")
+    (row,) = [r for r in bad.rows if "|U_ts - U_opt| / |U_opt - U_lin|" in r[1]]
+    assert row[3] is False and "gamma = 2: 0.002" in row[4]
+
+
+def test_sweep_strokes_are_aligned_modulo_time_shift_and_scale():
+    """The strokes of a sweep's figure: a point that is another point's forcing shifted in time
+    by more than half a period (a sign flip included) and scaled is drawn on top of it."""
+    import numpy as np
+
+    from rftbench.optimize import time_shift
+    from rftbench.report.render.nlopt import _stroke
+
+    c = np.random.default_rng(0).standard_normal(12)
+    q1 = {"a": c[:6], "b": c[6:], "linear_a": c[:6], "linear_b": c[6:]}
+    c2 = 3.0 * time_shift(c, np.pi + 0.4)
+    q2 = {"a": c2[:6], "b": c2[6:], "linear_a": -c2[:6], "linear_b": -c2[6:]}
+    ref = _stroke(q1)
+    assert np.allclose(ref, c / np.linalg.norm(c), atol=1e-12)
+    assert np.allclose(_stroke(q2, ref), ref, atol=1e-12)
+    assert not np.allclose(_stroke(q2), ref, atol=1e-3)       # its own (flipped) linear optimum

@@ -339,6 +339,13 @@ def _sweep_points(name) -> list:
     return [{**spec.fixed, axis: v} for v in values] if spec.command == "optimize" else []
 
 
+def sweep_verify_vs_departure(q):
+    """A sweep point's |U_ts - U_opt| / |U_opt - U_lin| (None where either is missing)."""
+    if q.get("mean_speed") is None or q.get("verified") is None:
+        return None
+    return abs(q["verified"] - q["mean_speed"]) / abs(q["mean_speed"] - q["linear_mean_speed"])
+
+
 def _sweep_rows(ctx, name) -> dict:
     """One built-in sweep (:data:`SWEEPS`): its axis, and per point the final step's numbers
     (computed by the section's prefetch, :func:`compute_nonlinear_optimum`)."""
@@ -363,7 +370,15 @@ def _sweep_rows(ctx, name) -> dict:
     ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: every point converged and verified",
               len(fails), not fails, "; ".join(f"{axis} = {p[axis]:g}: {p['message']}" for p in fails)
               or f"{len(pts)} points, status success (solver and time-stepper within 1e-3)")
-    return {"name": name, "axis": axis, "description": spec.description, "points": pts}
+    dep = [(p[axis], sweep_verify_vs_departure(p)) for p in pts if ok(p)]
+    worst = max((v for _, v in dep), default=math.nan)
+    ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: |U_ts - U_opt| / |U_opt - U_lin| at every "
+              "point", worst, bool(dep) and worst <= DEPARTURE_FRACTION,
+              f"N = K = {spec.fixed.get('n')}; required <= {DEPARTURE_FRACTION:g} (the time-stepper resolves "
+              "the nonlinear departure, as on the ladder's finest grid); "
+              + ", ".join(f"{axis} = {x:g}: {v:.2g}" for x, v in dep))
+    return {"name": name, "axis": axis, "description": spec.description, "points": pts,
+            "n": spec.fixed.get("n")}
 
 
 def compute_work_optimum(ctx) -> dict:

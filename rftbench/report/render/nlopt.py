@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, coarse_step_text,
-                            window_text)
+                            sweep_verify_vs_departure, window_text)
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok, solved
@@ -171,7 +171,7 @@ def _work_figure(ctx, w, name) -> None:
     if "nlopt_work" in sw:
         p = [q for q in sw["nlopt_work"]["points"] if q["mean_speed"] is not None]
         ax.plot([q["amplitude"] for q in p], [q["mean_speed"] / q["linear_mean_speed"] for q in p], "s--",
-                label="sweep nlopt_work (N = K = 24)")
+                label=f"sweep nlopt_work (N = K = {sw['nlopt_work'].get('n', '?')})")
     ax.set_xlabel("A (linear optimum at W*)"); ax.set_title("U_opt / U_lin at the same work", fontsize=8)
     ax.legend(fontsize=6)
     ax = axes[2]
@@ -194,10 +194,38 @@ def _work_figure(ctx, w, name) -> None:
     save_figure(fig, ctx.figure_path(name))
 
 
+def _modes(a, b, s):
+    r"""The temporal eigenmodes :math:`A(s)=\sum_ka_k\psi_k(s)`, :math:`B(s)=\sum_kb_k\psi_k(s)` of
+    one harmonic (the paper's Figure of eq. ``optimization``): :math:`\kappa_0=A\cos\omega t-
+    B\sin\omega t`."""
+    from ...model import Eigenmode
+
+    psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
+    return psi @ np.asarray(a), psi @ np.asarray(b)
+
+
+def _stroke(q, ref=None):
+    """A sweep point's coefficients / their norm, time-shifted onto ``ref`` (default: its own
+    linear optimum's direction); speeds and works are invariant under the shift, which the work
+    constraint leaves free up to the gauge, and so is the sign (a shift by half a period)."""
+    from ...optimize import delta_modulo_time_shift, time_shift
+
+    c = np.concatenate([q["a"], q["b"]])
+    c = c / np.linalg.norm(c)
+    if ref is None:
+        ref = np.concatenate([q["linear_a"], q["linear_b"]])
+    ref = np.asarray(ref, dtype=float) / np.linalg.norm(ref)
+    return time_shift(c, delta_modulo_time_shift(c, ref)[1])
+
+
 def _sweeps_figure(ctx, sweeps, name) -> None:
-    """Per sweep: U_opt / U_lin and the efficiency U^2 / W against the swept parameter."""
+    """Per sweep (columns): U_opt / U_lin, the speed itself, the efficiency U^2 / W against the
+    swept parameter, and the strokes: the eigenmodes A(s), B(s) of each point (normalised; the
+    first point time-shifted onto its linear optimum, the others onto the first)."""
     plt = pyplot()
-    fig, axes = plt.subplots(2, len(sweeps), figsize=(4 * len(sweeps), 5.5), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(4, len(sweeps), figsize=(4 * len(sweeps), 10.5), constrained_layout=True,
+                             squeeze=False)
+    sg = np.linspace(0, 1, 101)
     for j, sw in enumerate(sweeps):
         p = [q for q in sw["points"] if q["mean_speed"] is not None]
         x = [q[sw["axis"]] for q in p]
@@ -207,17 +235,31 @@ def _sweeps_figure(ctx, sweeps, name) -> None:
                 "k+", ms=10, label="time-stepper")
         ax.set_title(f"{sw['name']}: U_opt / U_lin", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
         ax = axes[1, j]
+        ax.plot(x, [-q["mean_speed"] for q in p], "o-", label="nonlinear optimum")
+        ax.plot(x, [-q["linear_mean_speed"] for q in p], "s--", label="linear optimum (theory)")
+        ax.set_title(f"{sw['name']}: leftward speed -U", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+        ax = axes[2, j]
         ax.plot(x, [q["mean_speed"] ** 2 / q["work_per_period"] for q in p], "o-", label="nonlinear optimum")
         ax.plot(x, [q["linear_mean_speed"] ** 2 / q["linear_work"] for q in p], "s--", label="linear optimum")
         ax.set_title(f"{sw['name']}: efficiency U^2 / W", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+        ax = axes[3, j]
+        ref = None
+        for i, q in enumerate(q for q in p if q.get("a") is not None):
+            c = _stroke(q, ref)          # the first onto its linear optimum, the others onto it
+            ref = c if ref is None else ref
+            A, B = _modes(c[:c.size // 2], c[c.size // 2:], sg)
+            ax.plot(sg, A, color=f"C{i}", label=f"{sw['axis']} = {q[sw['axis']]:g}")
+            ax.plot(sg, B, color=f"C{i}", ls="--")
+        ax.set_xlabel("s"); ax.legend(fontsize=6)
+        ax.set_title(f"{sw['name']}: stroke A(s) solid, B(s) dashed (|c| = 1)", fontsize=8)
     save_figure(fig, ctx.figure_path(name))
 
 
 def render_work_optimum(ctx, w) -> str:
     """Markdown of the work-constrained optimum: the ladder table, figure, and the sweeps."""
     ns = w["ladder"]
-    rows = ["| N = K | status | A | U_opt | U_lin (same W) | departure 1 - U_opt/U_lin | |U_N - U_fin| / dep. | "
-            "U_ts | |U_ts - U_opt| / dep. | W |", "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| N = K | status | A | U_opt | U_lin (same W) | departure 1 - U_opt/U_lin | \\|U_N - U_fin\\| / dep. | "
+            "U_ts | \\|U_ts - U_opt\\| / dep. | W |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in w["rows"]:
         rows.append(f"| {r['n']} | {r['status']} | {r['amplitude']:.3g} | {fmt(r['mean_speed'], 9)} | "
                     f"{fmt(r['linear_mean_speed'], 9)} | {fmt(1 - r['mean_speed'] / r['linear_mean_speed'], 3)} | "
@@ -242,16 +284,24 @@ def render_work_optimum(ctx, w) -> str:
            "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
     if w.get("sweeps"):
         _sweeps_figure(ctx, w["sweeps"], "nonlinear_optimum_sweeps.png")
-        out += ["", "#### Optimal stroke vs work, gamma and amplitude (built-in sweeps, `rftbench sweep run NAME`)", ""]
+        grid = ", ".join(sorted({f"N = K = {sw.get('n')}" for sw in w["sweeps"]}))
+        out += ["", "#### Optimal stroke vs work, gamma and amplitude (built-in sweeps, `rftbench sweep run NAME`)", "",
+                f"Each point on {grid} (the ladder's finest grid), verified as above at N = 512, 256; 'dep.' = "
+                "|U_opt - U_lin| at that point (the verification must resolve it to "
+                f"{W_FRACTION:g}, a check per sweep). Figure, per sweep: U_opt / U_lin, the speed, the efficiency "
+                "U^2 / W, and the strokes kappa0 = A(s) cos(omega t) - B(s) sin(omega t), A = sum a_k psi_k, "
+                "B = sum b_k psi_k, normalised to |c| = 1 and time-shifted onto the sweep's first point "
+                "(the first onto its linear optimum).", ""]
         for sw in w["sweeps"]:
             out += [f"*{sw['name']}*: {sw['description']}.", "",
-                    f"| {sw['axis']} | status | A | U_opt | U_lin | U_opt/U_lin | U_ts | W | U^2/W | U_lin^2/W_lin |",
-                    "|---|---|---|---|---|---|---|---|---|---|"]
+                    f"| {sw['axis']} | status | A | U_opt | U_lin | U_opt/U_lin | U_ts | \\|U_ts - U_opt\\| / dep. | W | "
+                    "U^2/W | U_lin^2/W_lin |", "|---|---|---|---|---|---|---|---|---|---|---|"]
             for q in sw["points"]:
                 g = q["mean_speed"] is not None
                 out.append(f"| {q[sw['axis']]:g} | {q['status']} | {fmt(q['amplitude'], 4)} | {fmt(q['mean_speed'], 8)} | "
                            f"{fmt(q['linear_mean_speed'], 8)} | {fmt(q['mean_speed'] / q['linear_mean_speed'] if g else None, 6)} | "
-                           f"{fmt(q['verified'], 8)} | {fmt(q['work_per_period'], 6)} | "
+                           f"{fmt(q['verified'], 8)} | {fmt(sweep_verify_vs_departure(q), 2)} | "
+                           f"{fmt(q['work_per_period'], 6)} | "
                            f"{fmt(q['mean_speed'] ** 2 / q['work_per_period'] if g else None, 6)} | "
                            f"{fmt(q['linear_mean_speed'] ** 2 / q['linear_work'] if q['linear_work'] else None, 6)} |")
             out.append("")

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from ..diagnostics import richardson  # noqa: F401  (re-exported: tests import it from here)
-from .context import ClaimResult, ReportContext
+from .context import ClaimResult, ReportContext, cell
 from .contents import SECTIONS
 from .._util import InputError, atomic_write_text
 from .io import write_json
@@ -65,7 +65,8 @@ def _claims_table(ctx: ReportContext) -> str:
         counts[r.verdict] += 1
         ours = f"{r.ours:.6g}" if isinstance(r.ours, float) else str(r.ours)
         verdict = r.verdict if not r.evidence else f"{r.verdict}: {r.evidence}"
-        rows.append(f"| {c['claim']} | `{c['label']}` | {paper} | {ours} | {r.method} | {verdict} |")
+        rows.append(f"| {cell(c['claim'])} | `{c['label']}` | {cell(paper)} | {cell(ours)} | "
+                    f"{cell(r.method)} | {cell(verdict)} |")
     summary = ", ".join(f"{v} {k}" for k, v in counts.items())
     return summary, "\n".join(rows), counts
 
@@ -77,7 +78,8 @@ def _matrix_table(ctx: ReportContext) -> str:
     for m in ctx.matrix:
         v = m["value"]
         v = f"{v:.4g}" if isinstance(v, float) else str(v)
-        rows.append(f"| {m['subject']} | {m['check']} | {v} | {'pass' if m['passed'] else '**FAIL**'} | {m['detail']} |")
+        rows.append(f"| {cell(m['subject'])} | {cell(m['check'])} | {v} | "
+                    f"{'pass' if m['passed'] else '**FAIL**'} | {cell(m['detail'])} |")
     return "\n".join(rows)
 
 

@@ -55,6 +55,12 @@ def parity_n(cls, n: int) -> int:
     return n + 1
 
 
+def cell(text) -> str:
+    """Text of a Markdown table cell: its ``|`` (as in ``|U_ts - U_opt|``) escaped, so that it
+    does not split the cell."""
+    return str(text).replace("|", "\\|")
+
+
 def fmt(x, p: int = 6) -> str:
     """``x`` to ``p`` significant digits, or an em dash for a missing value."""
     return "—" if x is None else f"{x:.{p}g}"

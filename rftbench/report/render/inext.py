@@ -7,6 +7,7 @@ import math
 from ..compute.inext import (COARSEN, EPS, ROBUST_COMPOSE_AFTER, ROBUST_COMPOSE_TOL, SEMI_T,
                              TARGETS)
 from . import markers as marker_cycle
+from ..context import cell
 from ..io import pyplot, save_figure
 
 __all__ = ["render_inextensibility"]
@@ -128,7 +129,7 @@ def _beta_figure(ctx, pen):
 
 def _curve_table(curves, what):
     """The fine-step curves ``curves`` {method: points} (the space error)."""
-    out = [f"| method | step control | N | {what} | rel. error | wall (s) | steps |",
+    out = [f"| method | step control | N | {cell(what)} | rel. error | wall (s) | steps |",
            "|---|---|---|---|---|---|---|"]
     for m, pts in curves.items():
         for p in pts:

@@ -29,7 +29,7 @@ def render_periodic(ctx, d) -> str:
     if d.get("unavailable"):
         return "## Periodic orbit by collocation\n\n**Not available yet:** the collocation module has not landed."
     n, K = d["n"], d["intervals"]
-    rows = ["| case | status | iterations | 5 <U> along e_t(0,0) | 5 sign(U)|<V>| | change vs N=%d | 5 <U>_lin | time-stepper x0(10)-x0(5) | paper observed | Floquet exponent mu_1 | log10 multiplier |" % d["n_ref"],
+    rows = ["| case | status | iterations | 5 <U> along e_t(0,0) | 5 sign(U)\\|<V>\\| | change vs N=%d | 5 <U>_lin | time-stepper x0(10)-x0(5) | paper observed | Floquet exponent mu_1 | log10 multiplier |" % d["n_ref"],
             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in d["rows"]:
         paper = "—" if r["paper"] is None else r["paper"]

@@ -222,3 +222,58 @@ def test_bench_periodic_blas_threads(benchmark, monkeypatch):
     benchmark.extra_info.update({"n": n, "intervals": k, "cpu_one_thread_s": c1,
                                  "cpu_two_threads_s": c2, "cpu_ratio_one_vs_two_threads": c1 / c2,
                                  "mean_speed": one[0][1].mean_speed})
+
+
+#: issue 14: <U> to 1e-8 relative; the candidate sizes (N = K), the reference size and the
+#: sweep points timed at the smallest candidate that reaches it
+TARGET_REL = 1e-8
+TARGET_SIZES = (16, 18, 20, 24)
+TARGET_REF = 48
+TARGET_AMPLITUDES = (1.0, 0.9, 0.8)
+
+
+def test_bench_periodic_accuracy_target(benchmark):
+    r"""Issue 14's periodic-orbit target: :math:`\langle U\rangle` of case 6 within
+    ``TARGET_REL`` of N = K = ``TARGET_REF``, at the smallest N = K of ``TARGET_SIZES`` that
+    reaches it (measured: 16 x 16 5.3e-8, 20 x 20 2.9e-9), and the time of a solve there: CPU
+    and wall per point of an amplitude sweep through the built-once transcription (the sweep's
+    first point builds; ``cpu_warm_s``, ``wall_warm_s`` are the others) and of a solve with a
+    fresh build (``cpu_cold_s``), against the issue's former size 24 x 24 (fresh and warm) in
+    the same run (``cpu_ratio_warm_vs_24``).  Gated on the accuracy and the status, not on
+    time.  The reference and the candidates run at amplitude 1 (the sweep's first point)."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+
+    def timed(n, a=1.0):
+        t, w = time.process_time(), time.perf_counter()
+        r = periodic_orbit(CASE, n, n, DEGREE, scheme="radau", amplitude=a)
+        assert r.status == "success", (n, a, r.message)
+        return time.process_time() - t, time.perf_counter() - w, r
+
+    ref = timed(TARGET_REF)[2].mean_speed
+    err = {n: abs(timed(n)[2].mean_speed / ref - 1) for n in TARGET_SIZES}
+    n = next((m for m in TARGET_SIZES if err[m] <= TARGET_REL), None)
+    assert n is not None, err
+    out = {}
+
+    def sweep(m):
+        clear_transcription_cache()
+        cold = timed(m)
+        warm = [timed(m, a) for a in TARGET_AMPLITUDES[1:]]
+        return cold, warm
+
+    def run():
+        out["target"] = sweep(n)
+
+    base = sweep(24)
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    (cold, warm), (cold24, warm24) = out["target"], base
+    cpu_w = min(t for t, _, _ in warm)
+    benchmark.extra_info.update({
+        "n": n, "intervals": n, "rel_error_vs_ref": err[n], "rel_errors": {str(m): e for m, e in err.items()},
+        "reference": TARGET_REF, "cpu_cold_s": cold[0], "wall_cold_s": cold[1],
+        "cpu_warm_s": [t for t, _, _ in warm], "wall_warm_s": [w for _, w, _ in warm],
+        "cpu_cold_24_s": cold24[0], "cpu_warm_24_s": [t for t, _, _ in warm24],
+        "cpu_ratio_warm_vs_24": cpu_w / min(t for t, _, _ in warm24),
+        "iterations": [r.iterations for _, _, r in warm]})

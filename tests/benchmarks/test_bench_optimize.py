@@ -56,7 +56,7 @@ import pytest
 
 from rftbench._util import Status
 from rftbench.formulations import get_formulation
-from rftbench.optimize import (CONVERGED_STATUSES, OptimalForcingNLP, solve_nonlinear_optimum,
+from rftbench.optimize import (OptimalForcingNLP, solve_nonlinear_optimum,
                                verify_by_time_stepping)
 from rftbench.report.build import richardson
 
@@ -127,7 +127,8 @@ def test_bench_nonlinear_optimum_n32(benchmark, name):
     benchmark.extra_info.update(info)
     assert res.converged, [(s["amplitude"], s["return_status"], s["constraint_violation"])
                            for s in steps]
-    assert all(s["status"] in CONVERGED_STATUSES for s in steps)
+    # every step converged, none only "acceptable" (issue 14)
+    assert all(s["status"] == Status.SUCCESS for s in steps), info["return_status_per_step"]
 
     c = np.concatenate([res.a, res.b])
     U = res.mean_speed

@@ -40,7 +40,7 @@ from scipy.linalg import cython_lapack
 from .method_b import (CONVERGED, DIVERGED, GREW, MAX_ITERATIONS, NONFINITE_RESIDUAL,
                        NONFINITE_STEP, ROUNDOFF, SINGULAR)
 
-__all__ = ["newton", "advance", "first_call"]
+__all__ = ["newton", "advance", "first_call", "ready"]
 
 
 def _lapack_address(name: str) -> int:
@@ -71,6 +71,27 @@ _jit = numba.njit(cache=True, error_model="numpy")
 _LOADED: set = set()
 
 
+def _marker(name: str) -> str:
+    """The file that says the entry point ``name`` of this kernel's source was compiled on
+    this machine by this user (numba's cache then holds it): in the temporary folder, named by
+    a digest of this file, numba's version and Python's."""
+    import hashlib
+    import sys
+
+    with open(__file__, "rb") as f:
+        digest = hashlib.sha256(f.read() + numba.__version__.encode() + sys.version.encode())
+    uid = getattr(os, "getuid", lambda: 0)()
+    return os.path.join(tempfile.gettempdir(),
+                        f"rftbench-numba-{uid}-{digest.hexdigest()[:16]}-{name}.ready")
+
+
+def ready(name: str = "advance") -> bool:
+    """Whether calling ``name`` costs no compilation: loaded in this process, or compiled on
+    this machine before (:func:`first_call` leaves a marker; a marker whose numba cache was
+    deleted since only costs that compilation again, never a different result)."""
+    return name in _LOADED or os.path.exists(_marker(name))
+
+
 @contextlib.contextmanager
 def first_call(name: str):
     """Hold an inter-process file lock around this process's first call of the entry point
@@ -90,6 +111,8 @@ def first_call(name: str):
             fcntl.flock(lock, fcntl.LOCK_EX)
         yield
         _LOADED.add(name)
+        with contextlib.suppress(OSError):      # only a hint for the next process (ready)
+            open(_marker(name), "a").close()
 
 
 @_jit

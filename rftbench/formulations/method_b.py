@@ -241,8 +241,20 @@ ROUNDOFF_BAND = 10.0
 LONG_RUN_STEPS = 20_000
 #: the compiled kernel advances at most this many steps per call (Ctrl-C, progress bar)
 STEP_BATCH = 1000
-#: values of ``kernel`` (:class:`MethodB`): None = numba where it imports, else numpy
+#: values of ``kernel`` (:class:`MethodB`): None = numba where it imports and pays, else numpy
 KERNELS = (None, "numba", "numpy")
+#: ``kernel=None`` runs the numpy path until the kernel would pay for its compilation
+#: (7-14 s of CPU, once per installed source; later processes load numba's cache in ~0.5 s):
+#: it uses the kernel when it is compiled already (``_method_b_kernel.ready``) or when this
+#: process's method_b runs, this one included, would have cost COMPILE_PAYS_S on the numpy
+#: path, estimated at NUMPY_STEP_S = (a, b) -> a + b N seconds per step (measured 200 us at
+#: N = 16, 255 us at 64, 430 us at 256, case 6).  Both paths give the same bits, so only the
+#: time depends on it: the quick report's method_b runs (~35000 steps of 500-1600, N <= 256)
+#: no longer compile the kernel on a fresh install.
+COMPILE_PAYS_S = 10.0
+NUMPY_STEP_S = (1.9e-4, 9e-7)
+#: estimated numpy-path seconds of this process's method_b runs so far (:meth:`MethodB._kernel_for`)
+_NUMPY_WORK = [0.0]
 #: Default order of the polynomial extrapolation that gives Newton its first guess
 #: (``predictor``; 1 = linear, the previous default); see :meth:`MethodB._predict`
 PREDICTOR_ORDER = 4
@@ -398,7 +410,9 @@ class MethodB(Formulation):
         methods of this class.  Both give the same iterates to the bit (the same operations
         in the same order, the same LAPACK calls; tested), so the choice changes the cost
         only.  Default ``None``: the compiled kernel where numba is installed (a dependency
-        of rftbench), else numpy.
+        of rftbench) and it is compiled already or pays for its compilation
+        (:data:`COMPILE_PAYS_S`; short runs of a fresh install run numpy), else numpy;
+        :attr:`last_kernel` says which path a run took.
 
     Notes
     -----
@@ -439,6 +453,9 @@ class MethodB(Formulation):
                              f"{kernel!r}")
         self.kernel = kernel
         self._kernel_module = None          # the compiled kernel, imported on first use
+        self._run_numpy = False             # this run on the numpy path (_kernel_for)
+        #: the path of the last run: "numba" or "numpy"
+        self.last_kernel = None
         if isinstance(predictor, bool) or int(predictor) != predictor or not 1 <= predictor <= 6:
             raise InputError(f"predictor must be an integer in 1..6, got {predictor!r}")
         self.predictor = int(predictor)
@@ -884,7 +901,7 @@ class MethodB(Formulation):
         (simplified Newton).  Runs the compiled kernel (:meth:`_compiled`) or the numpy
         methods (:meth:`_iterate`), which give the same iterates; a failed or stalled solve
         ends in :meth:`_outcome`."""
-        kern = self._compiled()
+        kern = None if self._run_numpy else self._compiled()
         tol_t = max(self.newton_tol, self._tau_floor)
         if kern is None:
             return self._outcome(*self._iterate(z0, ctx, reuse, tol_t), t_new)
@@ -904,6 +921,19 @@ class MethodB(Formulation):
         cn.jac_evals += int(counts[2])
         cn.lu_factorizations += int(counts[3])
         return self._outcome(code, it, value, z, t_new)
+
+    def _kernel_for(self, nsteps: int):
+        """The kernel module for a run of ``nsteps`` steps, or None for the numpy path: with
+        ``kernel=None`` the kernel only where it is compiled already or pays for its
+        compilation (:data:`COMPILE_PAYS_S`), the numpy path's work being counted per process."""
+        kern = self._compiled()
+        if kern is None or self.kernel == "numba":
+            return kern
+        cost = nsteps * (NUMPY_STEP_S[0] + NUMPY_STEP_S[1] * self.n)
+        if kern.ready() or _NUMPY_WORK[0] + cost >= COMPILE_PAYS_S:
+            return kern
+        _NUMPY_WORK[0] += cost
+        return None
 
     def _compiled(self):
         """The compiled kernel module of this instance's ``kernel`` choice (imported once),
@@ -1014,8 +1044,18 @@ class MethodB(Formulation):
 
     # ---------------------------------------------------------------------------- driver
     def _solve_impl(self, shape, t0, t_end, t_eval, dt, rtol, atol, progress):
-        N, h = self.n, self.h
         nsteps, dte = step_grid(t0, t_end, t_eval, dt)
+        kern = self._kernel_for(nsteps)
+        self._run_numpy = kern is None
+        self.last_kernel = "numpy" if kern is None else "numba"
+        try:
+            return self._steps(shape, t0, t_eval, dte, nsteps, kern, progress)
+        finally:
+            self._run_numpy = False
+
+    def _steps(self, shape, t0, t_eval, dte, nsteps, kern, progress):
+        """:meth:`_solve_impl` on its step grid with the chosen path (``kern`` or numpy)."""
+        N, h = self.n, self.h
         self._simplified = (nsteps >= LONG_RUN_STEPS if self.simplified_newton is None
                             else self.simplified_newton)
         self.simplified_fallbacks = 0
@@ -1068,7 +1108,6 @@ class MethodB(Formulation):
                 from tqdm import tqdm
 
                 bar = tqdm(total=nsteps, desc=self.name, leave=False)
-        kern = self._compiled()
         try:
             if kern is None:
                 self._python_steps(X, tau, theta0, t0, dte, nsteps, emit_due, bar)

@@ -138,3 +138,46 @@ def test_without_numba_the_default_runs_numpy(monkeypatch):
     m = MethodB(16, c.params, c.forcing, kernel="numba")
     with pytest.raises(InputError, match="kernel='numpy' runs without it"):
         m.solve(c.shape, (0.0, 0.01), dt=1e-3, t_eval=[0.0, 0.01])
+
+
+def test_default_compiles_only_where_it_pays(monkeypatch):
+    """``kernel=None``: the numpy path while the kernel is not compiled on this machine and
+    this process's method_b work stays below COMPILE_PAYS_S (estimated by NUMPY_STEP_S); the
+    kernel once it is ready, or once the accumulated work would pay for the compilation, with
+    the same bits either way; ``kernel="numba"`` always the kernel."""
+    from rftbench.formulations import method_b as mb
+
+    monkeypatch.setattr(mb, "_NUMPY_WORK", [0.0])
+    monkeypatch.setattr(kern, "ready", lambda name="advance": False)
+    c = get_case("6")
+
+    def run(kernel=None, t_end=0.05):
+        m = MethodB(16, c.params, c.forcing, kernel=kernel)
+        tr = m.solve(c.shape, (0.0, t_end), dt=1e-3, t_eval=[0.0, t_end])
+        return m.last_kernel, tr
+
+    step = mb.NUMPY_STEP_S[0] + 16 * mb.NUMPY_STEP_S[1]
+    path, numpy_run = run()
+    assert path == "numpy" and mb._NUMPY_WORK[0] == pytest.approx(50 * step)
+    monkeypatch.setattr(mb, "COMPILE_PAYS_S", 100.5 * step)
+    assert run()[0] == "numpy"                     # 100 steps of work so far
+    path, numba_run = run()                        # 150 >= 100.5: the kernel pays
+    assert path == "numba" and mb._NUMPY_WORK[0] == pytest.approx(100 * step)
+    assert numba_run.raw.X.tobytes() == numpy_run.raw.X.tobytes()
+    monkeypatch.setattr(mb, "_NUMPY_WORK", [0.0])
+    assert run("numba")[0] == "numba" and mb._NUMPY_WORK[0] == 0.0
+    monkeypatch.setattr(kern, "ready", lambda name="advance": True)
+    assert run()[0] == "numba"
+
+
+def test_ready_marker_is_left_by_the_first_call(tmp_path, monkeypatch):
+    """:func:`first_call` leaves the marker that :func:`ready` looks for (a later process then
+    uses the cached kernel for short runs too)."""
+    monkeypatch.setattr(kern.tempfile, "gettempdir", lambda: str(tmp_path))
+    monkeypatch.setattr(kern, "_LOADED", set())
+    assert not kern.ready("advance")
+    with kern.first_call("advance"):
+        pass
+    assert kern.ready("advance") and (tmp_path / kern._marker("advance").split("/")[-1]).exists()
+    monkeypatch.setattr(kern, "_LOADED", set())
+    assert kern.ready("advance") and not kern.ready("newton")

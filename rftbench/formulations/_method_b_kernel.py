@@ -74,12 +74,15 @@ _LOADED: set = set()
 def _marker(name: str) -> str:
     """The file that says the entry point ``name`` of this kernel's source was compiled on
     this machine by this user (numba's cache then holds it): in the temporary folder, named by
-    a digest of this file, numba's version and Python's."""
+    a digest of this file (its contents, path and modification time, which numba's cache is
+    keyed on), numba's version and Python's."""
     import hashlib
     import sys
 
-    with open(__file__, "rb") as f:
-        digest = hashlib.sha256(f.read() + numba.__version__.encode() + sys.version.encode())
+    path = os.path.abspath(__file__)
+    with open(path, "rb") as f:
+        digest = hashlib.sha256(f.read() + f"{path}{os.stat(path).st_mtime_ns}{numba.__version__}"
+                                f"{sys.version}".encode())
     uid = getattr(os, "getuid", lambda: 0)()
     return os.path.join(tempfile.gettempdir(),
                         f"rftbench-numba-{uid}-{digest.hexdigest()[:16]}-{name}.ready")

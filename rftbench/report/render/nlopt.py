@@ -139,12 +139,20 @@ def render_nonlinear_optimum(ctx, d) -> str:
 
 
 # ------------------------------------------------------------------ the work-constrained optimum
-def _kappa0(a, b, s, t, omega=2 * np.pi):
-    r""":math:`\kappa_0(s,t)=\sum_k(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)` (eq. ``kap0_form``, m = 1)."""
+def _modes(a, b, s):
+    r"""The temporal eigenmodes :math:`A(s)=\sum_ka_k\psi_k(s)`, :math:`B(s)=\sum_kb_k\psi_k(s)` of
+    one harmonic (the paper's Figure of eq. ``optimization``): :math:`\kappa_0=A\cos\omega t-
+    B\sin\omega t`."""
     from ...model import Eigenmode
 
     psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
-    return np.cos(omega * t) * (psi @ np.asarray(a)) - np.sin(omega * t) * (psi @ np.asarray(b))
+    return psi @ np.asarray(a), psi @ np.asarray(b)
+
+
+def _kappa0(a, b, s, t, omega=2 * np.pi):
+    r""":math:`\kappa_0(s,t)=\sum_k(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)` (eq. ``kap0_form``, m = 1)."""
+    A, B = _modes(a, b, s)
+    return np.cos(omega * t) * A - np.sin(omega * t) * B
 
 
 def _work_figure(ctx, w, name) -> None:
@@ -192,16 +200,6 @@ def _work_figure(ctx, w, name) -> None:
         ax.set_xlabel("s"); ax.legend(fontsize=6)
         ax.set_title(f"kappa0(s, t), A = {st[-1]['amplitude']:.3g} (dotted: linear optimum)", fontsize=7)
     save_figure(fig, ctx.figure_path(name))
-
-
-def _modes(a, b, s):
-    r"""The temporal eigenmodes :math:`A(s)=\sum_ka_k\psi_k(s)`, :math:`B(s)=\sum_kb_k\psi_k(s)` of
-    one harmonic (the paper's Figure of eq. ``optimization``): :math:`\kappa_0=A\cos\omega t-
-    B\sin\omega t`."""
-    from ...model import Eigenmode
-
-    psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
-    return psi @ np.asarray(a), psi @ np.asarray(b)
 
 
 def _stroke(q, ref=None):

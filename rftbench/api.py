@@ -536,8 +536,8 @@ def periodic_orbit(problem, n: int = 32, intervals: int = 32, degree: int = 3, *
     t_start = time.perf_counter()
     method = collocation_method(intervals, degree, scheme)
     with quiet_c_output():        # MUMPS prints a banner when its instance is destroyed
-        # built once per discretisation, gamma and omega; the forcing is data (a sweep over
-        # amplitudes or forcings does not rebuild it)
+        # built once per discretisation; the forcing, gamma and omega are data (a sweep over
+        # amplitudes, forcings, gamma or omega does not rebuild it)
         pc = cached_transcription(unit, p.params, n, method)
         sol = pc.solve(solver, amplitude=sigma, max_iter=max_iter, progress=progress)
         n_unknowns = pc.nw

@@ -134,11 +134,12 @@ optimum through infeasible iterates and stopped after 230 iterations with
 ``Error_In_Step_Computation``.
 
 Build once; where the time goes (issue 14 section 1).  Nothing symbolic depends on the
-forcing: amplitude, work target, objective scale and the transcription's row equilibration
-are NLP parameters, so :func:`cached_nlp` keeps one :class:`OptimalForcingNLP` (functions and
-IPOPT instances) per discretisation, :math:`k_{max}`, :math:`\gamma`, :math:`\omega` (LRU,
-:data:`NLP_CACHE_SIZE`), and ``amplitudes='adaptive'`` goes straight to the target when the
-scaled linear optimum is a good start.  Measured (CPU seconds, ``time.process_time``, 2 cores
+forcing or on :math:`\gamma`: amplitude, work target, objective scale, :math:`\gamma` and the
+transcription's row equilibration are NLP parameters, so :func:`cached_nlp` keeps one
+:class:`OptimalForcingNLP` (functions and IPOPT instances) per discretisation, :math:`k_{max}`
+and :math:`\omega` (LRU, :data:`NLP_CACHE_SIZE`; a :math:`\gamma` sweep reuses it), and
+``amplitudes='adaptive'`` goes straight to the target when the scaled linear optimum is a
+good start.  Measured (CPU seconds, ``time.process_time``, 2 cores
 shared with 8-10 other jobs; IPOPT's timing statistics): N = K = 32, k_max = 12, A = 1, main's
 method 80.9 s in the solver (46 iterations; the Lagrangian Hessian 0.55 s and the Jacobian
 0.16 s per evaluation, MUMPS ~0.5 s per iteration, symbolic builds ~8 s), end to end from the
@@ -418,17 +419,20 @@ def cached_nlp(n, intervals, degree, scheme, k_max, c_ref, gamma=1.0,
     r"""The :class:`OptimalForcingNLP` of this discretisation, built once per process.
 
     Keyed on everything that changes the symbolic graph — ``n``, ``intervals``, ``degree``,
-    ``scheme``, ``k_max``, :math:`\gamma`, :math:`\omega`, ``hessian_ad`` — and reset to ``c_ref``
-    (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets and row scalings are NLP
-    parameters, so continuation steps, repeated calls and amplitude/work sweeps reuse the
-    built functions and IPOPT instances.  Bounded: at most :data:`NLP_CACHE_SIZE` entries
-    (LRU).  :func:`clear_nlp_cache` empties it.
+    ``scheme``, ``k_max``, :math:`\omega`, ``hessian_ad`` — and reset to ``c_ref`` and
+    :math:`\gamma` (:meth:`OptimalForcingNLP.reset`); amplitudes, work targets, row scalings
+    and :math:`\gamma` are NLP parameters, so continuation steps, repeated calls and
+    amplitude/work/:math:`\gamma` sweeps reuse the built functions and IPOPT instances.
+    (:math:`\omega` stays in the key: it is folded into the forcing basis :math:`M`, the
+    Hessian blocks and the period of the functionals; see :class:`OptimalForcingNLP`.)  The
+    instance holds this call's ``c_ref`` and :math:`\gamma` until the next call re-points it.
+    Bounded: at most :data:`NLP_CACHE_SIZE` entries (LRU).  :func:`clear_nlp_cache` empties it.
     """
-    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(gamma), float(omega),
+    key = (int(n), int(intervals), int(degree), str(scheme), int(k_max), float(omega),
            str(hessian_ad))
     return _NLP_CACHE.get(key, lambda: OptimalForcingNLP(n, intervals, degree, scheme, k_max, c_ref,
                                                          gamma, omega, hessian_ad),
-                          lambda nlp: nlp.reset(c_ref))
+                          lambda nlp: nlp.reset(c_ref, gamma))
 
 
 def clear_nlp_cache() -> None:
@@ -456,6 +460,12 @@ class OptimalForcingNLP:
         Reference coefficients: the forcing object of the problem (its linear guess and row
         scaling are taken at ``c_ref``).
     gamma, omega : float
+        :math:`\gamma` is a runtime parameter (an input of every built function; the NLP's
+        parameter vector carries it, :meth:`nlp_parameters`), so :meth:`reset` changes it
+        without a rebuild.  :math:`\omega` is folded in (the forcing basis :math:`M`, the
+        :math:`-\omega` of :math:`\dot\kappa_0` in the Hessian blocks, :math:`T` and the
+        quadrature weights :math:`hb_j` of the functionals); the transcription inside takes
+        :math:`h` as a parameter but is given this :math:`\omega`'s.
     hessian_ad : {'mx', 'sx'}
         How the pointwise Lagrangian Hessian blocks are differentiated (:meth:`_hessian_blocks`,
         :data:`HESSIAN_AD`): ``'mx'`` (default) keeps the Chebyshev derivative matrices as
@@ -481,32 +491,48 @@ class OptimalForcingNLP:
         self._nlp_solvers, self._nlp_fns = {}, {}
         self._build_functionals()
 
-    def reset(self, c_ref) -> "OptimalForcingNLP":
-        r"""Re-use this NLP (built once) for another reference forcing ``c_ref``.
+    def reset(self, c_ref, gamma=None) -> "OptimalForcingNLP":
+        r"""Re-use this NLP (built once) for another reference forcing ``c_ref`` and (unless
+        ``None``) another :math:`\gamma`.
 
-        Nothing symbolic depends on ``c_ref``: the amplitude, work target, objective scale and
-        the row equilibration of the transcription are NLP *parameters*.  This replaces the
-        numeric state a fresh instance would have — the problem's forcing (its linear-theory
-        guess) and the row scaling (set again by the next :meth:`newton_orbit` at the same
-        point) — so a solve through a reset instance repeats a fresh one's arithmetic.
+        Nothing symbolic depends on ``c_ref`` or :math:`\gamma`: the amplitude, work target,
+        objective scale, :math:`\gamma` and the row equilibration of the transcription are NLP
+        *parameters*.  This replaces the numeric state a fresh instance would have — the
+        problem's forcing and parameters (its linear-theory guess) and the row scaling (set
+        again by the next :meth:`newton_orbit` at the same point) — so a solve through a reset
+        instance repeats a fresh one's arithmetic.  Every numeric entry point reads
+        :math:`\gamma` from ``problem.params`` at the call (:meth:`params_of`,
+        :meth:`nlp_parameters`, :meth:`evaluate`).
         """
         k = self.k_max
         c_ref = np.asarray(c_ref, dtype=float)
-        self.pc.set_forcing(eigenmode_forcing(c_ref[None, :k], c_ref[None, k:],
-                                              self.problem.forcing.omega))
+        om = self.problem.forcing.omega
+        params = Params(gamma=self.problem.gamma if gamma is None else float(gamma), omega=om)
+        self.pc.set_forcing(eigenmode_forcing(c_ref[None, :k], c_ref[None, k:], om), params)
         self.c_ref = c_ref
         return self
 
     # -------------------------------------------------------------------------------------
     def params_of(self, c) -> np.ndarray:
-        """Forcing data vector :math:`p=Mc` (the layout of :meth:`PeriodicCollocation.parameters`)."""
-        return self.M @ np.asarray(c, dtype=float)
+        r"""The transcription's parameter vector at ``c``: forcing data :math:`p=Mc` followed by
+        the current :math:`(\gamma, h)` (the layout of :meth:`PeriodicCollocation.parameters`)."""
+        return np.concatenate([self.M @ np.asarray(c, dtype=float), self.pc.physical_parameters()])
 
-    def _pointwise(self, xs, zs, ps):
-        """(Vx, Vy, mean angle, power) at one instant (SX); see :meth:`PeriodicFilamentProblem.centroid_velocity`."""
+    def nlp_parameters(self, q) -> np.ndarray:
+        r"""The parameter vector of the NLP functions (:meth:`nlp_solver`, :meth:`_nlp_functions`):
+        ``q`` (:math:`A^2, W^*, f_s`, and for the phase gauge :math:`t`) followed by the current
+        :math:`\gamma` and the transcription's row scaling (``RuntimeError`` before it is set:
+        :meth:`ensure_scaling`)."""
+        self.pc._require_scale()
+        return np.concatenate([np.asarray(q, dtype=float), [float(self.problem.gamma)],
+                               self.pc.row_scale])
+
+    def _pointwise(self, xs, zs, ps, gamma=None):
+        """(Vx, Vy, mean angle, power) at one instant (SX); see :meth:`PeriodicFilamentProblem.centroid_velocity`.
+        ``gamma``: a symbol, or ``None`` for the number ``problem.gamma``."""
         prob = self.problem
         sp = prob.space
-        m, n1, g = prob.n_kappa, sp.n + 1, prob.gamma
+        m, n1, g = prob.n_kappa, sp.n + 1, (prob.gamma if gamma is None else gamma)
         if not hasattr(self, "_mats"):
             self._mats = tuple(ca.DM(A) for A in (sp.kappa_matrix(0, sp.s), sp.kappa_matrix(1, sp.s),
                                sp.tension_matrix(1, sp.s), sp.integrate_from_zero()))
@@ -530,26 +556,29 @@ class OptimalForcingNLP:
     def _build_functionals(self):
         prob, pc = self.problem, self.pc
         xs, zs, ps = ca.SX.sym("x", prob.nx), ca.SX.sym("z", prob.nz), ca.SX.sym("p", prob.np_)
-        f = ca.Function("pointwise_functionals", [xs, zs, ps], [ca.vertcat(*self._pointwise(xs, zs, ps))])
+        gs = ca.SX.sym("gamma")
+        f = ca.Function("pointwise_functionals", [xs, zs, ps, gs],
+                        [ca.vertcat(*self._pointwise(xs, zs, ps, gs))])
         K, d, nb, nx, nz = pc.K, pc.d, pc.nb, pc.nx, pc.nz
         Fm = f.map(K * d)
         w = ca.MX.sym("w", pc.nw)
         c = ca.MX.sym("c", 2 * self.k_max)
+        gam = ca.MX.sym("gamma")
         Wm = ca.reshape(w, nb, K)
         Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
         Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
         P = ca.reshape(ca.mtimes(ca.DM(self.M), c), prob.np_, K * d)
-        vals = Fm(ca.horzcat(*Xs), ca.horzcat(*Zs), P)
+        vals = Fm(ca.horzcat(*Xs), ca.horzcat(*Zs), P, gam)
         self.wq = np.repeat(pc.method.b, K) * pc.h
         integ = ca.mtimes(vals, ca.DM(self.wq))            # (Dx, Dy, T thbar, W)
         T = prob.period
         thbar = integ[2] / T
         U = (integ[0] * ca.cos(thbar) + integ[1] * ca.sin(thbar)) / T
-        self._w, self._c, self._integ = w, c, integ
-        self._U, self._Wk = U, integ[3]
-        self.functionals = ca.Function("functionals", [w, c],
+        self._w, self._c = w, c
+        self._integral = ca.Function("integrals", [w, c, gam], [integ])
+        self.functionals = ca.Function("functionals", [w, c, gam],
                                        [U, integ[3], integ[0] / T, integ[1] / T, thbar],
-                                       ["w", "c"], ["U", "W", "Vx", "Vy", "thbar"])
+                                       ["w", "c", "gamma"], ["U", "W", "Vx", "Vy", "thbar"])
 
     def _hessian_blocks(self):
         r"""Mapped SX function of the pointwise Lagrangian Hessian (upper triangle nonzeros).
@@ -570,23 +599,25 @@ class OptimalForcingNLP:
         xs, zs, cc = sym("x", prob.nx), sym("z", prob.nz), sym("c", 2 * k)
         cs, sn = sym("cs"), sym("sn")
         nu, mu = sym("nu", prob.nx + prob.nz), sym("mu", 3)
+        gs = sym("gamma")
         al = cs * cc[:k] - sn * cc[k:]
         be = sn * cc[:k] + cs * cc[k:]
         ps = ca.vertcat(ca.mtimes(ca.DM(V[0]), al), ca.mtimes(ca.DM(V[1]), al),
                         ca.mtimes(ca.DM(V[2]), al), -om * ca.mtimes(ca.DM(V[0]), be))
-        ode, alg = (prob.dae() if self.hessian_ad == "sx" else prob.residual_expressions)(xs, zs, ps)
-        Vx, Vy, _, power = self._pointwise(xs, zs, ps)
+        ode, alg = (prob.parametric_dae() if self.hessian_ad == "sx"
+                    else prob.residual_expressions)(xs, zs, ps, gs)
+        Vx, Vy, _, power = self._pointwise(xs, zs, ps, gs)
         phi = ca.dot(nu, ca.vertcat(ode, alg)) + mu[0] * Vx + mu[1] * Vy + mu[2] * power
         v = ca.vertcat(xs, zs, cc)
         H = ca.triu(ca.hessian(phi, v)[0])
-        fh = ca.Function("hess_block", [xs, zs, cc, cs, sn, nu, mu], [H])
+        fh = ca.Function("hess_block", [xs, zs, cc, cs, sn, nu, mu, gs], [H])
         sp = H.sparsity()
         self._hblk = (fh.map(self.pc.K * self.pc.d), sp)
         return self._hblk
     def evaluate(self, w, c) -> dict:
         """Speed ``mean_speed`` (:math:`\\bar U`), ``work_per_period``, mean velocity components
         and orientation :math:`\\bar\\theta` of the orbit ``w`` under forcing ``c``."""
-        r = self.functionals(w, c)
+        r = self.functionals(w, c, self.problem.gamma)
         U, W, vx, vy, th = (float(v) for v in r)
         return {"mean_speed": U, "work_per_period": W, "mean_velocity": [vx, vy],
                 "mean_orientation": th, "speed_magnitude": math.hypot(vx, vy)}
@@ -701,11 +732,13 @@ class OptimalForcingNLP:
         g_scaled = pc.scaled_residual_function()
         w, c = self._w, self._c
         aux = ca.MX.sym("aux", 3)
-        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        q = ca.MX.sym("q", 3 + (2 * k if gauge == "phase" else 0) + 1 + nw)
         A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
+        gam = q[q.numel() - nw - 1]                      # gamma (nlp_parameters)
+        ph = ca.vertcat(ca.mtimes(ca.DM(self.M), c), gam, pc.h)   # the transcription's p
         a, b = c[:k], c[k:]
-        integ = self._integ
-        cons = [g_scaled(w, ca.mtimes(ca.DM(self.M), c), rs),
+        integ = self._integral(w, c, gam)
+        cons = [g_scaled(w, ph, rs),
                 aux[0] - integ[0] / (T * fs), aux[1] - integ[1] / (T * fs), aux[2] - integ[2] / T]
         if gauge == "phase":        # phase condition t.c = 0, t = J'c_0 / |J'c_0|^2 (a parameter)
             if norm_constraint:
@@ -716,7 +749,7 @@ class OptimalForcingNLP:
         else:
             cons += [(ca.dot(a, a) - ca.dot(b, b)) / Wt]
         if work_constraint:
-            cons += [self._Wk / Wt - 1]
+            cons += [integ[3] / Wt - 1]
         g = ca.vertcat(*cons)
         x = ca.vertcat(w, c, aux)
         f = aux[0] * ca.cos(aux[2]) + aux[1] * ca.sin(aux[2])
@@ -727,7 +760,7 @@ class OptimalForcingNLP:
         # each dense row is one reverse sweep (casadi.gradient).
         pw, pp, ps, Jw, Jp = pc.scaled_jacobian_expressions()
         jfun = ca.Function("coll_jac", [pw, pp, ps], [Jw, Jp])
-        Jw_, Jp_ = jfun(w, ca.mtimes(ca.DM(self.M), c), rs)
+        Jw_, Jp_ = jfun(w, ph, rs)
         Jc = ca.mtimes(Jp_, ca.DM(self.M))
         rows = [ca.horzcat(Jw_, Jc, ca.MX(nw, 3))]
         for r in cons[1:]:
@@ -777,7 +810,7 @@ class OptimalForcingNLP:
         iy, ic, nh = self._reduced_index()
         timing = {} if timing is None else timing
         t0 = time.perf_counter()
-        p = np.concatenate([np.asarray(q, dtype=float), self.pc.row_scale])
+        p = self.nlp_parameters(q)
         ev = self.evaluate(w, c)
         x = np.concatenate([w, c, [ev["mean_velocity"][0] / q[2], ev["mean_velocity"][1] / q[2],
                                    ev["mean_orientation"]]])
@@ -977,7 +1010,7 @@ class OptimalForcingNLP:
         sph = ca.Sparsity(nv, nv, pat.indptr.tolist(), pat.indices.tolist())
 
         x = ca.MX.sym("x", nv)
-        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0) + nw)
+        q = ca.MX.sym("p", 3 + (2 * k if gauge == "phase" else 0) + 1 + nw)
         lf = ca.MX.sym("lam_f")
         lg = ca.MX.sym("lam_g", ng)
         A2, Wt, fs, rs = q[0], q[1], q[2], q[q.numel() - nw:]
@@ -1006,7 +1039,7 @@ class OptimalForcingNLP:
         lw = lg[icons] / Wt if work_constraint else ca.MX(0)
         mu = ca.vertcat(-lg[i0] / (T * fs) * wq, -lg[i0 + 1] / (T * fs) * wq, lw * wq)
         tt = ca.DM(pc.t_coll).T * prob.forcing.omega
-        Hb = fhm(Xs, Zs, ca.repmat(c, 1, npt), ca.cos(tt), ca.sin(tt), lg_pts, mu)
+        Hb = fhm(Xs, Zs, ca.repmat(c, 1, npt), ca.cos(tt), ca.sin(tt), lg_pts, mu, q[q.numel() - nw - 1])
         th = aux[2]
         extra = ca.vertcat(ca_diag, -lf * ca.sin(th), lf * ca.cos(th),
                            -lf * (aux[0] * ca.cos(th) + aux[1] * ca.sin(th)))
@@ -1112,7 +1145,7 @@ def _run_ipopt(S, nlp, w0, c0, q, lbx, lam, verbose, timing):
     there), multipliers ``lam = (lam_g, lam_x)`` or ``None``; accumulates ``t_wall_*``, ``t_proc_*``."""
     ev0 = nlp.evaluate(w0, c0)
     aux0 = [ev0["mean_velocity"][0] / q[2], ev0["mean_velocity"][1] / q[2], ev0["mean_orientation"]]
-    args = {"x0": np.concatenate([w0, c0, aux0]), "p": np.concatenate([q, nlp.pc.row_scale]),
+    args = {"x0": np.concatenate([w0, c0, aux0]), "p": nlp.nlp_parameters(q),
             "lbg": 0, "ubg": 0,
             "lbx": lbx, "ubx": -lbx}
     if lam is not None:

@@ -125,15 +125,17 @@ _BLOCKS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def _block_function(problem, n: int) -> NumericFunction:
-    """Mapped ``(x, z, p) -> (f_k, f_z, g_k, g_z, g)`` (dense) of the shape equations at ``n`` points."""
+    r"""Mapped ``(x, z, p, gamma) -> (f_k, f_z, g_k, g_z, g)`` (dense) of the shape equations at
+    ``n`` points (:math:`\gamma` an input: one build serves every :math:`\gamma`)."""
     cache = _BLOCKS.setdefault(problem, {})
     if "base" not in cache:
         m = problem.n_kappa
         xs, zs, ps = ca.SX.sym("x", problem.nx), ca.SX.sym("z", problem.nz), ca.SX.sym("p", problem.np_)
-        ode, alg = problem.dae()(xs, zs, ps)
+        gs = ca.SX.sym("gamma")
+        ode, alg = problem.parametric_dae()(xs, zs, ps, gs)
         kb = xs[:m]
         cache["base"] = ca.Function(
-            "floquet_blocks", [xs, zs, ps],
+            "floquet_blocks", [xs, zs, ps, gs],
             [ca.densify(ca.jacobian(ode[:m], kb)), ca.densify(ca.jacobian(ode[:m], zs)),
              ca.densify(ca.jacobian(alg, kb)), ca.densify(ca.jacobian(alg, zs)), ca.densify(alg)])
     if n not in cache:         # evaluated into numpy buffers (no DM per call)
@@ -163,20 +165,21 @@ def shape_operator(problem, X, P, Z=None) -> np.ndarray:
     P = np.asarray(P, dtype=float)
     n = X.shape[1]
     F = _block_function(problem, n)
+    g = float(problem.gamma)
 
     def split(B):
         return B.reshape(B.shape[0], n, -1).transpose(1, 0, 2)
 
     if Z is None:
-        out = F(X, np.zeros((problem.nz, n)), P)
+        out = F(X, np.zeros((problem.nz, n)), P, g)
         gz, g0 = split(out[3]), np.asarray(out[4]).T[:, :, None]
         Z = -np.linalg.solve(gz, g0)[:, :, 0].T
-    fk, fz, gk, gz, _ = (split(B) for B in F(X, np.asarray(Z, dtype=float), P))
+    fk, fz, gk, gz, _ = (split(B) for B in F(X, np.asarray(Z, dtype=float), P, g))
     return fk - fz @ np.linalg.solve(gz, gk)
 
 
 def _forcing(pc, amplitude):
-    return pc.parameters(amplitude).reshape(pc.problem.np_, -1, order="F")
+    return pc.parameters(amplitude)[:pc.n_forcing].reshape(pc.problem.np_, -1, order="F")
 
 
 def discrete_transition_matrices(pc, w, amplitude: float = 1.0) -> np.ndarray:

@@ -52,6 +52,14 @@ nodes.  For :math:`\kappa_0=\sum_{k}(a_{1,k}\cos\omega t-b_{1,k}\sin\omega t)\ps
 :math:`p` is *linear* in :math:`(a,b)` through the matrices
 :math:`\psi_k^{(m)}(s_j)` (:meth:`PeriodicFilamentProblem.forcing_basis`), so the forcing
 coefficients can become decision variables of an NLP without touching the DAE.
+
+Drag ratio as data.  :math:`\gamma` enters the symbolic DAE as one more input
+(:meth:`PeriodicFilamentProblem.parametric_dae`, :meth:`~PeriodicFilamentProblem.residual_expressions`
+with a symbol ``gamma``), so a transcription built once serves every :math:`\gamma` (issue 14);
+:meth:`~PeriodicFilamentProblem.dae` is the same function at the current ``params.gamma``.
+The frequency :math:`\omega` does not enter the DAE at all: it is in the forcing data
+:math:`p(t)` (numbers) and in the period :math:`T` of the time transcription
+(:mod:`.transcription`).
 """
 from __future__ import annotations
 
@@ -88,11 +96,7 @@ class PeriodicFilamentProblem:
     """
 
     def __init__(self, forcing: Forcing, params: Params | None = None, spatial=32):
-        params = Params(omega=forcing.omega) if params is None else params
-        if not math.isclose(params.omega, forcing.omega, rel_tol=1e-12):
-            raise InputError(f"params.omega={params.omega} differs from forcing.omega={forcing.omega}")
-        self.forcing = forcing
-        self.params = params
+        self.set_data(forcing, params)
         self.space = spatial if isinstance(spatial, ChebyshevSpace) else ChebyshevSpace(spatial)
         sp = self.space
         m = sp.n_unknowns
@@ -106,7 +110,18 @@ class PeriodicFilamentProblem:
         self._DT = [sp.tension_matrix(d) for d in range(3)]
         self._EK = [sp.kappa_matrix(d, [0.0])[0] for d in range(4)]
         self._ET1 = sp.tension_matrix(1, [0.0])[0]
-        self._dae = None
+        self._dae = self._pdae = None
+
+    def set_data(self, forcing: Forcing, params: Params | None = None) -> None:
+        r"""Set the forcing and the parameters (:math:`\gamma`, :math:`\omega`); nothing built
+        depends on them (:meth:`parametric_dae`).  ``params=None``: :math:`\gamma=1` and the
+        forcing's :math:`\omega`.  Raises ``InputError`` if ``params.omega`` differs from
+        ``forcing.omega``."""
+        params = Params(omega=forcing.omega) if params is None else params
+        if not math.isclose(params.omega, forcing.omega, rel_tol=1e-12):
+            raise InputError(f"params.omega={params.omega} differs from forcing.omega={forcing.omega}")
+        self.forcing = forcing
+        self.params = params
 
     @staticmethod
     def state_sizes(n: int) -> tuple[int, int]:
@@ -157,9 +172,10 @@ class PeriodicFilamentProblem:
         return Pc, Ps
 
     # ---------------------------------------------------------------------------------------
-    def _pointwise(self, x, z, p):
-        """The DAE right-hand side and algebraic residual at one instant (casadi SX or MX)."""
-        g = self.gamma
+    def _pointwise(self, x, z, p, gamma=None):
+        """The DAE right-hand side and algebraic residual at one instant (casadi SX or MX);
+        ``gamma``: a symbol (a runtime input) or ``None`` for the number ``params.gamma``."""
+        g = self.gamma if gamma is None else gamma
         m = self.n_kappa
         n1 = self.space.n + 1
         kb = x[:m]
@@ -197,25 +213,44 @@ class PeriodicFilamentProblem:
         X_dot = ca.vertcat(-un0 * s + ut0 * c, un0 * c + ut0 * s)
         return ca.vertcat(kbar_dot, th_dot, X_dot), alg
 
-    def residual_expressions(self, x, z, p):
+    def residual_expressions(self, x, z, p, gamma=None):
         r"""``(xdot, alg)`` of the DAE as expressions of the symbols ``x, z, p`` (``casadi.SX``
-        or ``casadi.MX``).  :meth:`dae` is the expanded SX function of the same expressions;
+        or ``casadi.MX``) and ``gamma`` (a scalar symbol of the same kind; ``None``: the number
+        ``params.gamma`` is folded in).  :meth:`parametric_dae` is the expanded SX function of
+        the same expressions;
         with MX symbols the Chebyshev derivative matrices stay dense matrix-vector products in
         the graph and AD propagates them as such, where the expanded graph differentiates every
         scalar product separately (used for the optimiser's Lagrangian Hessian,
         :mod:`rftbench.optimize`: 4x faster to evaluate, 14x faster to build at N = 32)."""
-        return self._pointwise(x, z, p)
+        return self._pointwise(x, z, p, gamma)
+
+    def parametric_dae(self) -> ca.Function:
+        r"""``Function('filament_dae_gamma', [x, z, p, gamma], [ode, alg])`` (SX, expanded),
+        :math:`\gamma` a runtime input: built once per :math:`N`, valid for every
+        :math:`\gamma` (the transcription, the Floquet blocks and the optimiser use it)."""
+        if self._pdae is None:
+            x = ca.SX.sym("x", self.nx)
+            z = ca.SX.sym("z", self.nz)
+            p = ca.SX.sym("p", self.np_)
+            g = ca.SX.sym("gamma")
+            ode, alg = self._pointwise(x, z, p, g)
+            self._pdae = ca.Function("filament_dae_gamma", [x, z, p, g], [ode, alg],
+                                     ["x", "z", "p", "gamma"], ["ode", "alg"])
+        return self._pdae
 
     def dae(self) -> ca.Function:
-        r"""``Function('dae', [x, z, p], [xdot, alg])`` (SX, expanded)."""
-        if self._dae is None:
+        r"""``Function('dae', [x, z, p], [xdot, alg])`` (SX, expanded) at the current
+        ``params.gamma`` (folded in as a number; rebuilt when :math:`\gamma` changes).  Code
+        that must serve several :math:`\gamma` uses :meth:`parametric_dae`."""
+        g = float(self.gamma)
+        if self._dae is None or self._dae[0] != g:
             x = ca.SX.sym("x", self.nx)
             z = ca.SX.sym("z", self.nz)
             p = ca.SX.sym("p", self.np_)
             ode, alg = self._pointwise(x, z, p)
-            self._dae = ca.Function("filament_dae", [x, z, p], [ode, alg],
-                                    ["x", "z", "p"], ["ode", "alg"])
-        return self._dae
+            self._dae = (g, ca.Function("filament_dae", [x, z, p], [ode, alg],
+                                        ["x", "z", "p"], ["ode", "alg"]))
+        return self._dae[1]
 
     def relaxation_rates(self) -> np.ndarray:
         r"""Relaxation rates of the discrete shape operator at rest, ascending.
@@ -230,7 +265,7 @@ class PeriodicFilamentProblem:
         """
         m = self.n_kappa
         xs, zs, ps = ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", self.np_)
-        ode, alg = self.dae()(xs, zs, ps)
+        ode, alg = self.parametric_dae()(xs, zs, ps, self.gamma)
         f = ca.Function("rest_blocks", [xs, zs, ps],
                         [ca.densify(ca.jacobian(e, v)) for e in (ode[:m], alg) for v in (xs[:m], zs)])
         fk, fz, gk, gz = (np.asarray(B) for B in f(np.zeros(self.nx), np.zeros(self.nz),

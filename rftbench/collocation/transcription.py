@@ -239,29 +239,49 @@ class PeriodicCollocation:
         K, d = method.intervals, method.degree
         nx, nz = problem.nx, problem.nz
         self.K, self.d, self.nx, self.nz = K, d, nx, nz
-        self.h = problem.period / K
         self.nb = self.block_size(nx, nz, d)
         self.nw = self.nb * K
-        # times of the collocation points, j-major order (column (j-1)*K + k)
-        self.t_coll = np.concatenate([(np.arange(K) + method.tau[j]) * self.h for j in range(1, d + 1)])
-        self.t_start = np.arange(K) * self.h
+        #: length of the forcing data part of :meth:`parameters` (``np_`` per collocation point)
+        self.n_forcing = problem.np_ * K * d
+        self._set_times()
         self._build()
         self._solvers = {}
-        self.set_forcing(problem.forcing)
+        self.set_forcing(problem.forcing, problem.params)
 
-    def set_forcing(self, forcing) -> None:
-        r"""Use the transcription (built once) for another forcing of the same period.
+    def _set_times(self) -> None:
+        """Interval length :math:`h=T/K` and the time nodes at the problem's current period."""
+        K, d, tau = self.K, self.d, self.method.tau
+        self.h = self.problem.period / K
+        # times of the collocation points, j-major order (column (j-1)*K + k)
+        self.t_coll = np.concatenate([(np.arange(K) + tau[j]) * self.h for j in range(1, d + 1)])
+        self.t_start = np.arange(K) * self.h
 
-        The symbolic graph depends on the discretisation, :math:`\gamma` and :math:`\omega`
-        only: the forcing enters as the parameter vector :meth:`parameters` and the row
-        equilibration as a runtime input, so this resets only numeric data — the unit forcing
+    def set_forcing(self, forcing, params=None) -> None:
+        r"""Use the transcription (built once) for another forcing and, with ``params``,
+        another :math:`\gamma` and :math:`\omega`.
+
+        The symbolic graph depends on the discretisation only: the forcing data, :math:`\gamma`
+        and the interval length :math:`h=T/K` are the parameter vector :meth:`parameters` and
+        the row equilibration is a runtime input, so this resets only numeric data — the
+        parameters (``problem.forcing``, ``problem.params``), the time nodes, the unit forcing
         data at the collocation times, the linear-theory guess and the row scaling (set again
         by the next :meth:`equilibrate`, at the same point a fresh instance would choose).
+        ``params=None`` keeps the current parameters, and then ``forcing.omega`` must equal
+        their :math:`\omega` (``InputError`` otherwise).
+
+        State: every numeric entry point (:meth:`parameters`, :meth:`solve`, :meth:`outputs`,
+        ...) reads the parameters set here, and every built function receives them as inputs
+        (nothing is folded in), so after this call no result refers to the previous
+        :math:`\gamma,\omega`.  An instance holds one parameter set at a time: it is not
+        thread-safe (share it between processes, not threads; GUIDE §6).
         """
-        if not math.isclose(forcing.omega, self.problem.params.omega, rel_tol=1e-12):
-            raise InputError(f"forcing.omega={forcing.omega} differs from the transcription's "
-                             f"omega={self.problem.params.omega}")
-        self.problem.forcing = forcing
+        if params is None:
+            if not math.isclose(forcing.omega, self.problem.params.omega, rel_tol=1e-12):
+                raise InputError(f"forcing.omega={forcing.omega} differs from the transcription's "
+                                 f"omega={self.problem.params.omega}")
+            params = self.problem.params
+        self.problem.set_data(forcing, params)
+        self._set_times()
         self._P1 = self.problem.forcing_data(self.t_coll)   # unit-amplitude forcing data
         self._lin = None
         self.row_scale = None
@@ -278,9 +298,10 @@ class PeriodicCollocation:
         C, D = self.method.C, self.method.D
         prob = self.problem
         w = ca.MX.sym("w", self.nw)
-        npar = prob.np_ * K * d
-        pv = ca.MX.sym("p", npar)
-        P = ca.reshape(pv, prob.np_, K * d)
+        npar = self.n_forcing
+        pv = ca.MX.sym("p", npar + 2)          # forcing data, gamma, h (see parameters)
+        P = ca.reshape(pv[:npar], prob.np_, K * d)
+        gam, h = pv[npar], pv[npar + 1]
         Wm = ca.reshape(w, nb, K)
         Xr = [Wm[0:nx, :]]
         Zr = []
@@ -288,15 +309,15 @@ class PeriodicCollocation:
             off = nx + j * (nx + nz)
             Xr.append(Wm[off:off + nx, :])
             Zr.append(Wm[off + nx:off + nx + nz, :])
-        F = prob.dae().map(K * d)
-        ode, alg = F(ca.horzcat(*Xr[1:]), ca.horzcat(*Zr), P)
+        F = prob.parametric_dae().map(K * d)
+        ode, alg = F(ca.horzcat(*Xr[1:]), ca.horzcat(*Zr), P, gam)
         Xend = sum(D[r] * Xr[r] for r in range(d + 1))
         m = prob.n_kappa
         first = ca.vertcat(Xr[0][0:m, 0] - Xend[0:m, K - 1], Xr[0][m:nx, 0])
         cont = ca.horzcat(first, Xr[0][:, 1:K] - Xend[:, 0:K - 1]) if K > 1 else first
         rows = [cont]
         for j in range(1, d + 1):
-            coll = sum(C[r, j] * Xr[r] for r in range(d + 1)) - self.h * ode[:, (j - 1) * K:j * K]
+            coll = sum(C[r, j] * Xr[r] for r in range(d + 1)) - h * ode[:, (j - 1) * K:j * K]
             rows += [coll, alg[:, (j - 1) * K:j * K]]
         G = ca.reshape(ca.vertcat(*rows), self.nw, 1)
         self._w, self._p, self._G = w, pv, G
@@ -314,25 +335,28 @@ class PeriodicCollocation:
     def _structure(self):
         r"""Constant maps from pointwise Jacobian blocks to the global sparse Jacobians.
 
-        Returns ``(jb, parts)``: the mapped block function (outputs the nonzeros
-        of :math:`\partial(f,g)/\partial(x,z)` and :math:`\partial(f,g)/\partial p` at every
-        collocation point), and for each global Jacobian ``(sparsity, M, row of each
-        nonzero)`` with a constant sparse ``M``: ``nonzeros(J) = M @ [block nonzeros; 1]``
-        (duplicates summed).
+        Returns ``(jb, parts)``: the mapped block function of ``(x, z, p, gamma)`` (outputs
+        the nonzeros of :math:`\partial(f,g)/\partial(x,z)` and :math:`\partial(f,g)/\partial p`
+        at every collocation point), and for each global Jacobian ``(sparsity, M, row of each
+        nonzero, ode)`` with a constant sparse ``M``:
+        ``nonzeros(J) = M @ [c * block nonzeros; 1]`` (duplicates summed), where the factor
+        ``c`` is :math:`-h` on the block nonzeros of rows :math:`f` (``ode``, a boolean mask of
+        one block's nonzeros) and 1 on those of :math:`g`: :math:`h` is a runtime parameter
+        (:meth:`parameters`), applied in :meth:`_jacobians`.
         """
         if hasattr(self, "_struct"):
             return self._struct
         import scipy.sparse as sps
 
         prob, K, d, nx, nz, nb = self.problem, self.K, self.d, self.nx, self.nz, self.nb
-        C, D, h = self.method.C, self.method.D, self.h
+        C, D = self.method.C, self.method.D
         npar = prob.np_
-        xs, zs, qs = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("q", npar)
-        ode, alg = prob.dae()(xs, zs, qs)
+        xs, zs, qs, gs = ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("q", npar), ca.SX.sym("g")
+        ode, alg = prob.parametric_dae()(xs, zs, qs, gs)
         F = ca.vertcat(ode, alg)
         Jxz = ca.jacobian(F, ca.vertcat(xs, zs))
         Jq = ca.jacobian(F, qs)
-        blk = ca.Function("dae_blocks", [xs, zs, qs], [Jxz, Jq])
+        blk = ca.Function("dae_blocks", [xs, zs, qs, gs], [Jxz, Jq])
         jb = blk.map(K * d)
 
         m = prob.n_kappa
@@ -349,7 +373,7 @@ class PeriodicCollocation:
             Cc = [((base[:, None] + cols_b[None, :]) if is_w
                    else (pts[:, None] * npar + cols_b[None, :])).ravel()]
             Src = [np.arange(one)]
-            Val = [np.tile(np.where(rows_b < nx, -h, 1.0), K * d)]
+            Val = [np.ones(one)]         # times -h (rows f) or 1 (rows g) in _jacobians
             if is_w:                     # constant parts: collocation C, continuity, periodicity
                 cr, cc, cv = [], [], []
                 ix = np.arange(nx)
@@ -381,12 +405,49 @@ class PeriodicCollocation:
             M = sps.csc_matrix((Val, (pos, Src)), shape=(pat.nnz, one + 1))
             Mdm = ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
                         M.data)
-            out.append((spg, Mdm, pat.indices.copy()))
+            out.append((spg, Mdm, pat.indices.copy(), rows_b < nx))
         self._struct = (jb, out)
         return self._struct
 
+    def _theta_jacobian(self):
+        r""":math:`\partial G/\partial(\gamma,h)` (``nw x 2``, sparse MX of the symbols ``w, p``).
+
+        Only the collocation rows depend on them: :math:`-h\,\partial f/\partial\gamma`,
+        :math:`\partial g/\partial\gamma` and :math:`-f` at each collocation point (a mapped SX
+        function of its own, so evaluations that need only :math:`\partial G/\partial w` do
+        not pay for it).  Used where CasADi differentiates the scaled residual with respect
+        to all of ``p`` (its ``custom_jacobian``)."""
+        if hasattr(self, "_jtheta"):
+            return self._jtheta
+        prob, K, d, nx, nz, nb = self.problem, self.K, self.d, self.nx, self.nz, self.nb
+        xs, zs, qs, gs = (ca.SX.sym("x", nx), ca.SX.sym("z", nz), ca.SX.sym("q", prob.np_),
+                          ca.SX.sym("g"))
+        ode, alg = prob.parametric_dae()(xs, zs, qs, gs)
+        ft = ca.Function("dae_theta_blocks", [xs, zs, qs, gs],
+                         [ca.densify(ca.jacobian(ca.vertcat(ode, alg), gs)), ca.densify(ode)]).map(K * d)
+        pts = np.arange(K * d)
+        base = (pts % K) * nb + nx + (pts // K) * (nx + nz)    # x_{k,j}[0] of map column pts
+        order = np.argsort(base)
+        Wm = ca.reshape(self._w, nb, K)
+        Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
+        Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
+        npar = self.n_forcing
+        P = ca.reshape(self._p[:npar], prob.np_, K * d)
+        h = self._p[npar + 1]
+        Bg, Bf = ft(ca.horzcat(*Xs), ca.horzcat(*Zs), P, self._p[npar])
+        Bg, Bf = Bg[:, order.tolist()], Bf[:, order.tolist()]
+        vg = ca.vec(ca.vertcat(-h * Bg[:nx, :], Bg[nx:, :]))
+        vh = ca.vec(-Bf)
+        rg = (base[order][:, None] + np.arange(nx + nz)[None, :]).ravel()
+        rh = (base[order][:, None] + np.arange(nx)[None, :]).ravel()
+        sp = ca.Sparsity(self.nw, 2, [0, rg.size, rg.size + rh.size], np.concatenate([rg, rh]).tolist())
+        self._jtheta = (ca.MX(sp, ca.vertcat(vg, vh)), np.concatenate([rg, rh]))
+        return self._jtheta
+
     def _jacobians(self, row_scale=None):
-        r"""(dG/dw, dG/dp) as MX expressions of (w, p) and, with ``row_scale=None``, of the
+        r"""(dG/dw, dG/dp) as MX expressions of (w, p) (dG/dp: the forcing data part of p, the
+        first :attr:`n_forcing` entries; :meth:`_theta_jacobian` has the rest) and, with
+        ``row_scale=None``, of the
         row-scale symbol :math:`s` (rows multiplied by :math:`s_i`; :attr:`_s`); with
         ``row_scale`` given (numbers), by those constants."""
         jb, parts = self._structure()
@@ -395,12 +456,18 @@ class PeriodicCollocation:
             Wm = ca.reshape(self._w, self.nb, K)
             Xs = [Wm[nx + j * (nx + nz):nx + j * (nx + nz) + nx, :] for j in range(d)]
             Zs = [Wm[nx + j * (nx + nz) + nx:nx + (j + 1) * (nx + nz), :] for j in range(d)]
-            P = ca.reshape(self._p, self.problem.np_, K * d)
-            Bxz, Bq = jb(ca.horzcat(*Xs), ca.horzcat(*Zs), P)
-            self._blocks = [ca.mtimes(M, ca.vertcat(B.nz[:], ca.MX(1.0)))
-                            for B, (sp, M, rows) in zip((Bxz, Bq), parts)]
+            npar = self.n_forcing
+            P = ca.reshape(self._p[:npar], self.problem.np_, K * d)
+            h = self._p[npar + 1]
+            Bxz, Bq = jb(ca.horzcat(*Xs), ca.horzcat(*Zs), P, self._p[npar])
+            self._blocks = []
+            for B, (sp, M, rows, ode) in zip((Bxz, Bq), parts):
+                # -h on the f rows, 1 on the g rows (exactly: 1 * (-h) + 0, 0 * (-h) + 1)
+                c = ca.DM(ode.astype(float)) * (-h) + ca.DM((~ode).astype(float))
+                self._blocks.append(ca.mtimes(M, ca.vertcat(ca.repmat(c, K * d, 1) * B.nz[:],
+                                                            ca.MX(1.0))))
         outs = []
-        for nzv, (sp, M, rows) in zip(self._blocks, parts):
+        for nzv, (sp, M, rows, _) in zip(self._blocks, parts):
             if row_scale is None:
                 outs.append(ca.MX(sp, self._s[rows.tolist()] * nzv))
                 continue
@@ -410,9 +477,17 @@ class PeriodicCollocation:
         return fw, (self._w, self._p, outs[0], outs[1])
 
     def parameters(self, amplitude: float = 1.0) -> np.ndarray:
-        r"""Flattened forcing data for :math:`\varepsilon\kappa_0` (the forcing is linear in
-        :math:`\varepsilon`, so continuation changes only this vector)."""
-        return (amplitude * self._P1).ravel(order="F")
+        r"""The parameter vector ``p`` of every built function: the flattened forcing data for
+        :math:`\varepsilon\kappa_0` (:attr:`n_forcing` entries, ``np_`` per collocation point
+        in map order; the forcing is linear in :math:`\varepsilon`, so continuation changes
+        only these) followed by :math:`(\gamma, h)`, :math:`h=T/K` — the current values of
+        ``problem.params`` (:meth:`physical_parameters`)."""
+        return np.concatenate([(amplitude * self._P1).ravel(order="F"), self.physical_parameters()])
+
+    def physical_parameters(self) -> np.ndarray:
+        r"""The last two entries of :meth:`parameters`: :math:`(\gamma, h)` with
+        :math:`h=T/K=2\pi/(\omega K)`, at the current ``problem.params``."""
+        return np.array([float(self.problem.gamma), self.h])
 
     # ---------------------------------------------------------------------------------------
     def unpack(self, w) -> dict:
@@ -466,7 +541,8 @@ class PeriodicCollocation:
         curvature lag of ``w`` (T-periodic) evaluated at :math:`t+\Delta t` by its collocation
         polynomials, made consistent with the forcing data ``p`` (layout of
         :meth:`parameters`) as in :meth:`initial_guess` (tension solved, rigid motion
-        integrated from the gauge)."""
+        integrated from the gauge; ``p`` may omit the trailing :math:`(\gamma,h)`, the current
+        parameters are used)."""
         u = self.unpack(w)
         K, d, m, h, tau = self.K, self.d, self.problem.n_kappa, self.h, self.method.tau
         T = self.problem.period
@@ -489,7 +565,8 @@ class PeriodicCollocation:
         for j in range(d):
             x[j, :m] = kc[:, j * K:(j + 1) * K]
         z = np.zeros((d, self.nz, K))
-        self._consistent(x0, x, z, np.asarray(p, dtype=float).reshape(self.problem.np_, K * d, order="F"))
+        P = np.asarray(p, dtype=float)[:self.n_forcing]       # the forcing data part of p
+        self._consistent(x0, x, z, P.reshape(self.problem.np_, K * d, order="F"))
         return self.pack(x0, x, z)
 
     def _consistent(self, x0, x, z, P):
@@ -500,11 +577,13 @@ class PeriodicCollocation:
             xs = ca.SX.sym("x", self.nx)
             zs = ca.SX.sym("z", self.nz)
             ps = ca.SX.sym("p", self.problem.np_)
-            _, alg = self.problem.dae()(xs, zs, ps)
-            f = ca.Function("alg_lin", [xs, zs, ps], [alg, ca.densify(ca.jacobian(alg, zs))])
+            gs = ca.SX.sym("g")
+            _, alg = self.problem.parametric_dae()(xs, zs, ps, gs)
+            f = ca.Function("alg_lin", [xs, zs, ps, gs], [alg, ca.densify(ca.jacobian(alg, zs))])
             self._alg_lin = f.map(K * d)
+        g = self.problem.gamma
         Z = np.zeros((self.nz, K * d))
-        r, J = self._alg_lin(X, Z, P)
+        r, J = self._alg_lin(X, Z, P, g)
         r = np.asarray(r)                                     # (nz, K d)
         J = np.asarray(J).reshape(self.nz, K * d, self.nz).transpose(1, 0, 2)
         Z = -np.linalg.solve(J, r.T[:, :, None])[:, :, 0].T   # exact: g is linear in tbar
@@ -515,7 +594,7 @@ class PeriodicCollocation:
         # depends on theta0 only.  Integrate theta0, then X0, by the Butcher quadrature.
         for comp in (slice(m, m + 1), slice(m + 1, m + 3)):
             X = np.concatenate([x[j] for j in range(d)], axis=1)
-            R = np.asarray(self._dae_map(X, Z, P)[0])[comp]          # (c, K d), j-major
+            R = np.asarray(self._dae_map(X, Z, P, g)[0])[comp]          # (c, K d), j-major
             for c in range(R.shape[0]):
                 Rm = R[c].reshape(d, K)
                 starts = np.concatenate([[0.0], np.cumsum(h * (b @ Rm))])[:K]
@@ -559,7 +638,10 @@ class PeriodicCollocation:
     def scaled_jacobian_expressions(self):
         r"""``(w, p, s, Jw, Jp)``: the MX symbols and the row-scaled sparse Jacobians
         :math:`\mathrm{diag}(s)\,\partial G/\partial w`, :math:`\mathrm{diag}(s)\,\partial G/\partial p`
-        as expressions of them (assembled from the pointwise blocks, :meth:`_structure`)."""
+        as expressions of them (assembled from the pointwise blocks, :meth:`_structure`).
+        ``Jp`` is the derivative by the forcing data, the first :attr:`n_forcing` entries of
+        ``p`` (``nw x n_forcing``); the derivative by :math:`(\gamma,h)` is
+        :meth:`_theta_jacobian`."""
         _, (w, p, Jw, Jp) = self._jacobians()
         return w, p, self._s, Jw, Jp
 
@@ -576,9 +658,11 @@ class PeriodicCollocation:
         if getattr(self, "_scaled", None) is None:
             Gs = self._s * self._G
             w, p, s, Jw, Jp = self.scaled_jacobian_expressions()
+            Jt, rows_t = self._theta_jacobian()
+            Jt = ca.MX(Jt.sparsity(), s[rows_t.tolist()] * Jt.nz[:])   # rows scaled like G
             gnom = ca.MX.sym("g", self.nw)
             Js = ca.MX(ca.Sparsity.diag(self.nw), self._G)          # d(s G)/ds = diag(G)
-            jac = ca.Function("jac_g_scaled", [w, p, s, gnom], [Jw, Jp, Js])
+            jac = ca.Function("jac_g_scaled", [w, p, s, gnom], [Jw, ca.horzcat(Jp, Jt), Js])
             g = ca.Function("g_scaled", [w, p, s], [Gs], {"custom_jacobian": jac,
                                                            "jac_penalty": 0})
             newton_jac = ca.Function("g_scaled_jac", [w, p, s], [Jw, Gs])
@@ -827,9 +911,10 @@ class PeriodicCollocation:
         prob, K, d, m = self.problem, self.K, self.d, self.problem.n_kappa
         if not hasattr(self, "_lin_blocks"):
             xs, zs, ps = ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", prob.np_)
-            ode, alg = prob.dae()(xs, zs, ps)
+            gs = ca.SX.sym("g")
+            ode, alg = prob.parametric_dae()(xs, zs, ps, gs)
             kb = xs[:m]
-            f = ca.Function("lin_blocks", [xs, zs, ps],
+            f = ca.Function("lin_blocks", [xs, zs, ps, gs],
                             [ca.densify(ca.jacobian(ode[:m], kb)), ca.densify(ca.jacobian(ode[:m], zs)),
                              ca.densify(ca.jacobian(alg, kb)), ca.densify(ca.jacobian(alg, zs))])
             self._lin_blocks = f.map(K * d)
@@ -838,7 +923,7 @@ class PeriodicCollocation:
         Z = np.concatenate([u["z"][j] for j in range(d)], axis=1)
         n = K * d
         blocks = [np.asarray(B).reshape(B.shape[0], n, -1).transpose(1, 0, 2)
-                  for B in self._lin_blocks(X, Z, amplitude * self._P1)]
+                  for B in self._lin_blocks(X, Z, amplitude * self._P1, prob.gamma)]
         fk, fz, gk, gz = blocks
         A = fk - fz @ np.linalg.solve(gz, gk)
         alpha = np.array([np.max(np.linalg.eigvals(a).real) for a in A])
@@ -879,20 +964,22 @@ def collocation_method(intervals: int, degree: int = 3, scheme: str = "radau") -
 def cached_transcription(forcing, params, n: int, method: Collocation) -> PeriodicCollocation:
     r"""The :class:`PeriodicCollocation` of this discretisation, built once per process.
 
-    Keyed on what changes the symbolic graph: Chebyshev ``n``, ``method`` (K, d, scheme),
-    :math:`\gamma` and :math:`\omega` (``params``); the forcing is data
-    (:meth:`PeriodicCollocation.set_forcing`: the parameter vector, the linear guess and the
-    row scaling, a runtime input), so a sweep over amplitudes or forcings reuses the built
-    residual, Jacobian and Newton solver.  At most :data:`TRANSCRIPTION_CACHE_SIZE` entries
-    (LRU); :func:`clear_transcription_cache` empties it.
+    Keyed on what changes the symbolic graph: Chebyshev ``n`` and ``method`` (K, d, scheme)
+    only.  The forcing, :math:`\gamma` and :math:`\omega` (``params``) are data
+    (:meth:`PeriodicCollocation.set_forcing`: the parameter vector — forcing data,
+    :math:`\gamma` and :math:`h=2\pi/(\omega K)` —, the time nodes, the linear guess and the
+    row scaling, a runtime input), so a sweep over amplitudes, forcings, :math:`\gamma` or
+    :math:`\omega` reuses the built residual, Jacobian and Newton solver; the returned
+    instance holds this call's ``forcing`` and ``params`` until the next call re-points it
+    (use it before the next call with the same key; processes, not threads).  At most
+    :data:`TRANSCRIPTION_CACHE_SIZE` entries (LRU); :func:`clear_transcription_cache` empties it.
     """
     def build():
         with quiet_c_output():
             return PeriodicCollocation(PeriodicFilamentProblem(forcing, params, int(n)), method)
 
-    key = (int(n), method.intervals, method.degree, method.scheme, float(params.gamma),
-           float(params.omega))
-    return _TRANSCRIPTIONS.get(key, build, lambda pc: pc.set_forcing(forcing))
+    key = (int(n), method.intervals, method.degree, method.scheme)
+    return _TRANSCRIPTIONS.get(key, build, lambda pc: pc.set_forcing(forcing, params))
 
 
 def clear_transcription_cache() -> None:

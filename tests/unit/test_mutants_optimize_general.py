@@ -737,11 +737,12 @@ def test_nlp_rows_jacobian_and_hessian(norm_constraint, work_constraint, gauge, 
     rng = np.random.default_rng(15)
     nw, k = nlp.pc.nw, 2
     x0 = np.concatenate([w * (1 + 1e-3 * rng.normal(size=nw)), c, [0.1, -0.2, 0.3]])
-    nq = d["p"].numel() - 3 - nw
+    nq = d["p"].numel() - 3 - 1 - nw                 # 1: gamma (nlp_parameters)
     assert nq == (4 if gauge == "phase" else 0)
     tq = rng.normal(size=nq)
     A2, Wt, fs = 0.5, 0.02, 0.03
-    q = np.concatenate([[A2, Wt, fs], tq, nlp.pc.row_scale])
+    q = np.concatenate([[A2, Wt, fs], tq, [nlp.problem.gamma], nlp.pc.row_scale])
+    np.testing.assert_array_equal(q, nlp.nlp_parameters(np.concatenate([[A2, Wt, fs], tq])))
     F = ca.Function("F", [d["x"], d["p"]], [d["f"], d["g"]])
     f, g = (np.asarray(v).ravel() for v in F(x0, q))
     wq, cq, aux = x0[:nw], x0[nw:nw + 4], x0[nw + 4:]
@@ -885,8 +886,8 @@ def test_newton_orbit_tolerances_guess_and_failure(nlp_and_orbit, monkeypatch):
 
 
 def test_reset_cache_keys_and_hessian_ad(monkeypatch):
-    """``cached_nlp``: one instance per (N, K, d, scheme, k_max, gamma, omega, AD); a hit is
-    reset to the new reference forcing (its parameters those of the new coefficients);
+    """``cached_nlp``: one instance per (N, K, d, scheme, k_max, omega, AD); a hit is
+    reset to the new reference forcing and gamma (its parameters those of the new coefficients);
     ``hessian_ad`` validated with the exact message."""
     opt.clear_nlp_cache()
     c1, c2 = np.array([0.2, 0.1, 0.1, -0.2]), np.array([0.1, 0.3, -0.2, 0.05])
@@ -895,16 +896,23 @@ def test_reset_cache_keys_and_hessian_ad(monkeypatch):
     assert a is b and np.array_equal(b.c_ref, c2)
     np.testing.assert_allclose(b.pc.parameters(), b.params_of(c2), rtol=1e-13, atol=1e-14)
     assert b.problem.forcing.omega == 2 * math.pi and b.problem.gamma == 1.0
+    # gamma is an NLP parameter: the same instance, re-pointed (and back)
+    g = opt.cached_nlp(8, 4, 3, "radau", 2, c1, gamma=0.5)
+    assert g is a and a.problem.gamma == 0.5 and np.array_equal(a.c_ref, c1)
+    assert a.params_of(c1)[-2] == 0.5 and a.pc.row_scale is None
+    a.ensure_scaling(a.pc.initial_guess(1.0), c1)
+    assert a.nlp_parameters([1.0, 2.0, 3.0])[3] == 0.5
+    assert opt.cached_nlp(8, 4, 3, "radau", 2, c1).problem.gamma == 1.0
     built = []
     monkeypatch.setattr(opt, "OptimalForcingNLP",
                         lambda *args: built.append(args) or object())
-    for kw in (dict(gamma=0.5), dict(omega=3.0), dict(hessian_ad="sx")):
+    for kw in (dict(omega=3.0), dict(hessian_ad="sx")):
         opt.cached_nlp(8, 4, 3, "radau", 2, c1, **kw)
     for args in [(9, 4, 3, "radau"), (8, 5, 3, "radau"), (8, 4, 2, "radau"), (8, 4, 3, "legendre")]:
         opt.cached_nlp(*args, 2, c1)
-    assert len(built) == 7
-    assert built[0][6:] == (0.5, 2 * math.pi, "mx") and built[1][6:] == (1.0, 3.0, "mx")
-    assert built[2][6:] == (1.0, 2 * math.pi, "sx")
+    assert len(built) == 6
+    assert built[0][6:] == (1.0, 3.0, "mx")
+    assert built[1][6:] == (1.0, 2 * math.pi, "sx")
     opt.clear_nlp_cache()
     assert len(opt._NLP_CACHE) == 0
     monkeypatch.undo()
@@ -923,7 +931,7 @@ def test_reset_cache_keys_and_hessian_ad(monkeypatch):
 
 def test_run_ipopt_arguments_and_timing():
     """A stand-in solver: the start (orbit, coefficients, auxiliary scalars ``D/(T f_s)`` and
-    the mean orientation), parameters + row scale, equality bounds, the symmetric box and the
+    the mean orientation), parameters + gamma + row scale, equality bounds, the symmetric box and the
     multipliers reach it; timing statistics are summed over calls, other stats left out."""
     from types import SimpleNamespace
 
@@ -940,7 +948,9 @@ def test_run_ipopt_arguments_and_timing():
 
     nlp = SimpleNamespace(
         evaluate=lambda w, c: {"mean_velocity": [3.0, -6.0], "mean_orientation": 0.7},
-        pc=SimpleNamespace(row_scale=np.array([2.0, 4.0])))
+        pc=SimpleNamespace(row_scale=np.array([2.0, 4.0]), _require_scale=lambda: None),
+        problem=SimpleNamespace(gamma=0.25))
+    nlp.nlp_parameters = lambda q: opt.OptimalForcingNLP.nlp_parameters(nlp, q)
     s, timing = S(), {"t_wall_total": 1.0}
     lbx = np.array([-1.0, -2.0, -3.0])
     sol, st = opt._run_ipopt(s, nlp, np.array([1.0]), np.array([0.1, 0.2]), [0.5, 0.1, 3.0], lbx,
@@ -948,7 +958,7 @@ def test_run_ipopt_arguments_and_timing():
     assert sol == {"x": 1} and st["iter_count"] == 4
     args = s.args[0]
     np.testing.assert_array_equal(args["x0"], [1.0, 0.1, 0.2, 1.0, -2.0, 0.7])
-    np.testing.assert_array_equal(args["p"], [0.5, 0.1, 3.0, 2.0, 4.0])
+    np.testing.assert_array_equal(args["p"], [0.5, 0.1, 3.0, 0.25, 2.0, 4.0])   # q, gamma, row scale
     assert args["lbg"] == 0 and args["ubg"] == 0
     np.testing.assert_array_equal(args["lbx"], lbx)
     np.testing.assert_array_equal(args["ubx"], -lbx)

@@ -199,7 +199,8 @@ def test_collocation_method_is_cached_with_its_defaults():
 def test_sizes_times_and_forcing_parameters():
     r"""``h = T/K``, the block size :math:`n_x+d(n_x+n_z)`, ``nw = K nb``, ``t_start = k h``,
     ``t_coll`` j-major (:math:`t_{(j-1)K+k}=(k+\tau_j)h`), and ``parameters(eps)`` the
-    column-major flattening of :math:`\varepsilon\,p(t_{k,j})` in that order."""
+    column-major flattening of :math:`\varepsilon\,p(t_{k,j})` in that order followed by
+    :math:`(\gamma, h)` (not scaled by the amplitude)."""
     pc = _pc("legendre", 2, K=4)
     T = 2 * math.pi / OMEGA
     assert pc.h == pytest.approx(T / 4, rel=1e-15) and (pc.K, pc.d) == (4, 2)
@@ -210,7 +211,10 @@ def test_sizes_times_and_forcing_parameters():
     tau = pc.method.tau
     want = np.array([(k + tau[j]) * T / 4 for j in (1, 2) for k in range(4)])
     assert np.allclose(pc.t_coll, want, rtol=0, atol=1e-15)
-    p = pc.parameters(0.3).reshape(pc.problem.np_, 8, order="F")
+    assert pc.n_forcing == pc.problem.np_ * 8 and pc.parameters(0.3).size == pc.n_forcing + 2
+    assert np.array_equal(pc.parameters(0.3)[pc.n_forcing:], [GAMMA, pc.h])
+    assert np.array_equal(pc.physical_parameters(), [GAMMA, pc.h])
+    p = pc.parameters(0.3)[:pc.n_forcing].reshape(pc.problem.np_, 8, order="F")
     for j in (1, 2):
         for k in range(4):
             ref = 0.3 * pc.problem.forcing_data([(k + tau[j]) * T / 4])[:, 0]
@@ -238,10 +242,12 @@ def test_residual_is_the_written_out_collocation_system(scheme, d):
 def test_assembled_jacobians_equal_casadi_ad(scheme, d):
     r"""``jacobian()`` (unscaled) and the row-scaled :math:`\partial G/\partial w`,
     :math:`\partial G/\partial p` of ``scaled_jacobian_expressions`` (scattered from the
-    pointwise blocks, :meth:`_structure`) equal CasADi's AD of the assembled residual at a
-    random state, with random row scales :math:`s`; the scaled residual function is
-    :math:`s\odot G` and differentiates (through its ``custom_jacobian``) to
-    :math:`\mathrm{diag}(s)J_w`, :math:`\mathrm{diag}(s)J_p`, :math:`\mathrm{diag}(G)`."""
+    pointwise blocks, :meth:`_structure`; by the forcing data, the first ``n_forcing`` entries
+    of p) equal CasADi's AD of the assembled residual at a random state, with random row
+    scales :math:`s`; the scaled residual function is :math:`s\odot G` and differentiates
+    (through its ``custom_jacobian``) to :math:`\mathrm{diag}(s)J_w`,
+    :math:`\mathrm{diag}(s)J_p` (all of p, the columns of :math:`(\gamma,h)` included),
+    :math:`\mathrm{diag}(G)`."""
     pc = _pc(scheme, d)
     w, p = _random_w(pc), pc.parameters(0.7)
     Jw, Jp = _ad_jacobians(pc, w, p)
@@ -254,7 +260,10 @@ def test_assembled_jacobians_equal_casadi_ad(scheme, d):
     f = ca.Function("scaled", [ws, ps, ss], [Jws, Jps])
     Aw, Ap = (np.asarray(ca.densify(v)) for v in f(w, p, s))
     assert np.max(np.abs(Aw - s[:, None] * Jw)) <= 2 * tol
-    assert np.max(np.abs(Ap - s[:, None] * Jp)) <= 1e-11 * np.max(np.abs(Jp))
+    nf = pc.n_forcing
+    assert Ap.shape == (pc.nw, nf) and Jp.shape == (pc.nw, nf + 2)
+    assert np.max(np.abs(Ap - s[:, None] * Jp[:, :nf])) <= 1e-11 * np.max(np.abs(Jp))
+    assert np.max(np.abs(Jp[:, nf:])) > 0                    # G depends on gamma and h
     fw, _ = pc._jacobians(s)                         # numeric row scales: constants
     assert np.max(np.abs(np.asarray(ca.densify(fw(w, p))) - s[:, None] * Jw)) <= 2 * tol
     g = pc.scaled_residual_function()
@@ -415,7 +424,7 @@ def test_set_forcing_replaces_the_data_and_checks_omega():
     pc.set_forcing(f2)
     assert pc.problem.forcing is f2
     ref = pc.problem.forcing_data(pc.t_coll, f2)
-    assert np.allclose(pc.parameters(2.0), 2.0 * ref.ravel(order="F"), rtol=0, atol=1e-13)
+    assert np.allclose(pc.parameters(2.0)[:pc.n_forcing], 2.0 * ref.ravel(order="F"), rtol=0, atol=1e-13)
     lin = LinearPeriodicSolution(f2, GAMMA, 96)
     s = pc.problem.space.s_interior
     x0 = pc.unpack(pc.initial_guess(1.0))["x0"][:pc.problem.n_kappa]
@@ -426,11 +435,25 @@ def test_set_forcing_replaces_the_data_and_checks_omega():
         pc.set_forcing(bad)
     assert str(ei.value) == (f"forcing.omega={bad.omega} differs from the transcription's "
                              f"omega={OMEGA}")
+    # with params: another gamma and omega (the same instance, nothing rebuilt)
+    res, newton = pc.residual, pc.newton_solver()
+    pc.set_forcing(bad, Params(gamma=0.5, omega=2 * OMEGA))
+    assert pc.problem.params.gamma == 0.5 and pc.problem.forcing is bad and pc.residual is res
+    assert pc.newton_solver() is newton
+    T2 = math.pi / OMEGA
+    assert pc.h == T2 / pc.K and np.array_equal(pc.parameters(1.0)[pc.n_forcing:], [0.5, T2 / pc.K])
+    assert np.allclose(pc.t_start, np.arange(pc.K) * T2 / pc.K, rtol=0, atol=1e-15)
+    ref = pc.problem.forcing_data(pc.t_coll, bad)
+    assert np.allclose(pc.parameters(1.0)[:pc.n_forcing], ref.ravel(order="F"), rtol=0, atol=1e-13)
+    assert pc.row_scale is None and pc._lin is None
+    with pytest.raises(InputError) as ei:
+        pc.set_forcing(f2, Params(gamma=0.5, omega=2 * OMEGA))
+    assert str(ei.value) == f"params.omega={2 * OMEGA} differs from forcing.omega={OMEGA}"
 
 
 def test_cached_transcription_keys_on_every_part_of_the_discretisation():
-    """One transcription per (n, K, degree, scheme, gamma, omega): each part changed gives
-    another build, the forcing alone does not (its data are reset)."""
+    """One transcription per (n, K, degree, scheme): each part changed gives another build;
+    the forcing, gamma and omega do not (they are data, reset on the hit)."""
     clear_transcription_cache()
     f, p = _forcing(), Params(gamma=GAMMA, omega=OMEGA)
     a = cached_transcription(f, p, 8, collocation_method(4))
@@ -443,11 +466,13 @@ def test_cached_transcription_keys_on_every_part_of_the_discretisation():
     assert all(o is not a for o in others)
     clear_transcription_cache()
     a = cached_transcription(f, p, 8, collocation_method(4))
-    assert cached_transcription(f, Params(gamma=0.5, omega=OMEGA), 8, collocation_method(4)) is not a
+    assert cached_transcription(f, Params(gamma=0.5, omega=OMEGA), 8, collocation_method(4)) is a
+    assert a.problem.gamma == 0.5 and a.parameters()[-2] == 0.5
     f3 = _forcing(omega=2 * OMEGA)
     b = cached_transcription(f3, Params(gamma=GAMMA, omega=2 * OMEGA), 8, collocation_method(4))
-    assert b is not a and b.problem.period == pytest.approx(1.0, rel=1e-15)
-    assert len(tr._TRANSCRIPTIONS) == 3
+    assert b is a and b.problem.period == pytest.approx(1.0, rel=1e-15) and b.h == b.problem.period / 4
+    assert b.problem.gamma == GAMMA and b.problem.forcing is f3
+    assert len(tr._TRANSCRIPTIONS) == 1
     clear_transcription_cache()
     assert len(tr._TRANSCRIPTIONS) == 0
 
@@ -513,7 +538,7 @@ def test_ipopt_options_and_the_feasibility_nlp_reach_nlpsol(monkeypatch):
     prints at level 5; an unknown Hessian is refused with its message."""
     seen = _spy(monkeypatch, "nlpsol")
     pc = _pc()
-    npar = pc.problem.np_ * pc.K * pc.d
+    npar = pc.problem.np_ * pc.K * pc.d + 2          # forcing data, gamma, h
     pc._get_solver("ipopt", {})
     (_, plugin, nlp, o), = seen
     assert plugin == "ipopt"

@@ -1,4 +1,4 @@
-"""Benchmarks of the periodic-orbit collocation (``rftbench periodic``, Theorem ``thm:periodic``).
+r"""Benchmarks of the periodic-orbit collocation (``rftbench periodic``, Theorem ``thm:periodic``).
 
 Case 6, Radau IIA d = 3, default solver (Newton on the square system), sizes N (Chebyshev
 intervals in arclength) x K (collocation intervals per period).  Skipped cleanly when
@@ -30,6 +30,9 @@ built-once transcription against fresh builds in the same run.  Measured CPU per
 0.17-0.18 s cached vs 0.25-0.47 s fresh (ratio 0.51) on the loaded machine; with
 ``OPENBLAS_NUM_THREADS=1`` 0.086-0.094 s cached vs 0.22 s fresh (the mean speed at 16 x 16 is
 5.3e-8 from 32 x 32).
+
+``test_bench_periodic_cached_parameter_sweep[gamma|omega]`` (both modes, 16 x 16): the same
+through five values of :math:`\gamma` (or :math:`\omega`), which since issue 14 share one build.
 """
 from __future__ import annotations
 
@@ -177,6 +180,72 @@ def test_bench_periodic_cached_sweep(benchmark):
     benchmark.extra_info.update({
         "amplitudes": list(SWEEP_AMPLITUDES), "cpu_fresh_s": cpu_f,
         "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+
+
+#: sweeps of the physical parameters through the one transcription (issue 14: gamma and omega
+#: are runtime parameters of the build); the default point of each sweep is included
+PARAM_SWEEPS = {"gamma": [dict(gamma=g) for g in (0.5, 0.75, 1.0, 1.5, 2.0)],
+                "omega": [dict(omega=om) for om in (3.0, 5.0, 6.283185307179586, 8.0, 10.0)]}
+
+
+@pytest.mark.parametrize("param", list(PARAM_SWEEPS))
+def test_bench_periodic_cached_parameter_sweep(benchmark, param):
+    r"""A sweep of case 6 at 16 x 16 over :math:`\gamma` (or :math:`\omega`) through the
+    built-once transcription against fresh builds in the same run (as
+    :func:`test_bench_periodic_cached_sweep`): CPU seconds per point (``time.process_time``)
+    and ``cpu_ratio_cached_vs_fresh`` recorded; gated on one build for the whole cached sweep
+    (counted), equal speeds (``SWEEP_REL``) and iterations at every point, never on time."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+    from rftbench.collocation import transcription as tr
+
+    builds = []
+    real = tr.PeriodicCollocation.__init__
+
+    def counting(self, *a, **k):
+        builds.append(1)
+        real(self, *a, **k)
+
+    def sweep(fresh):
+        out = []
+        for kw in PARAM_SWEEPS[param]:
+            if fresh:
+                clear_transcription_cache()
+            t = time.process_time()
+            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", **kw)
+            out.append((time.process_time() - t, r))
+        return out
+
+    tr.PeriodicCollocation.__init__ = counting
+    try:
+        fresh = sweep(True)
+        n_fresh = len(builds)
+        clear_transcription_cache()
+        res = {}
+
+        def run():
+            res["cached"] = sweep(False)
+            return res["cached"]
+
+        benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    finally:
+        tr.PeriodicCollocation.__init__ = real
+    cached = res["cached"]
+    assert n_fresh == len(PARAM_SWEEPS[param]) and len(builds) - n_fresh == 1
+    assert len(tr._TRANSCRIPTIONS) == 1
+    for (tc, rc), (tf, rf) in zip(cached, fresh):
+        assert rc.status == rf.status == "success"
+        assert rc.iterations == rf.iterations
+        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
+    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
+    cpu_f = [t for t, _ in fresh]
+    benchmark.extra_info.update({
+        "parameter": param, "points": PARAM_SWEEPS[param], "cpu_fresh_s": cpu_f,
+        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "mean_speeds": [r.mean_speed for _, r in cached],
+        "builds_cached_sweep": len(builds) - n_fresh,
         "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
 
 

@@ -29,6 +29,9 @@ Measured (CPU s, 2 cores shared with ~10 jobs): N = K = 16, k_max = 6, A = 1: 4.
 1.94 (ratios 0.65 / 0.44), 22 / 18 / 16 iterations, speeds equal to 2e-12; smoke size 1.22 /
 0.79 / 0.52.  N = K = 32, k_max = 12, A = 1 (separate runs): 80.9 s (46 iterations) / 31.1 s
 (13 + 5), the adaptive optimum 1.6e-8 faster.
+
+``test_bench_optimum_cached_gamma_sweep``: five drag ratios through one cached NLP (the default
+reduced solver) against a fresh build per point, in one run (``cpu_ratio_cached_vs_fresh``).
 """
 from __future__ import annotations
 
@@ -296,3 +299,69 @@ def test_bench_optimum_reduced_vs_ipopt(benchmark, name, variant):
                                  "iter_ratio_vs_ipopt": rec["iterations"] / base["iterations"]})
     assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=SOLVER_REL_TOL)
     assert rec["iterations"] < base["iterations"], (rec, base)
+
+
+# ------------------------------------------------------------------------------------------
+# a gamma sweep through the built-once NLP (issue 14: gamma is an NLP parameter) against fresh
+# builds, both with the default reduced Newton-KKT solver, in one run
+# ------------------------------------------------------------------------------------------
+SWEEP_GAMMAS = (0.5, 0.75, 1.0, 1.5, 2.0)
+#: cached vs fresh, the reduced solver: the same arithmetic (measured bitwise equal speeds)
+SWEEP_REL = 1e-12
+
+
+@pytest.mark.parametrize("name", list(GRIDS))
+def test_bench_optimum_cached_gamma_sweep(benchmark, name):
+    r"""Five :math:`\gamma` through :func:`rftbench.optimize.cached_nlp` (one build, counted)
+    against a fresh build per point (``cache=False``) in the same run: CPU seconds per point
+    (``time.process_time``) and ``cpu_ratio_cached_vs_fresh`` (the cached sweep's points after
+    the first, which builds) recorded; gated on statuses, one build for the cached sweep, equal
+    speeds (``SWEEP_REL``) and iterations at every point, never on time."""
+    from rftbench import optimize as opt
+
+    if benchmark.disabled and name not in SMOKE:
+        pytest.skip("heavy: runs only with benchmarking enabled")
+    cfg = GRIDS[name]
+    builds = []
+    real = opt.OptimalForcingNLP.__init__
+
+    def counting(self, *a, **k):
+        builds.append(1)
+        real(self, *a, **k)
+
+    def sweep(cache):
+        out = []
+        for g in SWEEP_GAMMAS:
+            t = time.process_time()
+            r = solve_nonlinear_optimum(**cfg, gamma=g, cache=cache)
+            out.append((time.process_time() - t, r))
+        return out
+
+    opt.OptimalForcingNLP.__init__ = counting
+    try:
+        fresh = sweep(False)
+        n_fresh = len(builds)
+        opt.clear_nlp_cache()
+        res = {}
+
+        def run():
+            res["cached"] = sweep(True)
+            return res["cached"]
+
+        benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    finally:
+        opt.OptimalForcingNLP.__init__ = real
+    cached = res["cached"]
+    assert n_fresh == len(SWEEP_GAMMAS) and len(builds) - n_fresh == 1
+    for (tc, rc), (tf, rf) in zip(cached, fresh):
+        assert rc.status == rf.status == "success"
+        assert rc.iterations == rf.iterations
+        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
+    cpu_c = [t for t, _ in cached[1:]]
+    cpu_f = [t for t, _ in fresh]
+    benchmark.extra_info.update({
+        "config": name, "gammas": list(SWEEP_GAMMAS), "cpu_fresh_s": cpu_f,
+        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "mean_speeds": [r.mean_speed for _, r in cached], "builds_cached_sweep": len(builds) - n_fresh,
+        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+    opt.clear_nlp_cache()

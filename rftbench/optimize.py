@@ -151,6 +151,22 @@ What is left is IPOPT's own work: at N = K = 16 the Hessian (50 ms per evaluatio
 instructions per collocation point for a 45 x 45 block) is half of it; CasADi's JIT of that
 block ran 5.6x faster (-O1) but took 68-82 s to compile, so it is not used.
 
+:math:`\gamma` and :math:`\omega` in the built NLP (issue 14).  :math:`\gamma` is an NLP
+parameter (:meth:`OptimalForcingNLP.nlp_parameters`: ``q``, :math:`\gamma`, the row scale;
+an input of the transcription, the functionals and the Hessian blocks).  Measured (CPU per
+point, one BLAS thread, default reduced solver): five :math:`\gamma` at N = K = 16,
+k_max = 6, A = 1: 0.93 s per point before (a build each), 0.695 s after the first (ratio 0.75,
+``test_bench_optimum_cached_gamma_sweep``), speeds 2e-16 - 5e-15 from the former code.
+:math:`\omega` is still folded in — the forcing basis :math:`M` (:math:`\dot\kappa_0` rows
+:math:`\propto\omega`, phases :math:`\omega t_{k,j}`), the :math:`-\omega` of the Hessian blocks,
+:math:`T` and the weights :math:`hb_j` of the functionals and the Lagrangian Hessian — so it
+stays in :func:`cached_nlp`'s key: an :math:`\omega` sweep pays the build, the difference
+above (0.24 s per point at N = K = 16, k_max = 6; ~1.4 s of ~22 s at N = K = 32, k_max = 12,
+"builds" below).  Making it a parameter means :math:`M=M_0+\omega M_1` with phases
+:math:`2\pi(k+\tau_j)/K` and :math:`(\omega,T,h)` in the NLP parameters; those are the lines of
+:math:`M` and the Hessian blocks that the temporal-harmonics work (m_max > 1) rewrites, so it is
+left for after that.
+
 The remaining factor (second pass; CPU seconds, ``time.process_time`` and IPOPT's timing
 statistics, N = K = 32, k_max = 12, A = 1, 2 cores at load 4-8).  Before: CLI 34.5 s
 (user + sys); in ``api.optimal_forcing`` 38.3 s = IPOPT 30.6 (phase stage 13 iterations:

@@ -31,6 +31,22 @@ Each equation is divided by the :math:`\infty`-norm of its Jacobian row at the i
 and its round-off floor is :math:`O(10^{-16})` independent of :math:`N, K`.
 ``constraint_violation`` is the max-norm of this scaled residual.
 
+Parameters as data (issue 14).  Nothing built depends on the forcing, on :math:`\gamma` or on
+:math:`\omega`: the parameter vector of every built function is
+:math:`p=(p(t_{k,j})_{k,j},\ \gamma,\ h)` (:meth:`PeriodicCollocation.parameters`) — the
+forcing data at the collocation points, the drag ratio (an input of the DAE,
+:meth:`~.problem.PeriodicFilamentProblem.parametric_dae`) and the interval length
+:math:`h=T/K=2\pi/(\omega K)`, the only place :math:`\omega` enters besides the (numeric)
+forcing data and time nodes — and the row equilibration is a runtime input :math:`s`.
+:func:`cached_transcription` therefore keys on :math:`(N,K,d,\text{scheme})` only and
+re-points a hit with :meth:`PeriodicCollocation.set_forcing`.  At :math:`\gamma=1,\omega=2\pi`
+the residual is bitwise the former build's (one Jacobian entry in ~1e4 differs by an ulp: CasADi
+folds a numeric :math:`\gamma` differently), case 6 speeds 5e-15 - 3e-14 relative.  Measured
+(CPU, one BLAS thread, 2 shared cores): case 6 at N = K = 24 over five :math:`\gamma`
+0.29 s per point before (a build each), 0.125 s after the first (0.30 s, the one build);
+16 x 16 (``test_bench_periodic_cached_parameter_sweep``, same run) ratio cached/fresh 0.25
+over :math:`\gamma`, 0.29 over :math:`\omega`.
+
 Jacobian.  CasADi's AD of the mapped MX residual was the bottleneck (0.6 s per evaluation at
 N = K = 32); instead the dense pointwise Jacobian blocks are evaluated by one mapped SX
 function and scattered into the global sparsity by a constant sparse matrix

@@ -33,6 +33,9 @@ built-once transcription against fresh builds in the same run.  Measured CPU per
 
 ``test_bench_periodic_cached_parameter_sweep[gamma|omega]`` (both modes, 16 x 16): the same
 through five values of :math:`\gamma` (or :math:`\omega`), which since issue 14 share one build.
+Measured (CPU per point, one process, load ~2): gamma 0.107-0.221 s fresh vs 0.032-0.034 s
+cached after the first (ratio 0.25); omega 0.103-0.122 s vs 0.031-0.032 s (0.29); speeds and
+iterations equal.
 """
 from __future__ import annotations
 

@@ -32,6 +32,9 @@ Measured (CPU s, 2 cores shared with ~10 jobs): N = K = 16, k_max = 6, A = 1: 4.
 
 ``test_bench_optimum_cached_gamma_sweep``: five drag ratios through one cached NLP (the default
 reduced solver) against a fresh build per point, in one run (``cpu_ratio_cached_vs_fresh``).
+Measured (CPU per point, load ~2): N = 12, K = 8, k_max = 4, A = 0.5: 0.25 s fresh vs 0.16 s
+cached (ratio 0.64); N = K = 16, k_max = 6, A = 1: 0.86-0.96 s vs 0.67-0.68 s (0.75); same
+iterations and speeds.  (An omega sweep still rebuilds the NLP: omega is in its key.)
 """
 from __future__ import annotations
 

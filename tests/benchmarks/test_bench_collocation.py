@@ -1,4 +1,4 @@
-"""Benchmarks of the periodic-orbit collocation (``rftbench periodic``, Theorem ``thm:periodic``).
+r"""Benchmarks of the periodic-orbit collocation (``rftbench periodic``, Theorem ``thm:periodic``).
 
 Case 6, Radau IIA d = 3, default solver (Newton on the square system), sizes N (Chebyshev
 intervals in arclength) x K (collocation intervals per period).  Skipped cleanly when
@@ -30,6 +30,12 @@ built-once transcription against fresh builds in the same run.  Measured CPU per
 0.17-0.18 s cached vs 0.25-0.47 s fresh (ratio 0.51) on the loaded machine; with
 ``OPENBLAS_NUM_THREADS=1`` 0.086-0.094 s cached vs 0.22 s fresh (the mean speed at 16 x 16 is
 5.3e-8 from 32 x 32).
+
+``test_bench_periodic_cached_parameter_sweep[gamma|omega]`` (both modes, 16 x 16): the same
+through five values of :math:`\gamma` (or :math:`\omega`), which since issue 14 share one build.
+Measured (CPU per point, one process, load ~2): gamma 0.107-0.221 s fresh vs 0.032-0.034 s
+cached after the first (ratio 0.25); omega 0.103-0.122 s vs 0.031-0.032 s (0.29); speeds and
+iterations equal.
 """
 from __future__ import annotations
 
@@ -180,6 +186,72 @@ def test_bench_periodic_cached_sweep(benchmark):
         "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
 
 
+#: sweeps of the physical parameters through the one transcription (issue 14: gamma and omega
+#: are runtime parameters of the build); the default point of each sweep is included
+PARAM_SWEEPS = {"gamma": [dict(gamma=g) for g in (0.5, 0.75, 1.0, 1.5, 2.0)],
+                "omega": [dict(omega=om) for om in (3.0, 5.0, 6.283185307179586, 8.0, 10.0)]}
+
+
+@pytest.mark.parametrize("param", list(PARAM_SWEEPS))
+def test_bench_periodic_cached_parameter_sweep(benchmark, param):
+    r"""A sweep of case 6 at 16 x 16 over :math:`\gamma` (or :math:`\omega`) through the
+    built-once transcription against fresh builds in the same run (as
+    :func:`test_bench_periodic_cached_sweep`): CPU seconds per point (``time.process_time``)
+    and ``cpu_ratio_cached_vs_fresh`` recorded; gated on one build for the whole cached sweep
+    (counted), equal speeds (``SWEEP_REL``) and iterations at every point, never on time."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+    from rftbench.collocation import transcription as tr
+
+    builds = []
+    real = tr.PeriodicCollocation.__init__
+
+    def counting(self, *a, **k):
+        builds.append(1)
+        real(self, *a, **k)
+
+    def sweep(fresh):
+        out = []
+        for kw in PARAM_SWEEPS[param]:
+            if fresh:
+                clear_transcription_cache()
+            t = time.process_time()
+            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", **kw)
+            out.append((time.process_time() - t, r))
+        return out
+
+    tr.PeriodicCollocation.__init__ = counting
+    try:
+        fresh = sweep(True)
+        n_fresh = len(builds)
+        clear_transcription_cache()
+        res = {}
+
+        def run():
+            res["cached"] = sweep(False)
+            return res["cached"]
+
+        benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    finally:
+        tr.PeriodicCollocation.__init__ = real
+    cached = res["cached"]
+    assert n_fresh == len(PARAM_SWEEPS[param]) and len(builds) - n_fresh == 1
+    assert len(tr._TRANSCRIPTIONS) == 1
+    for (tc, rc), (tf, rf) in zip(cached, fresh):
+        assert rc.status == rf.status == "success"
+        assert rc.iterations == rf.iterations
+        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
+    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
+    cpu_f = [t for t, _ in fresh]
+    benchmark.extra_info.update({
+        "parameter": param, "points": PARAM_SWEEPS[param], "cpu_fresh_s": cpu_f,
+        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
+        "mean_speeds": [r.mean_speed for _, r in cached],
+        "builds_cached_sweep": len(builds) - n_fresh,
+        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+
+
 BLAS_REL = 1e-10        # one vs two BLAS threads: round-off only
 
 
@@ -222,3 +294,58 @@ def test_bench_periodic_blas_threads(benchmark, monkeypatch):
     benchmark.extra_info.update({"n": n, "intervals": k, "cpu_one_thread_s": c1,
                                  "cpu_two_threads_s": c2, "cpu_ratio_one_vs_two_threads": c1 / c2,
                                  "mean_speed": one[0][1].mean_speed})
+
+
+#: issue 14: <U> to 1e-8 relative; the candidate sizes (N = K), the reference size and the
+#: sweep points timed at the smallest candidate that reaches it
+TARGET_REL = 1e-8
+TARGET_SIZES = (16, 18, 20, 24)
+TARGET_REF = 48
+TARGET_AMPLITUDES = (1.0, 0.9, 0.8)
+
+
+def test_bench_periodic_accuracy_target(benchmark):
+    r"""Issue 14's periodic-orbit target: :math:`\langle U\rangle` of case 6 within
+    ``TARGET_REL`` of N = K = ``TARGET_REF``, at the smallest N = K of ``TARGET_SIZES`` that
+    reaches it (measured: 16 x 16 5.3e-8, 20 x 20 2.9e-9), and the time of a solve there: CPU
+    and wall per point of an amplitude sweep through the built-once transcription (the sweep's
+    first point builds; ``cpu_warm_s``, ``wall_warm_s`` are the others) and of a solve with a
+    fresh build (``cpu_cold_s``), against the issue's former size 24 x 24 (fresh and warm) in
+    the same run (``cpu_ratio_warm_vs_24``).  Gated on the accuracy and the status, not on
+    time.  The reference and the candidates run at amplitude 1 (the sweep's first point)."""
+    import time
+
+    from rftbench.collocation import clear_transcription_cache
+
+    def timed(n, a=1.0):
+        t, w = time.process_time(), time.perf_counter()
+        r = periodic_orbit(CASE, n, n, DEGREE, scheme="radau", amplitude=a)
+        assert r.status == "success", (n, a, r.message)
+        return time.process_time() - t, time.perf_counter() - w, r
+
+    ref = timed(TARGET_REF)[2].mean_speed
+    err = {n: abs(timed(n)[2].mean_speed / ref - 1) for n in TARGET_SIZES}
+    n = next((m for m in TARGET_SIZES if err[m] <= TARGET_REL), None)
+    assert n is not None, err
+    out = {}
+
+    def sweep(m):
+        clear_transcription_cache()
+        cold = timed(m)
+        warm = [timed(m, a) for a in TARGET_AMPLITUDES[1:]]
+        return cold, warm
+
+    def run():
+        out["target"] = sweep(n)
+
+    base = sweep(24)
+    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
+    (cold, warm), (cold24, warm24) = out["target"], base
+    cpu_w = min(t for t, _, _ in warm)
+    benchmark.extra_info.update({
+        "n": n, "intervals": n, "rel_error_vs_ref": err[n], "rel_errors": {str(m): e for m, e in err.items()},
+        "reference": TARGET_REF, "cpu_cold_s": cold[0], "wall_cold_s": cold[1],
+        "cpu_warm_s": [t for t, _, _ in warm], "wall_warm_s": [w for _, w, _ in warm],
+        "cpu_cold_24_s": cold24[0], "cpu_warm_24_s": [t for t, _, _ in warm24],
+        "cpu_ratio_warm_vs_24": cpu_w / min(t for t, _, _ in warm24),
+        "iterations": [r.iterations for _, _, r in warm]})

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..compute.nlopt import DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, window_text
+from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, coarse_step_text,
+                            sweep_verify_vs_departure, window_text)
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok, solved
@@ -15,8 +16,11 @@ def _row(s, ref=None) -> str:
     good = solved(s)        # shown also when only its verification disagrees
     ratio = s["mean_speed"] / s["linear_mean_speed"] if good else None
     dres = None
-    if ref is not None and good and ok(ref):
+    if ref is not None and good and solved(ref):
         dres = "%.2g, %.2g" % tuple(abs(s[k] - ref[k]) / abs(s[k]) for k in ("mean_speed", "work_per_period"))
+    if ref is not None and good and not ok(ref):        # shown, and said why it is not compared
+        dres = ((f"{dres} " if dres else "")
+                + f"(coarse step {'not run' if ref.get('not_run') else ref.get('status')})")
     return (f"| {s['amplitude']:.4g} | {s['status']} | {s.get('solver', 'ipopt')} {s['iterations']} | "
             f"{fmt(s['mean_speed'] if good else None)} | "
             f"{fmt(s['linear_mean_speed'])} | {fmt(ratio, 5)} | {fmt(s['nonlinear_speed_of_linear_optimum'])} | "
@@ -24,6 +28,19 @@ def _row(s, ref=None) -> str:
             f"{fmt(s['coefficient_overlap_modulo_shift'] if good else None, 7)} | {fmt(s.get('verified_mean_speed'))} | "
             f"{fmt(s.get('verified_mean_speed_extrapolated'))} | {fmt(s.get('verified_relative_difference'), 2)} | "
             f"{dres or '—'} |")
+
+
+def _coarse_text(res, ref_steps, grids) -> str:
+    """The coarse (reference) grid's steps that are not compared with the run's, and why
+    (:func:`~rftbench.report.compute.nlopt.coarse_step_text`)."""
+    if ref_steps is None:
+        return ""
+    left = [f"A = {s['amplitude']:.4g}: {coarse_step_text(r)}" for s, r in zip(res["steps"], ref_steps)
+            if not ok(r)]
+    if not left:
+        return ""
+    return (f"Coarse grid N = {grids[1][0]}, K = {grids[1][1]}, steps left out of the resolution check: "
+            + "; ".join(left) + ".")
 
 
 def _solver_text(sv) -> str:
@@ -114,8 +131,7 @@ def render_nonlinear_optimum(ctx, d) -> str:
         ("Quick mode stops at A = 1, the largest continuation amplitude N = K = 16 resolves (its time-stepper "
          "differs by 3.1e-3 relative at A = 2, above verify_rtol 1e-3; the full report shows that step on its "
          "coarse-grid reference). " if ctx.quick else "")
-        + "Not reported: A > 2 on N = K = 16 (the step to A = 2.5 ended 'acceptable' at W < 0, impossible on a "
-        "periodic orbit, and A = 3 diverged; N = K = 32 reaches A = 3).",
+        + _coarse_text(res, ref_steps, grids),
         "",
         "![nonlinear optimum](figures/nonlinear_optimum.png)",
         "", render_work_optimum(ctx, d["work"]) if d.get("work") else "",
@@ -123,12 +139,20 @@ def render_nonlinear_optimum(ctx, d) -> str:
 
 
 # ------------------------------------------------------------------ the work-constrained optimum
-def _kappa0(a, b, s, t, omega=2 * np.pi):
-    r""":math:`\kappa_0(s,t)=\sum_k(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)` (eq. ``kap0_form``, m = 1)."""
+def _modes(a, b, s):
+    r"""The temporal eigenmodes :math:`A(s)=\sum_ka_k\psi_k(s)`, :math:`B(s)=\sum_kb_k\psi_k(s)` of
+    one harmonic (the paper's Figure of eq. ``optimization``): :math:`\kappa_0=A\cos\omega t-
+    B\sin\omega t`."""
     from ...model import Eigenmode
 
     psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
-    return np.cos(omega * t) * (psi @ np.asarray(a)) - np.sin(omega * t) * (psi @ np.asarray(b))
+    return psi @ np.asarray(a), psi @ np.asarray(b)
+
+
+def _kappa0(a, b, s, t, omega=2 * np.pi):
+    r""":math:`\kappa_0(s,t)=\sum_k(a_k\cos\omega t-b_k\sin\omega t)\psi_k(s)` (eq. ``kap0_form``, m = 1)."""
+    A, B = _modes(a, b, s)
+    return np.cos(omega * t) * A - np.sin(omega * t) * B
 
 
 def _work_figure(ctx, w, name) -> None:
@@ -155,7 +179,7 @@ def _work_figure(ctx, w, name) -> None:
     if "nlopt_work" in sw:
         p = [q for q in sw["nlopt_work"]["points"] if q["mean_speed"] is not None]
         ax.plot([q["amplitude"] for q in p], [q["mean_speed"] / q["linear_mean_speed"] for q in p], "s--",
-                label="sweep nlopt_work (N = K = 24)")
+                label=f"sweep nlopt_work (N = K = {sw['nlopt_work'].get('n', '?')})")
     ax.set_xlabel("A (linear optimum at W*)"); ax.set_title("U_opt / U_lin at the same work", fontsize=8)
     ax.legend(fontsize=6)
     ax = axes[2]
@@ -178,10 +202,28 @@ def _work_figure(ctx, w, name) -> None:
     save_figure(fig, ctx.figure_path(name))
 
 
+def _stroke(q, ref=None):
+    """A sweep point's coefficients / their norm, time-shifted onto ``ref`` (default: its own
+    linear optimum's direction); speeds and works are invariant under the shift, which the work
+    constraint leaves free up to the gauge, and so is the sign (a shift by half a period)."""
+    from ...optimize import delta_modulo_time_shift, time_shift
+
+    c = np.concatenate([q["a"], q["b"]])
+    c = c / np.linalg.norm(c)
+    if ref is None:
+        ref = np.concatenate([q["linear_a"], q["linear_b"]])
+    ref = np.asarray(ref, dtype=float) / np.linalg.norm(ref)
+    return time_shift(c, delta_modulo_time_shift(c, ref)[1])
+
+
 def _sweeps_figure(ctx, sweeps, name) -> None:
-    """Per sweep: U_opt / U_lin and the efficiency U^2 / W against the swept parameter."""
+    """Per sweep (columns): U_opt / U_lin, the speed itself, the efficiency U^2 / W against the
+    swept parameter, and the strokes: the eigenmodes A(s), B(s) of each point (normalised; the
+    first point time-shifted onto its linear optimum, the others onto the first)."""
     plt = pyplot()
-    fig, axes = plt.subplots(2, len(sweeps), figsize=(4 * len(sweeps), 5.5), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(4, len(sweeps), figsize=(4 * len(sweeps), 10.5), constrained_layout=True,
+                             squeeze=False)
+    sg = np.linspace(0, 1, 101)
     for j, sw in enumerate(sweeps):
         p = [q for q in sw["points"] if q["mean_speed"] is not None]
         x = [q[sw["axis"]] for q in p]
@@ -191,17 +233,31 @@ def _sweeps_figure(ctx, sweeps, name) -> None:
                 "k+", ms=10, label="time-stepper")
         ax.set_title(f"{sw['name']}: U_opt / U_lin", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
         ax = axes[1, j]
+        ax.plot(x, [-q["mean_speed"] for q in p], "o-", label="nonlinear optimum")
+        ax.plot(x, [-q["linear_mean_speed"] for q in p], "s--", label="linear optimum (theory)")
+        ax.set_title(f"{sw['name']}: leftward speed -U", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+        ax = axes[2, j]
         ax.plot(x, [q["mean_speed"] ** 2 / q["work_per_period"] for q in p], "o-", label="nonlinear optimum")
         ax.plot(x, [q["linear_mean_speed"] ** 2 / q["linear_work"] for q in p], "s--", label="linear optimum")
         ax.set_title(f"{sw['name']}: efficiency U^2 / W", fontsize=8); ax.set_xlabel(sw["axis"]); ax.legend(fontsize=6)
+        ax = axes[3, j]
+        ref = None
+        for i, q in enumerate(q for q in p if q.get("a") is not None):
+            c = _stroke(q, ref)          # the first onto its linear optimum, the others onto it
+            ref = c if ref is None else ref
+            A, B = _modes(c[:c.size // 2], c[c.size // 2:], sg)
+            ax.plot(sg, A, color=f"C{i}", label=f"{sw['axis']} = {q[sw['axis']]:g}")
+            ax.plot(sg, B, color=f"C{i}", ls="--")
+        ax.set_xlabel("s"); ax.legend(fontsize=6)
+        ax.set_title(f"{sw['name']}: stroke A(s) solid, B(s) dashed (|c| = 1)", fontsize=8)
     save_figure(fig, ctx.figure_path(name))
 
 
 def render_work_optimum(ctx, w) -> str:
     """Markdown of the work-constrained optimum: the ladder table, figure, and the sweeps."""
     ns = w["ladder"]
-    rows = ["| N = K | status | A | U_opt | U_lin (same W) | departure 1 - U_opt/U_lin | |U_N - U_fin| / dep. | "
-            "U_ts | |U_ts - U_opt| / dep. | W |", "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| N = K | status | A | U_opt | U_lin (same W) | departure 1 - U_opt/U_lin | \\|U_N - U_fin\\| / dep. | "
+            "U_ts | \\|U_ts - U_opt\\| / dep. | W |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in w["rows"]:
         rows.append(f"| {r['n']} | {r['status']} | {r['amplitude']:.3g} | {fmt(r['mean_speed'], 9)} | "
                     f"{fmt(r['linear_mean_speed'], 9)} | {fmt(1 - r['mean_speed'] / r['linear_mean_speed'], 3)} | "
@@ -226,16 +282,24 @@ def render_work_optimum(ctx, w) -> str:
            "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
     if w.get("sweeps"):
         _sweeps_figure(ctx, w["sweeps"], "nonlinear_optimum_sweeps.png")
-        out += ["", "#### Optimal stroke vs work, gamma and amplitude (built-in sweeps, `rftbench sweep run NAME`)", ""]
+        grid = ", ".join(sorted({f"N = K = {sw.get('n')}" for sw in w["sweeps"]}))
+        out += ["", "#### Optimal stroke vs work, gamma and amplitude (built-in sweeps, `rftbench sweep run NAME`)", "",
+                f"Each point on {grid} (the ladder's finest grid), verified as above at N = 512, 256; 'dep.' = "
+                "|U_opt - U_lin| at that point (the verification must resolve it to "
+                f"{W_FRACTION:g}, a check per sweep). Figure, per sweep: U_opt / U_lin, the speed, the efficiency "
+                "U^2 / W, and the strokes kappa0 = A(s) cos(omega t) - B(s) sin(omega t), A = sum a_k psi_k, "
+                "B = sum b_k psi_k, normalised to |c| = 1 and time-shifted onto the sweep's first point "
+                "(the first onto its linear optimum).", ""]
         for sw in w["sweeps"]:
             out += [f"*{sw['name']}*: {sw['description']}.", "",
-                    f"| {sw['axis']} | status | A | U_opt | U_lin | U_opt/U_lin | U_ts | W | U^2/W | U_lin^2/W_lin |",
-                    "|---|---|---|---|---|---|---|---|---|---|"]
+                    f"| {sw['axis']} | status | A | U_opt | U_lin | U_opt/U_lin | U_ts | \\|U_ts - U_opt\\| / dep. | W | "
+                    "U^2/W | U_lin^2/W_lin |", "|---|---|---|---|---|---|---|---|---|---|---|"]
             for q in sw["points"]:
                 g = q["mean_speed"] is not None
                 out.append(f"| {q[sw['axis']]:g} | {q['status']} | {fmt(q['amplitude'], 4)} | {fmt(q['mean_speed'], 8)} | "
                            f"{fmt(q['linear_mean_speed'], 8)} | {fmt(q['mean_speed'] / q['linear_mean_speed'] if g else None, 6)} | "
-                           f"{fmt(q['verified'], 8)} | {fmt(q['work_per_period'], 6)} | "
+                           f"{fmt(q['verified'], 8)} | {fmt(sweep_verify_vs_departure(q), 2)} | "
+                           f"{fmt(q['work_per_period'], 6)} | "
                            f"{fmt(q['mean_speed'] ** 2 / q['work_per_period'] if g else None, 6)} | "
                            f"{fmt(q['linear_mean_speed'] ** 2 / q['linear_work'] if q['linear_work'] else None, 6)} |")
             out.append("")

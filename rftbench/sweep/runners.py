@@ -397,6 +397,7 @@ def _run_periodic(p):
     Param("intervals", "int", 16, minimum=2, help="collocation intervals K in time"),
     Param("degree", "int", 3, minimum=1),
     Param("k_max", "int", 6, minimum=1, help="eigenmodes psi_1..psi_kmax"),
+    Param("m_max", "int", 1, minimum=1, help="temporal harmonics m = 1..m_max (eq. optimization)"),
     Param("amplitude", "float", None, nullable=True, minimum=0.0, exclusive=True,
           help="target A of sum a^2 = sum b^2 = A^2 (norm, both; None = 1); None for work"),
     Param("constraint", "str", "norm", choices=("norm", "work", "both")),
@@ -424,7 +425,7 @@ def _run_optimize(p):
                                   gamma=p["gamma"], omega=p["omega"], first=p["first"],
                                   ratio=p["ratio"], max_iter=p["max_iter"], verify=p["verify"],
                                   verify_n=p["verify_n"], verify_rtol=p["verify_rtol"],
-                                  solver=p["solver"]))
+                                  solver=p["solver"], m_max=p["m_max"]))
 
 
 @register_runner("_selftest", params=(

@@ -223,3 +223,41 @@ def test_sweep_strokes_are_aligned_modulo_time_shift_and_scale():
     assert np.allclose(ref, c / np.linalg.norm(c), atol=1e-12)
     assert np.allclose(_stroke(q2, ref), ref, atol=1e-12)
     assert not np.allclose(_stroke(q2), ref, atol=1e-3)       # its own (flipped) linear optimum
+
+
+def test_paper_sizes_checks_on_planted_points():
+    """The work-constrained optimum at k_max = 10, m_max = 3 (``_paper_sizes``, planted points):
+    the finest grid's verification and grid change in units of the departure, and the
+    time-stepper reproducing the m_max = 3 gain; each fails when planted wrong."""
+    from rftbench.report.compute import nlopt as cn
+    from rftbench.report.render.nlopt import _paper_sizes_text
+
+    def ctx(ts_off=1e-8, ts_gain=1.3e-6, n48_off=0.0):
+        class C(_Ctx):
+            def compute(self, command, p):
+                n, m = p["n"], p["m_max"]
+                U = -7.1e-3 - (1.3e-6 if m == 3 else 0) + (4e-4 if n < 48 else 0) + (n48_off if n == 48 else 0)
+                ts = -7.1e-3 - (ts_gain if m == 3 else 0) + (ts_off if n == 64 else 0)
+                st = "success" if n >= 48 else "failed"
+                step = {"status": st, "return_status": "Newton_KKT_Converged", "mean_speed": U,
+                        "verification": "agrees" if st == "success" else "disagrees",
+                        "linear_mean_speed": -7.3e-3, "verified_mean_speed_extrapolated": ts,
+                        "harmonic_share": [1.0, 1e-6, 3.7e-3][:m]}
+                return {"status": st, "message": "not resolved" if st == "failed" else "ok",
+                        "mean_speed": U, "amplitude": 5.56, "iterations": 4, "wall_time_s": 9.0,
+                        "steps": [step]}, None
+        c = C()
+        return c, cn._paper_sizes(c)
+
+    def verdict(c, fragment):
+        (row,) = [r for r in c.rows if fragment in r[1]]
+        return row[3]
+
+    c, ps = ctx()
+    assert all(r[3] for r in c.rows) and len(c.rows) == 4, c.rows
+    md = "\n".join(_paper_sizes_text(ps, 1.6e-3))
+    assert "| 32 | 1 | failed |" in md and "N = K = 32, m_max = 1: **failed** — not resolved" in md
+    assert "1, 1e-06, 0.0037" in md
+    assert verdict(ctx(ts_off=5e-7)[0], "|U_ts - U_opt|") is False   # 2.5e-3 of the departure
+    assert verdict(ctx(n48_off=5e-7)[0], "|U_48 - U_64|") is False
+    assert verdict(ctx(ts_gain=2e-6)[0], "the gain of m_max = 3") is False   # 54 % off

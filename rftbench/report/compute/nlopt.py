@@ -188,7 +188,8 @@ def compute_nonlinear_optimum(ctx) -> dict:
         # pool, so that the section's runs are side by side from its start
         ctx.prefetch_points("optimize", [points[g] for g in grids] + [
             work_point(m, work=W_TARGET[False]) for m in reversed(W_LADDER[False])]
-            + [p for name in SWEEPS for p in _sweep_points(name)] + [alt_point])
+            + [p for name in SWEEPS for p in _sweep_points(name)] + [alt_point]
+            + [paper_point(n, m) for n, m in PAPER_POINTS])
     res = ctx.compute("optimize", points[grids[0]])[0]
     ref = ctx.compute("optimize", points[grids[1]])[0] if len(grids) > 1 else None
     for r in (res, ref):
@@ -250,6 +251,24 @@ W_VERIFY_N = 512
 DEPARTURE_FRACTION = 1e-3
 #: Built-in sweeps of the optimal stroke (rftbench/data/*.toml; full mode only).
 SWEEPS = ("nlopt_work", "nlopt_gamma", "nlopt_amplitude")
+
+
+#: The paper's sizes of eq. ``optimization`` (k_max = 10, m_max = 3) against m_max = 1, at the
+#: ladder's work target (the linear optimum's amplitude 5.56), full mode only: (N = K, m_max)
+#: per point, each one direct step from the linear optimum (``first`` above the amplitude).
+#: Measured (session 13, reduced Newton-KKT, verification at N = 512, 256): N = K = 32 does not
+#: resolve k_max = 10 (m_max = 1: converged, 4.7 % off its time-stepper; m_max = 3: 337 s, 355
+#: iterations, no convergence, 2.4 % of the norm in m = 3 against 0.37 % on N = 64: it exploits
+#: the grid, so it is not run here); N = K = 48 and 64 resolve it (grid change 9e-4 of the
+#: departure, time-stepper on 64 4.9e-5 of it); the m = 3 share 0.37 %, m = 2 ~1e-6 (symmetry),
+#: gain 1.8e-4 of U, which the time-stepper reproduces.  ~65 s of CPU for the four points.
+PAPER_K_MAX, PAPER_M_MAX = 10, 3
+PAPER_POINTS = ((32, 1), (48, 1), (48, PAPER_M_MAX), (64, PAPER_M_MAX))
+
+
+def paper_point(n: int, m_max: int) -> dict:
+    """The ``optimize`` parameters of one :data:`PAPER_POINTS` point."""
+    return work_point(n, k_max=PAPER_K_MAX, m_max=m_max, first=10.0)
 
 
 def work_point(n: int, **kw) -> dict:
@@ -393,4 +412,48 @@ def compute_work_optimum(ctx) -> dict:
     _work_checks(ctx, results, rows, work, kw.get("verify_n", W_VERIFY_N))
     sweeps = [] if q else [_sweep_rows(ctx, nm) for nm in SWEEPS]
     return {"ladder": ns, "work": work, "verify_n": kw.get("verify_n", W_VERIFY_N), "results": results,
-            "rows": rows, "sweeps": sweeps}
+            "rows": rows, "sweeps": sweeps, "paper_sizes": None if q else _paper_sizes(ctx)}
+
+
+def _paper_sizes(ctx) -> dict:
+    """The work-constrained optimum at the paper's k_max = 10, m_max = 3 (and m_max = 1), per
+    :data:`PAPER_POINTS`: rows, and checks that the finest grid resolves the departure (its
+    time-stepper and the change from the grid below, to DEPARTURE_FRACTION), and that the
+    time-stepper reproduces the gain of m_max = 3 over m_max = 1 on the grid both ran."""
+    res = {(n, m): ctx.compute("optimize", paper_point(n, m))[0] for n, m in PAPER_POINTS}
+    rows = []
+    for (n, m), r in res.items():
+        s = (r.get("steps") or [{}])[-1]
+        good = solved(s) if s else False
+        U, ts = (r.get("mean_speed") if good else None), s.get("verified_mean_speed_extrapolated")
+        dep = departure(s) if good else None
+        rows.append({"n": n, "m_max": m, "status": r.get("status"), "message": r.get("message"),
+                     "amplitude": r.get("amplitude"), "iterations": r.get("iterations"),
+                     "mean_speed": U, "linear_mean_speed": s.get("linear_mean_speed"),
+                     "departure": dep, "verified": ts,
+                     "verify_vs_departure": abs(ts - U) / dep if U is not None and ts is not None else None,
+                     "harmonic_share": s.get("harmonic_share"), "wall_time_s": r.get("wall_time_s")})
+    by = {(r["n"], r["m_max"]): r for r in rows}
+    fine = max(n for n, m in PAPER_POINTS if m == PAPER_M_MAX)
+    below = max(n for n, m in PAPER_POINTS if m == PAPER_M_MAX and n < fine)
+    f, b = by[fine, PAPER_M_MAX], by[below, PAPER_M_MAX]
+    tag = f"k_max = {PAPER_K_MAX}, m_max = {PAPER_M_MAX}"
+    ctx.check("nonlinear optimum (paper's sizes)", f"{tag}, N = K = {fine}: converged and verified",
+              f["status"], ok(f), f["message"] or "")
+    if ok(f):
+        ctx.check("nonlinear optimum (paper's sizes)", f"{tag}, N = K = {fine}: |U_ts - U_opt| / "
+                  "|U_opt - U_lin|", f["verify_vs_departure"], f["verify_vs_departure"] <= DEPARTURE_FRACTION,
+                  f"method_a at N = {W_VERIFY_N}, {W_VERIFY_N // 2}, Richardson; required <= {DEPARTURE_FRACTION:g}")
+        change = (abs(b["mean_speed"] - f["mean_speed"]) / f["departure"] if ok(b) else None)
+        ctx.check("nonlinear optimum (paper's sizes)", f"{tag}: |U_{below} - U_{fine}| / |U_opt - U_lin|",
+                  change, change is not None and change <= DEPARTURE_FRACTION,
+                  f"required <= {DEPARTURE_FRACTION:g}" + ("" if ok(b) else f"; N = {below}: {b['message']}"))
+    one, three = by.get((below, 1)), b
+    if one and ok(one) and ok(three):
+        gain, gain_ts = three["mean_speed"] - one["mean_speed"], three["verified"] - one["verified"]
+        rel = abs(gain_ts - gain) / abs(gain)
+        ctx.check("nonlinear optimum (paper's sizes)", f"k_max = {PAPER_K_MAX}, N = K = {below}: the gain "
+                  f"of m_max = {PAPER_M_MAX} over m_max = 1, time-stepper against optimiser (relative)", rel,
+                  gain < 0 and rel <= 0.1, f"U_{PAPER_M_MAX} - U_1 = {gain:.4g} (leftward: < 0), time-stepper "
+                  f"{gain_ts:.4g}; required: a gain, reproduced within 10 %")
+    return {"k_max": PAPER_K_MAX, "m_max": PAPER_M_MAX, "rows": rows}

@@ -253,6 +253,27 @@ def _sweeps_figure(ctx, sweeps, name) -> None:
     save_figure(fig, ctx.figure_path(name))
 
 
+def _paper_sizes_text(ps, work) -> list:
+    """The work-constrained optimum at the paper's k_max, m_max (``compute.nlopt._paper_sizes``)."""
+    rows = [f"#### The paper's sizes: k_max = {ps['k_max']}, m_max = {ps['m_max']} (eq. `optimization`)", "",
+            f"The same problem, W = {work:g}, over a_(m,k), b_(m,k) for k <= {ps['k_max']} and m <= m_max "
+            "(kappa0 = sum_m sum_k (a_(m,k) cos(m omega t) - b_(m,k) sin(m omega t)) psi_k(s)), one step from the "
+            "linear optimum (for m_max = 3 too all in m = 1, as the paper finds), against m_max = 1; verified as "
+            "above. 'share' = sqrt((|a_m|^2 + |b_m|^2) / |c|^2) per harmonic.", "",
+            "| N = K | m_max | status | A | U_opt | U_lin | dep. / \\|U\\| | U_ts | \\|U_ts - U_opt\\| / dep. | "
+            "share m = 1, 2, 3 | wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in ps["rows"]:
+        share = ", ".join(f"{x:.3g}" for x in r["harmonic_share"]) if r.get("harmonic_share") else "—"
+        dep = r["departure"] / abs(r["mean_speed"]) if r["mean_speed"] is not None else None
+        rows.append(f"| {r['n']} | {r['m_max']} | {r['status']} | {fmt(r['amplitude'], 4)} | "
+                    f"{fmt(r['mean_speed'], 9)} | {fmt(r['linear_mean_speed'], 9)} | {fmt(dep, 3)} | "
+                    f"{fmt(r['verified'], 9)} | {fmt(r['verify_vs_departure'], 2)} | {share} | "
+                    f"{fmt(r['wall_time_s'], 3)} |")
+    rows += [""] + [f"- N = K = {r['n']}, m_max = {r['m_max']}: **{r['status']}** — {r['message']}"
+                    for r in ps["rows"] if not ok(r)]
+    return rows
+
+
 def render_work_optimum(ctx, w) -> str:
     """Markdown of the work-constrained optimum: the ladder table, figure, and the sweeps."""
     ns = w["ladder"]
@@ -269,8 +290,9 @@ def render_work_optimum(ctx, w) -> str:
            f"Maximise the leftward speed over a_k, b_k (k <= {W_K_MAX}, one temporal harmonic) at nonlinear work "
            f"per period W = {w['work']:g} (a constraint of the NLP, so W > 0 at every accepted point; the time shift "
            "is fixed by sum a^2 = sum b^2), continued in the amplitude from the work-constrained linear optimum. "
-           "m_max = 1: the paper's `optimization` with m_max = 3 puts the optimum in m = 1; k_max = 6, not the "
-           "paper's 10, because its optimum lives on psi_8..psi_10 and is resolved only far beyond this ladder. "
+           "This ladder runs k_max = 6, m_max = 1 (cheap enough for four grids and the continuation); the "
+           "paper's k_max = 10, m_max = 3 follow below (" + ("not in quick mode: " if ctx.quick else "")
+           + "k_max = 10 needs N = K >= 48, its optimum lives on psi_8..psi_10). "
            f"Grid ladder N = K = {', '.join(map(str, ns))} (Radau d = 3); 'dep.' = |U_opt - U_lin| on the finest grid. "
            f"Verification: method_a from a straight fibre, window "
            f"{window_text([s for r in w['results'].values() for s in r.get('steps', [])])}, N = {w['verify_n']} and "
@@ -280,6 +302,8 @@ def render_work_optimum(ctx, w) -> str:
            "the ladder). Status: 'success' only when the solver converged *and* the time-stepper "
            "agrees within 1e-3 relative; a grid that does not resolve the optimum is 'failed', with the numbers kept.",
            "", *rows, "", *msgs, "", "![work-constrained optimum](figures/nonlinear_optimum_work.png)"]
+    if w.get("paper_sizes"):
+        out += ["", *_paper_sizes_text(w["paper_sizes"], w["work"])]
     if w.get("sweeps"):
         _sweeps_figure(ctx, w["sweeps"], "nonlinear_optimum_sweeps.png")
         grid = ", ".join(sorted({f"N = K = {sw.get('n')}" for sw in w["sweeps"]}))

@@ -425,7 +425,7 @@ def _paper_sizes(ctx) -> dict:
     for (n, m), r in res.items():
         s = (r.get("steps") or [{}])[-1]
         good = solved(s) if s else False
-        U, ts = (r.get("mean_speed") if good else None), s.get("verified_mean_speed_extrapolated")
+        U, ts = (s.get("mean_speed") if good else None), s.get("verified_mean_speed_extrapolated")
         dep = departure(s) if good else None
         rows.append({"n": n, "m_max": m, "status": r.get("status"), "message": r.get("message"),
                      "amplitude": r.get("amplitude"), "iterations": r.get("iterations"),
@@ -441,17 +441,18 @@ def _paper_sizes(ctx) -> dict:
     ctx.check("nonlinear optimum (paper's sizes)", f"{tag}, N = K = {fine}: converged and verified",
               f["status"], ok(f), f["message"] or "")
     if ok(f):
+        v = f["verify_vs_departure"]
         ctx.check("nonlinear optimum (paper's sizes)", f"{tag}, N = K = {fine}: |U_ts - U_opt| / "
-                  "|U_opt - U_lin|", f["verify_vs_departure"], f["verify_vs_departure"] <= DEPARTURE_FRACTION,
+                  "|U_opt - U_lin|", v, v is not None and v <= DEPARTURE_FRACTION,
                   f"method_a at N = {W_VERIFY_N}, {W_VERIFY_N // 2}, Richardson; required <= {DEPARTURE_FRACTION:g}")
         change = (abs(b["mean_speed"] - f["mean_speed"]) / f["departure"] if ok(b) else None)
         ctx.check("nonlinear optimum (paper's sizes)", f"{tag}: |U_{below} - U_{fine}| / |U_opt - U_lin|",
                   change, change is not None and change <= DEPARTURE_FRACTION,
                   f"required <= {DEPARTURE_FRACTION:g}" + ("" if ok(b) else f"; N = {below}: {b['message']}"))
     one, three = by.get((below, 1)), b
-    if one and ok(one) and ok(three):
+    if one and ok(one) and ok(three) and None not in (one["verified"], three["verified"]):
         gain, gain_ts = three["mean_speed"] - one["mean_speed"], three["verified"] - one["verified"]
-        rel = abs(gain_ts - gain) / abs(gain)
+        rel = abs(gain_ts - gain) / abs(gain) if gain else math.inf
         ctx.check("nonlinear optimum (paper's sizes)", f"k_max = {PAPER_K_MAX}, N = K = {below}: the gain "
                   f"of m_max = {PAPER_M_MAX} over m_max = 1, time-stepper against optimiser (relative)", rel,
                   gain < 0 and rel <= 0.1, f"U_{PAPER_M_MAX} - U_1 = {gain:.4g} (leftward: < 0), time-stepper "

@@ -77,7 +77,7 @@ def _matrix_table(ctx: ReportContext) -> str:
     rows = ["| subject | check | value | pass | detail |", "|---|---|---|---|---|"]
     for m in ctx.matrix:
         v = m["value"]
-        v = f"{v:.4g}" if isinstance(v, float) else str(v)
+        v = f"{v:.4g}" if isinstance(v, float) else cell(v)
         rows.append(f"| {cell(m['subject'])} | {cell(m['check'])} | {v} | "
                     f"{'pass' if m['passed'] else '**FAIL**'} | {cell(m['detail'])} |")
     return "\n".join(rows)

@@ -3,8 +3,14 @@ a ``|`` inside a cell (``|U_ts - U_opt|``) being escaped."""
 from __future__ import annotations
 
 import re
+from pathlib import Path
+
+import pytest
 
 from rftbench.report.build import _matrix_table
+
+REPORT = Path(__file__).resolve().parents[2] / "reports" / "index.md"
+
 
 def malformed_rows(md: str) -> list:
     """(line number, cells, header cells) of every table row whose unescaped ``|`` count
@@ -32,3 +38,9 @@ def test_matrix_rows_escape_pipes_in_their_text():
 
 def test_the_malformed_row_finder_finds_one():
     assert malformed_rows("| a | b |\n|---|---|\n| |x| | y |\n") == [(3, 5, 3)]
+
+
+@pytest.mark.skipif(not REPORT.exists(), reason="no committed report")
+def test_committed_report_tables_are_well_formed():
+    bad = malformed_rows(REPORT.read_text(encoding="utf-8"))
+    assert not bad, f"{len(bad)} malformed table rows, first {bad[:5]}"

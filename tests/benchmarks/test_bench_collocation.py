@@ -43,6 +43,8 @@ import pytest
 
 from rftbench.api import periodic_orbit
 
+from _bench_util import cached_against_fresh
+
 CASE = "6"
 DEGREE = 3
 ITER_BUDGET = 8
@@ -148,42 +150,15 @@ def test_bench_periodic_cached_sweep(benchmark):
     (:func:`rftbench.collocation.cached_transcription`) against fresh builds in the same run:
     CPU seconds per solve (``time.process_time``; ``cpu_ratio_cached_vs_fresh``) recorded; gated
     on equal speeds (``SWEEP_REL``), equal iterations and the cache being hit (one build)."""
-    import time
-
     from rftbench.collocation import clear_transcription_cache
     from rftbench.collocation import transcription as tr
 
-    def sweep(fresh):
-        out = []
-        for a in SWEEP_AMPLITUDES:
-            if fresh:
-                clear_transcription_cache()
-            t = time.process_time()
-            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", amplitude=a)
-            out.append((time.process_time() - t, r))
-        return out
-
-    fresh = sweep(True)
-    clear_transcription_cache()
-    res = {}
-
-    def run():
-        res["cached"] = sweep(False)
-        return res["cached"]
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
-    cached = res["cached"]
+    info = cached_against_fresh(
+        benchmark, SWEEP_AMPLITUDES,
+        lambda a, cached: periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", amplitude=a),
+        clear_transcription_cache, tr.PeriodicCollocation, SWEEP_REL)
     assert len(tr._TRANSCRIPTIONS) == 1
-    for (tc, rc), (tf, rf) in zip(cached, fresh):
-        assert rc.status == rf.status == "success"
-        assert rc.iterations == rf.iterations
-        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
-    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
-    cpu_f = [t for t, _ in fresh]
-    benchmark.extra_info.update({
-        "amplitudes": list(SWEEP_AMPLITUDES), "cpu_fresh_s": cpu_f,
-        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
-        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+    benchmark.extra_info.update(amplitudes=list(SWEEP_AMPLITUDES), **info)
 
 
 #: sweeps of the physical parameters through the one transcription (issue 14: gamma and omega
@@ -199,57 +174,15 @@ def test_bench_periodic_cached_parameter_sweep(benchmark, param):
     :func:`test_bench_periodic_cached_sweep`): CPU seconds per point (``time.process_time``)
     and ``cpu_ratio_cached_vs_fresh`` recorded; gated on one build for the whole cached sweep
     (counted), equal speeds (``SWEEP_REL``) and iterations at every point, never on time."""
-    import time
-
     from rftbench.collocation import clear_transcription_cache
     from rftbench.collocation import transcription as tr
 
-    builds = []
-    real = tr.PeriodicCollocation.__init__
-
-    def counting(self, *a, **k):
-        builds.append(1)
-        real(self, *a, **k)
-
-    def sweep(fresh):
-        out = []
-        for kw in PARAM_SWEEPS[param]:
-            if fresh:
-                clear_transcription_cache()
-            t = time.process_time()
-            r = periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", **kw)
-            out.append((time.process_time() - t, r))
-        return out
-
-    tr.PeriodicCollocation.__init__ = counting
-    try:
-        fresh = sweep(True)
-        n_fresh = len(builds)
-        clear_transcription_cache()
-        res = {}
-
-        def run():
-            res["cached"] = sweep(False)
-            return res["cached"]
-
-        benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
-    finally:
-        tr.PeriodicCollocation.__init__ = real
-    cached = res["cached"]
-    assert n_fresh == len(PARAM_SWEEPS[param]) and len(builds) - n_fresh == 1
+    info = cached_against_fresh(
+        benchmark, PARAM_SWEEPS[param],
+        lambda kw, cached: periodic_orbit(CASE, 16, 16, DEGREE, scheme="radau", **kw),
+        clear_transcription_cache, tr.PeriodicCollocation, SWEEP_REL)
     assert len(tr._TRANSCRIPTIONS) == 1
-    for (tc, rc), (tf, rf) in zip(cached, fresh):
-        assert rc.status == rf.status == "success"
-        assert rc.iterations == rf.iterations
-        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
-    cpu_c = [t for t, _ in cached[1:]]          # the first cached solve builds
-    cpu_f = [t for t, _ in fresh]
-    benchmark.extra_info.update({
-        "parameter": param, "points": PARAM_SWEEPS[param], "cpu_fresh_s": cpu_f,
-        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
-        "mean_speeds": [r.mean_speed for _, r in cached],
-        "builds_cached_sweep": len(builds) - n_fresh,
-        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+    benchmark.extra_info.update(parameter=param, points=PARAM_SWEEPS[param], **info)
 
 
 BLAS_REL = 1e-10        # one vs two BLAS threads: round-off only

@@ -32,7 +32,6 @@ import os
 import resource
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -40,6 +39,8 @@ import pytest
 from rftbench import diagnostics as dg
 from rftbench.api import VERIFY_TIME_RTOL, VERIFY_WINDOW_PERIODS, optimal_forcing
 from rftbench.optimize import clear_nlp_cache, solve_nonlinear_optimum, verify_by_time_stepping
+
+from _bench_util import against_baseline, timed_once
 
 SMOKE = {"N12-K8-kmax4-A0.5": dict(n=12, intervals=8, k_max=4, amplitude=0.5)}
 GRIDS = dict(SMOKE, **{"N16-K16-kmax6-A1": dict(n=16, intervals=16, k_max=6, amplitude=1.0),
@@ -105,30 +106,16 @@ def test_bench_optimum_issue14_end_to_end(benchmark, name, variant):
         pytest.skip("heavy: runs only with benchmarking enabled")
     cfg = GRIDS[name]
     clear_nlp_cache()
-    out = {}
-
-    def run():
-        t, w = time.process_time(), time.perf_counter()
-        out["rec"] = {"before": _before, "now": _now, "cli": _cli}[variant](**cfg)
-        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
-    rec = dict(out["rec"], config=name, variant=variant, wall_s=out["wall"],
-               cpu_s=out["rec"].pop("child_cpu_s", out["cpu"]))
-    _RUNS[name, variant] = rec
-    benchmark.extra_info.update(rec)
-    if variant == "before":
+    out = timed_once(benchmark, lambda: {"before": _before, "now": _now, "cli": _cli}[variant](**cfg))
+    rec = dict(out["res"], config=name, variant=variant, wall_s=out["wall"],
+               cpu_s=out["res"].pop("child_cpu_s", out["cpu"]))
+    base = against_baseline(benchmark, _RUNS, rec, variant, "before", "Newton_KKT_Converged",
+                            gate_baseline=False)
+    if base is None:
         return
-    assert rec["status"] == "success", rec
-    assert all(r == "Newton_KKT_Converged" for r in rec["return_status_per_step"]), rec
     if variant == "cli" and (name, "now") in _RUNS:
         assert rec["mean_speed"] == pytest.approx(_RUNS[name, "now"]["mean_speed"], rel=1e-12, abs=0)
-    base = _RUNS.get((name, "before"))
-    if base is None:
-        pytest.skip("the before run of this configuration did not run first (selected alone?)")
-    benchmark.extra_info.update({"cpu_ratio_vs_before": rec["cpu_s"] / base["cpu_s"],
-                                 "wall_ratio_vs_before": rec["wall_s"] / base["wall_s"],
-                                 "before_status": base["status"],
+    benchmark.extra_info.update({"before_status": base["status"],
                                  "before_return_status_per_step": base["return_status_per_step"]})
     assert math.isfinite(base["mean_speed"]) and np.isfinite(rec["mean_speed"])
     assert rec["mean_speed"] == pytest.approx(base["mean_speed"], rel=BEFORE_REL), (rec, base)

@@ -44,6 +44,8 @@ import pytest
 
 from rftbench.optimize import solve_nonlinear_optimum
 
+from _bench_util import against_baseline, cached_against_fresh, timed_once
+
 SMOKE = {"N12-K8-kmax4-A0.5": dict(n=12, intervals=8, k_max=4, amplitude=0.5)}
 GRIDS = dict(SMOKE, **{"N16-K16-kmax6-A1": dict(n=16, intervals=16, k_max=6, amplitude=1.0),
                        "N32-K32-kmax12-A1": dict(n=32, intervals=32, k_max=12, amplitude=1.0)})
@@ -58,20 +60,6 @@ ITER_FRACTION = 0.75
 #: optimum -0.02432798675524, KKT error 4e-13) -- within its tolerance
 REL_TOL = 1e-7
 _RUNS: dict = {}
-
-
-def _timed_once(benchmark, fn) -> dict:
-    """One round of ``fn()`` under ``benchmark``; ``{"res", "cpu" (time.process_time), "wall"}``."""
-    out = {}
-
-    def run():
-        t, w = time.process_time(), time.perf_counter()
-        out["res"] = fn()
-        out["cpu"], out["wall"] = time.process_time() - t, time.perf_counter() - w
-        return out["res"]
-
-    benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
-    return out
 
 
 @pytest.mark.parametrize("gauge", GAUGES)
@@ -135,26 +123,6 @@ BEFORE_TOL = 1e-7
 _CACHE_RUNS: dict = {}
 
 
-def _against_baseline(benchmark, runs, res, rec, variant, baseline):
-    """Record ``rec`` (``runs[config, variant]``, ``extra_info``), gate the status and
-    ``Solve_Succeeded`` at every step, and return the ``baseline`` run's record of the same
-    configuration with the in-run ratios (CPU, wall, iterations) added to ``extra_info``
-    (``None`` for the baseline itself; skip if the baseline did not run first)."""
-    runs[rec["config"], variant] = rec
-    benchmark.extra_info.update(rec)
-    assert res.status == "success", rec
-    assert all(r == "Solve_Succeeded" for r in rec["return_status_per_step"]), rec
-    if variant == baseline:
-        return None
-    base = runs.get((rec["config"], baseline))
-    if base is None:
-        pytest.skip(f"the {baseline!r} run of this configuration did not run first (selected alone?)")
-    benchmark.extra_info.update({f"cpu_ratio_vs_{baseline}": rec["cpu_s"] / base["cpu_s"],
-                                 f"wall_ratio_vs_{baseline}": rec["wall_s"] / base["wall_s"],
-                                 f"iter_ratio_vs_{baseline}": rec["iterations"] / base["iterations"]})
-    return base
-
-
 @pytest.mark.parametrize("variant", list(VARIANTS))
 @pytest.mark.parametrize("name", list(FULL))
 def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
@@ -171,7 +139,7 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
     if variant == "after_cold":
         opt.clear_nlp_cache()
     built = dict(opt._NLP_CACHE.entries)
-    out = _timed_once(benchmark, lambda: solve_nonlinear_optimum(**cfg, **o))
+    out = timed_once(benchmark, lambda: solve_nonlinear_optimum(**cfg, **o))
     res = out["res"]
     rec = {"config": name, "variant": variant, "amplitude": cfg["amplitude"],
            "status": str(res.status), "iterations": res.iterations,
@@ -180,7 +148,7 @@ def test_bench_optimum_cache_and_adaptive(benchmark, name, variant):
            "phase_gauge_iterations": sum(s.get("phase_gauge_iterations", 0) for s in res.steps),
            "mean_speed": res.mean_speed, "cpu_s": out["cpu"], "wall_s": out["wall"],
            "adaptive": res.details.get("adaptive")}
-    base = _against_baseline(benchmark, _CACHE_RUNS, res, rec, variant, "before")
+    base = against_baseline(benchmark, _CACHE_RUNS, rec, variant, "before")
     if base is None:
         return
     if variant == "after_cold":
@@ -225,7 +193,7 @@ def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
     if benchmark.disabled and name not in SMOKE:
         pytest.skip("heavy: runs only with benchmarking enabled")
     cfg = FULL[name]
-    out = _timed_once(benchmark, lambda: solve_nonlinear_optimum(
+    out = timed_once(benchmark, lambda: solve_nonlinear_optimum(
         **cfg, amplitudes="adaptive", cache=False, **HESSIAN_VARIANTS[variant]))
     res = out["res"]
     tm = res.details["ipopt_timing_s"]
@@ -239,7 +207,7 @@ def test_bench_optimum_hessian_ad_and_start_mu(benchmark, name, variant):
            "ipopt_cpu_jacobian_s": tm.get("t_proc_nlp_jac_g"),
            "ipopt_cpu_total_s": tm.get("t_proc_total")}
     assert all(r == "Solve_Succeeded" for r in rec["phase_gauge_return_status_per_step"]), rec
-    base = _against_baseline(benchmark, _HESS_RUNS, res, rec, variant, "former")
+    base = against_baseline(benchmark, _HESS_RUNS, rec, variant, "former")
     if base is None:
         return
     # start_mu acts on the phase-gauge stage: gate its iterations; the polish from the shifted
@@ -279,7 +247,7 @@ def test_bench_optimum_reduced_vs_ipopt(benchmark, name, variant):
     cfg = dict(GRIDS[name])
     n, K, k = cfg.pop("n"), cfg.pop("intervals"), cfg.pop("k_max")
     opt.clear_nlp_cache()
-    out = _timed_once(benchmark, lambda: optimal_forcing(n, K, k, solver=variant, **cfg))
+    out = timed_once(benchmark, lambda: optimal_forcing(n, K, k, solver=variant, **cfg))
     res = out["res"]
     steps = res.values["steps"]
     rec = {"config": name, "variant": variant, "status": str(res.status),
@@ -325,46 +293,8 @@ def test_bench_optimum_cached_gamma_sweep(benchmark, name):
     if benchmark.disabled and name not in SMOKE:
         pytest.skip("heavy: runs only with benchmarking enabled")
     cfg = GRIDS[name]
-    builds = []
-    real = opt.OptimalForcingNLP.__init__
-
-    def counting(self, *a, **k):
-        builds.append(1)
-        real(self, *a, **k)
-
-    def sweep(cache):
-        out = []
-        for g in SWEEP_GAMMAS:
-            t = time.process_time()
-            r = solve_nonlinear_optimum(**cfg, gamma=g, cache=cache)
-            out.append((time.process_time() - t, r))
-        return out
-
-    opt.OptimalForcingNLP.__init__ = counting
-    try:
-        fresh = sweep(False)
-        n_fresh = len(builds)
-        opt.clear_nlp_cache()
-        res = {}
-
-        def run():
-            res["cached"] = sweep(True)
-            return res["cached"]
-
-        benchmark.pedantic(run, rounds=1, iterations=1, warmup_rounds=0)
-    finally:
-        opt.OptimalForcingNLP.__init__ = real
-    cached = res["cached"]
-    assert n_fresh == len(SWEEP_GAMMAS) and len(builds) - n_fresh == 1
-    for (tc, rc), (tf, rf) in zip(cached, fresh):
-        assert rc.status == rf.status == "success"
-        assert rc.iterations == rf.iterations
-        assert rc.mean_speed == pytest.approx(rf.mean_speed, rel=SWEEP_REL, abs=0)
-    cpu_c = [t for t, _ in cached[1:]]
-    cpu_f = [t for t, _ in fresh]
-    benchmark.extra_info.update({
-        "config": name, "gammas": list(SWEEP_GAMMAS), "cpu_fresh_s": cpu_f,
-        "cpu_cached_s": [t for t, _ in cached], "iterations": [r.iterations for _, r in cached],
-        "mean_speeds": [r.mean_speed for _, r in cached], "builds_cached_sweep": len(builds) - n_fresh,
-        "cpu_ratio_cached_vs_fresh": (sum(cpu_c) / len(cpu_c)) / (sum(cpu_f) / len(cpu_f))})
+    info = cached_against_fresh(
+        benchmark, SWEEP_GAMMAS, lambda g, cached: solve_nonlinear_optimum(**cfg, gamma=g, cache=cached),
+        opt.clear_nlp_cache, opt.OptimalForcingNLP, SWEEP_REL)
+    benchmark.extra_info.update(config=name, gammas=list(SWEEP_GAMMAS), **info)
     opt.clear_nlp_cache()

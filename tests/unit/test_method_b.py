@@ -414,7 +414,9 @@ def test_stalled_newton_accepted_only_at_the_roundoff_floor(kernel):
     """A stalled Newton solve (steps no longer decreasing) is accepted, and counted, only when
     its best step is within ROUNDOFF_BAND of the tolerances; otherwise it is a failure.  Case 6,
     N = 64: the position update stalls near 1e-16 (measured), so newton_tol = 1e-16 converges,
-    3e-17 (band 3e-16) is accepted at the floor at every step, and 1e-18 fails."""
+    3e-17 (band 3e-16) is accepted at the floor at every step, and 1e-18 fails at the first
+    step -- by the iteration limit or by steps that grow, depending on the round-off of the
+    machine (both seen, with the same code)."""
     c = get_case("6")
 
     def run(tol):
@@ -428,7 +430,8 @@ def test_stalled_newton_accepted_only_at_the_roundoff_floor(kernel):
     assert tr.success and accepts == 20                   # every one of the 20 steps
     tr, accepts = run(1e-18)
     assert tr.status == -1 and accepts == 0
-    assert "did not converge in 25 iterations at t=0.001" in tr.message
+    assert ("did not converge in 25 iterations at t=0.001" in tr.message
+            or "Newton diverged at t=0.001 (step grew for 4 iterations" in tr.message), tr.message
 
 def test_predictor_is_validated():
     for bad in (0, 7, 1.5, True, -1):

@@ -261,3 +261,10 @@ def test_paper_sizes_checks_on_planted_points():
     assert verdict(ctx(ts_off=5e-7)[0], "|U_ts - U_opt|") is False   # 2.5e-3 of the departure
     assert verdict(ctx(n48_off=5e-7)[0], "|U_48 - U_64|") is False
     assert verdict(ctx(ts_gain=2e-6)[0], "the gain of m_max = 3") is False   # 54 % off
+    c = ctx(n48_off=0.0)[0]
+    c.rows.clear()
+    real = c.compute
+    c.compute = lambda command, p: ((dict(real(command, p)[0], status="failed", message="solver failed"), None)
+                                    if p["n"] == 48 and p["m_max"] == 1 else real(command, p))
+    cn._paper_sizes(c)
+    assert verdict(c, "the gain of m_max = 3") is False       # not computable: a failed row

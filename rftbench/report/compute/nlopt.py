@@ -450,11 +450,16 @@ def _paper_sizes(ctx) -> dict:
                   change, change is not None and change <= DEPARTURE_FRACTION,
                   f"required <= {DEPARTURE_FRACTION:g}" + ("" if ok(b) else f"; N = {below}: {b['message']}"))
     one, three = by.get((below, 1)), b
+    name = (f"k_max = {PAPER_K_MAX}, N = K = {below}: the gain of m_max = {PAPER_M_MAX} over m_max = 1, "
+            "time-stepper against optimiser (relative)")
     if one and ok(one) and ok(three) and None not in (one["verified"], three["verified"]):
         gain, gain_ts = three["mean_speed"] - one["mean_speed"], three["verified"] - one["verified"]
         rel = abs(gain_ts - gain) / abs(gain) if gain else math.inf
-        ctx.check("nonlinear optimum (paper's sizes)", f"k_max = {PAPER_K_MAX}, N = K = {below}: the gain "
-                  f"of m_max = {PAPER_M_MAX} over m_max = 1, time-stepper against optimiser (relative)", rel,
-                  gain < 0 and rel <= 0.1, f"U_{PAPER_M_MAX} - U_1 = {gain:.4g} (leftward: < 0), time-stepper "
-                  f"{gain_ts:.4g}; required: a gain, reproduced within 10 %")
+        ctx.check("nonlinear optimum (paper's sizes)", name, rel, gain < 0 and rel <= 0.1,
+                  f"U_{PAPER_M_MAX} - U_1 = {gain:.4g} (leftward: < 0), time-stepper {gain_ts:.4g}; "
+                  "required: a gain, reproduced within 10 %")
+    else:                           # not computable: a failed check, not a missing one
+        ctx.check("nonlinear optimum (paper's sizes)", name, None, False,
+                  "; ".join(f"m_max = {r['m_max']}: {r['status']}: {r['message']}"
+                            for r in (one, three) if r is not None and not ok(r)) or "no verification")
     return {"k_max": PAPER_K_MAX, "m_max": PAPER_M_MAX, "rows": rows}

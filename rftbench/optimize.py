@@ -260,7 +260,7 @@ from .collocation import Collocation, PeriodicCollocation, PeriodicFilamentProbl
 from ._util import InputError, NumericFunction, SolverCache, Status, quiet_c_output, raise_if_interrupted
 from .model import Eigenmode, Params, eigenmode_forcing
 
-__all__ = ["time_shift", "shift_generator", "delta_modulo_time_shift", "NonlinearOptimum",
+__all__ = ["time_shift", "shift_generator", "delta_modulo_time_shift", "shifted_onto", "NonlinearOptimum",
            "OptimalForcingNLP", "solve_nonlinear_optimum",
            "verify_by_time_stepping", "continuation_amplitudes", "linear_start", "MIN_N",
            "CONVERGED_STATUSES", "GAUGES", "MODE_RTOL", "resolved_modes", "gauge_shift",
@@ -426,6 +426,12 @@ def delta_modulo_time_shift(c, c_ref, m_max: int = 1) -> tuple[float, float]:
                                       2 * math.pi, 64 * m_max), 0.0)
         phi = float(max(cands, key=lambda x: float(C @ np.cos(m * x) + S @ np.sin(m * x))))
     return float(np.linalg.norm(time_shift(c, phi, m_max) - r)), phi
+
+
+def shifted_onto(c, c_ref, m_max: int = 1) -> np.ndarray:
+    r""":math:`J_\phi c` with the :math:`\phi` of :func:`delta_modulo_time_shift`: the forcing
+    ``c`` time-shifted onto ``c_ref`` (to compare or draw forcings modulo the shift)."""
+    return time_shift(c, delta_modulo_time_shift(c, c_ref, m_max)[1], m_max)
 
 
 @lru_cache(maxsize=None)

@@ -165,11 +165,11 @@ def _solver_check(ctx, res, alt, label) -> dict:
 
 def _coefficients(res, last) -> dict:
     """The last converged step's coefficients / A, time-shifted onto the linear optimum's."""
-    from ...optimize import delta_modulo_time_shift, time_shift
+    from ...optimize import shifted_onto
 
     c = np.concatenate([last["a"], last["b"]])
     cl = np.concatenate([res["linear_a"], res["linear_b"]]) * (last["amplitude"] / res["amplitude"])
-    ca = time_shift(c, delta_modulo_time_shift(c, cl)[1]) / last["amplitude"]
+    ca = shifted_onto(c, cl) / last["amplitude"]
     return {"amplitude": last["amplitude"], "k_max": len(last["a"]), "nonlinear": ca,
             "linear": cl / last["amplitude"]}
 
@@ -360,8 +360,9 @@ def _sweep_points(name) -> list:
     return [{**spec.fixed, axis: v} for v in values] if spec.command == "optimize" else []
 
 
-def sweep_verify_vs_departure(q):
-    """A sweep point's |U_ts - U_opt| / |U_opt - U_lin| (None where either is missing)."""
+def verify_vs_departure(q):
+    """A point's |U_ts - U_opt| / |U_opt - U_lin| from its ``mean_speed``, ``verified`` and
+    ``linear_mean_speed`` (None where either speed is missing): a sweep point, a paper-size row."""
     if q.get("mean_speed") is None or q.get("verified") is None:
         return None
     return abs(q["verified"] - q["mean_speed"]) / abs(q["mean_speed"] - q["linear_mean_speed"])
@@ -391,7 +392,7 @@ def _sweep_rows(ctx, name) -> dict:
     ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: every point converged and verified",
               len(fails), not fails, "; ".join(f"{axis} = {p[axis]:g}: {p['message']}" for p in fails)
               or f"{len(pts)} points, status success (solver and time-stepper within 1e-3)")
-    dep = [(p[axis], sweep_verify_vs_departure(p)) for p in pts if ok(p)]
+    dep = [(p[axis], verify_vs_departure(p)) for p in pts if ok(p)]
     worst = max((v for _, v in dep), default=math.nan)
     ctx.check("nonlinear optimum (sweeps)", f"sweep {name}: |U_ts - U_opt| / |U_opt - U_lin| at every "
               "point", worst, bool(dep) and worst <= DEPARTURE_FRACTION,
@@ -427,12 +428,12 @@ def _paper_sizes(ctx) -> dict:
         good = solved(s) if s else False
         U, ts = (s.get("mean_speed") if good else None), s.get("verified_mean_speed_extrapolated")
         dep = departure(s) if good else None
-        rows.append({"n": n, "m_max": m, "status": r.get("status"), "message": r.get("message"),
-                     "amplitude": r.get("amplitude"), "iterations": r.get("iterations"),
-                     "mean_speed": U, "linear_mean_speed": s.get("linear_mean_speed"),
-                     "departure": dep, "verified": ts,
-                     "verify_vs_departure": abs(ts - U) / dep if U is not None and ts is not None else None,
-                     "harmonic_share": s.get("harmonic_share"), "wall_time_s": r.get("wall_time_s")})
+        row = {"n": n, "m_max": m, "status": r.get("status"), "message": r.get("message"),
+               "amplitude": r.get("amplitude"), "iterations": r.get("iterations"),
+               "mean_speed": U, "linear_mean_speed": s.get("linear_mean_speed"),
+               "departure": dep, "verified": ts,
+               "harmonic_share": s.get("harmonic_share"), "wall_time_s": r.get("wall_time_s")}
+        rows.append(dict(row, verify_vs_departure=verify_vs_departure(row)))
     by = {(r["n"], r["m_max"]): r for r in rows}
     fine = max(n for n, m in PAPER_POINTS if m == PAPER_M_MAX)
     below = max(n for n, m in PAPER_POINTS if m == PAPER_M_MAX and n < fine)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..compute.nlopt import (DEPARTURE_FRACTION as W_FRACTION, FINE, K_MAX, W_K_MAX, coarse_step_text,
-                            sweep_verify_vs_departure, window_text)
+                            verify_vs_departure, window_text)
 from ..context import fmt
 from ..io import pyplot, save_figure
 from ..status import ok, solved
@@ -142,11 +142,10 @@ def render_nonlinear_optimum(ctx, d) -> str:
 def _modes(a, b, s):
     r"""The temporal eigenmodes :math:`A(s)=\sum_ka_k\psi_k(s)`, :math:`B(s)=\sum_kb_k\psi_k(s)` of
     one harmonic (the paper's Figure of eq. ``optimization``): :math:`\kappa_0=A\cos\omega t-
-    B\sin\omega t`."""
-    from ...model import Eigenmode
+    B\sin\omega t` (:func:`rftbench.model.eigen_combination`)."""
+    from ...model import eigen_combination
 
-    psi = np.stack([Eigenmode(k + 1)(s, 0) for k in range(len(a))], axis=1)
-    return psi @ np.asarray(a), psi @ np.asarray(b)
+    return eigen_combination(a)(s, 0), eigen_combination(b)(s, 0)
 
 
 def _kappa0(a, b, s, t, omega=2 * np.pi):
@@ -206,14 +205,13 @@ def _stroke(q, ref=None):
     """A sweep point's coefficients / their norm, time-shifted onto ``ref`` (default: its own
     linear optimum's direction); speeds and works are invariant under the shift, which the work
     constraint leaves free up to the gauge, and so is the sign (a shift by half a period)."""
-    from ...optimize import delta_modulo_time_shift, time_shift
+    from ...optimize import shifted_onto
 
     c = np.concatenate([q["a"], q["b"]])
     c = c / np.linalg.norm(c)
     if ref is None:
         ref = np.concatenate([q["linear_a"], q["linear_b"]])
-    ref = np.asarray(ref, dtype=float) / np.linalg.norm(ref)
-    return time_shift(c, delta_modulo_time_shift(c, ref)[1])
+    return shifted_onto(c, np.asarray(ref, dtype=float) / np.linalg.norm(ref))
 
 
 def _sweeps_figure(ctx, sweeps, name) -> None:
@@ -322,7 +320,7 @@ def render_work_optimum(ctx, w) -> str:
                 g = q["mean_speed"] is not None
                 out.append(f"| {q[sw['axis']]:g} | {q['status']} | {fmt(q['amplitude'], 4)} | {fmt(q['mean_speed'], 8)} | "
                            f"{fmt(q['linear_mean_speed'], 8)} | {fmt(q['mean_speed'] / q['linear_mean_speed'] if g else None, 6)} | "
-                           f"{fmt(q['verified'], 8)} | {fmt(sweep_verify_vs_departure(q), 2)} | "
+                           f"{fmt(q['verified'], 8)} | {fmt(verify_vs_departure(q), 2)} | "
                            f"{fmt(q['work_per_period'], 6)} | "
                            f"{fmt(q['mean_speed'] ** 2 / q['work_per_period'] if g else None, 6)} | "
                            f"{fmt(q['linear_mean_speed'] ** 2 / q['linear_work'] if q['linear_work'] else None, 6)} |")

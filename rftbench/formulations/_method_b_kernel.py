@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import math
 import os
 import tempfile
@@ -71,11 +72,11 @@ _jit = numba.njit(cache=True, error_model="numpy")
 _LOADED: set = set()
 
 
-def _marker(name: str) -> str:
-    """The file that says the entry point ``name`` of this kernel's source was compiled on
-    this machine by this user (numba's cache then holds it): in the temporary folder, named by
-    a digest of this file (its contents, path and modification time, which numba's cache is
-    keyed on), numba's version and Python's."""
+@functools.lru_cache(maxsize=None)
+def _source_digest() -> str:
+    """Digest of this file (its contents, path and modification time, which numba's cache is
+    keyed on), numba's version and Python's; read once per process (:func:`ready` is asked at
+    every ``method_b`` run)."""
     import hashlib
     import sys
 
@@ -83,9 +84,15 @@ def _marker(name: str) -> str:
     with open(path, "rb") as f:
         digest = hashlib.sha256(f.read() + f"{path}{os.stat(path).st_mtime_ns}{numba.__version__}"
                                 f"{sys.version}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _marker(name: str) -> str:
+    """The file that says the entry point ``name`` of this kernel's source was compiled on
+    this machine by this user (numba's cache then holds it): in the temporary folder, named by
+    :func:`_source_digest`."""
     uid = getattr(os, "getuid", lambda: 0)()
-    return os.path.join(tempfile.gettempdir(),
-                        f"rftbench-numba-{uid}-{digest.hexdigest()[:16]}-{name}.ready")
+    return os.path.join(tempfile.gettempdir(), f"rftbench-numba-{uid}-{_source_digest()}-{name}.ready")
 
 
 def ready(name: str = "advance") -> bool:

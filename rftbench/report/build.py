@@ -99,20 +99,20 @@ EXPECTED_FAILURES = {
 
 
 #: Section wall times (s), quick: measured on main at bdfdb4f (from scratch, idle 2-core
-#: machine); full: measured at 63fb85d (from scratch, idle 2-core machine, two sections at a
-#: time).  Only the order in which :func:`_run_parallel` hands sections to its workers
-#: (longest first, so the workers finish together) depends on them: no number of the report
-#: does.  (The full-mode hints before were those of bdfdb4f, 2-13x the present times and in
-#: another order: the nonlinear optimum, 119 s, was handed out eighth and ran last.)
+#: machine); full: measured at 97cb3a6, the committed report (from scratch, idle 2-core
+#: machine, two sections at a time; 63fb85d's before, where the nonlinear optimum took 119 s,
+#: not 174 s with the paper-size points and the N = K = 32 sweeps).  Only the order in which
+#: :func:`_run_parallel` hands sections to its workers (longest first, so the workers finish
+#: together) depends on them: no number of the report does.
 COST_HINT = {
     True: {"verify_orders": 72.5, "performance": 37.3, "periodic": 21.9,
            "verify_energy": 21.7, "nonlinear_optimum": 21.1, "inextensibility": 16.0,
            "appendix": 12.8, "table": 9.8, "swimmers": 6.9, "amplitude": 4.9,
            "linear_optimisation": 1.6, "eigenpairs": 1.2, "intterm": 0.8, "linear": 0.4},
-    False: {"inextensibility": 489.3, "swimmers": 191.9, "table": 186.9, "verify_orders": 142.7,
-            "nonlinear_optimum": 119.1, "performance": 65.7, "periodic": 39.6, "battery": 36.3,
-            "amplitude": 18.6, "verify_energy": 17.8, "appendix": 8.9,
-            "linear_optimisation": 3.4, "intterm": 0.5, "eigenpairs": 0.4, "linear": 0.4},
+    False: {"inextensibility": 292.1, "nonlinear_optimum": 174.3, "verify_orders": 130.3,
+            "swimmers": 112.2, "table": 103.5, "performance": 70.4, "periodic": 31.6,
+            "battery": 25.7, "verify_energy": 12.4, "amplitude": 10.3, "appendix": 6.7,
+            "linear_optimisation": 1.4, "intterm": 0.4, "eigenpairs": 0.2, "linear": 0.2},
 }
 
 
